@@ -1,0 +1,63 @@
+//! Batches of packing-finder trajectories on a backend (the CPU reference or
+//! the GPU engine), with progress and cancellation.
+
+pub mod cpu;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::model::{Protocol, RunResult, System};
+
+/// Which engine runs the trajectories.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendChoice {
+    /// The GPU engine if an adapter is found, else the CPU engine (and say so).
+    #[default]
+    Auto,
+    /// The CPU reference engine (rayon, f64).
+    Cpu,
+    /// The GPU engine; fails if no adapter is found.
+    Gpu,
+}
+
+/// A batch of initial conditions, `2N` coordinates each, flattened.
+#[derive(Clone, Debug)]
+pub struct Batch<'a> {
+    pub system: &'a System,
+    pub protocol: &'a Protocol,
+    pub initial: &'a [f64],
+}
+
+impl Batch<'_> {
+    pub fn len(&self) -> usize {
+        self.initial.len() / (2 * self.system.n())
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    pub fn initial_of(&self, k: usize) -> &[f64] {
+        let w = 2 * self.system.n();
+        &self.initial[k * w..(k + 1) * w]
+    }
+}
+
+/// Progress reports and cancellation shared between an engine and its caller.
+pub struct Control<'a> {
+    /// Called with the number of trajectories just finished.
+    pub progress: &'a (dyn Fn(usize) + Sync),
+    /// Set to stop early; unfinished trajectories come back as `None`.
+    pub cancel: &'a AtomicBool,
+}
+
+impl Control<'_> {
+    pub fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// An engine that runs batches; results come back in batch order.
+pub trait Engine {
+    /// A name for reports ("cpu (rayon, 2 threads, f64)", the adapter's name).
+    fn describe(&self) -> String;
+    fn run(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>>;
+}

@@ -1,0 +1,1 @@
+//! The GPU engine (wgpu): packing-finder kernels and the pixel painter.

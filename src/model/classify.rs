@@ -1,0 +1,362 @@
+//! Classification of final states (MODEL.md, "Classification of a final state"):
+//! contacts, rattlers, the backbone's dynamical matrix, the MS test, distinct
+//! packings by spectrum, polarizations, permutations and microstates.
+
+use std::path::Path;
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::contact::{self, Contact};
+use super::symmetry::Symmetry;
+use super::system::{Sizes, System};
+use crate::error::BasinsError;
+
+/// Eigenvalues below this fraction of the largest count as zero modes.
+pub const ZERO_MODE: f64 = 1e-8;
+/// Relative tolerance on sorted spectra for "the same distinct packing".
+pub const SPECTRUM_TOL: f64 = 1e-6;
+/// Distance within which two backbone disks are "the same position".
+pub const POSITION_TOL: f64 = 1e-6;
+/// A disk with fewer contacts than this (walls count) is a rattler.
+pub const MIN_CONTACTS: usize = 3;
+
+/// What classification learns from a final state alone.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    pub contacts: Vec<Contact>,
+    /// `true` for disks removed as rattlers.
+    pub rattler: Vec<bool>,
+    /// Backbone labels, increasing.
+    pub backbone: Vec<usize>,
+    /// Backbone disks per size class (small, large).
+    pub backbone_counts: [usize; 2],
+    /// Sorted eigenvalues of the backbone's dynamical matrix.
+    pub spectrum: Vec<f64>,
+    /// All `2 N_b` eigenvalues above `ZERO_MODE` times the largest, `N_b > 0`.
+    pub stable: bool,
+}
+
+impl Analysis {
+    pub fn n_rattlers(&self) -> usize {
+        self.rattler.iter().filter(|&&r| r).count()
+    }
+}
+
+/// Diameters of `system` at packing fraction `phi`.
+pub fn diameters(system: &System, phi: f64) -> Vec<f64> {
+    let s = system.scale_for_phi(phi);
+    system.relative_diameters().iter().map(|a| s * a).collect()
+}
+
+/// Iterative rattler removal: drop disks with fewer than 3 contacts until none is left.
+pub fn rattlers(n: usize, contacts: &[Contact]) -> Vec<bool> {
+    let mut removed = vec![false; n];
+    loop {
+        let mut count = vec![0usize; n];
+        for c in contacts {
+            match *c {
+                Contact::Pair { i, j } => {
+                    if !removed[i] && !removed[j] {
+                        count[i] += 1;
+                        count[j] += 1;
+                    }
+                }
+                Contact::Wall { i, .. } => {
+                    if !removed[i] {
+                        count[i] += 1;
+                    }
+                }
+            }
+        }
+        let mut changed = false;
+        for i in 0..n {
+            if !removed[i] && count[i] < MIN_CONTACTS {
+                removed[i] = true;
+                changed = true;
+            }
+        }
+        if !changed {
+            return removed;
+        }
+    }
+}
+
+/// Contacts, rattlers, dynamical matrix and MS test of a final state.
+///
+/// The dynamical matrix counts only contacts within the backbone: a rattler
+/// touching the backbone bears no load, and its contact stiffness `1/c^2` (which
+/// does not vanish with the overlap) would otherwise split one packing into
+/// several spectra depending on where its rattlers happened to stop. MODEL.md
+/// says "the Hessian of V with respect to the backbone's coordinates"; this is
+/// that Hessian for the backbone alone, which we take to be the intent.
+pub fn analyze(system: &System, positions: &[f64], phi: f64) -> Analysis {
+    let n = system.n();
+    let sigma = diameters(system, phi);
+    let contacts = contact::contacts(positions, &sigma);
+    let rattler = rattlers(n, &contacts);
+    let backbone: Vec<usize> = (0..n).filter(|&i| !rattler[i]).collect();
+    let mut backbone_counts = [0usize; 2];
+    for &i in &backbone {
+        backbone_counts[system.class_of(i)] += 1;
+    }
+    let (spectrum, stable) = if backbone.is_empty() {
+        (Vec::new(), false)
+    } else {
+        let dim = 2 * backbone.len();
+        let h = contact::hessian(positions, &sigma, &backbone);
+        let matrix = DMatrix::from_row_slice(dim, dim, &h);
+        let mut spectrum: Vec<f64> = matrix.symmetric_eigenvalues().iter().copied().collect();
+        spectrum.sort_by(f64::total_cmp);
+        let largest = spectrum.last().copied().unwrap_or(0.0);
+        let stable = largest > 0.0
+            && spectrum.iter().all(|&d| d.is_finite() && d > ZERO_MODE * largest);
+        (spectrum, stable)
+    };
+    Analysis {
+        contacts,
+        rattler,
+        backbone,
+        backbone_counts,
+        spectrum,
+        stable,
+    }
+}
+
+/// One polarization: a distinct image of the packing's reference state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Polarization {
+    /// The first symmetry (MODEL.md's order) producing this image; `None` for an
+    /// image met in a run that no symmetry of the reference explains (its
+    /// spectrum matched within tolerance but its positions did not).
+    pub symmetry: Option<Symmetry>,
+    /// Positions of the image, label order of the reference state.
+    pub image: Vec<f64>,
+}
+
+/// One distinct MS packing of the catalogue.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Packing {
+    pub backbone_counts: [usize; 2],
+    pub spectrum: Vec<f64>,
+    pub phi_j: f64,
+    pub n_rattlers: usize,
+    /// Backbone labels of the reference state.
+    pub backbone: Vec<usize>,
+    /// Positions of the first state found (rattlers included).
+    pub reference: Vec<f64>,
+    pub polarizations: Vec<Polarization>,
+    /// Label assignments seen: entry `k` of one permutation is the reference
+    /// label whose image disk `k` sits on, or `-1` for a rattler.
+    pub permutations: Vec<Vec<i32>>,
+}
+
+/// A microstate: (packing, polarization, permutation) by number.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Microstate {
+    pub packing: usize,
+    pub polarization: usize,
+    pub permutation: usize,
+}
+
+/// What the catalogue made of one final state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Outcome {
+    /// The run did not jam; no classification.
+    NotJammed,
+    /// Jammed, but with a zero mode or an empty backbone (a saddle state).
+    Unstable,
+    /// A mechanically stable packing.
+    Stable {
+        microstate: Microstate,
+        /// Catalogue-wide microstate number.
+        id: usize,
+    },
+}
+
+impl Outcome {
+    pub fn microstate(&self) -> Option<(Microstate, usize)> {
+        match *self {
+            Outcome::Stable { microstate, id } => Some((microstate, id)),
+            _ => None,
+        }
+    }
+}
+
+/// The growing list of distinct packings and microstates, shared by maps and
+/// censuses so that they agree on numbers; saved and loaded as JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Catalogue {
+    pub n: usize,
+    pub sizes: Sizes,
+    pub packings: Vec<Packing>,
+    pub microstates: Vec<Microstate>,
+}
+
+fn spectra_match(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a
+            .iter()
+            .zip(b)
+            .all(|(x, y)| ((x - y) / y).abs() < SPECTRUM_TOL)
+}
+
+/// Match the backbone of `state` to the backbone disks of `image`, label class by
+/// class; returns the assignment `state label -> image label` (rattlers `-1`).
+fn match_backbone(
+    system: &System,
+    state: &[f64],
+    state_backbone: &[usize],
+    image: &[f64],
+    image_backbone: &[usize],
+) -> Option<Vec<i32>> {
+    let mut assignment = vec![-1i32; system.n()];
+    let mut used = vec![false; system.n()];
+    for &i in state_backbone {
+        let class = system.class_of(i);
+        let (xi, yi) = (state[2 * i], state[2 * i + 1]);
+        let found = image_backbone.iter().copied().find(|&j| {
+            !used[j] && system.class_of(j) == class && {
+                let (dx, dy) = (xi - image[2 * j], yi - image[2 * j + 1]);
+                (dx * dx + dy * dy).sqrt() < POSITION_TOL
+            }
+        })?;
+        used[found] = true;
+        assignment[i] = found as i32;
+    }
+    Some(assignment)
+}
+
+impl Catalogue {
+    pub fn new(system: &System) -> Self {
+        Catalogue {
+            n: system.n(),
+            sizes: system.sizes(),
+            packings: Vec::new(),
+            microstates: Vec::new(),
+        }
+    }
+
+    pub fn system(&self) -> System {
+        System::new(self.n, self.sizes).expect("catalogue holds a valid system")
+    }
+
+    /// Classify one final state, growing the catalogue with what is new.
+    pub fn classify(&mut self, system: &System, positions: &[f64], analysis: &Analysis, phi: f64) -> Outcome {
+        if !analysis.stable {
+            return Outcome::Unstable;
+        }
+        let mut packing = self.packings.iter().position(|p| {
+            p.backbone_counts == analysis.backbone_counts && spectra_match(&analysis.spectrum, &p.spectrum)
+        });
+        if packing.is_none() {
+            self.packings.push(new_packing(system, positions, analysis, phi));
+            packing = Some(self.packings.len() - 1);
+        }
+        let packing = packing.unwrap();
+        let entry = &mut self.packings[packing];
+        let found = entry.polarizations.iter().enumerate().find_map(|(k, pol)| {
+            match_backbone(system, positions, &analysis.backbone, &pol.image, &entry.backbone)
+                .map(|assignment| (k, assignment))
+        });
+        let (polarization, assignment) = match found {
+            Some(hit) => hit,
+            None => {
+                // Same spectrum, but no image of the reference: keep it as an
+                // unexplained polarization rather than force a wrong match.
+                entry.polarizations.push(Polarization {
+                    symmetry: None,
+                    image: positions.to_vec(),
+                });
+                let k = entry.polarizations.len() - 1;
+                let assignment = match_backbone(system, positions, &analysis.backbone, positions, &analysis.backbone)
+                    .expect("a state matches itself");
+                (k, assignment)
+            }
+        };
+        let permutation = match entry.permutations.iter().position(|p| *p == assignment) {
+            Some(k) => k,
+            None => {
+                entry.permutations.push(assignment);
+                entry.permutations.len() - 1
+            }
+        };
+        let microstate = Microstate {
+            packing,
+            polarization,
+            permutation,
+        };
+        let id = match self.microstates.iter().position(|m| *m == microstate) {
+            Some(k) => k,
+            None => {
+                self.microstates.push(microstate);
+                self.microstates.len() - 1
+            }
+        };
+        Outcome::Stable { microstate, id }
+    }
+
+    /// Number of polarizations of packing `p` explained by symmetries.
+    pub fn symmetric_polarizations(&self, p: usize) -> usize {
+        self.packings[p]
+            .polarizations
+            .iter()
+            .filter(|pol| pol.symmetry.is_some())
+            .count()
+    }
+
+    /// The paper's count of microstates: `sum_n P_pol_n N_s! N_l!`.
+    pub fn microstates_by_formula(&self) -> f64 {
+        let perms = self.system().label_permutations();
+        (0..self.packings.len())
+            .map(|p| self.symmetric_polarizations(p) as f64 * perms)
+            .sum()
+    }
+
+    pub fn save(&self, path: &Path) -> Result<(), BasinsError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| BasinsError::Format(e.to_string()))?;
+        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
+    }
+
+    pub fn load(path: &Path) -> Result<Self, BasinsError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BasinsError::io(path, e))?;
+        let catalogue: Catalogue = serde_json::from_str(&text).map_err(|e| BasinsError::Scene {
+            path: path.to_path_buf(),
+            message: format!("not a packing catalogue: {e}"),
+        })?;
+        System::new(catalogue.n, catalogue.sizes).map_err(|e| BasinsError::Scene {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Ok(catalogue)
+    }
+}
+
+/// A new distinct packing with its polarizations: the distinct images of the
+/// reference under the 8 symmetries, up to relabeling, numbered by the first
+/// symmetry that produces each.
+fn new_packing(system: &System, positions: &[f64], analysis: &Analysis, phi: f64) -> Packing {
+    let mut polarizations: Vec<Polarization> = Vec::new();
+    for symmetry in Symmetry::ALL {
+        let image = symmetry.transform(positions);
+        let seen = polarizations.iter().any(|pol| {
+            match_backbone(system, &image, &analysis.backbone, &pol.image, &analysis.backbone).is_some()
+        });
+        if !seen {
+            polarizations.push(Polarization {
+                symmetry: Some(symmetry),
+                image,
+            });
+        }
+    }
+    Packing {
+        backbone_counts: analysis.backbone_counts,
+        spectrum: analysis.spectrum.clone(),
+        phi_j: phi,
+        n_rattlers: analysis.n_rattlers(),
+        backbone: analysis.backbone.clone(),
+        reference: positions.to_vec(),
+        polarizations,
+        permutations: Vec::new(),
+    }
+}

@@ -1,0 +1,365 @@
+//! The packing finder of MODEL.md: compression from `phi = 0` with damped
+//! relaxations and bisection on `V/N`.
+//!
+//! Written as a resumable state machine ([`Finder::advance`] runs at most a
+//! given number of MD steps) because that is the shape of the GPU kernel in
+//! `shaders/finder.wgsl`, which must stop after a bounded amount of work per
+//! dispatch. The CPU engine simply advances without bound.
+
+use serde::{Deserialize, Serialize};
+
+use super::contact::{self, Wall};
+use super::protocol::{DPHI_MIN, PHI_MAX, Protocol};
+use super::system::System;
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    /// Still compressing (only seen in unfinished GPU slots).
+    Running,
+    /// `V_tol <= V/N <= 2 V_tol` after a relaxation.
+    Jammed,
+    /// A relaxation did not meet `K_tol` within `max_relax_steps`.
+    RelaxFailed,
+    /// `dphi` fell below `1e-15` before the jamming window was hit.
+    BisectionStalled,
+    /// `phi` went past 0.95.
+    Overflow,
+    /// A position, velocity or energy stopped being a finite number.
+    NonFinite,
+}
+
+impl Status {
+    pub const ALL: [Status; 6] = [
+        Status::Running,
+        Status::Jammed,
+        Status::RelaxFailed,
+        Status::BisectionStalled,
+        Status::Overflow,
+        Status::NonFinite,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Running => "running",
+            Status::Jammed => "jammed",
+            Status::RelaxFailed => "relax-failed",
+            Status::BisectionStalled => "bisection-stalled",
+            Status::Overflow => "overflow",
+            Status::NonFinite => "non-finite",
+        }
+    }
+    /// Stable numeric code, shared with the GPU kernels.
+    pub fn code(self) -> u32 {
+        Status::ALL.iter().position(|&s| s == self).unwrap() as u32
+    }
+    pub fn from_code(code: u32) -> Option<Status> {
+        Status::ALL.get(code as usize).copied()
+    }
+    pub fn from_name(name: &str) -> Option<Status> {
+        Status::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The record of one finished run (MODEL.md: "Every run records").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    pub status: Status,
+    /// Final positions `(x_0, y_0, x_1, y_1, ...)`.
+    pub positions: Vec<f64>,
+    /// Packing fraction at the end (`phi_J` when jammed).
+    pub phi: f64,
+    /// `V/N` after the last relaxation.
+    pub v_per_n: f64,
+    pub compression_steps: u64,
+    pub md_steps: u64,
+}
+
+/// Options that change how the finder works but never what it computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FinderOptions {
+    /// Skip the contact-free start of the schedule without evaluating forces
+    /// (MODEL.md's exact shortcut). Bitwise the same result either way.
+    pub no_contact_shortcut: bool,
+}
+
+impl Default for FinderOptions {
+    fn default() -> Self {
+        FinderOptions {
+            no_contact_shortcut: true,
+        }
+    }
+}
+
+/// One trajectory of the packing finder, resumable between MD steps.
+#[derive(Clone, Debug)]
+pub struct Finder {
+    relative: Vec<f64>,
+    sum_a2: f64,
+    protocol: Protocol,
+    options: FinderOptions,
+    x: Vec<f64>,
+    v: Vec<f64>,
+    f: Vec<f64>,
+    sigma: Vec<f64>,
+    phi: f64,
+    dphi: f64,
+    direction: f64,
+    /// Inside a relaxation (forces of the current diameters are in `f`).
+    relaxing: bool,
+    relax_steps: u64,
+    /// Per-relaxation constants: damping, time step.
+    b: f64,
+    dt: f64,
+    compression_steps: u64,
+    md_steps: u64,
+    v_per_n: f64,
+    status: Status,
+}
+
+impl Finder {
+    /// A run from `initial` (length `2N`, inside the box) at `phi = 0`.
+    pub fn new(system: &System, protocol: &Protocol, initial: &[f64]) -> Self {
+        Self::with_options(system, protocol, initial, FinderOptions::default())
+    }
+
+    pub fn with_options(
+        system: &System,
+        protocol: &Protocol,
+        initial: &[f64],
+        options: FinderOptions,
+    ) -> Self {
+        let n = system.n();
+        assert_eq!(initial.len(), 2 * n, "initial condition needs 2N coordinates");
+        Finder {
+            relative: system.relative_diameters().to_vec(),
+            sum_a2: system.sum_a2(),
+            protocol: *protocol,
+            options,
+            x: initial.to_vec(),
+            v: vec![0.0; 2 * n],
+            f: vec![0.0; 2 * n],
+            sigma: vec![0.0; n],
+            phi: 0.0,
+            dphi: protocol.dphi,
+            direction: 1.0,
+            relaxing: false,
+            relax_steps: 0,
+            b: 0.0,
+            dt: 0.0,
+            compression_steps: 0,
+            md_steps: 0,
+            v_per_n: 0.0,
+            status: Status::Running,
+        }
+    }
+
+    pub fn status(&self) -> Status {
+        self.status
+    }
+    pub fn md_steps(&self) -> u64 {
+        self.md_steps
+    }
+    pub fn phi(&self) -> f64 {
+        self.phi
+    }
+    pub fn positions(&self) -> &[f64] {
+        &self.x
+    }
+
+    fn n(&self) -> usize {
+        self.relative.len()
+    }
+
+    /// Diameters, damping and time step at the current `phi`.
+    fn set_scale(&mut self) {
+        let s = (4.0 * self.phi / (std::f64::consts::PI * self.sum_a2)).sqrt();
+        for (sigma, a) in self.sigma.iter_mut().zip(&self.relative) {
+            *sigma = s * a;
+        }
+        self.b = self.protocol.b_tilde / s;
+        self.dt = self.protocol.dt_tilde * s;
+    }
+
+    /// The largest scale `s` at which the current positions have no contact,
+    /// minus a margin far above rounding: below it no contact can exist.
+    fn contact_free_scale(&self) -> f64 {
+        let n = self.n();
+        let mut s_free = f64::INFINITY;
+        for i in 0..n {
+            let (xi, yi, ai) = (self.x[2 * i], self.x[2 * i + 1], self.relative[i]);
+            for j in i + 1..n {
+                let dx = xi - self.x[2 * j];
+                let dy = yi - self.x[2 * j + 1];
+                let r = (dx * dx + dy * dy).sqrt();
+                s_free = s_free.min(2.0 * r / (ai + self.relative[j]));
+            }
+            for wall in Wall::ALL {
+                s_free = s_free.min(2.0 * wall.distance(xi, yi) / ai);
+            }
+        }
+        s_free * (1.0 - 1e-9)
+    }
+
+    /// Skip compression steps that cannot create a contact: each is one MD step
+    /// of a relaxation in which nothing moves (MODEL.md's exact shortcut).
+    fn skip_contact_free_steps(&mut self) {
+        if self.direction != 1.0 || self.phi > PHI_MAX {
+            return;
+        }
+        let s_free = self.contact_free_scale();
+        if !(s_free > 0.0) {
+            return;
+        }
+        let pi_sum = std::f64::consts::PI * self.sum_a2;
+        loop {
+            let next = self.phi + self.dphi;
+            // Same expression as `set_scale`, so the decision matches stepping.
+            let s = (4.0 * next / pi_sum).sqrt();
+            if s >= s_free || next > PHI_MAX {
+                return;
+            }
+            self.phi = next;
+            self.compression_steps += 1;
+            self.md_steps += 1;
+        }
+    }
+
+    /// Advance by at most `budget` MD steps; returns the steps used.
+    pub fn advance(&mut self, budget: u64) -> u64 {
+        let start = self.md_steps;
+        while self.status == Status::Running && self.md_steps - start < budget {
+            if !self.relaxing {
+                if self.options.no_contact_shortcut {
+                    let before = self.md_steps;
+                    self.skip_contact_free_steps();
+                    if self.md_steps != before {
+                        // Those steps left V = 0 and the direction at +1.
+                        self.v_per_n = 0.0;
+                        continue;
+                    }
+                }
+                self.begin_relaxation();
+            } else {
+                let left = budget - (self.md_steps - start);
+                self.relax(left);
+            }
+        }
+        self.md_steps - start
+    }
+
+    /// Step 1 of the finder: `phi += direction dphi`, rescale, fresh forces.
+    fn begin_relaxation(&mut self) {
+        self.phi += self.direction * self.dphi;
+        self.compression_steps += 1;
+        self.set_scale();
+        let touching = contact::forces(&self.x, &self.sigma, &mut self.f);
+        if !touching {
+            // Nothing moves: a one-step relaxation with K = 0 and V = 0, exact.
+            self.md_steps += 1;
+            self.finish_relaxation(0.0);
+            return;
+        }
+        self.relaxing = true;
+        self.relax_steps = 0;
+    }
+
+    /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
+    fn relax(&mut self, budget: u64) {
+        let n = self.n();
+        let hdt = 0.5 * self.dt;
+        let dt = self.dt;
+        let b = self.b;
+        let inv = 1.0 / (1.0 + b * hdt);
+        let k_tol = self.protocol.k_tol;
+        let max = self.protocol.max_relax_steps;
+        for _ in 0..budget {
+            for k in 0..2 * n {
+                let vh = self.v[k] + hdt * (self.f[k] - b * self.v[k]);
+                self.v[k] = vh;
+                self.x[k] += dt * vh;
+            }
+            contact::forces(&self.x, &self.sigma, &mut self.f);
+            let mut sum_v2 = 0.0;
+            for k in 0..2 * n {
+                let v = (self.v[k] + hdt * self.f[k]) * inv;
+                self.v[k] = v;
+                sum_v2 += v * v;
+            }
+            self.relax_steps += 1;
+            self.md_steps += 1;
+            let k_per_n = 0.5 * sum_v2 / n as f64;
+            if !k_per_n.is_finite() {
+                self.relaxing = false;
+                self.status = Status::NonFinite;
+                return;
+            }
+            if k_per_n < k_tol {
+                self.relaxing = false;
+                let v = contact::energy(&self.x, &self.sigma) / n as f64;
+                self.finish_relaxation(v);
+                return;
+            }
+            if self.relax_steps >= max {
+                self.relaxing = false;
+                self.status = Status::RelaxFailed;
+                self.v_per_n = contact::energy(&self.x, &self.sigma) / n as f64;
+                return;
+            }
+        }
+    }
+
+    /// Step 2 and 3 of the finder: bisection on `V/N`, then the failure checks.
+    fn finish_relaxation(&mut self, v_per_n: f64) {
+        self.v.iter_mut().for_each(|v| *v = 0.0);
+        self.v_per_n = v_per_n;
+        if !v_per_n.is_finite() || self.x.iter().any(|x| !x.is_finite()) {
+            self.status = Status::NonFinite;
+            return;
+        }
+        let v_tol = self.protocol.v_tol;
+        if v_per_n > 2.0 * v_tol {
+            if self.direction == 1.0 {
+                self.direction = -1.0;
+                self.dphi *= 0.5;
+            }
+        } else if v_per_n < v_tol {
+            if self.direction == -1.0 {
+                self.direction = 1.0;
+                self.dphi *= 0.5;
+            }
+        } else {
+            self.status = Status::Jammed;
+            return;
+        }
+        if self.dphi < DPHI_MIN {
+            self.status = Status::BisectionStalled;
+        } else if self.phi > PHI_MAX {
+            self.status = Status::Overflow;
+        }
+    }
+
+    pub fn result(&self) -> RunResult {
+        RunResult {
+            status: self.status,
+            positions: self.x.clone(),
+            phi: self.phi,
+            v_per_n: self.v_per_n,
+            compression_steps: self.compression_steps,
+            md_steps: self.md_steps,
+        }
+    }
+}
+
+/// Run one trajectory to its end.
+pub fn find_packing(system: &System, protocol: &Protocol, initial: &[f64]) -> RunResult {
+    let mut finder = Finder::new(system, protocol, initial);
+    finder.advance(u64::MAX);
+    finder.result()
+}

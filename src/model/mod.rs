@@ -1,0 +1,13 @@
+//! The model: system, protocol, CPU packing finder and classification.
+//! Nothing here knows of GPUs or windows.
+
+pub mod classify;
+pub mod contact;
+pub mod finder;
+pub mod protocol;
+pub mod symmetry;
+pub mod system;
+
+pub use finder::{FinderOptions, RunResult, Status, find_packing};
+pub use protocol::{Preset, Protocol};
+pub use system::{Sizes, System};

@@ -1,0 +1,199 @@
+//! The packing-finder protocol: every knob of MODEL.md with its reference default.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::BasinsError;
+
+/// Parameters of the packing finder (MODEL.md, "Dynamics" and "Packing finder").
+///
+/// `Protocol::default()` is the reference protocol: two independent
+/// implementations with these values reach the same final packing from the same
+/// initial point. Looser settings are named presets ([`Preset`]), never silent
+/// changes of these defaults.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Protocol {
+    /// Dimensionless damping `b_tilde = b sigma_s` (`m = eps = 1`).
+    /// Default `1`. The paper spans 0.01 (underdamped, inertial) to 10 (close to
+    /// steepest descent); basins change shape with it.
+    pub b_tilde: f64,
+    /// Time step in units of the small diameter, `dt = dt_tilde sigma_s`.
+    /// Default `0.05`. A contact's period is about `2 pi sigma_s`, so 0.05 resolves
+    /// it with ~125 steps; values above [`DT_TILDE_MAX`] are refused as unstable.
+    pub dt_tilde: f64,
+    /// First compression step `dphi_0` in packing fraction. Default `1e-4`.
+    /// Halved at every reversal of the bisection.
+    pub dphi: f64,
+    /// A relaxation ends when the kinetic energy per disk `K/N` falls below this
+    /// (energy units `eps`). Default `1e-25`. Looser values stop on saddles.
+    pub k_tol: f64,
+    /// Jamming window: the finder stops when `V_tol <= V/N <= 2 V_tol`.
+    /// Default `1e-16`, i.e. overlaps of order `1e-8` of a diameter.
+    pub v_tol: f64,
+    /// A relaxation that has not met `k_tol` after this many MD steps fails
+    /// (`relax-failed`). Default `10^9`: saddles along walls need ~10^8.
+    pub max_relax_steps: u64,
+}
+
+/// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
+/// stiff contacts (stiffness up to ~8/sigma^2) turns unstable near 0.7.
+pub const DT_TILDE_MAX: f64 = 0.5;
+/// The finder fails (`overflow`) past this packing fraction.
+pub const PHI_MAX: f64 = 0.95;
+/// The finder fails (`bisection-stalled`) once `dphi` drops below this.
+pub const DPHI_MIN: f64 = 1e-15;
+
+impl Default for Protocol {
+    fn default() -> Self {
+        Protocol {
+            b_tilde: 1.0,
+            dt_tilde: 0.05,
+            dphi: 1e-4,
+            k_tol: 1e-25,
+            v_tol: 1e-16,
+            max_relax_steps: 1_000_000_000,
+        }
+    }
+}
+
+/// Named protocols. `Reference` is MODEL.md's default; the others trade
+/// accuracy for time, and their looseness is stated here.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// MODEL.md's reference protocol (~1.9e7 MD steps per N = 3 trajectory).
+    Reference,
+    /// `dphi = 1e-3`, `K_tol = 1e-20`: ~14x cheaper than the reference. On the
+    /// Fig. 2 slice it reaches the reference's packing (within 1e-6) at every
+    /// pixel the reference jams, but it stops on more wall saddles (N >= 4:
+    /// up to a third of a slice `unstable`), so it undercounts rare packings.
+    Fast,
+    /// `Fast` with the relaxation cap at 10^7 MD steps: bounded cost per
+    /// trajectory for tests and previews; saddle trajectories end
+    /// `relax-failed` instead of escaping.
+    Preview,
+}
+
+impl Preset {
+    pub fn protocol(self) -> Protocol {
+        let reference = Protocol::default();
+        match self {
+            Preset::Reference => reference,
+            Preset::Fast => Protocol {
+                dphi: 1e-3,
+                k_tol: 1e-20,
+                ..reference
+            },
+            Preset::Preview => Protocol {
+                dphi: 1e-3,
+                k_tol: 1e-20,
+                max_relax_steps: 10_000_000,
+                ..reference
+            },
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Reference => "reference",
+            Preset::Fast => "fast",
+            Preset::Preview => "preview",
+        }
+    }
+}
+
+impl Protocol {
+    /// Refuse values the finder cannot run with, naming the field.
+    pub fn validate(&self) -> Result<(), BasinsError> {
+        let positive = [
+            ("b_tilde", self.b_tilde),
+            ("dt_tilde", self.dt_tilde),
+            ("dphi", self.dphi),
+            ("k_tol", self.k_tol),
+            ("v_tol", self.v_tol),
+        ];
+        for (name, value) in positive {
+            if !value.is_finite() {
+                return Err(BasinsError::invalid(format!(
+                    "protocol field {name} = {value} is not a finite number"
+                )));
+            }
+            if value <= 0.0 {
+                return Err(BasinsError::invalid(format!(
+                    "protocol field {name} = {value} must be positive"
+                )));
+            }
+        }
+        if self.dt_tilde > DT_TILDE_MAX {
+            return Err(BasinsError::invalid(format!(
+                "protocol field dt_tilde = {} is above the stability limit {DT_TILDE_MAX} of the velocity-Verlet step",
+                self.dt_tilde
+            )));
+        }
+        if self.dphi > 0.1 {
+            return Err(BasinsError::invalid(format!(
+                "protocol field dphi = {} is too large (at most 0.1)",
+                self.dphi
+            )));
+        }
+        if self.max_relax_steps == 0 {
+            return Err(BasinsError::invalid(
+                "protocol field max_relax_steps must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The preset whose values these are, if any.
+    pub fn preset_name(&self) -> Option<&'static str> {
+        [Preset::Reference, Preset::Fast, Preset::Preview]
+            .into_iter()
+            .find(|p| p.protocol() == *self)
+            .map(Preset::name)
+    }
+
+    /// One line for reports: preset name (or "custom") and every value.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} (b_tilde={}, dt_tilde={}, dphi={:e}, K_tol={:e}, V_tol={:e}, max_relax_steps={:e})",
+            self.preset_name().unwrap_or("custom"),
+            self.b_tilde,
+            self.dt_tilde,
+            self.dphi,
+            self.k_tol,
+            self.v_tol,
+            self.max_relax_steps as f64
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_model_md_reference() {
+        let p = Protocol::default();
+        assert_eq!(p.b_tilde, 1.0);
+        assert_eq!(p.dt_tilde, 0.05);
+        assert_eq!(p.dphi, 1e-4);
+        assert_eq!(p.k_tol, 1e-25);
+        assert_eq!(p.v_tol, 1e-16);
+        assert_eq!(p.max_relax_steps, 1_000_000_000);
+        assert_eq!(p.preset_name(), Some("reference"));
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let p = Protocol {
+            b_tilde: f64::NAN,
+            ..Protocol::default()
+        };
+        assert!(p.validate().unwrap_err().to_string().contains("b_tilde"));
+        let p = Protocol {
+            dt_tilde: 2.0,
+            ..Protocol::default()
+        };
+        assert!(p.validate().unwrap_err().to_string().contains("stability"));
+    }
+}
