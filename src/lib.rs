@@ -5,10 +5,12 @@
 //! GPUs or windows; [`engine`] runs batches of trajectories on a backend;
 //! [`scene`], [`map`] and [`census`] are the library API the CLI is a shell over.
 
+pub mod bench;
 pub mod census;
 pub mod engine;
 pub mod gpu;
 pub mod error;
+pub mod figure;
 pub mod map;
 pub mod model;
 pub mod paint;

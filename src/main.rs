@@ -1,1 +1,513 @@
-fn main(){}
+//! `basins`: the command-line shell over the library.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use basins::engine::{BackendChoice, Control, Engine};
+use basins::map::compute_map;
+use basins::model::classify::Catalogue;
+use basins::model::{Preset, Protocol, Sizes, System};
+use basins::paint::ColorMode;
+use basins::scene::{Scene, Slice, View};
+
+#[derive(Parser)]
+#[command(
+    name = "basins",
+    version,
+    about = "Basins of attraction of mechanically stable packings of frictionless disks",
+    long_about = "Frictionless disks in the unit box are compressed from packing fraction 0 \
+with damped Newtonian relaxations until they jam (MODEL.md's packing finder). Which \
+mechanically stable (MS) packing they reach depends on where they start: the set of starts \
+that reach a packing is its basin of attraction. `basins map` paints a 2-D slice of the \
+basins (all disks fixed but one, Fig. 2 of Ashwin et al.), `basins census` samples uniform \
+random starts (Method 2) and counts distinct packings and microstates."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Paint a microstate basin map: one pixel per start of the free disk.
+    Map(MapArgs),
+    /// Count distinct packings and microstates reached from uniform random starts (Method 2).
+    Census(CensusArgs),
+    /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
+    Bench(BenchArgs),
+}
+
+/// Protocol flags shared by every command; each overrides the preset.
+#[derive(Args, Clone)]
+struct ProtocolArgs {
+    /// Named protocol: reference (MODEL.md's defaults), fast (dphi 1e-3, K_tol 1e-20,
+    /// ~14x cheaper), preview (fast with a 1e7-step relaxation cap).
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
+    /// Damping b_tilde = b sigma_s (0.01 inertial ... 10 overdamped).
+    #[arg(long)]
+    b_tilde: Option<f64>,
+    /// Time step in units of the small diameter.
+    #[arg(long)]
+    dt_tilde: Option<f64>,
+    /// First compression step in packing fraction.
+    #[arg(long)]
+    dphi: Option<f64>,
+    /// Kinetic energy per disk that ends a relaxation.
+    #[arg(long)]
+    k_tol: Option<f64>,
+    /// Jamming window V_tol <= V/N <= 2 V_tol.
+    #[arg(long)]
+    v_tol: Option<f64>,
+    /// MD steps after which a relaxation fails.
+    #[arg(long)]
+    max_relax_steps: Option<u64>,
+}
+
+impl ProtocolArgs {
+    fn apply(&self, mut protocol: Protocol) -> Result<Protocol> {
+        if let Some(p) = self.preset {
+            protocol = p.protocol();
+        }
+        let set = |v: Option<f64>, t: &mut f64| {
+            if let Some(v) = v {
+                *t = v;
+            }
+        };
+        set(self.b_tilde, &mut protocol.b_tilde);
+        set(self.dt_tilde, &mut protocol.dt_tilde);
+        set(self.dphi, &mut protocol.dphi);
+        set(self.k_tol, &mut protocol.k_tol);
+        set(self.v_tol, &mut protocol.v_tol);
+        if let Some(m) = self.max_relax_steps {
+            protocol.max_relax_steps = m;
+        }
+        protocol.validate()?;
+        Ok(protocol)
+    }
+}
+
+#[derive(Args, Clone)]
+struct EngineArgs {
+    /// Engine: auto (GPU if an adapter is found, else CPU), cpu, gpu.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// Slice flags: build a scene without a file, or override one.
+#[derive(Args, Clone)]
+struct SliceArgs {
+    /// Number of disks (2..=100).
+    #[arg(long)]
+    n: Option<usize>,
+    /// Size classes: mono, or bi (floor(N/2) large disks of ratio 1.4, labelled last).
+    #[arg(long)]
+    sizes: Option<Sizes>,
+    /// Label of the free disk.
+    #[arg(long)]
+    free: Option<usize>,
+    /// Start of a fixed disk as X,Y; repeat in label order, skipping the free label.
+    #[arg(long = "partner", value_parser = parse_pair)]
+    partners: Vec<[f64; 2]>,
+    /// Pixels across.
+    #[arg(long)]
+    width: Option<u32>,
+    /// Pixels down.
+    #[arg(long)]
+    height: Option<u32>,
+    /// Part of the box the map spans: X0,X1,Y0,Y1.
+    #[arg(long, value_parser = parse_window)]
+    window: Option<[f64; 4]>,
+}
+
+#[derive(Args)]
+struct MapArgs {
+    /// Scene file (TOML); without one, the paper's Fig. 2 slice.
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    slice: SliceArgs,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    #[command(flatten)]
+    engine: EngineArgs,
+    /// Colour mode (default: the scene's, else microstate).
+    #[arg(long, value_enum)]
+    color: Option<ColorMode>,
+    /// Darken the colours of packings that have rattlers.
+    #[arg(long)]
+    mark_rattlers: bool,
+    /// Output PNG.
+    #[arg(short, long, default_value = "map.png")]
+    output: PathBuf,
+    /// Also write one CSV row per pixel.
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// Packing catalogue (JSON) to load if present and save after, so that maps
+    /// and censuses share packing numbers.
+    #[arg(long)]
+    catalogue: Option<PathBuf>,
+    /// PNG pixels per map pixel (default: fills ~512 px).
+    #[arg(long)]
+    scale: Option<u32>,
+}
+
+#[derive(Args)]
+struct CensusArgs {
+    /// Number of disks (2..=100).
+    #[arg(long)]
+    n: usize,
+    /// Size classes: mono or bi.
+    #[arg(long, default_value = "mono")]
+    sizes: Sizes,
+    /// Number of uniform random initial conditions.
+    #[arg(long, default_value_t = 1000)]
+    samples: usize,
+    /// Seed of the per-sample random streams.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    #[command(flatten)]
+    engine: EngineArgs,
+    /// Write the report as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Packing catalogue (JSON) to load if present and save after.
+    #[arg(long)]
+    catalogue: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// Scene whose slice is timed; without one, the paper's Fig. 2 slice.
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    /// Trajectories to time (pixels taken evenly across the slice).
+    #[arg(long, default_value_t = 64)]
+    trajectories: usize,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+fn parse_pair(s: &str) -> Result<[f64; 2], String> {
+    let v = parse_list(s, 2)?;
+    Ok([v[0], v[1]])
+}
+
+fn parse_window(s: &str) -> Result<[f64; 4], String> {
+    let v = parse_list(s, 4)?;
+    Ok([v[0], v[1], v[2], v[3]])
+}
+
+fn parse_list(s: &str, len: usize) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|e| format!("'{t}': {e}")))
+        .collect::<Result<_, _>>()?;
+    if v.len() != len {
+        return Err(format!("expected {len} comma-separated numbers, got {}", v.len()));
+    }
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(format!("{bad} is not a finite number"));
+    }
+    Ok(v)
+}
+
+/// The paper's slice: N = 3 monodisperse, disk 0 free, 1 and 2 at (0.2, 0.6), (0.45, 0.85).
+fn paper_scene() -> Scene {
+    Scene {
+        title: "Fig. 2 slice (N = 3 mono)".into(),
+        system: System::new(3, Sizes::Mono).expect("N = 3"),
+        protocol: Preset::Fast.protocol(),
+        slice: Slice {
+            free: 0,
+            partners: vec![[0.2, 0.6], [0.45, 0.85]],
+            window: [0.0, 1.0, 0.0, 1.0],
+            width: 32,
+            height: 32,
+        },
+        view: View::default(),
+    }
+}
+
+fn load_scene(path: Option<&Path>) -> Result<Scene> {
+    Ok(match path {
+        Some(p) => Scene::load(p)?,
+        None => paper_scene(),
+    })
+}
+
+fn apply_slice(scene: &mut Scene, args: &SliceArgs) -> Result<()> {
+    let n = args.n.unwrap_or(scene.system.n());
+    let sizes = args.sizes.unwrap_or(scene.system.sizes());
+    let resized = n != scene.system.n() || sizes != scene.system.sizes();
+    scene.system = System::new(n, sizes)?;
+    if let Some(f) = args.free {
+        scene.slice.free = f;
+    }
+    if !args.partners.is_empty() {
+        scene.slice.partners = args.partners.clone();
+    } else if resized && scene.slice.partners.len() != n - 1 {
+        bail!("N = {n} needs {} --partner X,Y flags (every label but the free one, in label order)", n - 1);
+    }
+    if let Some(w) = args.width {
+        scene.slice.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.slice.height = h;
+    }
+    if let Some(w) = args.window {
+        scene.slice.window = w;
+    }
+    scene.check()?;
+    Ok(())
+}
+
+/// Ctrl-C stops the engines at their next check; what is done is kept.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let _ = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing what is written (press Ctrl-C again to quit at once)");
+    });
+    flag
+}
+
+fn progress_bar(len: usize, what: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len as u64);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {what} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} ({{per_sec}}, eta {{eta}})"
+        ))
+        .expect("a valid template"),
+    );
+    bar
+}
+
+fn make_engine(args: &EngineArgs) -> Result<Box<dyn Engine>> {
+    let engine = basins::engine::select(args.backend, args.threads)?;
+    if let Some(note) = &engine.note {
+        eprintln!("{note}");
+    }
+    Ok(engine.engine)
+}
+
+fn load_catalogue(path: Option<&Path>, system: &System) -> Result<Catalogue> {
+    match path {
+        Some(p) if p.exists() => {
+            let c = Catalogue::load(p)?;
+            if c.n != system.n() || c.sizes != system.sizes() {
+                bail!(
+                    "{}: catalogue is for N = {} {}, not N = {} {}",
+                    p.display(),
+                    c.n,
+                    c.sizes,
+                    system.n(),
+                    system.sizes()
+                );
+            }
+            Ok(c)
+        }
+        _ => Ok(Catalogue::new(system)),
+    }
+}
+
+fn run_map(args: MapArgs) -> Result<()> {
+    let mut scene = load_scene(args.scene.as_deref())?;
+    apply_slice(&mut scene, &args.slice)?;
+    scene.protocol = args.protocol.apply(scene.protocol)?;
+    if let Some(c) = args.color {
+        scene.view.color = c;
+    }
+    scene.view.mark_rattlers |= args.mark_rattlers;
+    scene.check()?;
+    let engine = make_engine(&args.engine)?;
+    let catalogue = load_catalogue(args.catalogue.as_deref(), &scene.system)?;
+    eprintln!(
+        "map: {} | N = {} {} | free disk {} | {}x{} | {}",
+        scene.title,
+        scene.system.n(),
+        scene.system.sizes(),
+        scene.slice.free,
+        scene.slice.width,
+        scene.slice.height,
+        scene.protocol.describe()
+    );
+    eprintln!("engine: {}", engine.describe());
+    let cancel = interrupt_flag();
+    let bar = progress_bar(scene.slice.pixels(), "pixels");
+    let progress = |k: usize| bar.inc(k as u64);
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let map = compute_map(&scene, engine.as_ref(), catalogue, &control)?;
+    bar.finish_and_clear();
+    let summary = map.summary();
+
+    let (field, palette, legend) = map.paint_input(scene.view.color);
+    let rgba = basins::paint::paint_pixels(&field, &palette);
+    let scale = args
+        .scale
+        .unwrap_or_else(|| (512 / scene.slice.width.max(scene.slice.height)).max(1));
+    let marks = partner_marks(&scene);
+    let title = vec![
+        scene.title.clone(),
+        format!(
+            "N={} {} free={} {}x{} b_tilde={} {} | {}",
+            scene.system.n(),
+            scene.system.sizes(),
+            scene.slice.free,
+            scene.slice.width,
+            scene.slice.height,
+            scene.protocol.b_tilde,
+            scene.protocol.preset_name().unwrap_or("custom"),
+            map.engine
+        ),
+        format!(
+            "colour: {} | {} microstates, {} packings, {} unstable, {} failed",
+            scene.view.color.name(),
+            summary.microstates,
+            summary.packings,
+            summary.unstable,
+            summary.failed
+        ),
+    ];
+    let img = basins::figure::compose(
+        &rgba,
+        scene.slice.width,
+        scene.slice.height,
+        scale,
+        &marks,
+        &title,
+        &legend,
+    );
+    img.save(&args.output)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    if let Some(path) = &args.data {
+        map.write_csv(path)?;
+    }
+    if let Some(path) = &args.catalogue {
+        map.catalogue.save(path)?;
+    }
+    println!(
+        "{} pixels ({} finished): {} MS in {} microstates of {} distinct packings, {} unstable (saddle) states, {} failed",
+        summary.pixels,
+        summary.finished,
+        summary.stable,
+        summary.microstates,
+        summary.packings,
+        summary.unstable,
+        summary.failed
+    );
+    println!(
+        "mean {:.3e} MD steps and {:.0} compression steps per trajectory; {:.1} s on {}",
+        summary.mean_md_steps,
+        summary.mean_compression_steps,
+        map.elapsed.as_secs_f64(),
+        map.engine
+    );
+    println!("wrote {}", args.output.display());
+    if let Some(path) = &args.data {
+        println!("wrote {}", path.display());
+    }
+    if summary.finished < summary.pixels {
+        eprintln!(
+            "interrupted: {} of {} pixels are missing (shown as 'not run')",
+            summary.pixels - summary.finished,
+            summary.pixels
+        );
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
+/// Partner starts inside the window, in map pixel coordinates.
+fn partner_marks(scene: &Scene) -> Vec<[f64; 2]> {
+    let [x0, x1, y0, y1] = scene.slice.window;
+    scene
+        .slice
+        .partners
+        .iter()
+        .filter(|p| (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]))
+        .map(|p| {
+            [
+                (p[0] - x0) / (x1 - x0) * scene.slice.width as f64,
+                (y1 - p[1]) / (y1 - y0) * scene.slice.height as f64,
+            ]
+        })
+        .collect()
+}
+
+fn run_census(args: CensusArgs) -> Result<()> {
+    let system = System::new(args.n, args.sizes)?;
+    let protocol = args.protocol.apply(Protocol::default())?;
+    let engine = make_engine(&args.engine)?;
+    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
+    eprintln!("engine: {}", engine.describe());
+    let cancel = interrupt_flag();
+    let bar = progress_bar(args.samples, "samples");
+    let progress = |k: usize| bar.inc(k as u64);
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let report = basins::census::run_census(
+        &system,
+        &protocol,
+        args.samples,
+        args.seed,
+        engine.as_ref(),
+        &mut catalogue,
+        &control,
+    )?;
+    bar.finish_and_clear();
+    println!("{report}");
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.catalogue {
+        catalogue.save(path)?;
+    }
+    Ok(())
+}
+
+fn run_bench(args: BenchArgs) -> Result<()> {
+    let mut scene = load_scene(args.scene.as_deref())?;
+    scene.protocol = args.protocol.apply(scene.protocol)?;
+    let report = basins::bench::cpu_bench(&scene, args.trajectories, args.threads)?;
+    println!("{report}");
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Map(a) => run_map(a),
+        Command::Census(a) => run_census(a),
+        Command::Bench(a) => run_bench(a),
+    };
+    if let Err(e) = result {
+        if matches!(e.downcast_ref::<basins::BasinsError>(), Some(basins::BasinsError::Interrupted)) {
+            eprintln!("interrupted");
+            std::process::exit(130);
+        }
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

@@ -148,23 +148,22 @@ pub fn microstate_color(p: usize, n_packings: usize, pol: usize, n_pol: usize, p
     let band = 1.0 / n_packings as f64;
     let width = if n_packings == 1 { 1.0 } else { 0.75 };
     let hue = (p as f64 + width * (pol as f64 / n_pol as f64)) * band;
-    // Saturation from 1 down to 0.3 across the permutations.
+    // Saturation from 1 down to 0.25 across the permutations; odd permutations
+    // one step darker so neighbouring columns of Fig. 2(c) stay apart.
     let sat = if n_perm <= 1 {
         1.0
     } else {
-        1.0 - 0.7 * (perm.min(n_perm - 1) as f64 / (n_perm - 1) as f64)
+        1.0 - 0.75 * (perm.min(n_perm - 1) as f64 / (n_perm - 1) as f64)
     };
-    // Alternate the value of neighbouring packings so adjacent bands differ.
-    let value = if n_packings > 1 && p % 2 == 1 { 0.78 } else { 0.95 };
+    let base = if n_packings > 1 && p % 2 == 1 { 0.8 } else { 0.95 };
+    let value = base - 0.12 * (perm % 2) as f64;
     hsv(hue, sat, value)
 }
 
-/// Colour of distinct packing `p` of `n`.
-pub fn packing_color(p: usize, n: usize) -> [u8; 4] {
-    let n = n.max(1);
-    // Golden-ratio hue steps keep many packings apart.
+/// Colour of distinct packing `p`; golden-ratio hue steps keep any number of
+/// packings apart without knowing how many there are.
+pub fn packing_color(p: usize) -> [u8; 4] {
     let hue = (p as f64 * 0.618_033_988_75) % 1.0;
-    let _ = n;
     hsv(hue, 0.75, if p % 2 == 0 { 0.95 } else { 0.75 })
 }
 

@@ -61,3 +61,35 @@ pub trait Engine {
     fn describe(&self) -> String;
     fn run(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>>;
 }
+
+/// An engine chosen for a [`BackendChoice`], with a note for the user when the
+/// choice was not taken literally (auto falling back to the CPU).
+pub struct Selected {
+    pub engine: Box<dyn Engine>,
+    pub note: Option<String>,
+}
+
+/// Pick the engine for `choice`: `gpu` fails without an adapter, `auto` falls
+/// back to the CPU engine and says so.
+pub fn select(choice: BackendChoice, threads: Option<usize>) -> crate::Result<Selected> {
+    let cpu = || {
+        Box::new(cpu::CpuEngine {
+            threads,
+            ..Default::default()
+        }) as Box<dyn Engine>
+    };
+    match choice {
+        BackendChoice::Cpu => Ok(Selected {
+            engine: cpu(),
+            note: None,
+        }),
+        BackendChoice::Gpu => crate::gpu::default_engine().map(|engine| Selected { engine, note: None }),
+        BackendChoice::Auto => match crate::gpu::default_engine() {
+            Ok(engine) => Ok(Selected { engine, note: None }),
+            Err(e) => Ok(Selected {
+                engine: cpu(),
+                note: Some(format!("backend auto: {e}; using the CPU engine")),
+            }),
+        },
+    }
+}

@@ -209,7 +209,7 @@ impl Finder {
 
     /// Skip compression steps that cannot create a contact: each is one MD step
     /// of a relaxation in which nothing moves (MODEL.md's exact shortcut).
-    fn skip_contact_free_steps(&mut self) {
+    fn skip_contact_free_steps(&mut self, limit: u64) {
         if self.direction != 1.0 || self.phi > PHI_MAX {
             return;
         }
@@ -218,7 +218,7 @@ impl Finder {
             return;
         }
         let pi_sum = std::f64::consts::PI * self.sum_a2;
-        loop {
+        for _ in 0..limit {
             let next = self.phi + self.dphi;
             // Same expression as `set_scale`, so the decision matches stepping.
             let s = (4.0 * next / pi_sum).sqrt();
@@ -238,7 +238,7 @@ impl Finder {
             if !self.relaxing {
                 if self.options.no_contact_shortcut {
                     let before = self.md_steps;
-                    self.skip_contact_free_steps();
+                    self.skip_contact_free_steps(budget - (self.md_steps - start));
                     if self.md_steps != before {
                         // Those steps left V = 0 and the direction at +1.
                         self.v_per_n = 0.0;

@@ -1,0 +1,177 @@
+//! [`GpuEngine`]: the [`Engine`] of the GPU finder kernels.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use super::device::{DeviceRequest, GpuContext};
+use super::finder::{FinderPipeline, RunShape, RunStats, default_steps_per_dispatch};
+use super::precision::{F32Protocol, Precision};
+use super::shader::FinderSpec;
+use crate::engine::{Batch, Control, Engine};
+use crate::error::BasinsError;
+use crate::model::finder::FinderOptions;
+use crate::model::RunResult;
+
+/// Options of the GPU engine. `GpuOptions::default()` is f64 with automatic sizing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GpuOptions {
+    /// Kernel precision. Default f64 (MODEL.md's protocol, same results as
+    /// the CPU engine); f32 runs the [`F32Protocol`].
+    pub precision: Precision,
+    /// Same meaning as for the CPU engine (the exact contact-free shortcut).
+    pub finder: FinderOptions,
+    /// Trajectories in flight. Default: 65,536 on a GPU, 1,024 on a CPU
+    /// adapter (lavapipe), never more than the batch. More slots hide more
+    /// latency; each costs `(4N + 4)` reals of state.
+    pub slots: Option<usize>,
+    /// MD steps per slot and dispatch. Default
+    /// [`default_steps_per_dispatch`] (722 for N = 3). On a CPU adapter it is
+    /// capped there, because lavapipe silently ends invocations after 65,535
+    /// loop iterations; a real GPU takes any value (larger: fewer dispatches,
+    /// longer ones).
+    pub steps_per_dispatch: Option<u32>,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            precision: Precision::F64,
+            finder: FinderOptions::default(),
+            slots: None,
+            steps_per_dispatch: None,
+        }
+    }
+}
+
+/// The GPU packing finder: one specialised pipeline per (system, protocol),
+/// built on first use and kept.
+pub struct GpuEngine {
+    ctx: Arc<GpuContext>,
+    options: GpuOptions,
+    pipelines: Mutex<HashMap<String, Arc<FinderPipeline>>>,
+    last_error: Mutex<Option<BasinsError>>,
+    last_stats: Mutex<RunStats>,
+}
+
+impl std::fmt::Debug for GpuEngine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.describe())
+    }
+}
+
+impl GpuEngine {
+    /// Open a device (see [`super::device`] for the adapter choice) and an engine on it.
+    pub fn new(options: GpuOptions) -> Result<GpuEngine, BasinsError> {
+        let ctx = GpuContext::new(DeviceRequest {
+            require_f64: options.precision == Precision::F64,
+        })?;
+        GpuEngine::with_context(Arc::new(ctx), options)
+    }
+
+    /// An engine on an existing device (shared with the painter or a UI).
+    pub fn with_context(ctx: Arc<GpuContext>, options: GpuOptions) -> Result<GpuEngine, BasinsError> {
+        if options.precision == Precision::F64 && !ctx.has_f64() {
+            return Err(BasinsError::Gpu(format!(
+                "f64 precision requested but adapter {} lacks SHADER_F64; use --precision f32",
+                ctx.describe()
+            )));
+        }
+        if options.slots == Some(0) || options.steps_per_dispatch == Some(0) {
+            return Err(BasinsError::invalid("GPU slots and steps per dispatch must be at least 1"));
+        }
+        Ok(GpuEngine {
+            ctx,
+            options,
+            pipelines: Mutex::new(HashMap::new()),
+            last_error: Mutex::new(None),
+            last_stats: Mutex::new(RunStats::default()),
+        })
+    }
+
+    pub fn context(&self) -> &Arc<GpuContext> {
+        &self.ctx
+    }
+    pub fn options(&self) -> &GpuOptions {
+        &self.options
+    }
+
+    /// The shape a batch of `n`-disk trajectories runs with.
+    pub fn shape(&self, n: usize, batch_len: usize) -> RunShape {
+        let safe = default_steps_per_dispatch(n);
+        let steps = match self.options.steps_per_dispatch {
+            Some(s) if self.ctx.is_cpu() => s.min(safe),
+            Some(s) => s,
+            None => safe,
+        };
+        let default_slots = if self.ctx.is_cpu() { 1024 } else { 65_536 };
+        RunShape {
+            slots: self.options.slots.unwrap_or(default_slots).clamp(1, batch_len.max(1)),
+            steps_per_dispatch: steps,
+        }
+    }
+
+    fn pipeline(&self, spec: FinderSpec) -> Result<Arc<FinderPipeline>, BasinsError> {
+        let key = spec.prelude();
+        let mut cache = self
+            .pipelines
+            .lock()
+            .map_err(|_| BasinsError::Gpu("pipeline cache poisoned".into()))?;
+        if let Some(p) = cache.get(&key) {
+            return Ok(Arc::clone(p));
+        }
+        let pipeline = Arc::new(FinderPipeline::new(&self.ctx, spec)?);
+        cache.insert(key, Arc::clone(&pipeline));
+        Ok(pipeline)
+    }
+
+    /// [`Engine::run`] with the error kept: the CLI should call this one.
+    pub fn try_run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {
+        batch.protocol.validate()?;
+        let spec = FinderSpec::new(batch.system, batch.protocol, self.options.precision, self.options.finder);
+        let pipeline = self.pipeline(spec)?;
+        let shape = self.shape(batch.system.n(), batch.len());
+        let (results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;
+        if let Ok(mut s) = self.last_stats.lock() {
+            *s = stats;
+        }
+        Ok(results)
+    }
+
+    /// The error of the last [`Engine::run`] that failed, if any (taken).
+    pub fn take_error(&self) -> Option<BasinsError> {
+        self.last_error.lock().ok().and_then(|mut e| e.take())
+    }
+
+    /// Dispatch counts and wall time of the last successful run.
+    pub fn last_stats(&self) -> RunStats {
+        self.last_stats.lock().map(|s| *s).unwrap_or_default()
+    }
+
+    /// The protocol line of a run at this engine's precision.
+    pub fn describe_protocol(&self, protocol: &crate::model::Protocol) -> String {
+        match self.options.precision {
+            Precision::F64 => protocol.describe(),
+            Precision::F32 => F32Protocol::from_protocol(protocol).describe(),
+        }
+    }
+}
+
+impl Engine for GpuEngine {
+    fn describe(&self) -> String {
+        format!("gpu ({}, {})", self.ctx.describe(), self.options.precision)
+    }
+
+    /// Errors (a device lost, a pipeline refused) leave every result `None`
+    /// and are kept for [`GpuEngine::take_error`]; prefer [`GpuEngine::try_run`].
+    fn run(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>> {
+        match self.try_run(batch, control) {
+            Ok(results) => results,
+            Err(e) => {
+                if let Ok(mut slot) = self.last_error.lock() {
+                    *slot = Some(e);
+                }
+                vec![None; batch.len()]
+            }
+        }
+    }
+}

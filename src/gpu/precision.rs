@@ -1,0 +1,155 @@
+//! Kernel precision and the f32 protocol.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::Protocol;
+use crate::model::protocol::{DPHI_MIN, PHI_MAX};
+
+/// Floating-point precision of the GPU finder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// MODEL.md's protocol exactly, in f64 (needs `SHADER_F64`); the same
+    /// expressions as the CPU engine, so the same results.
+    #[default]
+    F64,
+    /// The f32 protocol ([`F32Protocol`]): looser tolerances, faster on
+    /// consumer GPUs, positions good to about 1e-5.
+    F32,
+}
+
+impl Precision {
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        }
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The constants a finder kernel is specialised with (MODEL.md's protocol in
+/// the kernel's precision).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KernelProtocol {
+    pub b_tilde: f64,
+    pub dt_tilde: f64,
+    pub dphi: f64,
+    pub k_tol: f64,
+    pub v_tol: f64,
+    pub max_relax_steps: u64,
+    /// `bisection-stalled` below this `dphi`.
+    pub dphi_min: f64,
+    /// `overflow` above this `phi`.
+    pub phi_max: f64,
+}
+
+impl KernelProtocol {
+    /// The f64 kernel: the protocol as given, MODEL.md's fixed limits.
+    pub fn f64(protocol: &Protocol) -> KernelProtocol {
+        KernelProtocol {
+            b_tilde: protocol.b_tilde,
+            dt_tilde: protocol.dt_tilde,
+            dphi: protocol.dphi,
+            k_tol: protocol.k_tol,
+            v_tol: protocol.v_tol,
+            max_relax_steps: protocol.max_relax_steps,
+            dphi_min: DPHI_MIN,
+            phi_max: PHI_MAX,
+        }
+    }
+}
+
+/// The f32 protocol: what the f32 kernel runs instead of a [`Protocol`].
+///
+/// f32 carries 24 bits: positions near 0.5 are resolved to ~6e-8, overlaps of
+/// a disk of diameter ~0.4 to ~1.5e-7 of a diameter, so energies per disk
+/// below ~1e-14 are rounding noise, and a disk whose position update
+/// `dt v` falls below half an ulp stops moving while its velocity settles at
+/// `F_residual / b`, which keeps `K/N` near `1e-15 / b_tilde^2` for ever.
+/// MODEL.md's `V_tol = 1e-16` and `K_tol = 1e-25` are therefore out of
+/// reach; the f32 protocol raises them to floors that f32 resolves:
+///
+/// - `V_tol' = max(V_tol, 1e-11)`: jammed states with overlaps of ~4e-6 of a
+///   diameter (f64 reference: ~1e-8), so final positions differ from the f64
+///   ones by a few 1e-6 and spectra by a few 1e-6 relative: classify f32
+///   states with [`F32Protocol::POSITION_TOL`], not MODEL.md's 1e-6.
+/// - `K_tol' = max(K_tol, 1e-13 / b_tilde^2)`: two decades above the
+///   velocity floor; a relaxation stops with residual forces of ~1e-6 of a
+///   contact force, so saddles are left less often than in f64 (more
+///   `unstable` states; measured in `tests/gpu_parity.rs`).
+/// - `dphi_min' = max(1e-15, 1e-7)`: `phi + dphi` must still move `phi`
+///   (ulp of 0.6 is 6e-8); bisections end in the wider jamming window long
+///   before this.
+/// - `b_tilde`, `dt_tilde`, `dphi`, `max_relax_steps`, `phi_max`: unchanged.
+///
+/// What it gives up: bitwise agreement with the CPU (trajectories near basin
+/// boundaries may end in another microstate), `phi_J` beyond ~1e-5, and the
+/// reference's treatment of wall saddles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct F32Protocol {
+    pub kernel: KernelProtocol,
+}
+
+impl F32Protocol {
+    pub const V_TOL_FLOOR: f64 = 1e-11;
+    /// `K_tol' >= K_TOL_FLOOR / b_tilde^2`.
+    pub const K_TOL_FLOOR: f64 = 1e-13;
+    pub const DPHI_MIN: f64 = 1e-7;
+    /// Distance within which an f32 backbone disk counts as the f64 one.
+    pub const POSITION_TOL: f64 = 1e-4;
+
+    pub fn from_protocol(protocol: &Protocol) -> F32Protocol {
+        let mut kernel = KernelProtocol::f64(protocol);
+        kernel.v_tol = kernel.v_tol.max(Self::V_TOL_FLOOR);
+        let b2 = protocol.b_tilde * protocol.b_tilde;
+        kernel.k_tol = kernel.k_tol.max(Self::K_TOL_FLOOR / b2);
+        kernel.dphi_min = kernel.dphi_min.max(Self::DPHI_MIN);
+        F32Protocol { kernel }
+    }
+
+    /// One line for reports.
+    pub fn describe(&self) -> String {
+        let k = &self.kernel;
+        format!(
+            "f32 protocol (b_tilde={}, dt_tilde={}, dphi={:e}, K_tol={:e}, V_tol={:e}, dphi_min={:e}, max_relax_steps={:e})",
+            k.b_tilde, k.dt_tilde, k.dphi, k.k_tol, k.v_tol, k.dphi_min, k.max_relax_steps as f64
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn f32_protocol_raises_tolerances_to_floors() {
+        let p = F32Protocol::from_protocol(&Protocol::default());
+        assert_eq!(p.kernel.v_tol, F32Protocol::V_TOL_FLOOR);
+        assert_eq!(p.kernel.k_tol, F32Protocol::K_TOL_FLOOR);
+        assert_eq!(p.kernel.dphi, 1e-4);
+        let under = Protocol {
+            b_tilde: 0.1,
+            ..Protocol::default()
+        };
+        let p = F32Protocol::from_protocol(&under);
+        assert!((p.kernel.k_tol - 1e-11).abs() < 1e-24);
+    }
+
+    #[test]
+    fn loose_protocols_pass_through() {
+        let loose = Protocol {
+            v_tol: 1e-8,
+            k_tol: 1e-10,
+            ..Protocol::default()
+        };
+        let p = F32Protocol::from_protocol(&loose);
+        assert_eq!(p.kernel.v_tol, 1e-8);
+        assert_eq!(p.kernel.k_tol, 1e-10);
+    }
+}

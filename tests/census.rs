@@ -1,0 +1,86 @@
+//! Known counts of the paper's Table I, and the census's bookkeeping.
+
+use std::sync::atomic::AtomicBool;
+
+use basins::census::{random_start, run_census};
+use basins::engine::Control;
+use basins::engine::cpu::CpuEngine;
+use basins::model::classify::Catalogue;
+use basins::model::{Preset, Sizes, System};
+
+fn census(n: usize, sizes: Sizes, samples: usize, seed: u64) -> (basins::census::CensusReport, Catalogue) {
+    let system = System::new(n, sizes).unwrap();
+    let mut catalogue = Catalogue::new(&system);
+    let cancel = AtomicBool::new(false);
+    let control = Control { progress: &|_| {}, cancel: &cancel };
+    let report = run_census(
+        &system,
+        &Preset::Preview.protocol(),
+        samples,
+        seed,
+        &CpuEngine::default(),
+        &mut catalogue,
+        &control,
+    )
+    .unwrap();
+    (report, catalogue)
+}
+
+/// Table I: N = 3 monodisperse has one distinct MS packing with 4
+/// polarizations and 3! permutations, 24 microstates.
+#[test]
+fn n3_monodisperse_has_one_packing_and_24_microstates() {
+    let (report, catalogue) = census(3, Sizes::Mono, 300, 1);
+    assert_eq!(report.distinct_packings.len(), 1, "{report}");
+    assert_eq!(report.microstates_seen, 24, "{report}");
+    assert_eq!(report.microstates_by_formula, 24.0);
+    let p = &report.distinct_packings[0];
+    assert_eq!(p.polarizations_total, 4);
+    assert_eq!(p.rattlers, 0);
+    // The densest packing of three equal disks in a square.
+    assert!((p.phi_j - 0.6096448).abs() < 1e-6, "phi_J {}", p.phi_j);
+    assert_eq!(catalogue.packings[0].permutations.len(), 6);
+    // Every run is accounted for.
+    let stable: usize = report.distinct_packings.iter().map(|p| p.count).sum();
+    assert_eq!(stable + report.unstable + report.failed, report.samples);
+    let total: f64 = report.distinct_packings.iter().map(|p| p.fraction).sum::<f64>()
+        + (report.unstable + report.failed) as f64 / report.samples as f64;
+    assert!((total - 1.0).abs() < 1e-12);
+}
+
+/// Table I: N = 2 bidisperse has one packing with four microstates (4
+/// polarizations, 1! 1! permutations).
+#[test]
+fn n2_bidisperse_has_one_packing_and_4_microstates() {
+    let (report, _) = census(2, Sizes::Bi, 60, 7);
+    assert_eq!(report.distinct_packings.len(), 1, "{report}");
+    assert_eq!(report.microstates_seen, 4, "{report}");
+    assert_eq!(report.distinct_packings[0].polarizations_total, 4);
+    assert_eq!(report.failed + report.unstable, 0, "{report}");
+}
+
+/// A sample's start depends only on (seed, index): not on how many samples are drawn.
+#[test]
+fn random_streams_are_per_sample() {
+    let a = random_start(4, 9, 17);
+    let b = basins::census::random_starts(4, 9, 10..20);
+    assert_eq!(&b[7 * 8..8 * 8], a.as_slice());
+    assert_ne!(random_start(4, 9, 18), a);
+    assert!(a.iter().all(|c| (0.0..1.0).contains(c)));
+}
+
+/// The same census gives bit-identical results on one thread and on two.
+#[test]
+fn results_do_not_depend_on_thread_count() {
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let protocol = basins::model::Protocol { dphi: 3e-3, k_tol: 1e-18, ..Preset::Preview.protocol() };
+    let initial = basins::census::random_starts(3, 3, 0..12);
+    let batch = basins::engine::Batch { system: &system, protocol: &protocol, initial: &initial };
+    let cancel = AtomicBool::new(false);
+    let control = Control { progress: &|_| {}, cancel: &cancel };
+    use basins::engine::Engine;
+    let one = CpuEngine { threads: Some(1), ..Default::default() }.run(&batch, &control);
+    let two = CpuEngine { threads: Some(2), ..Default::default() }.run(&batch, &control);
+    assert_eq!(one, two);
+    assert!(one.iter().all(Option::is_some));
+}

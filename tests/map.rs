@@ -1,0 +1,214 @@
+//! Basin maps end to end on the CPU engine: CSV layout, the shared catalogue,
+//! interruption, a golden image, and the CLI's refusals.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use basins::engine::Control;
+use basins::engine::cpu::CpuEngine;
+use basins::map::{BasinMap, compute_map};
+use basins::model::classify::{Catalogue, Outcome};
+use basins::model::{Preset, Protocol};
+use basins::paint::ColorMode;
+use basins::scene::{Scene, shipped_scenes_dir};
+
+/// The Fig. 2 slice at `side x side` with a loose protocol (tests only).
+fn small_fig2(side: u32) -> Scene {
+    let mut scene = Scene::load(&shipped_scenes_dir().join("fig2-b1.toml")).unwrap();
+    scene.slice.width = side;
+    scene.slice.height = side;
+    scene.protocol = Protocol { dphi: 2e-3, ..Preset::Preview.protocol() };
+    scene
+}
+
+fn run(scene: &Scene, catalogue: Catalogue) -> BasinMap {
+    let cancel = AtomicBool::new(false);
+    let control = Control { progress: &|_| {}, cancel: &cancel };
+    compute_map(scene, &CpuEngine::default(), catalogue, &control).unwrap()
+}
+
+#[test]
+fn csv_has_the_documented_columns_and_one_row_per_pixel() {
+    let scene = small_fig2(4);
+    let map = run(&scene, Catalogue::new(&scene.system));
+    let mut buf = Vec::new();
+    map.write_csv_to(&mut buf).unwrap();
+    let text = String::from_utf8(buf).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,fx0,fy0,fx1,fy1,fx2,fy2"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 16);
+    // Row 0 is the top of the image: pixel (1, 0) starts at (0.375, 0.875).
+    let r = &rows[1];
+    assert_eq!((r[0], r[1], r[2], r[3]), ("1", "0", "0.375", "0.875"));
+    for r in &rows {
+        assert_eq!(r.len(), 20);
+        let status = r[4];
+        let packing: i64 = r[9].parse().unwrap();
+        if status == "jammed" && packing >= 0 {
+            assert!((r[5].parse::<f64>().unwrap() - 0.6096448).abs() < 1e-6);
+            let micro: i64 = r[12].parse().unwrap();
+            assert!((0..24).contains(&micro));
+        } else {
+            assert_eq!(&r[9..13], &["-1", "-1", "-1", "-1"]);
+        }
+        // Partners 1 and 2 end near where the packing puts disks, inside the box.
+        for c in &r[14..] {
+            let v: f64 = c.parse().unwrap();
+            assert!((0.0..=1.0).contains(&v));
+        }
+    }
+}
+
+/// Maps computed one after another with a saved-and-loaded catalogue agree on
+/// packing and microstate numbers.
+#[test]
+fn catalogue_round_trips_and_keeps_numbers() {
+    let scene = small_fig2(4);
+    let first = run(&scene, Catalogue::new(&scene.system));
+    let dir = tempdir();
+    let path = dir.join("catalogue.json");
+    first.catalogue.save(&path).unwrap();
+    let loaded = Catalogue::load(&path).unwrap();
+    assert_eq!(loaded, first.catalogue);
+    let second = run(&scene, loaded);
+    let ids = |m: &BasinMap| m.pixels.iter().map(|p| p.outcome).collect::<Vec<Outcome>>();
+    assert_eq!(ids(&first), ids(&second));
+    assert_eq!(second.catalogue.microstates.len(), first.catalogue.microstates.len());
+    assert!(Catalogue::load(&dir.join("missing.json")).is_err());
+    std::fs::write(dir.join("bad.json"), "{").unwrap();
+    let e = Catalogue::load(&dir.join("bad.json")).unwrap_err().to_string();
+    assert!(e.contains("bad.json") && e.contains("catalogue"), "{e}");
+}
+
+/// A cancelled run keeps what finished and marks the rest "not run".
+#[test]
+fn interrupted_maps_keep_finished_pixels() {
+    let scene = small_fig2(4);
+    let cancel = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let progress = |k: usize| {
+        if done.fetch_add(k, Ordering::SeqCst) + k >= 3 {
+            cancel.store(true, Ordering::SeqCst);
+        }
+    };
+    let control = Control { progress: &progress, cancel: &cancel };
+    let map = compute_map(&scene, &CpuEngine { threads: Some(1), ..Default::default() }, Catalogue::new(&scene.system), &control).unwrap();
+    let finished = map.pixels.iter().filter(|p| p.run.is_some()).count();
+    assert!((3..16).contains(&finished), "{finished}");
+    let summary = map.summary();
+    assert_eq!(summary.finished, finished);
+    let mut buf = Vec::new();
+    map.write_csv_to(&mut buf).unwrap();
+    assert_eq!(String::from_utf8(buf).unwrap().matches("not-run").count(), 16 - finished);
+    let (field, palette, legend) = map.paint_input(ColorMode::Microstate);
+    let rgba = basins::paint::paint_pixels(&field, &palette);
+    assert_eq!(rgba.len(), 16 * 4);
+    assert!(legend.iter().any(|e| e.text.starts_with("not run")));
+}
+
+fn tempdir() -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("basins-test-{}-{}", std::process::id(), rand_suffix()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn rand_suffix() -> u64 {
+    use std::time::{SystemTime, UNIX_EPOCH};
+    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos() as u64
+}
+
+/// Compare `img` with a committed PNG: at most `max_diff` per channel on at most
+/// `max_bad` pixels. On failure write `-actual.png` and `-diff.png` beside it;
+/// `BASINS_BLESS=1` writes the reference instead.
+pub fn assert_golden(img: &image::RgbaImage, golden: &Path, max_diff: u8, max_bad: usize) {
+    if std::env::var("BASINS_BLESS").as_deref() == Ok("1") {
+        img.save(golden).unwrap();
+        return;
+    }
+    let reference = image::open(golden)
+        .unwrap_or_else(|e| panic!("{}: {e} (bless with BASINS_BLESS=1)", golden.display()))
+        .to_rgba8();
+    assert_eq!(reference.dimensions(), img.dimensions(), "{}", golden.display());
+    let mut diff = image::RgbaImage::new(img.width(), img.height());
+    let mut bad = 0;
+    for (x, y, p) in img.enumerate_pixels() {
+        let q = reference.get_pixel(x, y);
+        let d = p.0.iter().zip(q.0).map(|(a, b)| a.abs_diff(b)).max().unwrap();
+        if d > max_diff {
+            bad += 1;
+            diff.put_pixel(x, y, image::Rgba([255, 0, 0, 255]));
+        }
+    }
+    if bad > max_bad {
+        let stem = golden.with_extension("");
+        img.save(format!("{}-actual.png", stem.display())).unwrap();
+        diff.save(format!("{}-diff.png", stem.display())).unwrap();
+        panic!("{}: {bad} pixels differ by more than {max_diff}", golden.display());
+    }
+}
+
+/// The Fig. 2 slice at 8 x 8 looks as it did when blessed (by eye: four
+/// polarization hues in large basins, partners marked with crosses).
+#[test]
+fn fig2_8x8_matches_its_golden_image() {
+    let scene = small_fig2(8);
+    let map = run(&scene, Catalogue::new(&scene.system));
+    let (field, palette, legend) = map.paint_input(ColorMode::Microstate);
+    let rgba = basins::paint::paint_pixels(&field, &palette);
+    let marks = [[0.2 * 8.0, 0.4 * 8.0], [0.45 * 8.0, 0.15 * 8.0]];
+    let img = basins::figure::compose(&rgba, 8, 8, 8, &marks, &[], &legend);
+    let golden = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/fig2-8x8.png");
+    assert_golden(&img, &golden, 2, 0);
+}
+
+fn basins_cli(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn cli_refuses_bad_input_with_a_clear_message() {
+    let out = basins_cli(&["map", "--n", "101", "--backend", "cpu", "-o", "/dev/null"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("N = 101") && err.contains("2 <= N <= 100"), "{err}");
+
+    let out = basins_cli(&["map", "--n", "4", "--backend", "cpu"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--partner"));
+
+    let out = basins_cli(&["map", "--b-tilde", "NaN", "--backend", "cpu"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("b_tilde"));
+
+    let out = basins_cli(&["map", "--partner", "0.2,nan", "--partner", "0.4,0.4"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a finite number"));
+
+    let dir = tempdir();
+    let scene = dir.join("broken.toml");
+    std::fs::write(&scene, "[system]\nn = 3\nsizes = \"mono\"\n[slice]\nfree = 9\npartners = [[0.1, 0.1], [0.2, 0.2]]\nwidth = 4\nheight = 4\n").unwrap();
+    let out = basins_cli(&["map", scene.to_str().unwrap(), "--backend", "cpu"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.toml") && err.contains("line 5") && err.contains("slice.free"), "{err}");
+}
+
+/// `basins map` writes a PNG and a CSV with one row per pixel.
+#[test]
+fn cli_map_writes_png_and_csv() {
+    let dir = tempdir();
+    let png = dir.join("m.png");
+    let csv = dir.join("m.csv");
+    let out = basins_cli(&[
+        "map", "--width", "3", "--height", "2", "--preset", "preview", "--dphi", "3e-3", "--backend", "cpu",
+        "-o", png.to_str().unwrap(), "--data", csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = image::open(&png).unwrap();
+    assert!(img.width() > 3 * 100);
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 7);
+}
