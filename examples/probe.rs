@@ -1,13 +1,19 @@
+//! Quick timing of the CPU finder on four Fig. 2 starts (fast preset).
 use basins::model::*;
 fn main() {
     let sys = System::new(3, Sizes::Mono).unwrap();
-    let args: Vec<String> = std::env::args().collect();
-    let b: f64 = args[1].parse().unwrap();
-    let k: f64 = args[2].parse().unwrap();
-    let p = Protocol { b_tilde: b, k_tol: k, dphi: 1e-3, ..Protocol::default() };
-    let init = [0.7, 0.3, 0.2, 0.6, 0.45, 0.85];
+    let p = Preset::Fast.protocol();
     let t = std::time::Instant::now();
-    let r = find_packing(&sys, &p, &init);
-    let a = classify::analyze(&sys, &r.positions, r.phi);
-    println!("{:?} phi={:.7} vn={:e} comp={} md={} stable={} rat={} spec={:?} pos={:?} {:.2}s", r.status, r.phi, r.v_per_n, r.compression_steps, r.md_steps, a.stable, a.n_rattlers(), a.spectrum, r.positions, t.elapsed().as_secs_f64());
+    let mut tot = 0;
+    for k in 0..4 {
+        let init = [0.1 + 0.2 * k as f64, 0.3, 0.2, 0.6, 0.45, 0.85];
+        let r = find_packing(&sys, &p, &init);
+        tot += r.md_steps;
+        println!(
+            "{:?} phi={:.7} md={} pos={:?}",
+            r.status, r.phi, r.md_steps, r.positions
+        );
+    }
+    let e = t.elapsed().as_secs_f64();
+    println!("{:.3}s, {:.3e} steps/s", e, tot as f64 / e);
 }

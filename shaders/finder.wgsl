@@ -15,7 +15,7 @@
 //
 // Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, WG, PI_SUM_A2,
 // B_TILDE, DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, MAX_RELAX,
-// SHORTCUT, COMPENSATED, SLOT_REALS, OUT_REALS, EMPTY and the STATUS_* codes, plus
+// SHORTCUT, COMPENSATED, `opaque`, SLOT_REALS, OUT_REALS, EMPTY and the STATUS_* codes, plus
 // `shaders/shared/forces.wgsl`.
 
 // Keep in sync with `gpu::layout::FinderParams` (src/gpu/layout.rs).
@@ -24,7 +24,15 @@ struct FinderParams {
     steps_per_dispatch: u32,
     inbox_capacity: u32,
     out_capacity: u32,
+    // Always 0, but unknown to the compiler: `opaque` uses it to stop
+    // algebraic simplification (lavapipe's NIR folds (t - x) - y to 0 for
+    // non-`exact` SPIR-V, which would erase the Kahan compensation).
+    opaque_zero: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
+
 
 // Keep in sync with `gpu::layout::FinderControl`.
 struct FinderControl {
@@ -215,7 +223,7 @@ fn relax(budget: u32) {
             if COMPENSATED {
                 // Kahan summation of x += dt vh (f32 only; see F32Protocol).
                 let y = dtl * vh - xc[k];
-                let t = x[k] + y;
+                let t = opaque(x[k] + y);
                 xc[k] = (t - x[k]) - y;
                 x[k] = t;
             } else {

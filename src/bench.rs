@@ -27,7 +27,12 @@ impl std::fmt::Display for Throughput {
         write!(
             f,
             "{:<40} {:>6} traj  {:>9.3e} MD steps  {:>8.2} s  {:>9.2} traj/s  {:>9.3e} MD steps/s",
-            self.engine, self.trajectories, self.md_steps as f64, self.seconds, self.trajectories_per_s, self.md_steps_per_s
+            self.engine,
+            self.trajectories,
+            self.md_steps as f64,
+            self.seconds,
+            self.trajectories_per_s,
+            self.md_steps_per_s
         )
     }
 }
@@ -39,14 +44,23 @@ pub fn sample_pixels(scene: &Scene, count: usize) -> Vec<f64> {
     (0..count)
         .flat_map(|k| {
             let pixel = k * total / count;
-            let (col, row) = ((pixel % scene.slice.width as usize) as u32, (pixel / scene.slice.width as usize) as u32);
-            scene.slice.initial_condition(scene.slice.pixel_start(col, row))
+            let (col, row) = (
+                (pixel % scene.slice.width as usize) as u32,
+                (pixel / scene.slice.width as usize) as u32,
+            );
+            scene
+                .slice
+                .initial_condition(scene.slice.pixel_start(col, row))
         })
         .collect()
 }
 
 /// Time `engine` on `initial` (a flattened batch of the scene's system).
-pub fn measure(engine: &dyn Engine, scene: &Scene, initial: &[f64]) -> Result<Throughput, BasinsError> {
+pub fn measure(
+    engine: &dyn Engine,
+    scene: &Scene,
+    initial: &[f64],
+) -> Result<Throughput, BasinsError> {
     let batch = Batch {
         system: &scene.system,
         protocol: &scene.protocol,
@@ -72,7 +86,11 @@ pub fn measure(engine: &dyn Engine, scene: &Scene, initial: &[f64]) -> Result<Th
 }
 
 /// The CPU engine on `count` pixels of the scene, plus its per-core rate.
-pub fn cpu_bench(scene: &Scene, count: usize, threads: Option<usize>) -> Result<CpuBench, BasinsError> {
+pub fn cpu_bench(
+    scene: &Scene,
+    count: usize,
+    threads: Option<usize>,
+) -> Result<CpuBench, BasinsError> {
     let initial = sample_pixels(scene, count);
     let engine = CpuEngine {
         threads,

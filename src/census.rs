@@ -118,7 +118,8 @@ fn summarise(
     elapsed_s: f64,
 ) -> CensusReport {
     let samples = runs.len();
-    let mut per_packing: BTreeMap<usize, (usize, BTreeSet<usize>, BTreeSet<usize>)> = BTreeMap::new();
+    let mut per_packing: BTreeMap<usize, (usize, BTreeSet<usize>, BTreeSet<usize>)> =
+        BTreeMap::new();
     let mut microstates = BTreeSet::new();
     let mut unstable = 0;
     let mut failed_by_status = BTreeMap::new();
@@ -138,7 +139,9 @@ fn summarise(
             Outcome::Unstable => unstable += 1,
             Outcome::NotJammed => {
                 debug_assert_ne!(run.status, Status::Jammed);
-                *failed_by_status.entry(run.status.name().to_string()).or_insert(0) += 1;
+                *failed_by_status
+                    .entry(run.status.name().to_string())
+                    .or_insert(0) += 1;
             }
         }
     }
@@ -186,7 +189,11 @@ fn summarise(
 
 impl std::fmt::Display for CensusReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "census: N = {} {}, {} samples, seed {}", self.n, self.sizes, self.samples, self.seed)?;
+        writeln!(
+            f,
+            "census: N = {} {}, {} samples, seed {}",
+            self.n, self.sizes, self.samples, self.seed
+        )?;
         writeln!(f, "protocol: {}", self.protocol_description)?;
         writeln!(f, "backend: {}", self.backend)?;
         writeln!(
@@ -196,12 +203,22 @@ impl std::fmt::Display for CensusReport {
             self.microstates_seen,
             self.microstates_by_formula
         )?;
-        writeln!(f, "  id    count  fraction   phi_J       rattlers  polarizations  microstates")?;
+        writeln!(
+            f,
+            "  id    count  fraction   phi_J       rattlers  polarizations  microstates"
+        )?;
         for p in &self.distinct_packings {
             writeln!(
                 f,
                 "  {:<4}  {:>5}  {:>8.4}   {:.7}   {:>8}  {:>6} of {:<4}  {:>11}",
-                p.id, p.count, p.fraction, p.phi_j, p.rattlers, p.polarizations, p.polarizations_total, p.microstates_seen
+                p.id,
+                p.count,
+                p.fraction,
+                p.phi_j,
+                p.rattlers,
+                p.polarizations,
+                p.polarizations_total,
+                p.microstates_seen
             )?;
         }
         writeln!(

@@ -53,8 +53,16 @@ pub fn compose(
 ) -> RgbaImage {
     let map_w = width * scale;
     let map_h = height * scale;
-    let legend_w = legend.iter().map(|e| e.text.chars().count() as u32 * 8 + 22).max().unwrap_or(0);
-    let title_w = title.iter().map(|t| t.chars().count() as u32 * 8).max().unwrap_or(0);
+    let legend_w = legend
+        .iter()
+        .map(|e| e.text.chars().count() as u32 * 8 + 22)
+        .max()
+        .unwrap_or(0);
+    let title_w = title
+        .iter()
+        .map(|t| t.chars().count() as u32 * 8)
+        .max()
+        .unwrap_or(0);
     let top = MARGIN + title.len() as u32 * LINE + 4;
     let total_w = (MARGIN + map_w + MARGIN + legend_w + MARGIN).max(title_w + 2 * MARGIN);
     let total_h = top + map_h.max(legend.len() as u32 * LINE) + MARGIN;
@@ -68,7 +76,11 @@ pub fn compose(
             let c = [rgba[i], rgba[i + 1], rgba[i + 2], rgba[i + 3]];
             // Transparent "not run" pixels show as a light checker.
             let c = if c[3] == 0 {
-                if ((x / 4) + (y / 4)) % 2 == 0 { [235, 235, 235, 255] } else { [250, 250, 250, 255] }
+                if ((x / 4) + (y / 4)) % 2 == 0 {
+                    [235, 235, 235, 255]
+                } else {
+                    [250, 250, 250, 255]
+                }
             } else {
                 c
             };
@@ -100,7 +112,11 @@ pub fn compose(
     for (k, entry) in legend.iter().enumerate() {
         let y = top + k as u32 * LINE;
         fill(&mut img, lx, y, 12, 10, INK);
-        let c = if entry.color[3] == 0 { [240, 240, 240, 255] } else { entry.color };
+        let c = if entry.color[3] == 0 {
+            [240, 240, 240, 255]
+        } else {
+            entry.color
+        };
         fill(&mut img, lx + 1, y + 1, 10, 8, Rgba(c));
         draw_text(&mut img, lx + 18, y + 1, &entry.text, INK);
     }

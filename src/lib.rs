@@ -8,9 +8,9 @@
 pub mod bench;
 pub mod census;
 pub mod engine;
-pub mod gpu;
 pub mod error;
 pub mod figure;
+pub mod gpu;
 pub mod map;
 pub mod model;
 pub mod paint;

@@ -215,7 +215,10 @@ fn parse_list(s: &str, len: usize) -> Result<Vec<f64>, String> {
         .map(|t| t.trim().parse::<f64>().map_err(|e| format!("'{t}': {e}")))
         .collect::<Result<_, _>>()?;
     if v.len() != len {
-        return Err(format!("expected {len} comma-separated numbers, got {}", v.len()));
+        return Err(format!(
+            "expected {len} comma-separated numbers, got {}",
+            v.len()
+        ));
     }
     if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
         return Err(format!("{bad} is not a finite number"));
@@ -258,7 +261,10 @@ fn apply_slice(scene: &mut Scene, args: &SliceArgs) -> Result<()> {
     if !args.partners.is_empty() {
         scene.slice.partners = args.partners.clone();
     } else if resized && scene.slice.partners.len() != n - 1 {
-        bail!("N = {n} needs {} --partner X,Y flags (every label but the free one, in label order)", n - 1);
+        bail!(
+            "N = {n} needs {} --partner X,Y flags (every label but the free one, in label order)",
+            n - 1
+        );
     }
     if let Some(w) = args.width {
         scene.slice.width = w;
@@ -503,7 +509,10 @@ fn main() {
         Command::Bench(a) => run_bench(a),
     };
     if let Err(e) = result {
-        if matches!(e.downcast_ref::<basins::BasinsError>(), Some(basins::BasinsError::Interrupted)) {
+        if matches!(
+            e.downcast_ref::<basins::BasinsError>(),
+            Some(basins::BasinsError::Interrupted)
+        ) {
             eprintln!("interrupted");
             std::process::exit(130);
         }

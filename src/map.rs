@@ -160,7 +160,8 @@ impl BasinMap {
     pub fn write_csv(&self, path: &Path) -> Result<(), BasinsError> {
         let file = std::fs::File::create(path).map_err(|e| BasinsError::io(path, e))?;
         let mut out = std::io::BufWriter::new(file);
-        self.write_csv_to(&mut out).map_err(|e| BasinsError::io(path, e))
+        self.write_csv_to(&mut out)
+            .map_err(|e| BasinsError::io(path, e))
     }
 
     pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {
@@ -184,7 +185,11 @@ impl BasinMap {
                 )?,
             }
             match p.outcome.microstate() {
-                Some((m, id)) => write!(out, ",{},{},{},{}", m.packing, m.polarization, m.permutation, id)?,
+                Some((m, id)) => write!(
+                    out,
+                    ",{},{},{},{}",
+                    m.packing, m.polarization, m.permutation, id
+                )?,
                 None => write!(out, ",-1,-1,-1,-1")?,
             }
             match p.n_rattlers {
@@ -284,7 +289,11 @@ pub fn paint_input(
                             m.packing,
                             m.polarization,
                             m.permutation,
-                            if rattlers > 0 { format!(" ({rattlers}r)") } else { String::new() },
+                            if rattlers > 0 {
+                                format!(" ({rattlers}r)")
+                            } else {
+                                String::new()
+                            },
                             share(k)
                         ),
                     });
@@ -301,7 +310,9 @@ pub fn paint_input(
             let n = catalogue.packings.len();
             for k in 0..n {
                 categories.push(paint::packing_color(k));
-                let c = count(&|p| matches!(p.outcome, Outcome::Stable { microstate, .. } if microstate.packing == k));
+                let c = count(
+                    &|p| matches!(p.outcome, Outcome::Stable { microstate, .. } if microstate.packing == k),
+                );
                 if c > 0 {
                     legend.push(LegendEntry {
                         color: categories[k],
@@ -316,17 +327,25 @@ pub fn paint_input(
             }
             for p in pixels {
                 labels.push(special_label(p).unwrap_or_else(|| match p.outcome {
-                    Outcome::Stable { microstate, .. } => paint::LABEL_FIRST_CATEGORY + microstate.packing as u32,
+                    Outcome::Stable { microstate, .. } => {
+                        paint::LABEL_FIRST_CATEGORY + microstate.packing as u32
+                    }
                     _ => unreachable!(),
                 }));
             }
         }
         ColorMode::Rattlers => {
-            let max = pixels.iter().filter_map(|p| p.n_rattlers).max().unwrap_or(0);
+            let max = pixels
+                .iter()
+                .filter_map(|p| p.n_rattlers)
+                .max()
+                .unwrap_or(0);
             for k in 0..=max {
                 let t = if max == 0 { 0.0 } else { k as f64 / max as f64 };
                 categories.push(paint::hsv(0.6 - 0.6 * t, 0.8, 0.95));
-                let c = count(&|p| matches!(p.outcome, Outcome::Stable { .. }) && p.n_rattlers == Some(k));
+                let c = count(&|p| {
+                    matches!(p.outcome, Outcome::Stable { .. }) && p.n_rattlers == Some(k)
+                });
                 legend.push(LegendEntry {
                     color: categories[k],
                     text: format!("{k} rattlers  {}", share(c)),
@@ -348,7 +367,10 @@ pub fn paint_input(
             };
             let finite: Vec<f32> = pixels
                 .iter()
-                .filter(|p| mode == ColorMode::Steps || matches!(p.outcome, Outcome::Stable { .. } | Outcome::Unstable))
+                .filter(|p| {
+                    mode == ColorMode::Steps
+                        || matches!(p.outcome, Outcome::Stable { .. } | Outcome::Unstable)
+                })
                 .filter_map(|p| p.run.as_ref().map(value))
                 .collect();
             if let (Some(lo), Some(hi)) = (
@@ -375,7 +397,10 @@ pub fn paint_input(
             let (name, fmt): (&str, Box<dyn Fn(f32) -> String>) = if mode == ColorMode::Phi {
                 ("phi_J", Box::new(|v| format!("{v:.6}")))
             } else {
-                ("MD steps", Box::new(|v| format!("{:.2e}", 10f64.powf(v as f64))))
+                (
+                    "MD steps",
+                    Box::new(|v| format!("{:.2e}", 10f64.powf(v as f64))),
+                )
             };
             legend.push(LegendEntry {
                 color: ramp[0],

@@ -6,7 +6,9 @@
 use serde::{Deserialize, Serialize};
 
 /// What a pixel's colour shows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ColorMode {
     /// Fig. 2: hue by polarization (a hue family per distinct packing),
@@ -83,7 +85,11 @@ pub fn paint_pixel(label: u32, value: f32, range: [f32; 2], palette: &Palette) -
         return palette.colors[label as usize];
     }
     let span = range[1] - range[0];
-    let t = if span > 0.0 { (value - range[0]) / span } else { 0.0 };
+    let t = if span > 0.0 {
+        (value - range[0]) / span
+    } else {
+        0.0
+    };
     let t = t.clamp(0.0, 1.0);
     let index = ((t * RAMP_LEN as f32) as u32).min(RAMP_LEN as u32 - 1);
     palette.colors[(palette.ramp_offset + index) as usize]
@@ -142,7 +148,14 @@ pub fn ramp() -> Vec<[u8; 4]> {
 /// `n_pol`, permutation `perm` of `n_perm`): Fig. 2's scheme. With one packing
 /// the polarizations share the hue circle; with several, each packing owns a
 /// band of hues (its family) and its polarizations split the band.
-pub fn microstate_color(p: usize, n_packings: usize, pol: usize, n_pol: usize, perm: usize, n_perm: usize) -> [u8; 4] {
+pub fn microstate_color(
+    p: usize,
+    n_packings: usize,
+    pol: usize,
+    n_pol: usize,
+    perm: usize,
+    n_perm: usize,
+) -> [u8; 4] {
     let n_packings = n_packings.max(1);
     let n_pol = n_pol.max(1);
     let band = 1.0 / n_packings as f64;
@@ -155,7 +168,11 @@ pub fn microstate_color(p: usize, n_packings: usize, pol: usize, n_pol: usize, p
     } else {
         1.0 - 0.75 * (perm.min(n_perm - 1) as f64 / (n_perm - 1) as f64)
     };
-    let base = if n_packings > 1 && p % 2 == 1 { 0.8 } else { 0.95 };
+    let base = if n_packings > 1 && p % 2 == 1 {
+        0.8
+    } else {
+        0.95
+    };
     let value = base - 0.12 * (perm % 2) as f64;
     hsv(hue, sat, value)
 }
@@ -178,5 +195,8 @@ pub fn palette_with(categories: &[[u8; 4]]) -> Palette {
     colors.extend_from_slice(categories);
     let ramp_offset = colors.len() as u32;
     colors.extend(ramp());
-    Palette { colors, ramp_offset }
+    Palette {
+        colors,
+        ramp_offset,
+    }
 }

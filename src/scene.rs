@@ -171,9 +171,17 @@ struct Source<'a> {
 
 impl Source<'_> {
     fn line(&self, span: &Range<usize>) -> usize {
-        self.text[..span.start.min(self.text.len())].matches('\n').count() + 1
+        self.text[..span.start.min(self.text.len())]
+            .matches('\n')
+            .count()
+            + 1
     }
-    fn error(&self, span: &Range<usize>, field: &str, message: impl std::fmt::Display) -> BasinsError {
+    fn error(
+        &self,
+        span: &Range<usize>,
+        field: &str,
+        message: impl std::fmt::Display,
+    ) -> BasinsError {
         BasinsError::Scene {
             path: self.path.to_path_buf(),
             message: format!("line {}: field `{field}`: {message}", self.line(span)),
@@ -235,13 +243,17 @@ impl Scene {
         let mut protocol = match &raw.protocol.preset {
             None => Protocol::default(),
             Some(name) => {
-                let preset = <Preset as clap::ValueEnum>::from_str(name.get_ref(), true).map_err(|_| {
-                    src.error(
-                        &name.span(),
-                        "protocol.preset",
-                        format!("unknown preset '{}': expected reference, fast or preview", name.get_ref()),
-                    )
-                })?;
+                let preset =
+                    <Preset as clap::ValueEnum>::from_str(name.get_ref(), true).map_err(|_| {
+                        src.error(
+                            &name.span(),
+                            "protocol.preset",
+                            format!(
+                                "unknown preset '{}': expected reference, fast or preview",
+                                name.get_ref()
+                            ),
+                        )
+                    })?;
                 preset.protocol()
             }
         };
@@ -261,7 +273,13 @@ impl Scene {
             protocol.max_relax_steps = u64::try_from(*steps.get_ref())
                 .ok()
                 .filter(|&s| s > 0)
-                .ok_or_else(|| src.error(&steps.span(), "protocol.max_relax_steps", "must be a positive integer"))?;
+                .ok_or_else(|| {
+                    src.error(
+                        &steps.span(),
+                        "protocol.max_relax_steps",
+                        "must be a positive integer",
+                    )
+                })?;
         }
         if let Err(e) = protocol.validate() {
             // Point at the field the message names, else at the section.
@@ -300,18 +318,29 @@ impl Scene {
             let field = format!("slice.partners[{k}]");
             let v = entry.get_ref();
             if v.len() != 2 {
-                return Err(src.error(&entry.span(), &field, format!("expected [x, y], got {} numbers", v.len())));
+                return Err(src.error(
+                    &entry.span(),
+                    &field,
+                    format!("expected [x, y], got {} numbers", v.len()),
+                ));
             }
             for &c in v {
                 if !c.is_finite() {
-                    return Err(src.error(&entry.span(), &field, format!("{c} is not a finite number")));
+                    return Err(src.error(
+                        &entry.span(),
+                        &field,
+                        format!("{c} is not a finite number"),
+                    ));
                 }
             }
             if !(0.0..=1.0).contains(&v[0]) || !(0.0..=1.0).contains(&v[1]) {
                 return Err(src.error(
                     &entry.span(),
                     &field,
-                    format!("position ({}, {}) is outside the box [0, 1] x [0, 1]", v[0], v[1]),
+                    format!(
+                        "position ({}, {}) is outside the box [0, 1] x [0, 1]",
+                        v[0], v[1]
+                    ),
                 ));
             }
             for (other, q) in partners.iter().enumerate() {
@@ -343,7 +372,11 @@ impl Scene {
             Some(w) => {
                 let v = w.get_ref();
                 if v.len() != 4 {
-                    return Err(src.error(&w.span(), "slice.window", format!("expected [x0, x1, y0, y1], got {} numbers", v.len())));
+                    return Err(src.error(
+                        &w.span(),
+                        "slice.window",
+                        format!("expected [x0, x1, y0, y1], got {} numbers", v.len()),
+                    ));
                 }
                 let window = [v[0], v[1], v[2], v[3]];
                 check_window(window).map_err(|e| src.error(&w.span(), "slice.window", e))?;
@@ -354,7 +387,13 @@ impl Scene {
             u32::try_from(*value.get_ref())
                 .ok()
                 .filter(|&v| (1..=MAX_SIDE).contains(&v))
-                .ok_or_else(|| src.error(&value.span(), field, format!("{} is not a side length in 1..={MAX_SIDE}", value.get_ref())))
+                .ok_or_else(|| {
+                    src.error(
+                        &value.span(),
+                        field,
+                        format!("{} is not a side length in 1..={MAX_SIDE}", value.get_ref()),
+                    )
+                })
         };
         let width = side(&s.width, "slice.width")?;
         let height = side(&s.height, "slice.height")?;
@@ -413,7 +452,9 @@ impl Scene {
         }
         for (k, p) in s.partners.iter().enumerate() {
             if !p.iter().all(|c| c.is_finite()) {
-                return Err(BasinsError::invalid(format!("partner {k} has a non-finite coordinate")));
+                return Err(BasinsError::invalid(format!(
+                    "partner {k} has a non-finite coordinate"
+                )));
             }
             if !p.iter().all(|c| (0.0..=1.0).contains(c)) {
                 return Err(BasinsError::invalid(format!(
@@ -433,7 +474,9 @@ impl Scene {
         check_window(s.window)?;
         for (name, v) in [("width", s.width), ("height", s.height)] {
             if !(1..=MAX_SIDE).contains(&v) {
-                return Err(BasinsError::invalid(format!("{name} {v} is not in 1..={MAX_SIDE}")));
+                return Err(BasinsError::invalid(format!(
+                    "{name} {v} is not in 1..={MAX_SIDE}"
+                )));
             }
         }
         Ok(())
@@ -502,7 +545,7 @@ fn check_window(w: [f64; 4]) -> Result<(), BasinsError> {
     if !w.iter().all(|c| c.is_finite()) {
         return Err(BasinsError::invalid("window has a non-finite coordinate"));
     }
-    if !w.iter().all(|c| (0.0..=1.0).contains(c)) || !(w[0] < w[1]) || !(w[2] < w[3]) {
+    if !w.iter().all(|c| (0.0..=1.0).contains(c)) || w[0] >= w[1] || w[2] >= w[3] {
         return Err(BasinsError::invalid(format!(
             "window [{}, {}, {}, {}] must satisfy 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1",
             w[0], w[1], w[2], w[3]
@@ -513,7 +556,9 @@ fn check_window(w: [f64; 4]) -> Result<(), BasinsError> {
 
 /// The scenes shipped in `assets/scenes`, by file name.
 pub fn shipped_scenes_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets").join("scenes")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join("scenes")
 }
 
 #[cfg(test)]
@@ -541,6 +586,9 @@ mod tests {
         let again = Scene::parse(&scene.to_toml(), Path::new("y.toml")).unwrap();
         assert_eq!(scene.slice, again.slice);
         assert_eq!(scene.protocol, again.protocol);
-        assert_eq!(again.slice.initial_condition([0.1, 0.1]), vec![0.2, 0.6, 0.1, 0.1, 0.45, 0.85]);
+        assert_eq!(
+            again.slice.initial_condition([0.1, 0.1]),
+            vec![0.2, 0.6, 0.1, 0.1, 0.45, 0.85]
+        );
     }
 }

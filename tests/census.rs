@@ -8,11 +8,19 @@ use basins::engine::cpu::CpuEngine;
 use basins::model::classify::Catalogue;
 use basins::model::{Preset, Sizes, System};
 
-fn census(n: usize, sizes: Sizes, samples: usize, seed: u64) -> (basins::census::CensusReport, Catalogue) {
+fn census(
+    n: usize,
+    sizes: Sizes,
+    samples: usize,
+    seed: u64,
+) -> (basins::census::CensusReport, Catalogue) {
     let system = System::new(n, sizes).unwrap();
     let mut catalogue = Catalogue::new(&system);
     let cancel = AtomicBool::new(false);
-    let control = Control { progress: &|_| {}, cancel: &cancel };
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
     let report = run_census(
         &system,
         &Preset::Preview.protocol(),
@@ -43,7 +51,11 @@ fn n3_monodisperse_has_one_packing_and_24_microstates() {
     // Every run is accounted for.
     let stable: usize = report.distinct_packings.iter().map(|p| p.count).sum();
     assert_eq!(stable + report.unstable + report.failed, report.samples);
-    let total: f64 = report.distinct_packings.iter().map(|p| p.fraction).sum::<f64>()
+    let total: f64 = report
+        .distinct_packings
+        .iter()
+        .map(|p| p.fraction)
+        .sum::<f64>()
         + (report.unstable + report.failed) as f64 / report.samples as f64;
     assert!((total - 1.0).abs() < 1e-12);
 }
@@ -73,14 +85,33 @@ fn random_streams_are_per_sample() {
 #[test]
 fn results_do_not_depend_on_thread_count() {
     let system = System::new(3, Sizes::Mono).unwrap();
-    let protocol = basins::model::Protocol { dphi: 3e-3, k_tol: 1e-18, ..Preset::Preview.protocol() };
+    let protocol = basins::model::Protocol {
+        dphi: 3e-3,
+        k_tol: 1e-18,
+        ..Preset::Preview.protocol()
+    };
     let initial = basins::census::random_starts(3, 3, 0..12);
-    let batch = basins::engine::Batch { system: &system, protocol: &protocol, initial: &initial };
+    let batch = basins::engine::Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
     let cancel = AtomicBool::new(false);
-    let control = Control { progress: &|_| {}, cancel: &cancel };
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
     use basins::engine::Engine;
-    let one = CpuEngine { threads: Some(1), ..Default::default() }.run(&batch, &control);
-    let two = CpuEngine { threads: Some(2), ..Default::default() }.run(&batch, &control);
+    let one = CpuEngine {
+        threads: Some(1),
+        ..Default::default()
+    }
+    .run(&batch, &control);
+    let two = CpuEngine {
+        threads: Some(2),
+        ..Default::default()
+    }
+    .run(&batch, &control);
     assert_eq!(one, two);
     assert!(one.iter().all(Option::is_some));
 }

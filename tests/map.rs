@@ -17,13 +17,19 @@ fn small_fig2(side: u32) -> Scene {
     let mut scene = Scene::load(&shipped_scenes_dir().join("fig2-b1.toml")).unwrap();
     scene.slice.width = side;
     scene.slice.height = side;
-    scene.protocol = Protocol { dphi: 2e-3, ..Preset::Preview.protocol() };
+    scene.protocol = Protocol {
+        dphi: 2e-3,
+        ..Preset::Preview.protocol()
+    };
     scene
 }
 
 fn run(scene: &Scene, catalogue: Catalogue) -> BasinMap {
     let cancel = AtomicBool::new(false);
-    let control = Control { progress: &|_| {}, cancel: &cancel };
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
     compute_map(scene, &CpuEngine::default(), catalogue, &control).unwrap()
 }
 
@@ -77,10 +83,15 @@ fn catalogue_round_trips_and_keeps_numbers() {
     let second = run(&scene, loaded);
     let ids = |m: &BasinMap| m.pixels.iter().map(|p| p.outcome).collect::<Vec<Outcome>>();
     assert_eq!(ids(&first), ids(&second));
-    assert_eq!(second.catalogue.microstates.len(), first.catalogue.microstates.len());
+    assert_eq!(
+        second.catalogue.microstates.len(),
+        first.catalogue.microstates.len()
+    );
     assert!(Catalogue::load(&dir.join("missing.json")).is_err());
     std::fs::write(dir.join("bad.json"), "{").unwrap();
-    let e = Catalogue::load(&dir.join("bad.json")).unwrap_err().to_string();
+    let e = Catalogue::load(&dir.join("bad.json"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("bad.json") && e.contains("catalogue"), "{e}");
 }
 
@@ -95,15 +106,30 @@ fn interrupted_maps_keep_finished_pixels() {
             cancel.store(true, Ordering::SeqCst);
         }
     };
-    let control = Control { progress: &progress, cancel: &cancel };
-    let map = compute_map(&scene, &CpuEngine { threads: Some(1), ..Default::default() }, Catalogue::new(&scene.system), &control).unwrap();
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let map = compute_map(
+        &scene,
+        &CpuEngine {
+            threads: Some(1),
+            ..Default::default()
+        },
+        Catalogue::new(&scene.system),
+        &control,
+    )
+    .unwrap();
     let finished = map.pixels.iter().filter(|p| p.run.is_some()).count();
     assert!((3..16).contains(&finished), "{finished}");
     let summary = map.summary();
     assert_eq!(summary.finished, finished);
     let mut buf = Vec::new();
     map.write_csv_to(&mut buf).unwrap();
-    assert_eq!(String::from_utf8(buf).unwrap().matches("not-run").count(), 16 - finished);
+    assert_eq!(
+        String::from_utf8(buf).unwrap().matches("not-run").count(),
+        16 - finished
+    );
     let (field, palette, legend) = map.paint_input(ColorMode::Microstate);
     let rgba = basins::paint::paint_pixels(&field, &palette);
     assert_eq!(rgba.len(), 16 * 4);
@@ -111,14 +137,21 @@ fn interrupted_maps_keep_finished_pixels() {
 }
 
 fn tempdir() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("basins-test-{}-{}", std::process::id(), rand_suffix()));
+    let dir = std::env::temp_dir().join(format!(
+        "basins-test-{}-{}",
+        std::process::id(),
+        rand_suffix()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
 
 fn rand_suffix() -> u64 {
     use std::time::{SystemTime, UNIX_EPOCH};
-    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos() as u64
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
 }
 
 /// Compare `img` with a committed PNG: at most `max_diff` per channel on at most
@@ -132,12 +165,22 @@ pub fn assert_golden(img: &image::RgbaImage, golden: &Path, max_diff: u8, max_ba
     let reference = image::open(golden)
         .unwrap_or_else(|e| panic!("{}: {e} (bless with BASINS_BLESS=1)", golden.display()))
         .to_rgba8();
-    assert_eq!(reference.dimensions(), img.dimensions(), "{}", golden.display());
+    assert_eq!(
+        reference.dimensions(),
+        img.dimensions(),
+        "{}",
+        golden.display()
+    );
     let mut diff = image::RgbaImage::new(img.width(), img.height());
     let mut bad = 0;
     for (x, y, p) in img.enumerate_pixels() {
         let q = reference.get_pixel(x, y);
-        let d = p.0.iter().zip(q.0).map(|(a, b)| a.abs_diff(b)).max().unwrap();
+        let d =
+            p.0.iter()
+                .zip(q.0)
+                .map(|(a, b)| a.abs_diff(b))
+                .max()
+                .unwrap();
         if d > max_diff {
             bad += 1;
             diff.put_pixel(x, y, image::Rgba([255, 0, 0, 255]));
@@ -147,7 +190,10 @@ pub fn assert_golden(img: &image::RgbaImage, golden: &Path, max_diff: u8, max_ba
         let stem = golden.with_extension("");
         img.save(format!("{}-actual.png", stem.display())).unwrap();
         diff.save(format!("{}-diff.png", stem.display())).unwrap();
-        panic!("{}: {bad} pixels differ by more than {max_diff}", golden.display());
+        panic!(
+            "{}: {bad} pixels differ by more than {max_diff}",
+            golden.display()
+        );
     }
 }
 
@@ -177,7 +223,10 @@ fn cli_refuses_bad_input_with_a_clear_message() {
     let out = basins_cli(&["map", "--n", "101", "--backend", "cpu", "-o", "/dev/null"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("N = 101") && err.contains("2 <= N <= 100"), "{err}");
+    assert!(
+        err.contains("N = 101") && err.contains("2 <= N <= 100"),
+        "{err}"
+    );
 
     let out = basins_cli(&["map", "--n", "4", "--backend", "cpu"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--partner"));
@@ -194,7 +243,10 @@ fn cli_refuses_bad_input_with_a_clear_message() {
     std::fs::write(&scene, "[system]\nn = 3\nsizes = \"mono\"\n[slice]\nfree = 9\npartners = [[0.1, 0.1], [0.2, 0.2]]\nwidth = 4\nheight = 4\n").unwrap();
     let out = basins_cli(&["map", scene.to_str().unwrap(), "--backend", "cpu"]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("broken.toml") && err.contains("line 5") && err.contains("slice.free"), "{err}");
+    assert!(
+        err.contains("broken.toml") && err.contains("line 5") && err.contains("slice.free"),
+        "{err}"
+    );
 }
 
 /// `basins map` writes a PNG and a CSV with one row per pixel.
@@ -204,10 +256,27 @@ fn cli_map_writes_png_and_csv() {
     let png = dir.join("m.png");
     let csv = dir.join("m.csv");
     let out = basins_cli(&[
-        "map", "--width", "3", "--height", "2", "--preset", "preview", "--dphi", "3e-3", "--backend", "cpu",
-        "-o", png.to_str().unwrap(), "--data", csv.to_str().unwrap(),
+        "map",
+        "--width",
+        "3",
+        "--height",
+        "2",
+        "--preset",
+        "preview",
+        "--dphi",
+        "3e-3",
+        "--backend",
+        "cpu",
+        "-o",
+        png.to_str().unwrap(),
+        "--data",
+        csv.to_str().unwrap(),
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let img = image::open(&png).unwrap();
     assert!(img.width() > 3 * 100);
     assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 7);

@@ -111,7 +111,14 @@ fn no_contact_shortcut_equals_plain_stepping() {
         [0.0, 0.0, 0.2, 0.6, 0.45, 0.85],
     ] {
         let run = |shortcut| {
-            let mut f = Finder::with_options(&system, &protocol, &start, FinderOptions { no_contact_shortcut: shortcut });
+            let mut f = Finder::with_options(
+                &system,
+                &protocol,
+                &start,
+                FinderOptions {
+                    no_contact_shortcut: shortcut,
+                },
+            );
             f.advance(u64::MAX);
             f.result()
         };
@@ -157,8 +164,17 @@ fn final_states_are_equivariant_under_symmetries_and_relabelings() {
     let base = find_packing(&system, &protocol, &start);
     assert_eq!(base.status, Status::Jammed);
     let mut catalogue = Catalogue::new(&system);
-    let base_outcome = catalogue.classify(&system, &base.positions, &analyze(&system, &base.positions, base.phi), base.phi);
-    let Outcome::Stable { microstate: base_micro, .. } = base_outcome else {
+    let base_outcome = catalogue.classify(
+        &system,
+        &base.positions,
+        &analyze(&system, &base.positions, base.phi),
+        base.phi,
+    );
+    let Outcome::Stable {
+        microstate: base_micro,
+        ..
+    } = base_outcome
+    else {
         panic!("the base start should reach an MS packing, got {base_outcome:?}");
     };
     // Swap the two small disks and the two large ones.
@@ -169,23 +185,46 @@ fn final_states_are_equivariant_under_symmetries_and_relabelings() {
         assert_eq!(run.status, Status::Jammed, "{g:?}");
         let expected = relabel(&g.transform(&base.positions), &perm);
         let d = max_distance(&run.positions, &expected);
-        assert!(d < 1e-6, "{g:?}: final state is off the transformed one by {d:e}");
+        assert!(
+            d < 1e-6,
+            "{g:?}: final state is off the transformed one by {d:e}"
+        );
         assert!((run.phi - base.phi).abs() < 1e-9);
-        let got = catalogue.classify(&system, &run.positions, &analyze(&system, &run.positions, run.phi), run.phi);
-        let direct = catalogue.classify(&system, &expected, &analyze(&system, &expected, base.phi), base.phi);
+        let got = catalogue.classify(
+            &system,
+            &run.positions,
+            &analyze(&system, &run.positions, run.phi),
+            run.phi,
+        );
+        let direct = catalogue.classify(
+            &system,
+            &expected,
+            &analyze(&system, &expected, base.phi),
+            base.phi,
+        );
         assert_eq!(got, direct, "{g:?}");
-        let Outcome::Stable { microstate, .. } = got else { panic!("{g:?}: {got:?}") };
+        let Outcome::Stable { microstate, .. } = got else {
+            panic!("{g:?}: {got:?}")
+        };
         assert_eq!(microstate.packing, base_micro.packing);
         // The polarization is the image of the composed symmetry g ∘ (base's).
         let packing = &catalogue.packings[microstate.packing];
-        let base_sym = packing.polarizations[base_micro.polarization].symmetry.unwrap();
+        let base_sym = packing.polarizations[base_micro.polarization]
+            .symmetry
+            .unwrap();
         let composed = g.after(base_sym);
         let pol_image = &packing.polarizations[microstate.polarization].image;
         let composed_image = composed.transform(&packing.reference);
         let same_up_to_labels = pol_image.chunks(2).all(|p| {
-            composed_image.chunks(2).any(|q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() < 1e-6)
+            composed_image
+                .chunks(2)
+                .any(|q| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() < 1e-6)
         });
-        assert!(same_up_to_labels, "{g:?}: polarization {} is not the image of {composed:?}", microstate.polarization);
+        assert!(
+            same_up_to_labels,
+            "{g:?}: polarization {} is not the image of {composed:?}",
+            microstate.polarization
+        );
         // The permutation maps each label to the reference slot of its preimage.
         let assignment = &packing.permutations[microstate.permutation];
         let base_assignment = &packing.permutations[base_micro.permutation];
@@ -193,7 +232,10 @@ fn final_states_are_equivariant_under_symmetries_and_relabelings() {
             if slot >= 0 && base_assignment[perm[label]] >= 0 {
                 let img = composed_image[2 * slot as usize..2 * slot as usize + 2].to_vec();
                 let p = &run.positions[2 * label..2 * label + 2];
-                assert!(((p[0] - img[0]).powi(2) + (p[1] - img[1]).powi(2)).sqrt() < 1e-6 || packing.polarizations.len() < 8);
+                assert!(
+                    ((p[0] - img[0]).powi(2) + (p[1] - img[1]).powi(2)).sqrt() < 1e-6
+                        || packing.polarizations.len() < 8
+                );
             }
         }
     }
@@ -204,22 +246,52 @@ fn final_states_are_equivariant_under_symmetries_and_relabelings() {
 fn hard_starts_finish_without_nan() {
     let system = System::new(3, Sizes::Mono).unwrap();
     let cases: Vec<(&str, [f64; 6], Protocol)> = vec![
-        ("free disk on a partner's centre", [0.2, 0.6, 0.2, 0.6, 0.45, 0.85], Preset::Fast.protocol()),
-        ("disk at the corner (0, 0)", [0.0, 0.0, 0.2, 0.6, 0.45, 0.85], Preset::Fast.protocol()),
-        ("b_tilde = 0.01", [0.7, 0.3, 0.2, 0.6, 0.45, 0.85], Protocol { b_tilde: 0.01, ..Preset::Fast.protocol() }),
+        (
+            "free disk on a partner's centre",
+            [0.2, 0.6, 0.2, 0.6, 0.45, 0.85],
+            Preset::Fast.protocol(),
+        ),
+        (
+            "disk at the corner (0, 0)",
+            [0.0, 0.0, 0.2, 0.6, 0.45, 0.85],
+            Preset::Fast.protocol(),
+        ),
+        (
+            "b_tilde = 0.01",
+            [0.7, 0.3, 0.2, 0.6, 0.45, 0.85],
+            Protocol {
+                b_tilde: 0.01,
+                ..Preset::Fast.protocol()
+            },
+        ),
         // K_tol = 1e-25: overdamped disks creep so slowly that K_tol = 1e-20
         // stops them on a saddle (see `overdamped_loose_tolerance_stops_on_a_saddle`).
-        ("b_tilde = 10", [0.7, 0.3, 0.2, 0.6, 0.45, 0.85], Protocol { b_tilde: 10.0, dphi: 1e-3, ..Protocol::default() }),
+        (
+            "b_tilde = 10",
+            [0.7, 0.3, 0.2, 0.6, 0.45, 0.85],
+            Protocol {
+                b_tilde: 10.0,
+                dphi: 1e-3,
+                ..Protocol::default()
+            },
+        ),
     ];
     for (name, start, protocol) in cases {
         let run = find_packing(&system, &protocol, &start);
-        assert!(run.positions.iter().all(|c| c.is_finite()), "{name}: {run:?}");
+        assert!(
+            run.positions.iter().all(|c| c.is_finite()),
+            "{name}: {run:?}"
+        );
         assert!(run.phi.is_finite() && run.v_per_n.is_finite(), "{name}");
         assert_ne!(run.status, Status::Running, "{name}");
         assert_ne!(run.status, Status::NonFinite, "{name}");
         // All four reach the one three-disk packing of the square.
         assert_eq!(run.status, Status::Jammed, "{name}: {}", run.status);
-        assert!((run.phi - 0.6096448).abs() < 1e-6, "{name}: phi_J {}", run.phi);
+        assert!(
+            (run.phi - 0.6096448).abs() < 1e-6,
+            "{name}: phi_J {}",
+            run.phi
+        );
         let a = analyze(&system, &run.positions, run.phi);
         assert!(a.stable, "{name}: not MS");
     }
@@ -231,13 +303,19 @@ fn hard_starts_finish_without_nan() {
 #[test]
 fn overdamped_loose_tolerance_stops_on_a_saddle() {
     let system = System::new(3, Sizes::Mono).unwrap();
-    let protocol = Protocol { b_tilde: 10.0, ..Preset::Fast.protocol() };
+    let protocol = Protocol {
+        b_tilde: 10.0,
+        ..Preset::Fast.protocol()
+    };
     let run = find_packing(&system, &protocol, &[0.7, 0.3, 0.2, 0.6, 0.45, 0.85]);
     assert_eq!(run.status, Status::Jammed);
     assert!(run.phi < 0.6, "phi {}", run.phi);
     let a = analyze(&system, &run.positions, run.phi);
     assert!(!a.stable);
     let mut catalogue = Catalogue::new(&system);
-    assert_eq!(catalogue.classify(&system, &run.positions, &a, run.phi), Outcome::Unstable);
+    assert_eq!(
+        catalogue.classify(&system, &run.positions, &a, run.phi),
+        Outcome::Unstable
+    );
     assert!(catalogue.packings.is_empty());
 }

@@ -30,7 +30,8 @@ height = 8
 #[test]
 fn shipped_scenes_load() {
     for name in ["fig2-b1.toml", "fig2-b0.1.toml", "n4-bi.toml"] {
-        let scene = Scene::load(&shipped_scenes_dir().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let scene =
+            Scene::load(&shipped_scenes_dir().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         scene.check().unwrap();
     }
     let b1 = Scene::load(&shipped_scenes_dir().join("fig2-b1.toml")).unwrap();
@@ -66,34 +67,52 @@ fn unknown_and_mistyped_fields_are_named() {
 fn n_out_of_range_is_refused() {
     for n in ["1", "101", "-4"] {
         let e = error_of(&GOOD.replace("n = 3", &format!("n = {n}")));
-        assert!(e.contains("line 3") && e.contains("system.n") && e.contains("2 <= N <= 100"), "{e}");
+        assert!(
+            e.contains("line 3") && e.contains("system.n") && e.contains("2 <= N <= 100"),
+            "{e}"
+        );
     }
 }
 
 #[test]
 fn positions_outside_the_box_are_refused() {
     let e = error_of(&GOOD.replace("[0.45, 0.85]", "[1.45, 0.85]"));
-    assert!(e.contains("line 11") && e.contains("slice.partners[1]") && e.contains("outside the box"), "{e}");
+    assert!(
+        e.contains("line 11") && e.contains("slice.partners[1]") && e.contains("outside the box"),
+        "{e}"
+    );
 }
 
 #[test]
 fn non_finite_numbers_are_refused() {
     let e = error_of(&GOOD.replace("[0.45, 0.85]", "[nan, 0.85]"));
-    assert!(e.contains("slice.partners[1]") && e.contains("not a finite number"), "{e}");
+    assert!(
+        e.contains("slice.partners[1]") && e.contains("not a finite number"),
+        "{e}"
+    );
     let e = error_of(&GOOD.replace("preset = \"fast\"", "b_tilde = inf"));
-    assert!(e.contains("line 7") && e.contains("protocol.b_tilde") && e.contains("finite"), "{e}");
+    assert!(
+        e.contains("line 7") && e.contains("protocol.b_tilde") && e.contains("finite"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_free_label_that_does_not_exist_is_refused() {
     let e = error_of(&GOOD.replace("free = 0", "free = 3"));
-    assert!(e.contains("line 10") && e.contains("slice.free") && e.contains("does not exist"), "{e}");
+    assert!(
+        e.contains("line 10") && e.contains("slice.free") && e.contains("does not exist"),
+        "{e}"
+    );
 }
 
 #[test]
 fn two_disks_on_one_position_are_refused() {
     let e = error_of(&GOOD.replace("[0.45, 0.85]", "[0.2, 0.6]"));
-    assert!(e.contains("slice.partners[1]") && e.contains("one position"), "{e}");
+    assert!(
+        e.contains("slice.partners[1]") && e.contains("one position"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -114,6 +133,8 @@ fn wrong_partner_count_and_bad_values_are_refused() {
 
 #[test]
 fn a_missing_file_is_named() {
-    let e = Scene::load(Path::new("/nonexistent/scene.toml")).unwrap_err().to_string();
+    let e = Scene::load(Path::new("/nonexistent/scene.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("/nonexistent/scene.toml"), "{e}");
 }

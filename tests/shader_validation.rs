@@ -8,8 +8,12 @@ use basins::model::finder::FinderOptions;
 use basins::model::{Preset, Protocol, Sizes, System};
 
 fn validate(name: &str, source: &str) -> Result<(), String> {
-    let module = naga::front::wgsl::parse_str(source).map_err(|e| format!("{name}: parse error:\n{}", e.emit_to_string(source)))?;
-    let mut validator = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all());
+    let module = naga::front::wgsl::parse_str(source)
+        .map_err(|e| format!("{name}: parse error:\n{}", e.emit_to_string(source)))?;
+    let mut validator = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    );
     validator
         .validate(&module)
         .map_err(|e| format!("{name}: validation error:\n{}", e.emit_to_string(source)))?;
@@ -18,8 +22,17 @@ fn validate(name: &str, source: &str) -> Result<(), String> {
 
 fn finder_specs() -> Vec<(String, FinderSpec)> {
     let mut specs = Vec::new();
-    let protocols = [("reference", Protocol::default()), ("preview", Preset::Preview.protocol())];
-    for (n, sizes) in [(2, Sizes::Mono), (3, Sizes::Mono), (4, Sizes::Bi), (16, Sizes::Bi), (100, Sizes::Mono)] {
+    let protocols = [
+        ("reference", Protocol::default()),
+        ("preview", Preset::Preview.protocol()),
+    ];
+    for (n, sizes) in [
+        (2, Sizes::Mono),
+        (3, Sizes::Mono),
+        (4, Sizes::Bi),
+        (16, Sizes::Bi),
+        (100, Sizes::Mono),
+    ] {
         let system = System::new(n, sizes).unwrap();
         for precision in [Precision::F64, Precision::F32] {
             for (pname, protocol) in &protocols {
@@ -27,7 +40,8 @@ fn finder_specs() -> Vec<(String, FinderSpec)> {
                     let options = FinderOptions {
                         no_contact_shortcut: shortcut,
                     };
-                    let name = format!("finder N={n} {sizes} {precision} {pname} shortcut={shortcut}");
+                    let name =
+                        format!("finder N={n} {sizes} {precision} {pname} shortcut={shortcut}");
                     specs.push((name, FinderSpec::new(&system, protocol, precision, options)));
                 }
             }
@@ -51,15 +65,27 @@ fn all_shaders_validate() {
         failures.push(e);
     }
     assert!(checked > 40, "only {checked} shader variants checked");
-    assert!(failures.is_empty(), "{} of {checked} shaders failed:\n\n{}", failures.len(), failures.join("\n\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {checked} shaders failed:\n\n{}",
+        failures.len(),
+        failures.join("\n\n")
+    );
 }
 
 #[test]
 fn a_broken_shader_is_reported_with_its_span() {
     // Guards the harness itself: a type error must fail with a located message.
     let system = System::new(3, Sizes::Mono).unwrap();
-    let spec = FinderSpec::new(&system, &Protocol::default(), Precision::F64, FinderOptions::default());
-    let broken = spec.source().replace("let hdt = 0.5 * dt;", "let hdt = 0.5 * dt + 1u;");
+    let spec = FinderSpec::new(
+        &system,
+        &Protocol::default(),
+        Precision::F64,
+        FinderOptions::default(),
+    );
+    let broken = spec
+        .source()
+        .replace("let hdt = 0.5 * dt;", "let hdt = 0.5 * dt + 1u;");
     assert_ne!(broken, spec.source(), "the replaced line must exist");
     let err = validate("broken", &broken).unwrap_err();
     assert!(err.contains("hdt"), "{err}");

@@ -6,8 +6,8 @@
 use rayon::prelude::*;
 
 use super::{Batch, Control, Engine};
-use crate::model::finder::{Finder, FinderOptions};
 use crate::model::RunResult;
+use crate::model::finder::{Finder, FinderOptions};
 
 #[derive(Clone, Debug, Default)]
 pub struct CpuEngine {
@@ -24,8 +24,12 @@ impl CpuEngine {
         (0..batch.len())
             .into_par_iter()
             .map(|k| {
-                let mut finder =
-                    Finder::with_options(batch.system, batch.protocol, batch.initial_of(k), self.options);
+                let mut finder = Finder::with_options(
+                    batch.system,
+                    batch.protocol,
+                    batch.initial_of(k),
+                    self.options,
+                );
                 while finder.status() == crate::model::Status::Running {
                     if control.cancelled() {
                         return None;

@@ -8,7 +8,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::model::{Protocol, RunResult, System};
 
 /// Which engine runs the trajectories.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Default,
+    clap::ValueEnum,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendChoice {
     /// The GPU engine if an adapter is found, else the CPU engine (and say so).
@@ -83,7 +93,9 @@ pub fn select(choice: BackendChoice, threads: Option<usize>) -> crate::Result<Se
             engine: cpu(),
             note: None,
         }),
-        BackendChoice::Gpu => crate::gpu::default_engine().map(|engine| Selected { engine, note: None }),
+        BackendChoice::Gpu => {
+            crate::gpu::default_engine().map(|engine| Selected { engine, note: None })
+        }
         BackendChoice::Auto => match crate::gpu::default_engine() {
             Ok(engine) => Ok(Selected { engine, note: None }),
             Err(e) => Ok(Selected {

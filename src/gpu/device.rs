@@ -82,7 +82,10 @@ fn choose_adapter(request: DeviceRequest) -> Result<wgpu::Adapter, BasinsError> 
             backends_from_env()
         )));
     }
-    let names: Vec<String> = all.iter().map(|a| describe_adapter(&a.get_info())).collect();
+    let names: Vec<String> = all
+        .iter()
+        .map(|a| describe_adapter(&a.get_info()))
+        .collect();
     let has_f64 = |a: &wgpu::Adapter| a.features().contains(wgpu::Features::SHADER_F64);
     if let Ok(wanted) = std::env::var("WGPU_ADAPTER_NAME") {
         let wanted_lc = wanted.to_lowercase();
@@ -130,7 +133,12 @@ impl GpuContext {
             required_limits: adapter.limits(),
             ..Default::default()
         }))
-        .map_err(|e| gpu_err(format!("cannot open a device on {}: {e}", describe_adapter(&info))))?;
+        .map_err(|e| {
+            gpu_err(format!(
+                "cannot open a device on {}: {e}",
+                describe_adapter(&info)
+            ))
+        })?;
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = Arc::clone(&errors);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -169,7 +177,10 @@ impl GpuContext {
 
     /// The first error wgpu raised since the last check, as `BasinsError::Gpu`.
     pub fn check(&self) -> Result<(), BasinsError> {
-        let mut list = self.errors.lock().map_err(|_| gpu_err("error sink poisoned"))?;
+        let mut list = self
+            .errors
+            .lock()
+            .map_err(|_| gpu_err("error sink poisoned"))?;
         if list.is_empty() {
             return Ok(());
         }
@@ -187,7 +198,12 @@ impl GpuContext {
 
     /// Copy `size` bytes of `buffer` from `offset` back to the host (the
     /// buffer needs `COPY_SRC`; `offset` and `size` multiples of 4).
-    pub fn read_buffer(&self, buffer: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>, BasinsError> {
+    pub fn read_buffer(
+        &self,
+        buffer: &wgpu::Buffer,
+        offset: u64,
+        size: u64,
+    ) -> Result<Vec<u8>, BasinsError> {
         if size == 0 {
             return Ok(Vec::new());
         }
@@ -199,7 +215,9 @@ impl GpuContext {
         });
         let mut encoder = self
             .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("basins::readback") });
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("basins::readback"),
+            });
         encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, size);
         self.queue.submit([encoder.finish()]);
         self.map_read(&staging, size)

@@ -9,8 +9,8 @@ use super::precision::{F32Protocol, Precision};
 use super::shader::FinderSpec;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::model::finder::FinderOptions;
 use crate::model::RunResult;
+use crate::model::finder::FinderOptions;
 
 /// Options of the GPU engine. `GpuOptions::default()` is f64 with automatic sizing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,7 +69,10 @@ impl GpuEngine {
     }
 
     /// An engine on an existing device (shared with the painter or a UI).
-    pub fn with_context(ctx: Arc<GpuContext>, options: GpuOptions) -> Result<GpuEngine, BasinsError> {
+    pub fn with_context(
+        ctx: Arc<GpuContext>,
+        options: GpuOptions,
+    ) -> Result<GpuEngine, BasinsError> {
         if options.precision == Precision::F64 && !ctx.has_f64() {
             return Err(BasinsError::Gpu(format!(
                 "f64 precision requested but adapter {} lacks SHADER_F64; use --precision f32",
@@ -77,7 +80,9 @@ impl GpuEngine {
             )));
         }
         if options.slots == Some(0) || options.steps_per_dispatch == Some(0) {
-            return Err(BasinsError::invalid("GPU slots and steps per dispatch must be at least 1"));
+            return Err(BasinsError::invalid(
+                "GPU slots and steps per dispatch must be at least 1",
+            ));
         }
         Ok(GpuEngine {
             ctx,
@@ -105,7 +110,11 @@ impl GpuEngine {
         };
         let default_slots = if self.ctx.is_cpu() { 1024 } else { 65_536 };
         RunShape {
-            slots: self.options.slots.unwrap_or(default_slots).clamp(1, batch_len.max(1)),
+            slots: self
+                .options
+                .slots
+                .unwrap_or(default_slots)
+                .clamp(1, batch_len.max(1)),
             steps_per_dispatch: steps,
         }
     }
@@ -125,9 +134,18 @@ impl GpuEngine {
     }
 
     /// [`Engine::run`] with the error kept: the CLI should call this one.
-    pub fn try_run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {
+    pub fn try_run(
+        &self,
+        batch: &Batch,
+        control: &Control,
+    ) -> Result<Vec<Option<RunResult>>, BasinsError> {
         batch.protocol.validate()?;
-        let spec = FinderSpec::new(batch.system, batch.protocol, self.options.precision, self.options.finder);
+        let spec = FinderSpec::new(
+            batch.system,
+            batch.protocol,
+            self.options.precision,
+            self.options.finder,
+        );
         let pipeline = self.pipeline(spec)?;
         let shape = self.shape(batch.system.n(), batch.len());
         let (results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;

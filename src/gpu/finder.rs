@@ -127,7 +127,10 @@ impl FinderPipeline {
             cache: None,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(gpu_err(format!("finder pipeline (N = {}, {}): {e}", spec.n, spec.precision)));
+            return Err(gpu_err(format!(
+                "finder pipeline (N = {}, {}): {e}",
+                spec.n, spec.precision
+            )));
         }
         ctx.check()?;
         Ok(FinderPipeline {
@@ -189,7 +192,13 @@ fn staging(ctx: &GpuContext, label: &str, size: usize) -> wgpu::Buffer {
 }
 
 impl FinderPipeline {
-    fn buffers(&self, ctx: &GpuContext, slots: usize, inbox_capacity: usize, out_capacity: usize) -> Buffers {
+    fn buffers(
+        &self,
+        ctx: &GpuContext,
+        slots: usize,
+        inbox_capacity: usize,
+        out_capacity: usize,
+    ) -> Buffers {
         let spec = &self.spec;
         let rs = spec.real_size();
         let copy_src = wgpu::BufferUsages::COPY_SRC;
@@ -199,10 +208,30 @@ impl FinderPipeline {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let control = storage(ctx, "basins::finder::control", std::mem::size_of::<FinderControl>(), copy_src);
-        let slot_meta = storage(ctx, "basins::finder::slot_meta", slots * std::mem::size_of::<SlotMeta>(), copy_src);
-        let slot_real = storage(ctx, "basins::finder::slot_real", slots * spec.slot_reals() * rs, copy_src);
-        let inbox = storage(ctx, "basins::finder::inbox", inbox_capacity * 2 * spec.n * rs, copy_src);
+        let control = storage(
+            ctx,
+            "basins::finder::control",
+            std::mem::size_of::<FinderControl>(),
+            copy_src,
+        );
+        let slot_meta = storage(
+            ctx,
+            "basins::finder::slot_meta",
+            slots * std::mem::size_of::<SlotMeta>(),
+            copy_src,
+        );
+        let slot_real = storage(
+            ctx,
+            "basins::finder::slot_real",
+            slots * spec.slot_reals() * rs,
+            copy_src,
+        );
+        let inbox = storage(
+            ctx,
+            "basins::finder::inbox",
+            inbox_capacity * 2 * spec.n * rs,
+            copy_src,
+        );
         let out_meta_size = out_capacity * std::mem::size_of::<OutMeta>();
         let out_real_size = out_capacity * spec.out_reals() * rs;
         let out_meta = storage(ctx, "basins::finder::out_meta", out_meta_size, copy_src);
@@ -211,13 +240,34 @@ impl FinderPipeline {
             label: Some("basins::finder"),
             layout: &self.layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: control.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: slot_meta.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: slot_real.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: inbox.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 5, resource: out_meta.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 6, resource: out_real.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: control.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: slot_meta.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: slot_real.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: inbox.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: out_meta.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: out_real.as_entire_binding(),
+                },
             ],
         });
         Buffers {
@@ -228,7 +278,11 @@ impl FinderPipeline {
             inbox,
             out_meta,
             out_real,
-            control_staging: staging(ctx, "basins::finder::control_staging", std::mem::size_of::<FinderControl>()),
+            control_staging: staging(
+                ctx,
+                "basins::finder::control_staging",
+                std::mem::size_of::<FinderControl>(),
+            ),
             out_meta_staging: staging(ctx, "basins::finder::out_meta_staging", out_meta_size),
             out_real_staging: staging(ctx, "basins::finder::out_real_staging", out_real_size),
             bind_group,
@@ -236,7 +290,15 @@ impl FinderPipeline {
     }
 
     /// Write batch entries `[from, to)` into the inbox ring.
-    fn upload(&self, ctx: &GpuContext, buffers: &Buffers, batch: &Batch, from: usize, to: usize, capacity: usize) {
+    fn upload(
+        &self,
+        ctx: &GpuContext,
+        buffers: &Buffers,
+        batch: &Batch,
+        from: usize,
+        to: usize,
+        capacity: usize,
+    ) {
         let w = 2 * self.spec.n;
         let rs = self.spec.real_size();
         let mut k = from;
@@ -247,10 +309,14 @@ impl FinderPipeline {
             let coords = &batch.initial[k * w..end * w];
             let offset = (ring * w * rs) as u64;
             match self.spec.precision {
-                Precision::F64 => ctx.queue.write_buffer(&buffers.inbox, offset, bytemuck::cast_slice(coords)),
+                Precision::F64 => {
+                    ctx.queue
+                        .write_buffer(&buffers.inbox, offset, bytemuck::cast_slice(coords))
+                }
                 Precision::F32 => {
                     let narrow: Vec<f32> = coords.iter().map(|&c| c as f32).collect();
-                    ctx.queue.write_buffer(&buffers.inbox, offset, bytemuck::cast_slice(&narrow));
+                    ctx.queue
+                        .write_buffer(&buffers.inbox, offset, bytemuck::cast_slice(&narrow));
                 }
             }
             k = end;
@@ -258,15 +324,34 @@ impl FinderPipeline {
     }
 
     /// Read `count` records of the out ring.
-    fn drain(&self, ctx: &GpuContext, buffers: &Buffers, count: usize) -> Result<Vec<(OutMeta, Vec<f64>)>, BasinsError> {
+    fn drain(
+        &self,
+        ctx: &GpuContext,
+        buffers: &Buffers,
+        count: usize,
+    ) -> Result<Vec<(OutMeta, Vec<f64>)>, BasinsError> {
         let meta_size = (count * std::mem::size_of::<OutMeta>()) as u64;
         let reals = self.spec.out_reals();
         let real_size = (count * reals * self.spec.real_size()) as u64;
         let mut encoder = ctx
             .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("basins::finder::drain") });
-        encoder.copy_buffer_to_buffer(&buffers.out_meta, 0, &buffers.out_meta_staging, 0, meta_size);
-        encoder.copy_buffer_to_buffer(&buffers.out_real, 0, &buffers.out_real_staging, 0, real_size);
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("basins::finder::drain"),
+            });
+        encoder.copy_buffer_to_buffer(
+            &buffers.out_meta,
+            0,
+            &buffers.out_meta_staging,
+            0,
+            meta_size,
+        );
+        encoder.copy_buffer_to_buffer(
+            &buffers.out_real,
+            0,
+            &buffers.out_real_staging,
+            0,
+            real_size,
+        );
         ctx.queue.submit([encoder.finish()]);
         let meta_bytes = ctx.map_read(&buffers.out_meta_staging, meta_size)?;
         let real_bytes = ctx.map_read(&buffers.out_real_staging, real_size)?;
@@ -310,7 +395,9 @@ impl FinderPipeline {
             return Ok((results, stats));
         }
         if total >= u32::MAX as usize / 2 {
-            return Err(gpu_err(format!("batch of {total} trajectories is too large for one GPU run")));
+            return Err(gpu_err(format!(
+                "batch of {total} trajectories is too large for one GPU run"
+            )));
         }
         let slots = shape.slots.clamp(1, total);
         let inbox_capacity = (2 * slots).max(64);
@@ -332,10 +419,15 @@ impl FinderPipeline {
             steps_per_dispatch: shape.steps_per_dispatch.max(1),
             inbox_capacity: inbox_capacity as u32,
             out_capacity: out_capacity as u32,
+            ..Default::default()
         };
-        ctx.queue.write_buffer(&buffers.params, 0, bytemuck::bytes_of(&params));
         ctx.queue
-            .write_buffer(&buffers.slot_meta, 0, bytemuck::cast_slice(&vec![SlotMeta::EMPTY; slots]));
+            .write_buffer(&buffers.params, 0, bytemuck::bytes_of(&params));
+        ctx.queue.write_buffer(
+            &buffers.slot_meta,
+            0,
+            bytemuck::cast_slice(&vec![SlotMeta::EMPTY; slots]),
+        );
         let mut uploaded = total.min(inbox_capacity);
         self.upload(ctx, &buffers, batch, 0, uploaded, inbox_capacity);
         let mut claimed = 0usize;
@@ -352,10 +444,13 @@ impl FinderPipeline {
                 claim_limit: uploaded as u32,
                 ..Default::default()
             };
-            ctx.queue.write_buffer(&buffers.control, 0, bytemuck::bytes_of(&reset));
+            ctx.queue
+                .write_buffer(&buffers.control, 0, bytemuck::bytes_of(&reset));
             let mut encoder = ctx
                 .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("basins::finder::round") });
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("basins::finder::round"),
+                });
             {
                 let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("basins::finder::find"),
@@ -368,7 +463,13 @@ impl FinderPipeline {
                 }
             }
             let control_size = std::mem::size_of::<FinderControl>() as u64;
-            encoder.copy_buffer_to_buffer(&buffers.control, 0, &buffers.control_staging, 0, control_size);
+            encoder.copy_buffer_to_buffer(
+                &buffers.control,
+                0,
+                &buffers.control_staging,
+                0,
+                control_size,
+            );
             ctx.queue.submit([encoder.finish()]);
             let bytes = ctx.map_read(&buffers.control_staging, control_size)?;
             let counters: FinderControl = bytemuck::pod_read_unaligned(&bytes);
@@ -387,10 +488,16 @@ impl FinderPipeline {
                 for (meta, reals) in self.drain(ctx, &buffers, finished)? {
                     let id = meta.id as usize;
                     if id >= total || results[id].is_some() {
-                        return Err(gpu_err(format!("kernel returned trajectory {id} twice or out of range")));
+                        return Err(gpu_err(format!(
+                            "kernel returned trajectory {id} twice or out of range"
+                        )));
                     }
-                    let status = Status::from_code(meta.status)
-                        .ok_or_else(|| gpu_err(format!("kernel returned unknown status code {}", meta.status)))?;
+                    let status = Status::from_code(meta.status).ok_or_else(|| {
+                        gpu_err(format!(
+                            "kernel returned unknown status code {}",
+                            meta.status
+                        ))
+                    })?;
                     let n2 = 2 * spec.n;
                     results[id] = Some(RunResult {
                         status,

@@ -21,6 +21,12 @@ pub struct FinderParams {
     pub inbox_capacity: u32,
     /// Records of the out ring.
     pub out_capacity: u32,
+    /// Always 0; the kernel ORs it into bits to hide values from the
+    /// optimiser (see `opaque` in `shaders/finder.wgsl`).
+    pub opaque_zero: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
+    pub _pad2: u32,
 }
 
 /// The work-queue counters. Keep in sync with `FinderControl` in
@@ -121,7 +127,7 @@ mod tests {
     #[test]
     fn finder_struct_sizes_match_wgsl() {
         // WGSL sizes: structs of u32 fields only, 4-byte aligned, no implicit padding.
-        assert_eq!(size_of::<FinderParams>(), 16);
+        assert_eq!(size_of::<FinderParams>(), 32);
         assert_eq!(size_of::<FinderControl>(), 32);
         assert_eq!(size_of::<SlotMeta>(), 48);
         assert_eq!(size_of::<OutMeta>(), 32);

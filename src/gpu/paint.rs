@@ -49,7 +49,11 @@ fn storage_ro() -> wgpu::BindingType {
 
 /// The palette as RGBA8 packed into u32, red in the low byte (`unpack4x8unorm`).
 fn pack_palette(palette: &Palette) -> Vec<u32> {
-    palette.colors.iter().map(|c| u32::from_le_bytes(*c)).collect()
+    palette
+        .colors
+        .iter()
+        .map(|c| u32::from_le_bytes(*c))
+        .collect()
 }
 
 /// Refuse what `paint_pixel` would panic on: labels past the palette, a ramp
@@ -66,8 +70,14 @@ pub fn check_field(field: &PixelField, palette: &Palette) -> Result<(), BasinsEr
         )));
     }
     let n = palette.colors.len();
-    if let Some(bad) = field.labels.iter().find(|&&l| l != LABEL_SCALAR && l as usize >= n) {
-        return Err(BasinsError::invalid(format!("label {bad} is past the palette of {n} colours")));
+    if let Some(bad) = field
+        .labels
+        .iter()
+        .find(|&&l| l != LABEL_SCALAR && l as usize >= n)
+    {
+        return Err(BasinsError::invalid(format!(
+            "label {bad} is past the palette of {n} colours"
+        )));
     }
     let uses_ramp = field.labels.contains(&LABEL_SCALAR);
     if uses_ramp && palette.ramp_offset as usize + RAMP_LEN > n {
@@ -133,7 +143,12 @@ impl Painter {
 
     /// Paint `field` into a new texture (`Rgba8Unorm`, storage + copy source
     /// + sampled) and wait for it.
-    pub fn paint(&self, ctx: &GpuContext, field: &PixelField, palette: &Palette) -> Result<PaintedTexture, BasinsError> {
+    pub fn paint(
+        &self,
+        ctx: &GpuContext,
+        field: &PixelField,
+        palette: &Palette,
+    ) -> Result<PaintedTexture, BasinsError> {
         check_field(field, palette)?;
         let (width, height) = (field.width, field.height);
         if width == 0 || height == 0 {
@@ -141,7 +156,9 @@ impl Painter {
         }
         let max = ctx.device.limits().max_texture_dimension_2d;
         if width > max || height > max {
-            return Err(gpu_err(format!("{width}x{height} exceeds the device's texture limit {max}")));
+            return Err(gpu_err(format!(
+                "{width}x{height} exceeds the device's texture limit {max}"
+            )));
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -183,22 +200,55 @@ impl Painter {
             b
         };
         let colors = pack_palette(palette);
-        let params_buf = buffer("basins::paint::params", bytemuck::bytes_of(&params), wgpu::BufferUsages::UNIFORM);
-        let labels_buf = buffer("basins::paint::labels", bytemuck::cast_slice(&field.labels), wgpu::BufferUsages::STORAGE);
-        let values_buf = buffer("basins::paint::values", bytemuck::cast_slice(&field.values), wgpu::BufferUsages::STORAGE);
-        let colors_buf = buffer("basins::paint::colors", bytemuck::cast_slice(&colors), wgpu::BufferUsages::STORAGE);
+        let params_buf = buffer(
+            "basins::paint::params",
+            bytemuck::bytes_of(&params),
+            wgpu::BufferUsages::UNIFORM,
+        );
+        let labels_buf = buffer(
+            "basins::paint::labels",
+            bytemuck::cast_slice(&field.labels),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let values_buf = buffer(
+            "basins::paint::values",
+            bytemuck::cast_slice(&field.values),
+            wgpu::BufferUsages::STORAGE,
+        );
+        let colors_buf = buffer(
+            "basins::paint::colors",
+            bytemuck::cast_slice(&colors),
+            wgpu::BufferUsages::STORAGE,
+        );
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("basins::paint"),
             layout: &self.layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: params_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: labels_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: values_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: colors_buf.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(&view) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: params_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: labels_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: values_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: colors_buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
             ],
         });
-        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("basins::paint") });
+        let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("basins::paint"),
+        });
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("basins::paint::paint"),
@@ -206,7 +256,11 @@ impl Painter {
             });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &bind_group, &[]);
-            pass.dispatch_workgroups(width.div_ceil(PAINT_WORKGROUP), height.div_ceil(PAINT_WORKGROUP), 1);
+            pass.dispatch_workgroups(
+                width.div_ceil(PAINT_WORKGROUP),
+                height.div_ceil(PAINT_WORKGROUP),
+                1,
+            );
         }
         ctx.queue.submit([encoder.finish()]);
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -225,7 +279,10 @@ impl Painter {
 /// Copy an RGBA8 texture back: rows padded to 256 bytes on the device
 /// (`COPY_BYTES_PER_ROW_ALIGNMENT`), unpadded here; `4 * width * height`
 /// bytes, row 0 at the top. The one readback helper of PNG export and tests.
-pub fn read_texture_rgba8(ctx: &GpuContext, texture: &wgpu::Texture) -> Result<Vec<u8>, BasinsError> {
+pub fn read_texture_rgba8(
+    ctx: &GpuContext,
+    texture: &wgpu::Texture,
+) -> Result<Vec<u8>, BasinsError> {
     let size = texture.size();
     let (width, height) = (size.width, size.height);
     let bytes_per_pixel = texture
@@ -233,10 +290,14 @@ pub fn read_texture_rgba8(ctx: &GpuContext, texture: &wgpu::Texture) -> Result<V
         .block_copy_size(None)
         .ok_or_else(|| gpu_err("texture format has no fixed block size"))?;
     if bytes_per_pixel != 4 {
-        return Err(gpu_err(format!("expected an RGBA8 texture, got {:?}", texture.format())));
+        return Err(gpu_err(format!(
+            "expected an RGBA8 texture, got {:?}",
+            texture.format()
+        )));
     }
     let row = 4 * width;
-    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let padded =
+        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let total = u64::from(padded) * u64::from(height);
     let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("basins::paint::readback"),
@@ -246,7 +307,9 @@ pub fn read_texture_rgba8(ctx: &GpuContext, texture: &wgpu::Texture) -> Result<V
     });
     let mut encoder = ctx
         .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("basins::paint::readback") });
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("basins::paint::readback"),
+        });
     encoder.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
             texture,
@@ -279,7 +342,11 @@ pub fn read_texture_rgba8(ctx: &GpuContext, texture: &wgpu::Texture) -> Result<V
 }
 
 /// Paint `field` with `palette` on the device and read the RGBA8 rows back.
-pub fn paint_on_gpu(ctx: &GpuContext, field: &PixelField, palette: &Palette) -> Result<Vec<u8>, BasinsError> {
+pub fn paint_on_gpu(
+    ctx: &GpuContext,
+    field: &PixelField,
+    palette: &Palette,
+) -> Result<Vec<u8>, BasinsError> {
     let painter = Painter::new(ctx)?;
     let painted = painter.paint(ctx, field, palette)?;
     read_texture_rgba8(ctx, &painted.texture)

@@ -6,7 +6,9 @@ use crate::model::Protocol;
 use crate::model::protocol::{DPHI_MIN, PHI_MAX};
 
 /// Floating-point precision of the GPU finder.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// MODEL.md's protocol exactly, in f64 (needs `SHADER_F64`); the same
@@ -97,9 +99,9 @@ pub struct F32Protocol {
 }
 
 impl F32Protocol {
-    pub const V_TOL_FLOOR: f64 = 1e-11;
+    pub const V_TOL_FLOOR: f64 = 1e-14;
     /// `K_tol' >= K_TOL_FLOOR / b_tilde^2`.
-    pub const K_TOL_FLOOR: f64 = 1e-13;
+    pub const K_TOL_FLOOR: f64 = 1e-17;
     pub const DPHI_MIN: f64 = 1e-7;
     /// Distance within which an f32 backbone disk counts as the f64 one.
     pub const POSITION_TOL: f64 = 1e-4;

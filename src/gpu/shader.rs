@@ -41,14 +41,23 @@ pub struct FinderSpec {
 impl FinderSpec {
     /// The spec of `system` and `protocol` at `precision` (f32 applies the
     /// [`F32Protocol`]).
-    pub fn new(system: &System, protocol: &Protocol, precision: Precision, options: FinderOptions) -> FinderSpec {
+    pub fn new(
+        system: &System,
+        protocol: &Protocol,
+        precision: Precision,
+        options: FinderOptions,
+    ) -> FinderSpec {
         let rel = system.relative_diameters();
         let n_small = system.n_small();
         FinderSpec {
             n: system.n(),
             n_small,
             a_small: rel[0],
-            a_large: if n_small < rel.len() { rel[n_small] } else { rel[0] },
+            a_large: if n_small < rel.len() {
+                rel[n_small]
+            } else {
+                rel[0]
+            },
             pi_sum_a2: std::f64::consts::PI * system.sum_a2(),
             precision,
             protocol: match precision {
@@ -127,6 +136,15 @@ impl FinderSpec {
             let name = status.name().to_uppercase().replace('-', "_");
             line(format!("const STATUS_{name}: u32 = {}u;", status.code()));
         }
+        // `opaque(a)` is `a`, hidden from the optimiser (see FinderParams::
+        // opaque_zero); only the compensated f32 kernel needs it, and f64
+        // cannot be bitcast to a 32-bit integer.
+        match self.precision {
+            Precision::F32 => s.push_str(
+                "fn opaque(a: real) -> real { return bitcast<real>(bitcast<u32>(a) | params.opaque_zero); }\n",
+            ),
+            Precision::F64 => s.push_str("fn opaque(a: real) -> real { return a; }\n"),
+        }
         s
     }
 
@@ -155,7 +173,14 @@ mod tests {
 
     #[test]
     fn literals_round_trip() {
-        for v in [1e-25, 0.05, 1.4, 1.0 - 1e-9, f64::MAX, std::f64::consts::PI * 3.0] {
+        for v in [
+            1e-25,
+            0.05,
+            1.4,
+            1.0 - 1e-9,
+            f64::MAX,
+            std::f64::consts::PI * 3.0,
+        ] {
             assert_eq!(lit(v).parse::<f64>().unwrap(), v);
         }
         assert_eq!(lit(1.0), "1e0");
@@ -164,11 +189,22 @@ mod tests {
     #[test]
     fn prelude_names_status_codes_and_sizes() {
         let sys = System::new(4, Sizes::Bi).unwrap();
-        let spec = FinderSpec::new(&sys, &Protocol::default(), Precision::F64, FinderOptions::default());
+        let spec = FinderSpec::new(
+            &sys,
+            &Protocol::default(),
+            Precision::F64,
+            FinderOptions::default(),
+        );
         let p = spec.prelude();
         assert!(p.contains("const N_SMALL: u32 = 2u;"), "{p}");
         assert!(p.contains("const A_LARGE: real = 1.4e0;"), "{p}");
-        assert!(p.contains("const STATUS_BISECTION_STALLED: u32 = 3u;"), "{p}");
-        assert!(p.contains("const MAX_RELAX: vec2<u32> = vec2<u32>(1000000000u, 0u);"), "{p}");
+        assert!(
+            p.contains("const STATUS_BISECTION_STALLED: u32 = 3u;"),
+            "{p}"
+        );
+        assert!(
+            p.contains("const MAX_RELAX: vec2<u32> = vec2<u32>(1000000000u, 0u);"),
+            "{p}"
+        );
     }
 }

@@ -26,7 +26,9 @@ pub fn test_context(request: DeviceRequest) -> Option<GpuContext> {
             if std::env::var(REQUIRE_GPU_ENV).as_deref() == Ok("1") {
                 panic!("{REQUIRE_GPU_ENV}=1 but no usable GPU adapter: {e}");
             }
-            eprintln!("\n*** skipped: no GPU adapter ({e}); set {REQUIRE_GPU_ENV}=1 to fail instead ***\n");
+            eprintln!(
+                "\n*** skipped: no GPU adapter ({e}); set {REQUIRE_GPU_ENV}=1 to fail instead ***\n"
+            );
             None
         }
     }

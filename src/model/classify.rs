@@ -110,7 +110,9 @@ pub fn analyze(system: &System, positions: &[f64], phi: f64) -> Analysis {
         spectrum.sort_by(f64::total_cmp);
         let largest = spectrum.last().copied().unwrap_or(0.0);
         let stable = largest > 0.0
-            && spectrum.iter().all(|&d| d.is_finite() && d > ZERO_MODE * largest);
+            && spectrum
+                .iter()
+                .all(|&d| d.is_finite() && d > ZERO_MODE * largest);
         (spectrum, stable)
     };
     Analysis {
@@ -195,8 +197,7 @@ pub struct Catalogue {
 
 fn spectra_match(a: &[f64], b: &[f64]) -> bool {
     a.len() == b.len()
-        && a
-            .iter()
+        && a.iter()
             .zip(b)
             .all(|(x, y)| ((x - y) / y).abs() < SPECTRUM_TOL)
 }
@@ -242,22 +243,36 @@ impl Catalogue {
     }
 
     /// Classify one final state, growing the catalogue with what is new.
-    pub fn classify(&mut self, system: &System, positions: &[f64], analysis: &Analysis, phi: f64) -> Outcome {
+    pub fn classify(
+        &mut self,
+        system: &System,
+        positions: &[f64],
+        analysis: &Analysis,
+        phi: f64,
+    ) -> Outcome {
         if !analysis.stable {
             return Outcome::Unstable;
         }
         let mut packing = self.packings.iter().position(|p| {
-            p.backbone_counts == analysis.backbone_counts && spectra_match(&analysis.spectrum, &p.spectrum)
+            p.backbone_counts == analysis.backbone_counts
+                && spectra_match(&analysis.spectrum, &p.spectrum)
         });
         if packing.is_none() {
-            self.packings.push(new_packing(system, positions, analysis, phi));
+            self.packings
+                .push(new_packing(system, positions, analysis, phi));
             packing = Some(self.packings.len() - 1);
         }
         let packing = packing.unwrap();
         let entry = &mut self.packings[packing];
         let found = entry.polarizations.iter().enumerate().find_map(|(k, pol)| {
-            match_backbone(system, positions, &analysis.backbone, &pol.image, &entry.backbone)
-                .map(|assignment| (k, assignment))
+            match_backbone(
+                system,
+                positions,
+                &analysis.backbone,
+                &pol.image,
+                &entry.backbone,
+            )
+            .map(|assignment| (k, assignment))
         });
         let (polarization, assignment) = match found {
             Some(hit) => hit,
@@ -269,8 +284,14 @@ impl Catalogue {
                     image: positions.to_vec(),
                 });
                 let k = entry.polarizations.len() - 1;
-                let assignment = match_backbone(system, positions, &analysis.backbone, positions, &analysis.backbone)
-                    .expect("a state matches itself");
+                let assignment = match_backbone(
+                    system,
+                    positions,
+                    &analysis.backbone,
+                    positions,
+                    &analysis.backbone,
+                )
+                .expect("a state matches itself");
                 (k, assignment)
             }
         };
@@ -314,7 +335,8 @@ impl Catalogue {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), BasinsError> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| BasinsError::Format(e.to_string()))?;
+        let text =
+            serde_json::to_string_pretty(self).map_err(|e| BasinsError::Format(e.to_string()))?;
         std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
     }
 
@@ -340,7 +362,14 @@ fn new_packing(system: &System, positions: &[f64], analysis: &Analysis, phi: f64
     for symmetry in Symmetry::ALL {
         let image = symmetry.transform(positions);
         let seen = polarizations.iter().any(|pol| {
-            match_backbone(system, &image, &analysis.backbone, &pol.image, &analysis.backbone).is_some()
+            match_backbone(
+                system,
+                &image,
+                &analysis.backbone,
+                &pol.image,
+                &analysis.backbone,
+            )
+            .is_some()
         });
         if !seen {
             polarizations.push(Polarization {

@@ -67,7 +67,13 @@ pub fn pair_normal(dx: f64, dy: f64, r: f64, sigma_ij: f64) -> (f64, f64) {
 /// `x` holds `(x_0, y_0, x_1, y_1, ...)`, `sigma` the current diameters.
 #[inline]
 pub fn forces(x: &[f64], sigma: &[f64], f: &mut [f64]) -> bool {
-    let n = sigma.len();
+    forces_n(sigma.len(), x, sigma, f)
+}
+
+/// [`forces`] for the first `n` disks.
+#[inline(always)]
+pub fn forces_n(n: usize, x: &[f64], sigma: &[f64], f: &mut [f64]) -> bool {
+    let (x, sigma, f) = (&x[..2 * n], &sigma[..n], &mut f[..2 * n]);
     f.iter_mut().for_each(|v| *v = 0.0);
     let mut touching = false;
     for i in 0..n {

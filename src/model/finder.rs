@@ -136,7 +136,11 @@ impl Finder {
         options: FinderOptions,
     ) -> Self {
         let n = system.n();
-        assert_eq!(initial.len(), 2 * n, "initial condition needs 2N coordinates");
+        assert_eq!(
+            initial.len(),
+            2 * n,
+            "initial condition needs 2N coordinates"
+        );
         Finder {
             relative: system.relative_diameters().to_vec(),
             sum_a2: system.sum_a2(),
@@ -214,7 +218,7 @@ impl Finder {
             return;
         }
         let s_free = self.contact_free_scale();
-        if !(s_free > 0.0) {
+        if s_free.is_nan() || s_free <= 0.0 {
             return;
         }
         let pi_sum = std::f64::consts::PI * self.sum_a2;
@@ -279,39 +283,47 @@ impl Finder {
         let inv = 1.0 / (1.0 + b * hdt);
         let k_tol = self.protocol.k_tol;
         let max = self.protocol.max_relax_steps;
-        for _ in 0..budget {
+        let sigma = &self.sigma[..n];
+        let (x, v, f) = (
+            &mut self.x[..2 * n],
+            &mut self.v[..2 * n],
+            &mut self.f[..2 * n],
+        );
+        let mut steps = 0;
+        let mut k_per_n = f64::INFINITY;
+        while steps < budget {
             for k in 0..2 * n {
-                let vh = self.v[k] + hdt * (self.f[k] - b * self.v[k]);
-                self.v[k] = vh;
-                self.x[k] += dt * vh;
+                let vh = v[k] + hdt * (f[k] - b * v[k]);
+                v[k] = vh;
+                x[k] += dt * vh;
             }
-            contact::forces(&self.x, &self.sigma, &mut self.f);
+            contact::forces_n(n, x, sigma, f);
             let mut sum_v2 = 0.0;
             for k in 0..2 * n {
-                let v = (self.v[k] + hdt * self.f[k]) * inv;
-                self.v[k] = v;
-                sum_v2 += v * v;
+                let vk = (v[k] + hdt * f[k]) * inv;
+                v[k] = vk;
+                sum_v2 += vk * vk;
             }
-            self.relax_steps += 1;
-            self.md_steps += 1;
-            let k_per_n = 0.5 * sum_v2 / n as f64;
-            if !k_per_n.is_finite() {
-                self.relaxing = false;
-                self.status = Status::NonFinite;
-                return;
+            steps += 1;
+            k_per_n = 0.5 * sum_v2 / n as f64;
+            // NaN ends the loop too: it is reported as non-finite below.
+            if k_per_n.is_nan() || k_per_n < k_tol || self.relax_steps + steps >= max {
+                break;
             }
-            if k_per_n < k_tol {
-                self.relaxing = false;
-                let v = contact::energy(&self.x, &self.sigma) / n as f64;
-                self.finish_relaxation(v);
-                return;
-            }
-            if self.relax_steps >= max {
-                self.relaxing = false;
-                self.status = Status::RelaxFailed;
-                self.v_per_n = contact::energy(&self.x, &self.sigma) / n as f64;
-                return;
-            }
+        }
+        self.relax_steps += steps;
+        self.md_steps += steps;
+        if !k_per_n.is_finite() {
+            self.relaxing = false;
+            self.status = Status::NonFinite;
+        } else if k_per_n < k_tol {
+            self.relaxing = false;
+            let v = contact::energy(&self.x, &self.sigma) / n as f64;
+            self.finish_relaxation(v);
+        } else if self.relax_steps >= max {
+            self.relaxing = false;
+            self.status = Status::RelaxFailed;
+            self.v_per_n = contact::energy(&self.x, &self.sigma) / n as f64;
         }
     }
 

@@ -144,11 +144,17 @@ impl Protocol {
         Ok(())
     }
 
-    /// The preset whose values these are, if any.
+    /// The preset whose accuracy knobs these are, if any. `b_tilde` is the
+    /// physics being studied, not an accuracy knob, so it may differ.
     pub fn preset_name(&self) -> Option<&'static str> {
         [Preset::Reference, Preset::Fast, Preset::Preview]
             .into_iter()
-            .find(|p| p.protocol() == *self)
+            .find(|p| {
+                Protocol {
+                    b_tilde: self.b_tilde,
+                    ..p.protocol()
+                } == *self
+            })
             .map(Preset::name)
     }
 

@@ -78,13 +78,10 @@ impl Symmetry {
         *Self::ALL
             .iter()
             .find(|g| {
-                probe
-                    .iter()
-                    .zip(&images)
-                    .all(|(&(x, y), &(u, v))| {
-                        let (a, b) = g.apply(x, y);
-                        (a - u).abs() < 1e-12 && (b - v).abs() < 1e-12
-                    })
+                probe.iter().zip(&images).all(|(&(x, y), &(u, v))| {
+                    let (a, b) = g.apply(x, y);
+                    (a - u).abs() < 1e-12 && (b - v).abs() < 1e-12
+                })
             })
             .expect("the symmetries of the square form a group")
     }
@@ -122,10 +119,7 @@ mod tests {
         }
         assert_eq!(Symmetry::Rot90.after(Symmetry::Rot90), Symmetry::Rot180);
         assert_eq!(Symmetry::Rot90.after(Symmetry::Rot270), Symmetry::Identity);
-        assert_eq!(
-            Symmetry::MirrorX.after(Symmetry::MirrorY),
-            Symmetry::Rot180
-        );
+        assert_eq!(Symmetry::MirrorX.after(Symmetry::MirrorY), Symmetry::Rot180);
     }
 
     #[test]
