@@ -1,21 +1,30 @@
-//! Method 2 in its basic form: uniform random initial conditions, the distinct
-//! packings and microstates they reach, and how often.
+//! Method 2: uniform random initial conditions, the distinct packings and
+//! microstates they reach, how often, and how far they travelled.
+//!
+//! A census is a [`CensusSpec`] and its per-sample [`SampleRecord`]s. Records are
+//! what gets saved (a JSON-lines file, appended as samples finish), so a long
+//! census resumes after an interrupt, splits into shards across a cluster and
+//! merges back; the report is always recomputed from the records in sample
+//! order, so it does not depend on how the work was split.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
+use crate::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::map::classify_runs;
-use crate::model::classify::{Catalogue, Outcome};
-use crate::model::{Protocol, RunResult, Status, System};
+use crate::model::classify::{Catalogue, Outcome, analyze};
+use crate::model::{Protocol, RunResult, Sizes, Status, System};
 
 /// The initial condition of sample `index`: its own ChaCha stream of `seed`, so
-/// a sample never depends on batch size, thread count or backend.
+/// a sample never depends on batch size, thread count, shard or backend.
 pub fn random_start(n: usize, seed: u64, index: u64) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(index);
@@ -27,21 +36,294 @@ pub fn random_starts(n: usize, seed: u64, range: std::ops::Range<u64>) -> Vec<f6
     range.flat_map(|k| random_start(n, seed, k)).collect()
 }
 
+/// What a census samples: the system, the protocol, how many starts, the seed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CensusSpec {
+    pub n: usize,
+    pub sizes: Sizes,
+    pub protocol: Protocol,
+    pub samples: u64,
+    pub seed: u64,
+}
+
+impl CensusSpec {
+    pub fn system(&self) -> Result<System, BasinsError> {
+        System::new(self.n, self.sizes)
+    }
+    pub fn validate(&self) -> Result<(), BasinsError> {
+        self.system()?;
+        self.protocol.validate()?;
+        if self.samples == 0 {
+            return Err(BasinsError::invalid("a census needs at least one sample"));
+        }
+        Ok(())
+    }
+}
+
+/// One part of a census split across `count` jobs: samples
+/// `[index * M / count, (index + 1) * M / count)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// 0-based (SLURM's `$SLURM_ARRAY_TASK_ID` with `--array=0-(COUNT-1)`).
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    pub fn range(&self, samples: u64) -> std::ops::Range<u64> {
+        let (k, c) = (self.index as u64, self.count as u64);
+        (k * samples / c)..((k + 1) * samples / c)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = BasinsError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || BasinsError::invalid(format!("shard '{s}' is not K/COUNT with 0 <= K < COUNT"));
+        let (k, c) = s.split_once('/').ok_or_else(bad)?;
+        let index: u32 = k.trim().parse().map_err(|_| bad())?;
+        let count: u32 = c.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// The record of one sample: its index and how its run ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SampleRecord {
+    pub index: u64,
+    pub status: Status,
+    pub phi: f64,
+    pub v_per_n: f64,
+    pub compression_steps: u64,
+    pub md_steps: u64,
+    /// Final positions.
+    pub positions: Vec<f64>,
+}
+
+impl SampleRecord {
+    fn from_run(index: u64, r: RunResult) -> Self {
+        SampleRecord {
+            index,
+            status: r.status,
+            phi: r.phi,
+            v_per_n: r.v_per_n,
+            compression_steps: r.compression_steps,
+            md_steps: r.md_steps,
+            positions: r.positions,
+        }
+    }
+    pub fn run(&self) -> RunResult {
+        RunResult {
+            status: self.status,
+            positions: self.positions.clone(),
+            phi: self.phi,
+            v_per_n: self.v_per_n,
+            compression_steps: self.compression_steps,
+            md_steps: self.md_steps,
+        }
+    }
+}
+
+const RECORDS_FORMAT: &str = "basins-census-records/1";
+
+/// First line of a records file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RecordsHeader {
+    pub format: String,
+    pub spec: CensusSpec,
+    pub shard: Shard,
+}
+
+/// A records file being appended to, one JSON object per line.
+pub struct RecordsWriter {
+    path: PathBuf,
+    file: std::fs::File,
+}
+
+impl RecordsWriter {
+    pub fn append(&mut self, records: &[SampleRecord]) -> Result<(), BasinsError> {
+        let mut text = String::new();
+        for r in records {
+            text.push_str(&serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?);
+            text.push('\n');
+        }
+        // One write per batch, then sync: a kill leaves at most one torn last line.
+        self.file
+            .write_all(text.as_bytes())
+            .and_then(|_| self.file.sync_data())
+            .map_err(|e| BasinsError::io(&self.path, e))
+    }
+}
+
+/// Read a records file; a torn last line (a run killed mid-write) is dropped.
+pub fn read_records(path: &Path) -> Result<(RecordsHeader, Vec<SampleRecord>), BasinsError> {
+    let file = std::fs::File::open(path).map_err(|e| BasinsError::io(path, e))?;
+    let mut lines = std::io::BufReader::new(file).lines();
+    let bad = |line: usize, msg: String| BasinsError::Scene {
+        path: path.to_path_buf(),
+        message: format!("line {line}: {msg}"),
+    };
+    let first = lines
+        .next()
+        .ok_or_else(|| bad(1, "empty file, expected a census records header".into()))?
+        .map_err(|e| BasinsError::io(path, e))?;
+    let header: RecordsHeader =
+        serde_json::from_str(&first).map_err(|e| bad(1, format!("not a census records header: {e}")))?;
+    if header.format != RECORDS_FORMAT {
+        return Err(bad(1, format!("format '{}', expected '{RECORDS_FORMAT}'", header.format)));
+    }
+    let all: Vec<String> = lines
+        .collect::<Result<_, _>>()
+        .map_err(|e| BasinsError::io(path, e))?;
+    let mut records = Vec::with_capacity(all.len());
+    for (k, line) in all.iter().enumerate() {
+        match serde_json::from_str::<SampleRecord>(line) {
+            Ok(r) => records.push(r),
+            Err(_) if k + 1 == all.len() => {} // torn by an interrupt
+            Err(e) => return Err(bad(k + 2, format!("not a sample record: {e}"))),
+        }
+    }
+    Ok((header, records))
+}
+
+/// Open `path` for a census part: a new file gets a header; an existing one must
+/// hold the same spec and shard, and its records are returned so that the run
+/// resumes where it stopped.
+pub fn open_records(
+    path: &Path,
+    spec: &CensusSpec,
+    shard: Shard,
+) -> Result<(RecordsWriter, Vec<SampleRecord>), BasinsError> {
+    let header = RecordsHeader {
+        format: RECORDS_FORMAT.into(),
+        spec: *spec,
+        shard,
+    };
+    let existing = if path.exists() {
+        let (found, records) = read_records(path)?;
+        if found.spec != header.spec || found.shard != header.shard {
+            return Err(BasinsError::invalid(format!(
+                "{} holds a different census (spec or shard differ); use another file to start afresh",
+                path.display()
+            )));
+        }
+        // Rewrite without a torn last line before appending.
+        let mut text = serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
+        text.push('\n');
+        for r in &records {
+            text.push_str(&serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?);
+            text.push('\n');
+        }
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, text).map_err(|e| BasinsError::io(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| BasinsError::io(path, e))?;
+        records
+    } else {
+        let mut text = serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
+        text.push('\n');
+        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))?;
+        Vec::new()
+    };
+    let file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(|e| BasinsError::io(path, e))?;
+    Ok((
+        RecordsWriter {
+            path: path.to_path_buf(),
+            file,
+        },
+        existing,
+    ))
+}
+
+/// Run the samples of `range` not in `done`, in batches of `batch_size`, handing
+/// each finished batch to `sink` (the checkpoint). Returns the new records; on
+/// interrupt returns what finished (also handed to `sink`) and `Interrupted`.
+pub fn run_samples(
+    spec: &CensusSpec,
+    range: std::ops::Range<u64>,
+    done: &BTreeSet<u64>,
+    batch_size: usize,
+    engine: &dyn Engine,
+    control: &Control,
+    sink: &mut dyn FnMut(&[SampleRecord]) -> Result<(), BasinsError>,
+) -> Result<Vec<SampleRecord>, BasinsError> {
+    spec.validate()?;
+    let system = spec.system()?;
+    let todo: Vec<u64> = range.filter(|i| !done.contains(i)).collect();
+    let mut out = Vec::with_capacity(todo.len());
+    for chunk in todo.chunks(batch_size.max(1)) {
+        let initial: Vec<f64> = chunk.iter().flat_map(|&i| random_start(spec.n, spec.seed, i)).collect();
+        let batch = Batch {
+            system: &system,
+            protocol: &spec.protocol,
+            initial: &initial,
+        };
+        let runs = engine.run(&batch, control);
+        let finished: Vec<SampleRecord> = chunk
+            .iter()
+            .zip(runs)
+            .filter_map(|(&i, r)| r.map(|r| SampleRecord::from_run(i, r)))
+            .collect();
+        sink(&finished)?;
+        let complete = finished.len() == chunk.len();
+        out.extend(finished);
+        if !complete || control.cancelled() {
+            return Err(BasinsError::Interrupted);
+        }
+    }
+    Ok(out)
+}
+
+/// Merge the records of several files (shards, or runs resumed elsewhere):
+/// same spec everywhere, no sample twice. Sorted by sample index.
+pub fn merge_records(parts: Vec<(RecordsHeader, Vec<SampleRecord>)>) -> Result<(CensusSpec, Vec<SampleRecord>), BasinsError> {
+    let spec = parts
+        .first()
+        .map(|p| p.0.spec)
+        .ok_or_else(|| BasinsError::invalid("nothing to merge"))?;
+    let mut by_index = BTreeMap::new();
+    for (header, records) in parts {
+        if header.spec != spec {
+            return Err(BasinsError::invalid("the parts were made with different census specs"));
+        }
+        for r in records {
+            if r.index >= spec.samples {
+                return Err(BasinsError::invalid(format!("sample {} is outside the census of {}", r.index, spec.samples)));
+            }
+            if by_index.insert(r.index, r).is_some() {
+                return Err(BasinsError::invalid("a sample appears in two parts"));
+            }
+        }
+    }
+    Ok((spec, by_index.into_values().collect()))
+}
+
 /// One distinct packing as a census saw it.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct PackingCount {
     /// Catalogue number.
     pub id: usize,
     pub count: usize,
-    /// `count / samples` (failed and unstable runs count in the denominator).
+    /// `P_n = count / samples` (failed and unstable runs count in the denominator).
     pub fraction: f64,
+    /// 95% Wilson score interval of `P_n`.
+    pub fraction_ci: [f64; 2],
     pub phi_j: f64,
     pub rattlers: usize,
     /// Distinct polarizations seen in this census.
     pub polarizations: usize,
-    /// Polarizations of the packing under the 8 symmetries.
+    /// `P_pol_n`: polarizations of the packing under the 8 symmetries.
     pub polarizations_total: usize,
     pub microstates_seen: usize,
+    /// `S_n(l)`, `f_n(l)` and the Gamma fit of `S_n / P_n`.
+    pub profile: Profile,
 }
 
 /// A census result (serialised as the JSON of `basins census`).
@@ -54,6 +336,7 @@ pub struct CensusReport {
     pub protocol: Protocol,
     pub protocol_description: String,
     pub backend: String,
+    /// Ordered by probability, most probable first.
     pub distinct_packings: Vec<PackingCount>,
     /// Microstates seen, counted by position (rattler swaps identified).
     pub microstates_seen: usize,
@@ -63,12 +346,16 @@ pub struct CensusReport {
     pub failed: usize,
     /// Failed runs by status.
     pub failed_by_status: BTreeMap<String, usize>,
+    /// `S(l) = sum_n P_n S_n(l)` and its Gamma fit.
+    pub average_profile: Profile,
+    /// Whether `l` left out the rattlers' coordinates.
+    pub distance_without_rattlers: bool,
     pub mean_md_steps: f64,
     pub mean_compression_steps: f64,
     pub elapsed_s: f64,
 }
 
-/// Run `samples` random starts on `engine` and count what they reach.
+/// Run a whole census in memory (no checkpoint) and report it.
 pub fn run_census(
     system: &System,
     protocol: &Protocol,
@@ -78,147 +365,155 @@ pub fn run_census(
     catalogue: &mut Catalogue,
     control: &Control,
 ) -> Result<CensusReport, BasinsError> {
-    protocol.validate()?;
-    if samples == 0 {
-        return Err(BasinsError::invalid("a census needs at least one sample"));
-    }
-    let started = Instant::now();
-    let initial = random_starts(system.n(), seed, 0..samples as u64);
-    let batch = Batch {
-        system,
-        protocol,
-        initial: &initial,
-    };
-    let runs = engine.run(&batch, control);
-    if runs.iter().any(Option::is_none) {
-        return Err(BasinsError::Interrupted);
-    }
-    let outcomes = classify_runs(catalogue, &runs);
-    Ok(summarise(
-        system,
-        protocol,
+    let spec = CensusSpec {
+        n: system.n(),
+        sizes: system.sizes(),
+        protocol: *protocol,
+        samples: samples as u64,
         seed,
-        engine.describe(),
-        catalogue,
-        &runs,
-        &outcomes.iter().map(|o| o.0).collect::<Vec<_>>(),
-        started.elapsed().as_secs_f64(),
-    ))
+    };
+    spec.validate()?;
+    let started = Instant::now();
+    let records = run_samples(&spec, 0..spec.samples, &BTreeSet::new(), usize::MAX, engine, control, &mut |_| Ok(()))?;
+    let mut report = report(&spec, &records, catalogue, &ProfileOptions::default())?;
+    report.backend = engine.describe();
+    report.elapsed_s = started.elapsed().as_secs_f64();
+    Ok(report)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn summarise(
-    system: &System,
-    protocol: &Protocol,
-    seed: u64,
-    backend: String,
-    catalogue: &Catalogue,
-    runs: &[Option<RunResult>],
-    outcomes: &[Outcome],
-    elapsed_s: f64,
-) -> CensusReport {
-    let samples = runs.len();
-    let mut per_packing: BTreeMap<usize, (usize, BTreeSet<usize>, BTreeSet<usize>)> =
-        BTreeMap::new();
+/// The report of a complete set of records (every sample of the spec once).
+pub fn report(
+    spec: &CensusSpec,
+    records: &[SampleRecord],
+    catalogue: &mut Catalogue,
+    options: &ProfileOptions,
+) -> Result<CensusReport, BasinsError> {
+    let system = spec.system()?;
+    if records.len() as u64 != spec.samples || records.iter().enumerate().any(|(k, r)| r.index != k as u64) {
+        return Err(BasinsError::invalid(format!(
+            "the records hold {} of the census's {} samples; run the missing ones first",
+            records.len(),
+            spec.samples
+        )));
+    }
+    let runs: Vec<Option<RunResult>> = records.iter().map(|r| Some(r.run())).collect();
+    let outcomes: Vec<Outcome> = classify_runs(catalogue, &runs).into_iter().map(|o| o.0).collect();
+    let samples = records.len();
+    let mut per_packing: BTreeMap<usize, (usize, BTreeSet<usize>, BTreeSet<usize>, Vec<f64>)> = BTreeMap::new();
     let mut microstates = BTreeSet::new();
     let mut unstable = 0;
     let mut failed_by_status = BTreeMap::new();
     let (mut md, mut comp) = (0f64, 0f64);
-    for (run, outcome) in runs.iter().zip(outcomes) {
-        let run = run.as_ref().expect("complete census");
-        md += run.md_steps as f64;
-        comp += run.compression_steps as f64;
+    for (record, outcome) in records.iter().zip(&outcomes) {
+        md += record.md_steps as f64;
+        comp += record.compression_steps as f64;
         match *outcome {
             Outcome::Stable { microstate, id } => {
+                let start = random_start(spec.n, spec.seed, record.index);
+                let rattler = if options.exclude_rattlers {
+                    analyze(&system, &record.positions, record.phi).rattler
+                } else {
+                    vec![false; spec.n]
+                };
+                let l = analysis::distance(&start, &record.positions, &rattler);
                 let e = per_packing.entry(microstate.packing).or_default();
                 e.0 += 1;
                 e.1.insert(microstate.polarization);
                 e.2.insert(id);
+                e.3.push(l);
                 microstates.insert(id);
             }
             Outcome::Unstable => unstable += 1,
             Outcome::NotJammed => {
-                debug_assert_ne!(run.status, Status::Jammed);
-                *failed_by_status
-                    .entry(run.status.name().to_string())
-                    .or_insert(0) += 1;
+                *failed_by_status.entry(record.status.name().to_string()).or_insert(0) += 1;
             }
         }
     }
+    let perms = system.label_permutations();
     let mut distinct_packings: Vec<PackingCount> = per_packing
         .into_iter()
-        .map(|(id, (count, pols, micro))| {
+        .map(|(id, (count, pols, micro, distances))| {
             let p = &catalogue.packings[id];
+            let pol_total = catalogue.symmetric_polarizations(id);
             PackingCount {
                 id,
                 count,
                 fraction: count as f64 / samples as f64,
+                fraction_ci: wilson_interval(count, samples),
                 phi_j: p.phi_j,
                 rattlers: p.n_rattlers,
                 polarizations: pols.len(),
-                polarizations_total: catalogue.symmetric_polarizations(id),
+                polarizations_total: pol_total,
                 microstates_seen: micro.len(),
+                profile: Profile::method2(&distances, samples, spec.n, pol_total as f64 * perms, options),
             }
         })
         .collect();
     distinct_packings.sort_by(|a, b| b.count.cmp(&a.count).then(a.id.cmp(&b.id)));
-    let perms = system.label_permutations();
     let microstates_by_formula = distinct_packings
         .iter()
         .map(|p| p.polarizations_total as f64 * perms)
         .sum();
-    CensusReport {
-        n: system.n(),
-        sizes: system.sizes().to_string(),
-        seed,
+    let average_profile = Profile::average(
+        distinct_packings.iter().map(|p| (p.fraction, &p.profile)),
+        spec.n,
+        options,
+    );
+    Ok(CensusReport {
+        n: spec.n,
+        sizes: spec.sizes.to_string(),
+        seed: spec.seed,
         samples,
-        protocol: *protocol,
-        protocol_description: protocol.describe(),
-        backend,
+        protocol: spec.protocol,
+        protocol_description: spec.protocol.describe(),
+        backend: String::new(),
         distinct_packings,
         microstates_seen: microstates.len(),
         microstates_by_formula,
         unstable,
         failed: failed_by_status.values().sum(),
         failed_by_status,
+        average_profile,
+        distance_without_rattlers: options.exclude_rattlers,
         mean_md_steps: md / samples as f64,
         mean_compression_steps: comp / samples as f64,
-        elapsed_s,
-    }
+        elapsed_s: 0.0,
+    })
 }
 
 impl std::fmt::Display for CensusReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(
-            f,
-            "census: N = {} {}, {} samples, seed {}",
-            self.n, self.sizes, self.samples, self.seed
-        )?;
+        writeln!(f, "census: N = {} {}, {} samples, seed {}", self.n, self.sizes, self.samples, self.seed)?;
         writeln!(f, "protocol: {}", self.protocol_description)?;
-        writeln!(f, "backend: {}", self.backend)?;
+        if !self.backend.is_empty() {
+            writeln!(f, "backend: {}", self.backend)?;
+        }
         writeln!(
             f,
-            "distinct MS packings: {}   microstates seen: {} (by position; paper's formula: {})",
+            "distinct MS packings N_s = {}   microstates seen N_m = {} (by position; paper's formula: {})",
             self.distinct_packings.len(),
             self.microstates_seen,
             self.microstates_by_formula
         )?;
-        writeln!(
-            f,
-            "  id    count  fraction   phi_J       rattlers  polarizations  microstates"
-        )?;
+        writeln!(f, "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta")?;
         for p in &self.distinct_packings {
+            let (k, theta, mean) = p.profile.gamma.map(|g| (g.k, g.theta, g.mean)).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
             writeln!(
                 f,
-                "  {:<4}  {:>5}  {:>8.4}   {:.7}   {:>8}  {:>6} of {:<4}  {:>11}",
+                "  {:<4}  {:>5}  {:>7.4}  [{:.4}, {:.4}]  {:.7}   {:>8}  {:>6} of {:<4}  {:>11}  {:<6.3}  {:<6.2}  {:.4}",
                 p.id,
                 p.count,
                 p.fraction,
+                p.fraction_ci[0],
+                p.fraction_ci[1],
                 p.phi_j,
                 p.rattlers,
                 p.polarizations,
                 p.polarizations_total,
-                p.microstates_seen
+                p.microstates_seen,
+                mean,
+                k,
+                theta
             )?;
         }
         writeln!(
@@ -232,6 +527,9 @@ impl std::fmt::Display for CensusReport {
             write!(f, "  {status}: {k}")?;
         }
         writeln!(f)?;
+        if let Some(g) = self.average_profile.gamma {
+            writeln!(f, "S(l): <l> = {:.4}, Gamma fit k = {:.3}, theta = {:.4}", g.mean, g.k, g.theta)?;
+        }
         write!(
             f,
             "mean MD steps per trajectory: {:.3e}, mean compression steps: {:.0}, {:.1} s",

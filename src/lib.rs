@@ -5,6 +5,7 @@
 //! GPUs or windows; [`engine`] runs batches of trajectories on a backend;
 //! [`scene`], [`map`] and [`census`] are the library API the CLI is a shell over.
 
+pub mod analysis;
 pub mod bench;
 pub mod census;
 pub mod engine;
@@ -14,6 +15,7 @@ pub mod gpu;
 pub mod map;
 pub mod model;
 pub mod paint;
+pub mod plots;
 pub mod scene;
 
 pub use error::{BasinsError, Result};

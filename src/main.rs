@@ -36,8 +36,14 @@ struct Cli {
 enum Command {
     /// Paint a microstate basin map: one pixel per start of the free disk.
     Map(MapArgs),
-    /// Count distinct packings and microstates reached from uniform random starts (Method 2).
+    /// Count distinct packings and microstates reached from uniform random starts (Method 2),
+    /// with probabilities, basin profiles S_n(l), f_n(l) and Gamma fits.
     Census(CensusArgs),
+    /// Merge the records files of census shards (or resumed parts) into one report.
+    Merge(MergeArgs),
+    /// Method 1: f_n(l) on hyperspherical shells around a packing of a catalogue,
+    /// its core size l_c and core volume V_c.
+    Profile(ProfileArgs),
     /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
     Bench(BenchArgs),
 }
@@ -167,9 +173,9 @@ struct CensusArgs {
     /// Size classes: mono or bi.
     #[arg(long, default_value = "mono")]
     sizes: Sizes,
-    /// Number of uniform random initial conditions.
+    /// Number of uniform random initial conditions (of the whole census, all shards).
     #[arg(long, default_value_t = 1000)]
-    samples: usize,
+    samples: u64,
     /// Seed of the per-sample random streams.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -177,12 +183,86 @@ struct CensusArgs {
     protocol: ProtocolArgs,
     #[command(flatten)]
     engine: EngineArgs,
+    /// Run only part K/COUNT of the samples (0-based K, e.g. $SLURM_ARRAY_TASK_ID);
+    /// needs --records, and `basins merge` joins the parts.
+    #[arg(long)]
+    shard: Option<basins::census::Shard>,
+    /// Append every finished sample to this JSON-lines file; an interrupted run
+    /// started again with the same file resumes where it stopped.
+    #[arg(long)]
+    records: Option<PathBuf>,
+    /// Samples per engine batch (and per checkpoint write).
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    #[command(flatten)]
+    profile: ProfileFlags,
     /// Write the report as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
     /// Packing catalogue (JSON) to load if present and save after.
     #[arg(long)]
     catalogue: Option<PathBuf>,
+}
+
+#[derive(Args, Clone)]
+struct ProfileFlags {
+    /// Measure the distance l over the backbone only (rattlers blur small l).
+    #[arg(long)]
+    exclude_rattlers: bool,
+    /// Logarithmic bins of l for S_n(l) and f_n(l).
+    #[arg(long, default_value_t = 40)]
+    bins: usize,
+}
+
+impl ProfileFlags {
+    fn options(&self) -> basins::analysis::ProfileOptions {
+        basins::analysis::ProfileOptions {
+            bins: self.bins,
+            exclude_rattlers: self.exclude_rattlers,
+            ..Default::default()
+        }
+    }
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// Records files written by `basins census --records` (one per shard).
+    #[arg(required = true)]
+    records: Vec<PathBuf>,
+    #[command(flatten)]
+    profile: ProfileFlags,
+    /// Write the report as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Packing catalogue (JSON) to load if present and save after.
+    #[arg(long)]
+    catalogue: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ProfileArgs {
+    /// Packing catalogue (JSON) written by `basins census --catalogue` or `map --catalogue`.
+    #[arg(long)]
+    catalogue: PathBuf,
+    /// Packing number in the catalogue (repeat for several; default: all).
+    #[arg(long)]
+    packing: Vec<usize>,
+    /// Shell radii l, comma-separated (default: 12 radii from 0.005 to 0.5, logarithmic).
+    #[arg(long, value_delimiter = ',')]
+    radii: Vec<f64>,
+    /// Points per shell.
+    #[arg(long, default_value_t = 200)]
+    points: usize,
+    /// Seed of the shell points.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    #[command(flatten)]
+    engine: EngineArgs,
+    /// Write the results (one object per packing) as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -460,36 +540,158 @@ fn partner_marks(scene: &Scene) -> Vec<[f64; 2]> {
 
 fn run_census(args: CensusArgs) -> Result<()> {
     let system = System::new(args.n, args.sizes)?;
-    let protocol = args.protocol.apply(Protocol::default())?;
+    let spec = basins::census::CensusSpec {
+        n: args.n,
+        sizes: args.sizes,
+        protocol: args.protocol.apply(Protocol::default())?,
+        samples: args.samples,
+        seed: args.seed,
+    };
+    spec.validate()?;
+    let shard = args.shard.unwrap_or(basins::census::Shard::WHOLE);
+    if shard != basins::census::Shard::WHOLE && args.records.is_none() {
+        bail!("--shard needs --records FILE: `basins merge` joins the shards' records");
+    }
     let engine = make_engine(&args.engine)?;
-    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
+    eprintln!("census: N = {} {}, {} samples, seed {} | {}", spec.n, spec.sizes, spec.samples, spec.seed, spec.protocol.describe());
     eprintln!("engine: {}", engine.describe());
+    let (mut writer, mut records) = match &args.records {
+        Some(path) => {
+            let (w, existing) = basins::census::open_records(path, &spec, shard)?;
+            if !existing.is_empty() {
+                eprintln!("{}: resuming after {} finished samples", path.display(), existing.len());
+            }
+            (Some(w), existing)
+        }
+        None => (None, Vec::new()),
+    };
+    let range = shard.range(spec.samples);
+    let done: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
     let cancel = interrupt_flag();
-    let bar = progress_bar(args.samples, "samples");
+    let bar = progress_bar(range.clone().count(), "samples");
+    bar.inc(done.len() as u64);
     let progress = |k: usize| bar.inc(k as u64);
     let control = Control {
         progress: &progress,
         cancel: &cancel,
     };
-    let report = basins::census::run_census(
-        &system,
-        &protocol,
-        args.samples,
-        args.seed,
-        engine.as_ref(),
-        &mut catalogue,
-        &control,
-    )?;
+    let started = std::time::Instant::now();
+    let mut sink = |batch: &[basins::census::SampleRecord]| match writer.as_mut() {
+        Some(w) => w.append(batch),
+        None => Ok(()),
+    };
+    let result = basins::census::run_samples(&spec, range.clone(), &done, args.batch, engine.as_ref(), &control, &mut sink);
     bar.finish_and_clear();
+    match result {
+        Ok(new) => records.extend(new),
+        Err(basins::BasinsError::Interrupted) => {
+            match &args.records {
+                Some(p) => eprintln!("interrupted: finished samples are in {}; run the same command to resume", p.display()),
+                None => eprintln!("interrupted: nothing was saved (use --records FILE to checkpoint)"),
+            }
+            std::process::exit(130);
+        }
+        Err(e) => return Err(e.into()),
+    }
+    if shard != basins::census::Shard::WHOLE {
+        println!(
+            "shard {}/{}: samples {}..{} done in {:.1} s; join the shards with `basins merge`",
+            shard.index,
+            shard.count,
+            range.start,
+            range.end,
+            started.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
+    records.sort_by_key(|r| r.index);
+    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
+    let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+    report.backend = engine.describe();
+    report.elapsed_s = started.elapsed().as_secs_f64();
+    finish_census(&report, args.json.as_deref(), args.catalogue.as_deref(), &catalogue)
+}
+
+fn finish_census(
+    report: &basins::census::CensusReport,
+    json: Option<&Path>,
+    catalogue_path: Option<&Path>,
+    catalogue: &Catalogue,
+) -> Result<()> {
     println!("{report}");
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&report)?;
+    if let Some(path) = json {
+        let text = serde_json::to_string_pretty(report)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {}", path.display());
     }
-    if let Some(path) = &args.catalogue {
+    if let Some(path) = catalogue_path {
         catalogue.save(path)?;
     }
+    Ok(())
+}
+
+fn run_merge(args: MergeArgs) -> Result<()> {
+    let parts = args
+        .records
+        .iter()
+        .map(|p| basins::census::read_records(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (spec, records) = basins::census::merge_records(parts)?;
+    let system = spec.system()?;
+    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
+    let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+    report.backend = format!("merged from {} records files", args.records.len());
+    finish_census(&report, args.json.as_deref(), args.catalogue.as_deref(), &catalogue)
+}
+
+fn run_profile(args: ProfileArgs) -> Result<()> {
+    let mut catalogue = Catalogue::load(&args.catalogue)?;
+    let protocol = args.protocol.apply(Protocol::default())?;
+    let radii = if args.radii.is_empty() {
+        (0..12).map(|k| 0.005 * 100f64.powf(k as f64 / 11.0)).collect()
+    } else {
+        args.radii.clone()
+    };
+    let packings = if args.packing.is_empty() {
+        (0..catalogue.packings.len()).collect()
+    } else {
+        args.packing.clone()
+    };
+    let engine = make_engine(&args.engine)?;
+    eprintln!("Method 1: {} packings x {} shells x {} points | {}", packings.len(), radii.len(), args.points, protocol.describe());
+    eprintln!("engine: {}", engine.describe());
+    let cancel = interrupt_flag();
+    let bar = progress_bar(packings.len() * radii.len() * args.points, "points");
+    let progress = |k: usize| bar.inc(k as u64);
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let mut results = Vec::new();
+    for &p in &packings {
+        let before = bar.position();
+        let r = basins::analysis::method1(&mut catalogue, p, &radii, args.points, args.seed, &protocol, engine.as_ref(), &control)?;
+        // Points outside the box are never run: count them as done.
+        bar.set_position(before + (radii.len() * args.points) as u64);
+        results.push(r);
+    }
+    bar.finish_and_clear();
+    for r in &results {
+        println!("packing {} (microstate pol {} perm {}):", r.packing, r.microstate.polarization, r.microstate.permutation);
+        println!("  l          f_n(l)    +-        inside/points");
+        for s in &r.shells {
+            println!("  {:<9.4}  {:<8.4}  {:<8.4}  {}/{}", s.l, s.f, s.f_err, s.inside, s.points);
+        }
+        match (r.l_c, r.v_c) {
+            (Some(l), Some(v)) => println!("  core size l_c = {l:.4}, core volume V_c = {v:.3e}"),
+            _ => println!("  no core: the smallest shell did not return fully"),
+        }
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&results)?).with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    catalogue.save(&args.catalogue)?;
     Ok(())
 }
 
@@ -506,6 +708,8 @@ fn main() {
     let result = match cli.command {
         Command::Map(a) => run_map(a),
         Command::Census(a) => run_census(a),
+        Command::Merge(a) => run_merge(a),
+        Command::Profile(a) => run_profile(a),
         Command::Bench(a) => run_bench(a),
     };
     if let Err(e) = result {

@@ -1,0 +1,343 @@
+//! Basin profiles and volumes (MODEL.md, "Basin profiles and volumes"):
+//! Method 2's weighted profile `S_n(l)` and the unweighted `f_n(l)` derived from
+//! it, Method 1's shells around a packing, core sizes and volumes, Gamma fits,
+//! and binomial confidence intervals.
+
+use std::collections::BTreeSet;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{Batch, Control, Engine};
+use crate::error::BasinsError;
+use crate::map::classify_runs;
+use crate::model::Protocol;
+use crate::model::classify::{Catalogue, Microstate, Outcome, analyze};
+
+/// `|a - b|` in `R^(2N)`, leaving out the disks flagged in `skip`.
+pub fn distance(a: &[f64], b: &[f64], skip: &[bool]) -> f64 {
+    a.chunks(2)
+        .zip(b.chunks(2))
+        .zip(skip)
+        .filter(|(_, s)| !**s)
+        .map(|((p, q), _)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Surface area of the unit sphere in `R^k`: `A_k = 2 pi^(k/2) / Gamma(k/2)`.
+pub fn sphere_area(k: usize) -> f64 {
+    2.0 * std::f64::consts::PI.powf(k as f64 / 2.0) / libm::tgamma(k as f64 / 2.0)
+}
+
+/// Volume of the ball of radius `l` in `R^(2N)`: `pi^N l^(2N) / Gamma(N + 1)`.
+pub fn core_volume(n: usize, l: f64) -> f64 {
+    (n as f64 * std::f64::consts::PI.ln() + 2.0 * n as f64 * l.ln() - libm::lgamma(n as f64 + 1.0)).exp()
+}
+
+/// 95% Wilson score interval of a binomial proportion `k / m`.
+pub fn wilson_interval(k: usize, m: usize) -> [f64; 2] {
+    if m == 0 {
+        return [0.0, 1.0];
+    }
+    let z = 1.959_963_984_540_054;
+    let (k, m) = (k as f64, m as f64);
+    let p = k / m;
+    let denom = 1.0 + z * z / m;
+    let centre = (p + z * z / (2.0 * m)) / denom;
+    let half = z * ((p * (1.0 - p) + z * z / (4.0 * m)) / m).sqrt() / denom;
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+/// Moments of a normalised profile and its Gamma fit (MODEL.md):
+/// `theta = (<l^2> - <l>^2) / <l>`, `k = <l> / theta`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GammaFit {
+    pub mean: f64,
+    pub k: f64,
+    pub theta: f64,
+}
+
+impl GammaFit {
+    /// From the weight, first and second moments `(sum w, sum w l, sum w l^2)`.
+    pub fn from_moments(m: [f64; 3]) -> Option<GammaFit> {
+        if !(m[0] > 0.0) {
+            return None;
+        }
+        let mean = m[1] / m[0];
+        let var = (m[2] / m[0] - mean * mean).max(0.0);
+        if !(mean > 0.0) || !(var > 0.0) {
+            return None;
+        }
+        let theta = var / mean;
+        Some(GammaFit {
+            mean,
+            k: mean / theta,
+            theta,
+        })
+    }
+
+    pub fn from_samples(l: &[f64]) -> Option<GammaFit> {
+        let m = l.iter().fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
+        Self::from_moments(m)
+    }
+
+    /// The Gamma density at `l`.
+    pub fn density(&self, l: f64) -> f64 {
+        if l <= 0.0 {
+            return 0.0;
+        }
+        ((self.k - 1.0) * (l / self.theta).ln() - l / self.theta - self.theta.ln() - libm::lgamma(self.k)).exp()
+    }
+}
+
+/// How profiles are binned and measured.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProfileOptions {
+    /// Logarithmic bins between `l_min` and `sqrt(2N)`.
+    pub bins: usize,
+    pub l_min: f64,
+    /// Measure `l` over the backbone only: rattlers end anywhere in their cages
+    /// and blur small `l` (the paper's appendix).
+    pub exclude_rattlers: bool,
+}
+
+impl Default for ProfileOptions {
+    fn default() -> Self {
+        ProfileOptions {
+            bins: 40,
+            l_min: 0.01,
+            exclude_rattlers: false,
+        }
+    }
+}
+
+/// A basin profile on logarithmic bins of `l`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// Bin edges (`bins + 1`).
+    pub edges: Vec<f64>,
+    /// Runs per bin.
+    pub counts: Vec<f64>,
+    /// `S_n(l)`: a density with `int S_n dl = P_n`.
+    pub s: Vec<f64>,
+    /// `f_n(l) = S_n(l) / (A_2N l^(2N-1) P_pol_n N_s! N_l!)` at the bin centres.
+    pub f: Vec<f64>,
+    /// Poisson error of `f` per bin.
+    pub f_err: Vec<f64>,
+    /// `(sum w, sum w l, sum w l^2)` of the runs (weights 1, or `P_n` in `S(l)`).
+    pub moments: [f64; 3],
+    pub gamma: Option<GammaFit>,
+}
+
+fn log_edges(bins: usize, lo: f64, hi: f64) -> Vec<f64> {
+    (0..=bins)
+        .map(|k| lo * (hi / lo).powf(k as f64 / bins as f64))
+        .collect()
+}
+
+impl Profile {
+    /// Centre (geometric) of bin `k`.
+    pub fn centre(&self, k: usize) -> f64 {
+        (self.edges[k] * self.edges[k + 1]).sqrt()
+    }
+
+    /// Method 2: the distances of the runs that reached one packing, out of
+    /// `samples` uniform starts; `microstates` is `P_pol_n N_s! N_l!`.
+    pub fn method2(distances: &[f64], samples: usize, n: usize, microstates: f64, options: &ProfileOptions) -> Profile {
+        let bins = options.bins.max(1);
+        let edges = log_edges(bins, options.l_min, (2.0 * n as f64).sqrt());
+        let mut counts = vec![0.0; bins];
+        let ratio = (edges[bins] / edges[0]).ln();
+        for &l in distances {
+            if l < edges[0] {
+                counts[0] += 1.0; // below l_min: the first bin holds it
+                continue;
+            }
+            let k = ((l / edges[0]).ln() / ratio * bins as f64).floor() as usize;
+            counts[k.min(bins - 1)] += 1.0;
+        }
+        let area = sphere_area(2 * n);
+        let mut s = Vec::with_capacity(bins);
+        let mut f = Vec::with_capacity(bins);
+        let mut f_err = Vec::with_capacity(bins);
+        for k in 0..bins {
+            let width = edges[k + 1] - edges[k];
+            let density = counts[k] / (samples as f64 * width);
+            let l = (edges[k] * edges[k + 1]).sqrt();
+            let shell = area * l.powi(2 * n as i32 - 1) * microstates;
+            s.push(density);
+            f.push(density / shell);
+            f_err.push(counts[k].sqrt() / (samples as f64 * width) / shell);
+        }
+        let moments = distances.iter().fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
+        Profile {
+            edges,
+            counts,
+            s,
+            f,
+            f_err,
+            moments,
+            gamma: GammaFit::from_moments(moments),
+        }
+    }
+
+    /// `S(l) = sum_n P_n S_n(l)` over `(P_n, profile)` pairs on the same bins.
+    pub fn average<'a>(parts: impl Iterator<Item = (f64, &'a Profile)>, n: usize, options: &ProfileOptions) -> Profile {
+        let bins = options.bins.max(1);
+        let edges = log_edges(bins, options.l_min, (2.0 * n as f64).sqrt());
+        let mut out = Profile {
+            edges,
+            counts: vec![0.0; bins],
+            s: vec![0.0; bins],
+            f: vec![f64::NAN; bins],
+            f_err: vec![f64::NAN; bins],
+            moments: [0.0; 3],
+            gamma: None,
+        };
+        for (p, prof) in parts {
+            for k in 0..bins.min(prof.s.len()) {
+                out.s[k] += p * prof.s[k];
+                out.counts[k] += prof.counts[k];
+            }
+            for j in 0..3 {
+                out.moments[j] += p * prof.moments[j];
+            }
+        }
+        out.gamma = GammaFit::from_moments(out.moments);
+        out
+    }
+}
+
+/// One shell of Method 1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Shell {
+    pub l: f64,
+    /// Points drawn on the shell.
+    pub points: usize,
+    /// Points inside the box (the rest count as not returning, unsimulated).
+    pub inside: usize,
+    /// Points that reached the packing's microstate.
+    pub returned: usize,
+    /// `f_n(l) = returned / points`.
+    pub f: f64,
+    /// Binomial standard error of `f`.
+    pub f_err: f64,
+}
+
+/// Method 1 around one microstate of a packing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Method1 {
+    pub packing: usize,
+    pub microstate: Microstate,
+    pub n: usize,
+    pub protocol: Protocol,
+    pub seed: u64,
+    pub backend: String,
+    pub shells: Vec<Shell>,
+    /// Core size: the largest sampled `l` below which every shell returned fully.
+    pub l_c: Option<f64>,
+    /// Core volume `pi^N l_c^(2N) / Gamma(N + 1)`.
+    pub v_c: Option<f64>,
+}
+
+/// A point uniform on the sphere of radius `l` about `centre` (Gaussian
+/// direction, normalised); stream `(seed, shell, index)`.
+pub fn shell_point(centre: &[f64], l: f64, seed: u64, shell: u64, index: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ shell.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    rng.set_stream(index);
+    let g: Vec<f64> = (0..centre.len())
+        .map(|_| {
+            // Box-Muller: two uniforms per normal keeps the stream simple.
+            let u1: f64 = 1.0 - rng.random::<f64>();
+            let u2: f64 = rng.random::<f64>();
+            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+        })
+        .collect();
+    let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
+    centre.iter().zip(&g).map(|(c, x)| c + l * x / norm).collect()
+}
+
+/// Method 1: `points` starts on each shell of `radii` around the reference
+/// state of `packing`; the fraction that returns to its microstate.
+#[allow(clippy::too_many_arguments)]
+pub fn method1(
+    catalogue: &mut Catalogue,
+    packing: usize,
+    radii: &[f64],
+    points: usize,
+    seed: u64,
+    protocol: &Protocol,
+    engine: &dyn Engine,
+    control: &Control,
+) -> Result<Method1, BasinsError> {
+    protocol.validate()?;
+    let system = catalogue.system();
+    let reference = catalogue
+        .packings
+        .get(packing)
+        .ok_or_else(|| BasinsError::invalid(format!("the catalogue has no packing {packing} ({} packings)", catalogue.packings.len())))?
+        .reference
+        .clone();
+    let phi = catalogue.packings[packing].phi_j;
+    let target = match catalogue.classify(&system, &reference, &analyze(&system, &reference, phi), phi) {
+        Outcome::Stable { microstate, .. } => microstate,
+        other => return Err(BasinsError::invalid(format!("packing {packing}'s reference state classifies as {other:?}"))),
+    };
+    if let Some(bad) = radii.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+        return Err(BasinsError::invalid(format!("radius {bad} is not a positive finite number")));
+    }
+    let mut shells = Vec::new();
+    for (s, &l) in radii.iter().enumerate() {
+        let starts: Vec<Vec<f64>> = (0..points as u64).map(|i| shell_point(&reference, l, seed, s as u64, i)).collect();
+        let inside: Vec<&Vec<f64>> = starts.iter().filter(|p| p.iter().all(|c| (0.0..=1.0).contains(c))).collect();
+        let initial: Vec<f64> = inside.iter().flat_map(|p| p.iter().copied()).collect();
+        let batch = Batch {
+            system: &system,
+            protocol,
+            initial: &initial,
+        };
+        let runs = engine.run(&batch, control);
+        if runs.iter().any(Option::is_none) {
+            return Err(BasinsError::Interrupted);
+        }
+        let returned = classify_runs(catalogue, &runs)
+            .iter()
+            .filter(|(o, _)| matches!(o, Outcome::Stable { microstate, .. } if *microstate == target))
+            .count();
+        let f = returned as f64 / points.max(1) as f64;
+        shells.push(Shell {
+            l,
+            points,
+            inside: inside.len(),
+            returned,
+            f,
+            f_err: (f * (1.0 - f) / points.max(1) as f64).sqrt(),
+        });
+    }
+    let mut sorted: Vec<&Shell> = shells.iter().collect();
+    sorted.sort_by(|a, b| a.l.total_cmp(&b.l));
+    let l_c = sorted
+        .iter()
+        .take_while(|s| s.returned == s.points && s.points > 0)
+        .last()
+        .map(|s| s.l);
+    let n = system.n();
+    Ok(Method1 {
+        packing,
+        microstate: target,
+        n,
+        protocol: *protocol,
+        seed,
+        backend: engine.describe(),
+        shells,
+        l_c,
+        v_c: l_c.map(|l| core_volume(n, l)),
+    })
+}
+
+/// Distinct values, for reports.
+pub fn distinct(values: impl Iterator<Item = usize>) -> usize {
+    values.collect::<BTreeSet<_>>().len()
+}

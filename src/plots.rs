@@ -1,0 +1,1 @@
+//! Figures of the paper's analysis (being written).
