@@ -1,0 +1,439 @@
+//! The GPU finder against its CPU twin (`CpuEngine`, `Finder::advance`).
+//!
+//! f64: the kernel repeats the CPU's expressions in the same order, so final
+//! positions must agree within 1e-9 (on lavapipe they agree bit for bit),
+//! with the same status, MD-step count and microstate. f32: an honest
+//! status, no NaN, and the f64 microstate on most of a small slice.
+//!
+//! Without an adapter these tests print "skipped" and pass, unless
+//! `BASINS_REQUIRE_GPU=1` (CI), where they fail.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use basins::engine::cpu::CpuEngine;
+use basins::engine::{Batch, Control, Engine};
+use basins::gpu::testing::{run_quiet, test_context};
+use basins::gpu::{DeviceRequest, F32Protocol, GpuContext, GpuEngine, GpuOptions, Precision};
+use basins::model::classify::{Catalogue, Outcome, analyze};
+use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+
+/// f64 final positions of GPU and CPU agree within this.
+const F64_POSITION_TOL: f64 = 1e-9;
+
+fn context() -> Option<Arc<GpuContext>> {
+    test_context(DeviceRequest { require_f64: true }).map(Arc::new)
+}
+
+fn engine(ctx: &Arc<GpuContext>, options: GpuOptions) -> GpuEngine {
+    GpuEngine::with_context(Arc::clone(ctx), options).expect("engine on the test device")
+}
+
+fn gpu_run(engine: &GpuEngine, batch: &Batch) -> Vec<Option<RunResult>> {
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    engine.try_run(batch, &control).expect("GPU run")
+}
+
+/// The paper's slice: disks 1 and 2 fixed, disk 0 at `(x, y)`.
+fn paper(x: f64, y: f64) -> [f64; 6] {
+    [x, y, 0.2, 0.6, 0.45, 0.85]
+}
+
+/// Deterministic uniform points of the box (a 64-bit LCG).
+fn uniform_starts(n: usize, count: usize, seed: u64) -> Vec<f64> {
+    let mut state = seed;
+    (0..2 * n * count)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        })
+        .collect()
+}
+
+/// A looser protocol for long batches (the brief's test protocol).
+fn loose() -> Protocol {
+    Protocol {
+        dphi: 1e-2,
+        k_tol: 1e-16,
+        v_tol: 1e-12,
+        max_relax_steps: 1_000_000,
+        ..Protocol::default()
+    }
+}
+
+/// Microstate ids of both result sets, classified in one catalogue.
+fn outcomes(system: &System, sets: [&[Option<RunResult>]; 2]) -> [Vec<Outcome>; 2] {
+    let mut catalogue = Catalogue::new(system);
+    sets.map(|set| {
+        set.iter()
+            .map(|r| {
+                let r = r.as_ref().expect("finished");
+                if r.status != Status::Jammed {
+                    return Outcome::NotJammed;
+                }
+                let a = analyze(system, &r.positions, r.phi);
+                catalogue.classify(system, &r.positions, &a, r.phi)
+            })
+            .collect()
+    })
+}
+
+struct Parity {
+    max_dx: f64,
+    md_differ: usize,
+}
+
+/// Assert status, positions and microstate parity; return the measurements.
+fn assert_parity(
+    system: &System,
+    what: &str,
+    cpu: &[Option<RunResult>],
+    gpu: &[Option<RunResult>],
+) -> Parity {
+    assert_eq!(cpu.len(), gpu.len());
+    let mut parity = Parity {
+        max_dx: 0.0,
+        md_differ: 0,
+    };
+    for (k, (c, g)) in cpu.iter().zip(gpu).enumerate() {
+        let c = c.as_ref().expect("CPU finished");
+        let g = g
+            .as_ref()
+            .unwrap_or_else(|| panic!("{what}: GPU trajectory {k} missing"));
+        assert_eq!(
+            c.status, g.status,
+            "{what}: trajectory {k} status (cpu md {}, gpu md {})",
+            c.md_steps, g.md_steps
+        );
+        let dx = c
+            .positions
+            .iter()
+            .zip(&g.positions)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            dx <= F64_POSITION_TOL,
+            "{what}: trajectory {k} positions differ by {dx:e}"
+        );
+        assert!(
+            (c.phi - g.phi).abs() <= 1e-12,
+            "{what}: trajectory {k} phi {} vs {}",
+            c.phi,
+            g.phi
+        );
+        assert_eq!(
+            c.compression_steps, g.compression_steps,
+            "{what}: trajectory {k} compression steps"
+        );
+        parity.max_dx = parity.max_dx.max(dx);
+        if c.md_steps != g.md_steps {
+            parity.md_differ += 1;
+            eprintln!(
+                "{what}: trajectory {k}: md_steps cpu {} gpu {}",
+                c.md_steps, g.md_steps
+            );
+        }
+    }
+    let [oc, og] = outcomes(system, [cpu, gpu]);
+    assert_eq!(oc, og, "{what}: microstates differ");
+    eprintln!(
+        "{what}: {} trajectories, max |dx| = {:e}, md_steps differ in {}, {} jammed",
+        cpu.len(),
+        parity.max_dx,
+        parity.md_differ,
+        cpu.iter()
+            .flatten()
+            .filter(|r| r.status == Status::Jammed)
+            .count()
+    );
+    parity
+}
+
+/// On lavapipe (IEEE, no contraction) the kernel is bitwise the CPU; on a
+/// driver that fuses multiply-adds the counts may drift, which is reported
+/// above but only asserted where the device is a CPU adapter.
+fn assert_md_steps(ctx: &GpuContext, what: &str, parity: &Parity) {
+    if ctx.is_cpu() {
+        assert_eq!(
+            parity.md_differ, 0,
+            "{what}: md_steps differ on a CPU adapter"
+        );
+    }
+}
+
+#[test]
+fn f64_matches_cpu_on_hard_starts() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let protocol = Preset::Preview.protocol();
+    let starts = [
+        paper(0.7, 0.3),
+        // Free disk on its partner's centre: the fixed +x normal rule.
+        paper(0.2, 0.6),
+        // Free disk in the corner, touching two walls at once.
+        paper(0.0, 0.0),
+        // Free disk on the top wall and on the box edge.
+        paper(0.5, 1.0),
+        // All three disks on one vertical line (a wall-column saddle start).
+        [0.5, 0.2, 0.5, 0.5, 0.5, 0.8],
+    ];
+    let initial: Vec<f64> = starts.concat();
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    let gpu_engine = engine(&ctx, GpuOptions::default());
+    let gpu = gpu_run(&gpu_engine, &batch);
+    let parity = assert_parity(&system, "hard starts (preview)", &cpu, &gpu);
+    assert_md_steps(&ctx, "hard starts", &parity);
+    // Every one of them crosses lavapipe's 65,535-iteration cap many times:
+    // a truncated invocation would lose steps and break the parity above.
+    let steps = gpu_engine.shape(3, initial.len() / 6).steps_per_dispatch as u64;
+    let md: Vec<u64> = cpu.iter().flatten().map(|r| r.md_steps).collect();
+    assert!(
+        md.iter().all(|&m| m > 20 * steps),
+        "MD steps per start: {md:?}"
+    );
+    assert!(
+        md.iter().any(|&m| m > 1000 * steps),
+        "MD steps per start: {md:?}"
+    );
+    let stats = gpu_engine.last_stats();
+    assert!(
+        stats.dispatches > 100,
+        "only {} dispatches",
+        stats.dispatches
+    );
+}
+
+#[test]
+fn f64_matches_cpu_at_extreme_damping() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let initial: Vec<f64> = [paper(0.7, 0.3), paper(0.3, 0.2), paper(0.9, 0.9)].concat();
+    for b_tilde in [0.01, 10.0] {
+        let protocol = Protocol { b_tilde, ..loose() };
+        let batch = Batch {
+            system: &system,
+            protocol: &protocol,
+            initial: &initial,
+        };
+        let cpu = run_quiet(&CpuEngine::default(), &batch);
+        // Asking for far more steps per dispatch than lavapipe allows must
+        // be capped on a CPU adapter, not silently truncate trajectories.
+        let gpu = gpu_run(
+            &engine(
+                &ctx,
+                GpuOptions {
+                    steps_per_dispatch: Some(1_000_000),
+                    ..Default::default()
+                },
+            ),
+            &batch,
+        );
+        let what = format!("b_tilde = {b_tilde}");
+        let parity = assert_parity(&system, &what, &cpu, &gpu);
+        assert_md_steps(&ctx, &what, &parity);
+    }
+}
+
+#[test]
+fn f64_queue_refills_slots_in_batch_order() {
+    let Some(ctx) = context() else { return };
+    let protocol = loose();
+    for (n, sizes, count) in [(2, Sizes::Mono, 12), (4, Sizes::Bi, 40), (7, Sizes::Bi, 6)] {
+        let system = System::new(n, sizes).unwrap();
+        let initial = uniform_starts(n, count, 17 + n as u64);
+        let batch = Batch {
+            system: &system,
+            protocol: &protocol,
+            initial: &initial,
+        };
+        let cpu = run_quiet(&CpuEngine::default(), &batch);
+        // Few slots and short dispatches: every slot is refilled many times.
+        let gpu_engine = engine(
+            &ctx,
+            GpuOptions {
+                slots: Some(5),
+                steps_per_dispatch: Some(97),
+                ..Default::default()
+            },
+        );
+        let done = AtomicUsize::new(0);
+        let cancel = AtomicBool::new(false);
+        let control = Control {
+            progress: &|k| {
+                done.fetch_add(k, Ordering::Relaxed);
+            },
+            cancel: &cancel,
+        };
+        let gpu = gpu_engine.try_run(&batch, &control).expect("GPU run");
+        assert_eq!(
+            done.load(Ordering::Relaxed),
+            count,
+            "progress must count every trajectory once"
+        );
+        let what = format!("N = {n} {sizes}, 5 slots");
+        let parity = assert_parity(&system, &what, &cpu, &gpu);
+        assert_md_steps(&ctx, &what, &parity);
+    }
+}
+
+#[test]
+fn without_shortcut_gives_the_same_result() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let protocol = loose();
+    let initial: Vec<f64> = [paper(0.7, 0.3), paper(0.1, 0.9)].concat();
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    let mut options = GpuOptions::default();
+    options.finder.no_contact_shortcut = false;
+    let gpu = gpu_run(&engine(&ctx, options), &batch);
+    let parity = assert_parity(&system, "no shortcut", &cpu, &gpu);
+    assert_md_steps(&ctx, "no shortcut", &parity);
+}
+
+#[test]
+fn cancel_stops_early_with_none_for_the_rest() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let protocol = Preset::Preview.protocol();
+    let initial = uniform_starts(3, 64, 5);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| cancel.store(true, Ordering::Relaxed),
+        cancel: &cancel,
+    };
+    let gpu = engine(
+        &ctx,
+        GpuOptions {
+            slots: Some(4),
+            ..Default::default()
+        },
+    );
+    let start = std::time::Instant::now();
+    let results = gpu.try_run(&batch, &control).expect("GPU run");
+    let done = results.iter().filter(|r| r.is_some()).count();
+    assert_eq!(results.len(), 64);
+    assert!(done >= 1 && done < 64, "{done} of 64 finished after cancel");
+    eprintln!("cancelled after {done} of 64 in {:?}", start.elapsed());
+}
+
+#[test]
+fn f32_is_honest_and_mostly_agrees_with_f64() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let protocol = Preset::Preview.protocol();
+    let (w, h) = (6, 4);
+    let mut initial = Vec::new();
+    for row in 0..h {
+        for col in 0..w {
+            let x = (col as f64 + 0.5) / w as f64;
+            let y = 1.0 - (row as f64 + 0.5) / h as f64;
+            initial.extend_from_slice(&paper(x, y));
+        }
+    }
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let f64_results = gpu_run(&engine(&ctx, GpuOptions::default()), &batch);
+    let f32_engine = engine(
+        &ctx,
+        GpuOptions {
+            precision: Precision::F32,
+            ..Default::default()
+        },
+    );
+    let f32_results = gpu_run(&f32_engine, &batch);
+    let kernel = F32Protocol::from_protocol(&protocol).kernel;
+    let mut agree = 0;
+    let mut stable = 0;
+    let mut max_dx: f64 = 0.0;
+    for (k, (a, b)) in f64_results.iter().zip(&f32_results).enumerate() {
+        let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+        assert!(
+            b.positions.iter().all(|x| x.is_finite()),
+            "f32 run {k}: NaN position"
+        );
+        assert!(
+            b.v_per_n.is_finite() && b.phi.is_finite(),
+            "f32 run {k}: NaN energy or phi"
+        );
+        assert_ne!(b.status, Status::NonFinite, "f32 run {k}");
+        assert_ne!(b.status, Status::Running, "f32 run {k}");
+        if b.status == Status::Jammed {
+            // Honest: the f32 window it claims, within f32 rounding of V.
+            assert!(
+                b.v_per_n >= kernel.v_tol * 0.999 && b.v_per_n <= 2.0 * kernel.v_tol * 1.001,
+                "f32 run {k}: jammed with V/N = {:e}",
+                b.v_per_n
+            );
+        }
+        if a.status != Status::Jammed {
+            continue;
+        }
+        let aa = analyze(&system, &a.positions, a.phi);
+        if !aa.stable {
+            continue;
+        }
+        stable += 1;
+        if b.status != Status::Jammed {
+            continue;
+        }
+        let ab = analyze(&system, &b.positions, b.phi);
+        // Same microstate: same backbone, every backbone disk label by label
+        // within the f32 position tolerance.
+        let dx = aa
+            .backbone
+            .iter()
+            .map(|&i| {
+                (a.positions[2 * i] - b.positions[2 * i])
+                    .hypot(a.positions[2 * i + 1] - b.positions[2 * i + 1])
+            })
+            .fold(0.0, f64::max);
+        if ab.stable && ab.backbone == aa.backbone && dx < F32Protocol::POSITION_TOL {
+            agree += 1;
+            max_dx = max_dx.max(dx);
+        }
+    }
+    let fraction = agree as f64 / stable.max(1) as f64;
+    eprintln!(
+        "f32 vs f64 on a {w}x{h} slice (preview): {agree} of {stable} MS states agree ({:.0}%), max backbone distance {max_dx:e}",
+        100.0 * fraction
+    );
+    // Measured on lavapipe: 23 of 23 (100%; 23 of the 24 f64 runs are MS states).
+    assert!(stable >= 20, "only {stable} f64 MS states on the slice");
+    assert!(
+        fraction >= 0.8,
+        "f32 agrees with f64 on only {:.0}% of the slice",
+        100.0 * fraction
+    );
+}
+
+#[test]
+fn describe_names_adapter_and_precision() {
+    let Some(ctx) = context() else { return };
+    let e = engine(&ctx, GpuOptions::default());
+    let d = e.describe();
+    assert!(d.contains(&ctx.info().name) && d.contains("f64"), "{d}");
+}
