@@ -47,7 +47,9 @@ pub fn wilson_interval(k: usize, m: usize) -> [f64; 2] {
     let denom = 1.0 + z * z / m;
     let centre = (p + z * z / (2.0 * m)) / denom;
     let half = z * ((p * (1.0 - p) + z * z / (4.0 * m)) / m).sqrt() / denom;
-    [(centre - half).max(0.0), (centre + half).min(1.0)]
+    let lo = if k == 0.0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if k == m { 1.0 } else { (centre + half).min(1.0) };
+    [lo, hi]
 }
 
 /// Moments of a normalised profile and its Gamma fit (MODEL.md):
@@ -62,12 +64,12 @@ pub struct GammaFit {
 impl GammaFit {
     /// From the weight, first and second moments `(sum w, sum w l, sum w l^2)`.
     pub fn from_moments(m: [f64; 3]) -> Option<GammaFit> {
-        if !(m[0] > 0.0) {
+        if m[0].is_nan() || m[0] <= 0.0 {
             return None;
         }
         let mean = m[1] / m[0];
         let var = (m[2] / m[0] - mean * mean).max(0.0);
-        if !(mean > 0.0) || !(var > 0.0) {
+        if mean.is_nan() || mean <= 0.0 || var.is_nan() || var <= 0.0 {
             return None;
         }
         let theta = var / mean;
@@ -191,8 +193,9 @@ impl Profile {
             edges,
             counts: vec![0.0; bins],
             s: vec![0.0; bins],
-            f: vec![f64::NAN; bins],
-            f_err: vec![f64::NAN; bins],
+            // f_n(l) is per packing; the average has none.
+            f: Vec::new(),
+            f_err: Vec::new(),
             moments: [0.0; 3],
             gamma: None,
         };
@@ -285,7 +288,7 @@ pub fn method1(
         Outcome::Stable { microstate, .. } => microstate,
         other => return Err(BasinsError::invalid(format!("packing {packing}'s reference state classifies as {other:?}"))),
     };
-    if let Some(bad) = radii.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+    if let Some(bad) = radii.iter().find(|l| !l.is_finite() || **l <= 0.0) {
         return Err(BasinsError::invalid(format!("radius {bad} is not a positive finite number")));
     }
     let mut shells = Vec::new();

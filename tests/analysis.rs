@@ -1,0 +1,229 @@
+//! The paper's analysis: profiles, fits, volumes, and the census bookkeeping
+//! that lets a census be split, interrupted and merged without changing it.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use basins::analysis::{GammaFit, ProfileOptions, core_volume, method1, sphere_area, wilson_interval};
+use basins::census::{CensusReport, CensusSpec, Shard, merge_records, open_records, read_records, report, run_samples};
+use basins::engine::Control;
+use basins::engine::cpu::CpuEngine;
+use basins::model::classify::Catalogue;
+use basins::model::{Preset, Protocol, Sizes};
+use rand::SeedableRng;
+use rand_distr::Distribution;
+
+/// Cheap but saddle-safe settings for tests: large dphi, K_tol well below the
+/// creep level of V_tol (K_tol = 1e-18 stops N = 4 on saddles).
+fn cheap() -> Protocol {
+    Protocol {
+        dphi: 1e-2,
+        k_tol: 1e-21,
+        ..Preset::Preview.protocol()
+    }
+}
+
+fn spec(n: usize, sizes: Sizes, samples: u64, seed: u64) -> CensusSpec {
+    CensusSpec {
+        n,
+        sizes,
+        protocol: cheap(),
+        samples,
+        seed,
+    }
+}
+
+fn quiet() -> (AtomicBool, impl Fn(usize) + Sync) {
+    (AtomicBool::new(false), |_| {})
+}
+
+fn tempdir(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+    let dir = std::env::temp_dir().join(format!("basins-{tag}-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn full_report(spec: &CensusSpec) -> CensusReport {
+    let (cancel, progress) = quiet();
+    let control = Control { progress: &progress, cancel: &cancel };
+    let records = run_samples(spec, 0..spec.samples, &BTreeSet::new(), 5, &CpuEngine::default(), &control, &mut |_| Ok(())).unwrap();
+    let mut catalogue = Catalogue::new(&spec.system().unwrap());
+    report(spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap()
+}
+
+#[test]
+fn gamma_fit_recovers_k_and_theta_from_synthetic_samples() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for (k, theta) in [(3.0, 0.05), (12.0, 0.04), (40.0, 0.01)] {
+        let gamma = rand_distr::Gamma::new(k, theta).unwrap();
+        let l: Vec<f64> = (0..200_000).map(|_| gamma.sample(&mut rng)).collect();
+        let fit = GammaFit::from_samples(&l).unwrap();
+        assert!((fit.k - k).abs() < 0.03 * k, "k {} vs {k}", fit.k);
+        assert!((fit.theta - theta).abs() < 0.03 * theta, "theta {} vs {theta}", fit.theta);
+        // The density integrates to one.
+        let (lo, hi, steps) = (0.0, k * theta * 10.0, 20_000);
+        let h = (hi - lo) / steps as f64;
+        let total: f64 = (0..steps).map(|i| fit.density(lo + (i as f64 + 0.5) * h) * h).sum();
+        assert!((total - 1.0).abs() < 1e-3, "{total}");
+    }
+    assert!(GammaFit::from_samples(&[]).is_none());
+    assert!(GammaFit::from_samples(&[0.3, 0.3]).is_none());
+}
+
+#[test]
+fn sphere_areas_and_ball_volumes_are_the_known_ones() {
+    assert!((sphere_area(2) - 2.0 * std::f64::consts::PI).abs() < 1e-12);
+    assert!((sphere_area(3) - 4.0 * std::f64::consts::PI).abs() < 1e-12);
+    // N = 1: a disk of radius l in R^2.
+    assert!((core_volume(1, 0.3) - std::f64::consts::PI * 0.09).abs() < 1e-12);
+    // N = 2: pi^2 l^4 / 2 in R^4.
+    assert!((core_volume(2, 0.5) - std::f64::consts::PI.powi(2) * 0.0625 / 2.0).abs() < 1e-12);
+    let [lo, hi] = wilson_interval(30, 100);
+    assert!(lo < 0.3 && 0.3 < hi && (hi - lo) < 0.2);
+    assert_eq!(wilson_interval(0, 50)[0], 0.0);
+}
+
+#[test]
+fn probabilities_sum_to_one_with_failures_counted() {
+    let r = full_report(&spec(4, Sizes::Bi, 30, 5));
+    let stable: usize = r.distinct_packings.iter().map(|p| p.count).sum();
+    assert_eq!(stable + r.unstable + r.failed, 30);
+    let total: f64 = r.distinct_packings.iter().map(|p| p.fraction).sum::<f64>() + (r.unstable + r.failed) as f64 / 30.0;
+    assert!((total - 1.0).abs() < 1e-12, "{total}");
+    // int S_n dl = P_n over the bins.
+    for p in &r.distinct_packings {
+        let integral: f64 = (0..p.profile.s.len()).map(|k| p.profile.s[k] * (p.profile.edges[k + 1] - p.profile.edges[k])).sum();
+        assert!((integral - p.fraction).abs() < 1e-12, "packing {}: {integral} vs {}", p.id, p.fraction);
+        assert!(p.fraction_ci[0] <= p.fraction && p.fraction <= p.fraction_ci[1]);
+    }
+}
+
+/// Shards run apart and merged give exactly the report of one run.
+#[test]
+fn merged_shards_equal_the_single_run() {
+    let spec = spec(2, Sizes::Bi, 17, 3);
+    let single = full_report(&spec);
+    let dir = tempdir("shards");
+    let mut parts = Vec::new();
+    for k in 0..3 {
+        let shard = Shard { index: k, count: 3 };
+        let path = dir.join(format!("part{k}.jsonl"));
+        let (mut writer, existing) = open_records(&path, &spec, shard).unwrap();
+        assert!(existing.is_empty());
+        let (cancel, progress) = quiet();
+        let control = Control { progress: &progress, cancel: &cancel };
+        run_samples(&spec, shard.range(spec.samples), &BTreeSet::new(), 4, &CpuEngine::default(), &control, &mut |b| writer.append(b)).unwrap();
+        parts.push(read_records(&path).unwrap());
+    }
+    let covered: u64 = (0..3).map(|k| Shard { index: k, count: 3 }.range(17).count() as u64).sum();
+    assert_eq!(covered, 17);
+    let (merged_spec, records) = merge_records(parts.clone()).unwrap();
+    assert_eq!(merged_spec, spec);
+    let mut catalogue = Catalogue::new(&spec.system().unwrap());
+    let merged = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    assert_eq!(merged, single);
+    // A part given twice is refused; a missing part is reported, not ignored.
+    let mut twice = parts.clone();
+    twice.push(parts[0].clone());
+    assert!(merge_records(twice).is_err());
+    let (_, partial) = merge_records(parts[..2].to_vec()).unwrap();
+    let e = report(&spec, &partial, &mut catalogue, &ProfileOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("samples"), "{e}");
+}
+
+/// A census killed mid-way (with a torn last line) and resumed equals one that
+/// ran through: no sample lost, none counted twice.
+#[test]
+fn a_killed_and_resumed_census_equals_an_uninterrupted_one() {
+    let spec = spec(2, Sizes::Bi, 15, 8);
+    let single = full_report(&spec);
+    let dir = tempdir("resume");
+    let path = dir.join("records.jsonl");
+    {
+        let (mut writer, _) = open_records(&path, &spec, Shard::WHOLE).unwrap();
+        let cancel = AtomicBool::new(false);
+        let done = AtomicUsize::new(0);
+        let progress = |k: usize| {
+            if done.fetch_add(k, Ordering::SeqCst) + k >= 6 {
+                cancel.store(true, Ordering::SeqCst);
+            }
+        };
+        let control = Control { progress: &progress, cancel: &cancel };
+        let engine = CpuEngine { threads: Some(1), ..Default::default() };
+        let r = run_samples(&spec, 0..15, &BTreeSet::new(), 4, &engine, &control, &mut |b| writer.append(b));
+        assert!(matches!(r, Err(basins::BasinsError::Interrupted)));
+    }
+    // The kill also tore the last line.
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    text.push_str("{\"index\": 14, \"status\": \"jam");
+    std::fs::write(&path, text).unwrap();
+    let (mut writer, existing) = open_records(&path, &spec, Shard::WHOLE).unwrap();
+    assert!((6..15).contains(&existing.len()), "{}", existing.len());
+    let done: BTreeSet<u64> = existing.iter().map(|r| r.index).collect();
+    let (cancel, progress) = quiet();
+    let control = Control { progress: &progress, cancel: &cancel };
+    let new = run_samples(&spec, 0..15, &done, 4, &CpuEngine::default(), &control, &mut |b| writer.append(b)).unwrap();
+    assert_eq!(new.len() + existing.len(), 15);
+    let (header, records) = read_records(&path).unwrap();
+    let (_, records) = merge_records(vec![(header, records)]).unwrap();
+    let mut catalogue = Catalogue::new(&spec.system().unwrap());
+    let resumed = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    assert_eq!(resumed, single);
+    // Another census cannot append to this file.
+    let other = CensusSpec { seed: 9, ..spec };
+    assert!(open_records(&path, &other, Shard::WHOLE).is_err());
+}
+
+/// The core ball lies inside the microstate's basin, so its volume cannot
+/// exceed the basin volume P_n / (P_pol N_s! N_l!) that Method 2 estimates.
+#[test]
+fn core_volume_never_exceeds_the_basin_volume() {
+    let spec = spec(2, Sizes::Bi, 200, 4);
+    let (cancel, progress) = quiet();
+    let control = Control { progress: &progress, cancel: &cancel };
+    let engine = CpuEngine::default();
+    let records = run_samples(&spec, 0..spec.samples, &BTreeSet::new(), 64, &engine, &control, &mut |_| Ok(())).unwrap();
+    let mut catalogue = Catalogue::new(&spec.system().unwrap());
+    let r = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    assert_eq!(r.distinct_packings.len(), 1);
+    let p = &r.distinct_packings[0];
+    let m1 = method1(&mut catalogue, p.id, &[0.01, 0.03, 0.1, 0.3], 20, 1, &spec.protocol, &engine, &control).unwrap();
+    let l_c = m1.l_c.expect("small shells return fully");
+    assert!(m1.shells[0].f == 1.0 && l_c >= 0.01);
+    // f_n decays away from the packing.
+    assert!(m1.shells.last().unwrap().f < 1.0, "{:?}", m1.shells);
+    let microstates = p.polarizations_total as f64;
+    let basin = p.fraction_ci[1] / microstates;
+    assert!(m1.v_c.unwrap() <= basin, "V_c {} > basin {basin}", m1.v_c.unwrap());
+}
+
+fn basins_cli(args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins")).args(args).output().unwrap();
+    assert!(out.status.success(), "basins {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The cluster workflow from the command line: two shards, then `basins merge`,
+/// give the numbers of one `basins census`.
+#[test]
+fn cli_shards_and_merge_match_one_census() {
+    let dir = tempdir("cli-shards");
+    let p = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let common = ["census", "--n", "2", "--sizes", "bi", "--samples", "6", "--seed", "4", "--dphi", "1e-2", "--k-tol", "1e-21", "--preset", "preview", "--backend", "cpu"];
+    let with = |extra: &[&str]| -> Vec<String> { common.iter().map(|s| s.to_string()).chain(extra.iter().map(|s| s.to_string())).collect() };
+    let run = |args: Vec<String>| basins_cli(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    run(with(&["--json", &p("single.json")]));
+    run(with(&["--shard", "0/2", "--records", &p("a.jsonl")]));
+    run(with(&["--shard", "1/2", "--records", &p("b.jsonl")]));
+    basins_cli(&["merge", &p("a.jsonl"), &p("b.jsonl"), "--json", &p("merged.json")]);
+    let read = |name: &str| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap() };
+    let (single, merged) = (read("single.json"), read("merged.json"));
+    for key in ["samples", "distinct_packings", "microstates_seen", "unstable", "failed", "average_profile", "mean_md_steps"] {
+        assert_eq!(single[key], merged[key], "{key}");
+    }
+    // A shard without a records file is refused.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins")).args(with(&["--shard", "0/2"])).output().unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--records"));
+}
