@@ -52,7 +52,8 @@ enum Command {
 #[derive(Args, Clone)]
 struct ProtocolArgs {
     /// Named protocol: reference (MODEL.md's defaults), fast (dphi 1e-3, K_tol 1e-20,
-    /// ~14x cheaper), preview (fast with a 1e7-step relaxation cap).
+    /// ~14x cheaper, stops on wall saddles for N >= 4), survey (dphi 1e-2, K_tol
+    /// 1e-21, for censuses), preview (fast with a 1e7-step relaxation cap).
     #[arg(long, value_enum)]
     preset: Option<Preset>,
     /// Damping b_tilde = b sigma_s (0.01 inertial ... 10 overdamped).

@@ -6,7 +6,7 @@
 //! n = 3
 //! sizes = "mono"            # mono | bi
 //! [protocol]
-//! preset = "fast"           # reference | fast | preview; fields below override it
+//! preset = "fast"           # reference | fast | survey | preview; fields below override it
 //! b_tilde = 1.0
 //! [slice]
 //! free = 0                  # label of the disk whose start runs over the grid
@@ -249,7 +249,7 @@ impl Scene {
                             &name.span(),
                             "protocol.preset",
                             format!(
-                                "unknown preset '{}': expected reference, fast or preview",
+                                "unknown preset '{}': expected reference, fast, survey or preview",
                                 name.get_ref()
                             ),
                         )

@@ -14,14 +14,10 @@ use basins::model::{Preset, Protocol, Sizes};
 use rand::SeedableRng;
 use rand_distr::Distribution;
 
-/// Cheap but saddle-safe settings for tests: large dphi, K_tol well below the
-/// creep level of V_tol (K_tol = 1e-18 stops N = 4 on saddles).
+/// Cheap but saddle-safe settings for tests (K_tol = 1e-18 would stop N = 4
+/// on saddles).
 fn cheap() -> Protocol {
-    Protocol {
-        dphi: 1e-2,
-        k_tol: 1e-21,
-        ..Preset::Preview.protocol()
-    }
+    Preset::Survey.protocol()
 }
 
 fn spec(n: usize, sizes: Sizes, samples: u64, seed: u64) -> CensusSpec {
@@ -211,7 +207,7 @@ fn basins_cli(args: &[&str]) -> String {
 fn cli_shards_and_merge_match_one_census() {
     let dir = tempdir("cli-shards");
     let p = |name: &str| dir.join(name).to_str().unwrap().to_string();
-    let common = ["census", "--n", "2", "--sizes", "bi", "--samples", "6", "--seed", "4", "--dphi", "1e-2", "--k-tol", "1e-21", "--preset", "preview", "--backend", "cpu"];
+    let common = ["census", "--n", "2", "--sizes", "bi", "--samples", "6", "--seed", "4", "--preset", "survey", "--backend", "cpu"];
     let with = |extra: &[&str]| -> Vec<String> { common.iter().map(|s| s.to_string()).chain(extra.iter().map(|s| s.to_string())).collect() };
     let run = |args: Vec<String>| basins_cli(&args.iter().map(String::as_str).collect::<Vec<_>>());
     run(with(&["--json", &p("single.json")]));

@@ -68,6 +68,13 @@ pub enum Preset {
     /// pixel the reference jams, but it stops on more wall saddles (N >= 4:
     /// up to a third of a slice `unstable`), so it undercounts rare packings.
     Fast,
+    /// `dphi = 1e-2`, `K_tol = 1e-21`, cap 10^7: for censuses. Measured on N = 4
+    /// bidisperse (1,000 starts): all 6 distinct packings and the paper's 136
+    /// microstates, 4.2% unstable, ~3.2e5 MD steps per trajectory (~60x cheaper
+    /// than the reference). The lower `K_tol` lets relaxations outlast the slow
+    /// buckling of wall saddles that stops `fast`; the 10x coarser compression
+    /// moves basin boundaries, so maps made with it differ near boundaries.
+    Survey,
     /// `Fast` with the relaxation cap at 10^7 MD steps: bounded cost per
     /// trajectory for tests and previews; saddle trajectories end
     /// `relax-failed` instead of escaping.
@@ -84,6 +91,12 @@ impl Preset {
                 k_tol: 1e-20,
                 ..reference
             },
+            Preset::Survey => Protocol {
+                dphi: 1e-2,
+                k_tol: 1e-21,
+                max_relax_steps: 10_000_000,
+                ..reference
+            },
             Preset::Preview => Protocol {
                 dphi: 1e-3,
                 k_tol: 1e-20,
@@ -97,6 +110,7 @@ impl Preset {
         match self {
             Preset::Reference => "reference",
             Preset::Fast => "fast",
+            Preset::Survey => "survey",
             Preset::Preview => "preview",
         }
     }
@@ -147,7 +161,7 @@ impl Protocol {
     /// The preset whose accuracy knobs these are, if any. `b_tilde` is the
     /// physics being studied, not an accuracy knob, so it may differ.
     pub fn preset_name(&self) -> Option<&'static str> {
-        [Preset::Reference, Preset::Fast, Preset::Preview]
+        [Preset::Reference, Preset::Fast, Preset::Survey, Preset::Preview]
             .into_iter()
             .find(|p| {
                 Protocol {
