@@ -133,6 +133,23 @@ impl GpuEngine {
         Ok(pipeline)
     }
 
+    /// Build (and cache) the pipeline of `system` and `protocol` now, e.g.
+    /// before a timed run; `try_run` does it on first use otherwise.
+    pub fn prepare(
+        &self,
+        system: &crate::model::System,
+        protocol: &crate::model::Protocol,
+    ) -> Result<(), BasinsError> {
+        protocol.validate()?;
+        self.pipeline(FinderSpec::new(
+            system,
+            protocol,
+            self.options.precision,
+            self.options.finder,
+        ))
+        .map(|_| ())
+    }
+
     /// [`Engine::run`] with the error kept: the CLI should call this one.
     pub fn try_run(
         &self,

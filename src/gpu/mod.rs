@@ -8,6 +8,7 @@
 //! - [`paint`]: the painter and the texture readback helper.
 //! - [`bench`]: CPU vs GPU f64 vs GPU f32 timings.
 
+pub mod bench;
 pub mod device;
 pub mod engine;
 pub mod finder;

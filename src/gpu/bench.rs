@@ -1,0 +1,323 @@
+//! CPU engine vs GPU f64 vs GPU f32 on the same initial conditions, in one
+//! run: trajectories/s, MD steps/s, GPU/CPU ratios and agreement with the
+//! CPU. A library function returning data (and a `Display` table) for
+//! `basins bench` and `scripts/gpu-check.sh`.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::device::{DeviceRequest, GpuContext};
+use super::engine::{GpuEngine, GpuOptions};
+use super::precision::{F32Protocol, Precision};
+use crate::engine::cpu::CpuEngine;
+use crate::engine::{Batch, Control, Engine};
+use crate::error::BasinsError;
+use crate::model::{Protocol, RunResult, Status, System};
+
+/// What to time.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchOptions {
+    /// Time the CPU engine on the first this many trajectories only (it is
+    /// often 100x slower); `None`: all of them, `Some(0)`: skip the CPU.
+    pub cpu_trajectories: Option<usize>,
+    pub cpu_threads: Option<usize>,
+    /// GPU precisions to time, in this order.
+    pub precisions: Vec<Precision>,
+    /// Slots and dispatch budget of the GPU runs (precision is overridden).
+    pub gpu: GpuOptions,
+}
+
+impl Default for BenchOptions {
+    fn default() -> Self {
+        BenchOptions {
+            cpu_trajectories: None,
+            cpu_threads: None,
+            precisions: vec![Precision::F64, Precision::F32],
+            gpu: GpuOptions::default(),
+        }
+    }
+}
+
+/// One engine's numbers.
+#[derive(Clone, Debug, Serialize)]
+pub struct EngineTiming {
+    pub engine: String,
+    pub trajectories: usize,
+    pub md_steps: u64,
+    pub seconds: f64,
+    pub trajectories_per_s: f64,
+    pub md_steps_per_s: f64,
+    pub jammed: usize,
+    /// Trajectories/s over the CPU's (GPU rows with a CPU row only).
+    pub vs_cpu_trajectories: Option<f64>,
+    /// MD steps/s over the CPU's.
+    pub vs_cpu_md_steps: Option<f64>,
+    /// On the trajectories both ran: (same status and final positions
+    /// within the precision's tolerance, compared).
+    pub agree_with_cpu: Option<(usize, usize)>,
+}
+
+/// The whole comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct GpuBench {
+    pub system: String,
+    pub protocol: String,
+    pub adapter: Option<String>,
+    pub cpu: Option<EngineTiming>,
+    pub gpu: Vec<EngineTiming>,
+    /// Engines that could not run, and why.
+    pub notes: Vec<String>,
+}
+
+fn timing(engine: String, runs: &[Option<RunResult>], seconds: f64) -> EngineTiming {
+    let done: Vec<&RunResult> = runs.iter().flatten().collect();
+    let md_steps: u64 = done.iter().map(|r| r.md_steps).sum();
+    let seconds = seconds.max(1e-9);
+    EngineTiming {
+        engine,
+        trajectories: done.len(),
+        md_steps,
+        seconds,
+        trajectories_per_s: done.len() as f64 / seconds,
+        md_steps_per_s: md_steps as f64 / seconds,
+        jammed: done.iter().filter(|r| r.status == Status::Jammed).count(),
+        vs_cpu_trajectories: None,
+        vs_cpu_md_steps: None,
+        agree_with_cpu: None,
+    }
+}
+
+fn agreement(cpu: &[Option<RunResult>], gpu: &[Option<RunResult>], tol: f64) -> (usize, usize) {
+    let mut same = 0;
+    let mut compared = 0;
+    for (c, g) in cpu.iter().zip(gpu) {
+        if let (Some(c), Some(g)) = (c, g) {
+            compared += 1;
+            let dx = c
+                .positions
+                .iter()
+                .zip(&g.positions)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            if c.status == g.status && dx <= tol {
+                same += 1;
+            }
+        }
+    }
+    (same, compared)
+}
+
+/// Time the CPU engine and the GPU engine at each precision on `initial`
+/// (flattened, `2N` per trajectory). GPU engines that cannot run (no
+/// adapter, no f64) become notes, not errors; the pipeline is compiled
+/// before the clock starts.
+pub fn bench(
+    system: &System,
+    protocol: &Protocol,
+    initial: &[f64],
+    options: &BenchOptions,
+) -> Result<GpuBench, BasinsError> {
+    protocol.validate()?;
+    let w = 2 * system.n();
+    if initial.is_empty() || initial.len() % w != 0 {
+        return Err(BasinsError::invalid(format!(
+            "bench needs whole initial conditions of {w} coordinates, got {}",
+            initial.len()
+        )));
+    }
+    let total = initial.len() / w;
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let mut report = GpuBench {
+        system: format!("N = {} {}", system.n(), system.sizes()),
+        protocol: protocol.describe(),
+        adapter: None,
+        cpu: None,
+        gpu: Vec::new(),
+        notes: Vec::new(),
+    };
+
+    let cpu_count = options.cpu_trajectories.unwrap_or(total).min(total);
+    let mut cpu_runs = Vec::new();
+    if cpu_count > 0 {
+        let engine = CpuEngine {
+            threads: options.cpu_threads,
+            ..Default::default()
+        };
+        let batch = Batch {
+            system,
+            protocol,
+            initial: &initial[..cpu_count * w],
+        };
+        let start = Instant::now();
+        cpu_runs = engine.run(&batch, &control);
+        report.cpu = Some(timing(
+            engine.describe(),
+            &cpu_runs,
+            start.elapsed().as_secs_f64(),
+        ));
+    }
+
+    let ctx = match GpuContext::new(DeviceRequest { require_f64: false }) {
+        Ok(ctx) => Arc::new(ctx),
+        Err(e) => {
+            report.notes.push(e.to_string());
+            return Ok(report);
+        }
+    };
+    report.adapter = Some(ctx.describe());
+    let batch = Batch {
+        system,
+        protocol,
+        initial,
+    };
+    for &precision in &options.precisions {
+        let engine = match GpuEngine::with_context(
+            Arc::clone(&ctx),
+            GpuOptions {
+                precision,
+                ..options.gpu
+            },
+        ) {
+            Ok(e) => e,
+            Err(e) => {
+                report.notes.push(format!("gpu {precision}: {e}"));
+                continue;
+            }
+        };
+        if let Err(e) = engine.prepare(system, protocol) {
+            report.notes.push(format!("gpu {precision}: {e}"));
+            continue;
+        }
+        let start = Instant::now();
+        let runs = match engine.try_run(&batch, &control) {
+            Ok(r) => r,
+            Err(e) => {
+                report.notes.push(format!("gpu {precision}: {e}"));
+                continue;
+            }
+        };
+        let mut t = timing(engine.describe(), &runs, start.elapsed().as_secs_f64());
+        if let Some(cpu) = &report.cpu {
+            t.vs_cpu_trajectories = Some(t.trajectories_per_s / cpu.trajectories_per_s.max(1e-300));
+            t.vs_cpu_md_steps = Some(t.md_steps_per_s / cpu.md_steps_per_s.max(1e-300));
+            let tol = match precision {
+                Precision::F64 => 1e-9,
+                Precision::F32 => F32Protocol::POSITION_TOL,
+            };
+            t.agree_with_cpu = Some(agreement(&cpu_runs, &runs[..cpu_runs.len()], tol));
+        }
+        report.gpu.push(t);
+    }
+    Ok(report)
+}
+
+impl std::fmt::Display for GpuBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "system:   {}", self.system)?;
+        writeln!(f, "protocol: {}", self.protocol)?;
+        writeln!(f, "adapter:  {}", self.adapter.as_deref().unwrap_or("none"))?;
+        writeln!(
+            f,
+            "{:<58} {:>8} {:>8} {:>10} {:>11} {:>9} {:>9} {:>7} {:>12}",
+            "engine",
+            "traj",
+            "jammed",
+            "seconds",
+            "traj/s",
+            "MD/s",
+            "x CPU",
+            "x CPU",
+            "same as CPU"
+        )?;
+        writeln!(
+            f,
+            "{:<58} {:>8} {:>8} {:>10} {:>11} {:>9} {:>9} {:>7} {:>12}",
+            "", "", "", "", "", "", "(traj/s)", "(MD/s)", ""
+        )?;
+        let row = |f: &mut std::fmt::Formatter<'_>, t: &EngineTiming| {
+            let ratio = |r: Option<f64>| r.map(|r| format!("{r:.2}")).unwrap_or_else(|| "-".into());
+            let agree = t
+                .agree_with_cpu
+                .map(|(a, n)| format!("{a}/{n}"))
+                .unwrap_or_else(|| "-".into());
+            writeln!(
+                f,
+                "{:<58} {:>8} {:>8} {:>10.3} {:>11.2} {:>9.3e} {:>9} {:>7} {:>12}",
+                t.engine,
+                t.trajectories,
+                t.jammed,
+                t.seconds,
+                t.trajectories_per_s,
+                t.md_steps_per_s,
+                ratio(t.vs_cpu_trajectories),
+                ratio(t.vs_cpu_md_steps),
+                agree
+            )
+        };
+        if let Some(cpu) = &self.cpu {
+            row(f, cpu)?;
+        }
+        for t in &self.gpu {
+            row(f, t)?;
+        }
+        if let (Some(cpu), Some(g)) = (&self.cpu, self.gpu.first())
+            && cpu.trajectories != g.trajectories
+        {
+            writeln!(
+                f,
+                "(the CPU ran the first {} of the {} trajectories; ratios compare rates)",
+                cpu.trajectories, g.trajectories
+            )?;
+        }
+        for note in &self.notes {
+            writeln!(f, "note: {note}")?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_batches_are_refused() {
+        let system = System::new(3, crate::model::Sizes::Mono).unwrap();
+        let p = Protocol::default();
+        assert!(bench(&system, &p, &[0.5; 5], &BenchOptions::default()).is_err());
+        assert!(bench(&system, &p, &[], &BenchOptions::default()).is_err());
+    }
+
+    #[test]
+    fn table_names_every_engine() {
+        let t = timing("cpu (x)".into(), &[], 1.0);
+        let report = GpuBench {
+            system: "N = 3 mono".into(),
+            protocol: "p".into(),
+            adapter: None,
+            cpu: Some(t.clone()),
+            gpu: vec![EngineTiming {
+                engine: "gpu (y, f64)".into(),
+                vs_cpu_trajectories: Some(3.0),
+                agree_with_cpu: Some((2, 2)),
+                ..t
+            }],
+            notes: vec!["no f32".into()],
+        };
+        let s = report.to_string();
+        assert!(
+            s.contains("cpu (x)")
+                && s.contains("gpu (y, f64)")
+                && s.contains("3.00")
+                && s.contains("2/2")
+        );
+        assert!(s.contains("note: no f32"), "{s}");
+    }
+}
