@@ -146,8 +146,17 @@ impl Profile {
     }
 
     /// Method 2: the distances of the runs that reached one packing, out of
-    /// `samples` uniform starts; `microstates` is `P_pol_n N_s! N_l!`.
-    pub fn method2(distances: &[f64], samples: usize, n: usize, microstates: f64, options: &ProfileOptions) -> Profile {
+    /// `samples` uniform starts; `microstates` is `P_pol_n N_s! N_l!`; `dims`
+    /// the dimension the distances live in (`2N`, or `2 N_b` when rattlers are
+    /// left out: their uniform starts then integrate out with volume 1).
+    pub fn method2(
+        distances: &[f64],
+        samples: usize,
+        n: usize,
+        dims: usize,
+        microstates: f64,
+        options: &ProfileOptions,
+    ) -> Profile {
         let bins = options.bins.max(1);
         let edges = log_edges(bins, options.l_min, (2.0 * n as f64).sqrt());
         let mut counts = vec![0.0; bins];
@@ -160,7 +169,7 @@ impl Profile {
             let k = ((l / edges[0]).ln() / ratio * bins as f64).floor() as usize;
             counts[k.min(bins - 1)] += 1.0;
         }
-        let area = sphere_area(2 * n);
+        let area = sphere_area(dims);
         let mut s = Vec::with_capacity(bins);
         let mut f = Vec::with_capacity(bins);
         let mut f_err = Vec::with_capacity(bins);
@@ -168,7 +177,7 @@ impl Profile {
             let width = edges[k + 1] - edges[k];
             let density = counts[k] / (samples as f64 * width);
             let l = (edges[k] * edges[k + 1]).sqrt();
-            let shell = area * l.powi(2 * n as i32 - 1) * microstates;
+            let shell = area * l.powi(dims as i32 - 1) * microstates;
             s.push(density);
             f.push(density / shell);
             f_err.push(counts[k].sqrt() / (samples as f64 * width) / shell);

@@ -306,7 +306,7 @@ pub fn merge_records(parts: Vec<(RecordsHeader, Vec<SampleRecord>)>) -> Result<(
 }
 
 /// One distinct packing as a census saw it.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PackingCount {
     /// Catalogue number.
     pub id: usize,
@@ -327,7 +327,7 @@ pub struct PackingCount {
 }
 
 /// A census result (serialised as the JSON of `basins census`).
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct CensusReport {
     pub n: usize,
     pub sizes: String,
@@ -445,7 +445,14 @@ pub fn report(
                 polarizations: pols.len(),
                 polarizations_total: pol_total,
                 microstates_seen: micro.len(),
-                profile: Profile::method2(&distances, samples, spec.n, pol_total as f64 * perms, options),
+                profile: Profile::method2(
+                    &distances,
+                    samples,
+                    spec.n,
+                    2 * (spec.n - if options.exclude_rattlers { p.n_rattlers } else { 0 }),
+                    pol_total as f64 * perms,
+                    options,
+                ),
             }
         })
         .collect();
@@ -479,6 +486,17 @@ pub fn report(
         mean_compression_steps: comp / samples as f64,
         elapsed_s: 0.0,
     })
+}
+
+impl CensusReport {
+    /// Read a report written by `basins census --json`.
+    pub fn load(path: &Path) -> Result<CensusReport, BasinsError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BasinsError::io(path, e))?;
+        serde_json::from_str(&text).map_err(|e| BasinsError::Scene {
+            path: path.to_path_buf(),
+            message: format!("not a census report: {e}"),
+        })
+    }
 }
 
 impl std::fmt::Display for CensusReport {

@@ -44,6 +44,12 @@ enum Command {
     /// Method 1: f_n(l) on hyperspherical shells around a packing of a catalogue,
     /// its core size l_c and core volume V_c.
     Profile(ProfileArgs),
+    /// Draw the paper's figures from census and Method 1 results (PNG).
+    Figure(FigureArgs),
+    /// Draw the distinct packings of a census, most probable first (PNG).
+    Gallery(GalleryArgs),
+    /// Run one census per damping b_tilde (the paper's Fig. 5 series).
+    Sweep(SweepArgs),
     /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
     Bench(BenchArgs),
 }
@@ -264,6 +270,72 @@ struct ProfileArgs {
     /// Write the results (one object per packing) as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FigureKind {
+    /// f_n(l) and S_n(l) on log-log axes, Methods 1 and 2 overlaid (needs --method1).
+    Figfands,
+    /// Core volume V_c against P_n with a power-law fit (needs --method1).
+    Fig4,
+    /// S_n(l) of every packing and the collapse of the scaled profiles.
+    Fig3,
+    /// S(l) for several N, with k and theta against N (one --census per N).
+    Sn,
+    /// S(l) for several b_tilde, with k and theta against b_tilde (one --census per b_tilde).
+    Fig5,
+}
+
+#[derive(Args)]
+struct FigureArgs {
+    #[arg(value_enum)]
+    kind: FigureKind,
+    /// Census reports (`basins census --json`); several for sn and fig5.
+    #[arg(long, required = true, num_args = 1..)]
+    census: Vec<PathBuf>,
+    /// Method 1 results (`basins profile --json`).
+    #[arg(long)]
+    method1: Option<PathBuf>,
+    #[arg(short, long)]
+    output: PathBuf,
+}
+
+#[derive(Args)]
+struct GalleryArgs {
+    /// Census report (`basins census --json`).
+    #[arg(long)]
+    census: PathBuf,
+    /// The catalogue the census was classified with (`--catalogue`).
+    #[arg(long)]
+    catalogue: PathBuf,
+    #[arg(short, long, default_value = "gallery.png")]
+    output: PathBuf,
+}
+
+#[derive(Args)]
+struct SweepArgs {
+    /// Number of disks (2..=100).
+    #[arg(long)]
+    n: usize,
+    #[arg(long, default_value = "bi")]
+    sizes: Sizes,
+    /// Damping values, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.01,0.03,0.1,0.3,1,3,10")]
+    b_tilde: Vec<f64>,
+    #[arg(long, default_value_t = 500)]
+    samples: u64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Protocol preset (b_tilde comes from --b-tilde).
+    #[arg(long, value_enum, default_value = "survey")]
+    preset: Preset,
+    #[command(flatten)]
+    engine: EngineArgs,
+    #[command(flatten)]
+    profile: ProfileFlags,
+    /// Folder for one records file and one report per b_tilde, and fig5.png.
+    #[arg(long, default_value = "sweep")]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -696,6 +768,110 @@ fn run_profile(args: ProfileArgs) -> Result<()> {
     Ok(())
 }
 
+fn run_figure(args: FigureArgs) -> Result<()> {
+    let reports = args
+        .census
+        .iter()
+        .map(|p| basins::census::CensusReport::load(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let method1 = |required: bool| -> Result<Vec<basins::analysis::Method1>> {
+        match &args.method1 {
+            Some(p) => {
+                let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+                serde_json::from_str(&text).with_context(|| format!("{}: not a `basins profile --json` file", p.display()))
+            }
+            None if required => bail!("this figure needs --method1 FILE (from `basins profile --json`)"),
+            None => Ok(Vec::new()),
+        }
+    };
+    let first = &reports[0];
+    match args.kind {
+        FigureKind::Figfands => basins::plots::figfands(first, &method1(true)?, &args.output)?,
+        FigureKind::Fig4 => {
+            if let Some(lambda) = basins::plots::fig4(first, &method1(true)?, &args.output)? {
+                println!("power-law fit V_c ~ P_n^lambda: lambda = {lambda:.3}");
+            }
+        }
+        FigureKind::Fig3 => basins::plots::fig3(first, &args.output)?,
+        FigureKind::Sn => basins::plots::sn(&reports, &args.output)?,
+        FigureKind::Fig5 => basins::plots::fig5(&reports, &args.output)?,
+    }
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn run_gallery(args: GalleryArgs) -> Result<()> {
+    let report = basins::census::CensusReport::load(&args.census)?;
+    let catalogue = Catalogue::load(&args.catalogue)?;
+    basins::plots::gallery(&report, &catalogue, &args.output)?;
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn run_sweep(args: SweepArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let engine = make_engine(&args.engine)?;
+    eprintln!("engine: {}", engine.describe());
+    let cancel = interrupt_flag();
+    let mut reports = Vec::new();
+    for &b in &args.b_tilde {
+        let spec = basins::census::CensusSpec {
+            n: args.n,
+            sizes: args.sizes,
+            protocol: Protocol {
+                b_tilde: b,
+                ..args.preset.protocol()
+            },
+            samples: args.samples,
+            seed: args.seed,
+        };
+        spec.validate()?;
+        let records_path = args.out.join(format!("records-b{b}.jsonl"));
+        let (mut writer, mut records) = basins::census::open_records(&records_path, &spec, basins::census::Shard::WHOLE)?;
+        let done: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
+        let bar = progress_bar(spec.samples as usize, &format!("b_tilde {b}"));
+        bar.inc(done.len() as u64);
+        let progress = |k: usize| bar.inc(k as u64);
+        let control = Control {
+            progress: &progress,
+            cancel: &cancel,
+        };
+        let started = std::time::Instant::now();
+        let result = basins::census::run_samples(&spec, 0..spec.samples, &done, 256, engine.as_ref(), &control, &mut |batch| writer.append(batch));
+        bar.finish_and_clear();
+        match result {
+            Ok(new) => records.extend(new),
+            Err(basins::BasinsError::Interrupted) => {
+                eprintln!("interrupted: run the same command to resume (records are in {})", args.out.display());
+                std::process::exit(130);
+            }
+            Err(e) => return Err(e.into()),
+        }
+        records.sort_by_key(|r| r.index);
+        let mut catalogue = Catalogue::new(&spec.system()?);
+        let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+        report.backend = engine.describe();
+        report.elapsed_s = started.elapsed().as_secs_f64();
+        let path = args.out.join(format!("census-b{b}.json"));
+        std::fs::write(&path, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", path.display()))?;
+        let g = report.average_profile.gamma;
+        println!(
+            "b_tilde = {b}: {} packings, {} unstable, {} failed, S(l) k = {}, theta = {}  ({})",
+            report.distinct_packings.len(),
+            report.unstable,
+            report.failed,
+            g.map(|g| format!("{:.3}", g.k)).unwrap_or_else(|| "-".into()),
+            g.map(|g| format!("{:.4}", g.theta)).unwrap_or_else(|| "-".into()),
+            path.display()
+        );
+        reports.push(report);
+    }
+    let fig = args.out.join("fig5.png");
+    basins::plots::fig5(&reports, &fig)?;
+    println!("wrote {}", fig.display());
+    Ok(())
+}
+
 fn run_bench(args: BenchArgs) -> Result<()> {
     let mut scene = load_scene(args.scene.as_deref())?;
     scene.protocol = args.protocol.apply(scene.protocol)?;
@@ -711,6 +887,9 @@ fn main() {
         Command::Census(a) => run_census(a),
         Command::Merge(a) => run_merge(a),
         Command::Profile(a) => run_profile(a),
+        Command::Figure(a) => run_figure(a),
+        Command::Gallery(a) => run_gallery(a),
+        Command::Sweep(a) => run_sweep(a),
         Command::Bench(a) => run_bench(a),
     };
     if let Err(e) = result {

@@ -223,3 +223,39 @@ fn cli_shards_and_merge_match_one_census() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins")).args(with(&["--shard", "0/2"])).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("--records"));
 }
+
+/// Methods 1 and 2 measure the same f_n(l) where their ranges overlap: for the
+/// most probable rattler-free N = 4 packing, every Method 2 bin with enough runs
+/// agrees with Method 1 (interpolated between shells) within 3 combined
+/// standard errors. (With rattlers the two differ by design: Method 2's l runs
+/// to where each run's rattlers stopped.) About a minute on 2 cores.
+#[test]
+fn methods_1_and_2_agree_on_f_of_l_for_n4() {
+    let spec = spec(4, Sizes::Bi, 800, 2);
+    let (cancel, progress) = quiet();
+    let control = Control { progress: &progress, cancel: &cancel };
+    let engine = CpuEngine::default();
+    let records = run_samples(&spec, 0..spec.samples, &BTreeSet::new(), 800, &engine, &control, &mut |_| Ok(())).unwrap();
+    let mut catalogue = Catalogue::new(&spec.system().unwrap());
+    let r = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    let p = r.distinct_packings.iter().find(|p| p.rattlers == 0).expect("a rattler-free packing");
+    let radii = [0.3, 0.37, 0.44, 0.51];
+    let m1 = method1(&mut catalogue, p.id, &radii, 120, 3, &spec.protocol, &engine, &control).unwrap();
+    let mut compared = 0;
+    for k in 0..p.profile.s.len() {
+        let l = p.profile.centre(k);
+        if p.profile.counts[k] < 15.0 || l < radii[0] || l > radii[radii.len() - 1] {
+            continue;
+        }
+        let j = radii.iter().rposition(|&r| r <= l).unwrap().min(radii.len() - 2);
+        let (a, b) = (&m1.shells[j], &m1.shells[j + 1]);
+        let t = (l - a.l) / (b.l - a.l);
+        let f1 = a.f + t * (b.f - a.f);
+        let e1 = a.f_err.max(b.f_err).max(1.0 / 120.0);
+        let (f2, e2) = (p.profile.f[k], p.profile.f_err[k]);
+        let sigma = (e1 * e1 + e2 * e2).sqrt();
+        assert!((f1 - f2).abs() < 3.0 * sigma, "l = {l:.3}: Method 1 {f1:.3} +- {e1:.3}, Method 2 {f2:.3} +- {e2:.3}");
+        compared += 1;
+    }
+    assert!(compared >= 2, "only {compared} bins overlap");
+}
