@@ -238,6 +238,10 @@ struct MergeArgs {
     records: Vec<PathBuf>,
     #[command(flatten)]
     profile: ProfileFlags,
+    /// Report only samples 0..K: exactly the census of K samples with the same
+    /// seed (every sample has its own stream), e.g. to look at a long run early.
+    #[arg(long)]
+    first: Option<u64>,
     /// Write the report as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -709,7 +713,14 @@ fn run_merge(args: MergeArgs) -> Result<()> {
         .iter()
         .map(|p| basins::census::read_records(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let (spec, records) = basins::census::merge_records(parts)?;
+    let (mut spec, mut records) = basins::census::merge_records(parts)?;
+    if let Some(k) = args.first {
+        if k == 0 || k > spec.samples {
+            bail!("--first {k} must be in 1..={}", spec.samples);
+        }
+        spec.samples = k;
+        records.retain(|r| r.index < k);
+    }
     let system = spec.system()?;
     let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
     let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;

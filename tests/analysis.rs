@@ -219,6 +219,13 @@ fn cli_shards_and_merge_match_one_census() {
     for key in ["samples", "distinct_packings", "microstates_seen", "unstable", "failed", "average_profile", "mean_md_steps"] {
         assert_eq!(single[key], merged[key], "{key}");
     }
+    // The first 4 samples of the merged records are the census of 4 samples.
+    basins_cli(&["merge", &p("a.jsonl"), &p("b.jsonl"), "--first", "4", "--json", &p("first4.json")]);
+    let four: Vec<String> = with(&["--json", &p("four.json")]).into_iter().map(|a| if a == "6" { "4".to_string() } else { a }).collect();
+    run(four);
+    let (first4, four) = (read("first4.json"), read("four.json"));
+    assert_eq!(first4["samples"], 4);
+    assert_eq!(first4["distinct_packings"], four["distinct_packings"]);
     // A shard without a records file is refused.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins")).args(with(&["--shard", "0/2"])).output().unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("--records"));
