@@ -119,6 +119,20 @@ impl GpuEngine {
         }
     }
 
+    /// The kernel specialisation of a batch on this engine's device.
+    pub fn spec(
+        &self,
+        system: &crate::model::System,
+        protocol: &crate::model::Protocol,
+    ) -> FinderSpec {
+        FinderSpec::new(
+            system,
+            protocol,
+            self.options.precision,
+            self.options.finder,
+        )
+    }
+
     fn pipeline(&self, spec: FinderSpec) -> Result<Arc<FinderPipeline>, BasinsError> {
         let key = spec.prelude();
         let mut cache = self
@@ -141,13 +155,7 @@ impl GpuEngine {
         protocol: &crate::model::Protocol,
     ) -> Result<(), BasinsError> {
         protocol.validate()?;
-        self.pipeline(FinderSpec::new(
-            system,
-            protocol,
-            self.options.precision,
-            self.options.finder,
-        ))
-        .map(|_| ())
+        self.pipeline(self.spec(system, protocol)).map(|_| ())
     }
 
     /// [`Engine::run`] with the error kept: the CLI should call this one.
@@ -157,13 +165,7 @@ impl GpuEngine {
         control: &Control,
     ) -> Result<Vec<Option<RunResult>>, BasinsError> {
         batch.protocol.validate()?;
-        let spec = FinderSpec::new(
-            batch.system,
-            batch.protocol,
-            self.options.precision,
-            self.options.finder,
-        );
-        let pipeline = self.pipeline(spec)?;
+        let pipeline = self.pipeline(self.spec(batch.system, batch.protocol))?;
         let shape = self.shape(batch.system.n(), batch.len());
         let (results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;
         if let Ok(mut s) = self.last_stats.lock() {

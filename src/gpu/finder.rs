@@ -87,10 +87,24 @@ impl FinderPipeline {
         }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("basins::finder"),
-            source: wgpu::ShaderSource::Wgsl(spec.source().into()),
-        });
+        // SAFETY: every loop of the finder is bounded (constant trip counts,
+        // or the per-dispatch MD-step budget; see `advance`), so wgpu's
+        // injected loop counters only cost speed: they hide the constant
+        // trip counts from the driver, which then cannot unroll the 2N
+        // loops and keeps x, v, f in scratch memory. Bounds checks stay on.
+        let module = unsafe {
+            device.create_shader_module_trusted(
+                wgpu::ShaderModuleDescriptor {
+                    label: Some("basins::finder"),
+                    source: wgpu::ShaderSource::Wgsl(spec.source().into()),
+                },
+                wgpu::ShaderRuntimeChecks {
+                    bounds_checks: true,
+                    force_loop_bounding: false,
+                    ..wgpu::ShaderRuntimeChecks::checked()
+                },
+            )
+        };
         let uniform = wgpu::BindGroupLayoutEntry {
             binding: 0,
             visibility: wgpu::ShaderStages::COMPUTE,

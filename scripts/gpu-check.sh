@@ -1,0 +1,118 @@
+#!/usr/bin/env bash
+# GPU check on a machine with a real GPU: shader validation, GPU parity and
+# painter tests, then the benchmark (CPU vs GPU f64 vs GPU f32) at 65,536
+# trajectories of the paper's N = 3 slice, with a short summary. Whole run
+# bounded to 8 minutes.
+#
+# Assumptions (the target machine has no network):
+# - A Vulkan driver for the GPU is installed (libvulkan1 + the vendor ICD,
+#   e.g. NVIDIA's); wgpu picks it through WGPU_BACKEND=vulkan (the default
+#   set below) and, if set, WGPU_ADAPTER_NAME (e.g. "nvidia").
+# - Either cargo works offline (a populated ~/.cargo registry or vendored
+#   sources): the script then builds the test binaries in release mode
+#   (`cargo test --release --offline --no-run`, at most 4 minutes),
+# - or the release test binaries were built elsewhere (same OS/glibc) with
+#   `cargo test --release --no-run` and carried in target/release/deps/
+#   (gpu_parity-*, gpu_paint-*, gpu_bench-*, shader_validation-*); the
+#   newest of each is run.
+# - BASINS_REQUIRE_GPU=1 is exported, so a missing adapter fails the tests
+#   instead of skipping them.
+# Knobs: GPU_CHECK_SIDE (grid side of the benchmark, default 256 = 65,536
+# trajectories), GPU_CHECK_CPU (trajectories the CPU engine times, default
+# 512), GPU_CHECK_PRESET (preview | fast | reference, default preview).
+set -uo pipefail
+cd "$(dirname "$0")/.."
+
+export BASINS_REQUIRE_GPU=1
+export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}"
+TARGET="${CARGO_TARGET_DIR:-target}"
+DEADLINE=$((SECONDS + 470))
+LOG_DIR="${GPU_CHECK_LOGS:-$TARGET/gpu-check}"
+mkdir -p "$LOG_DIR"
+TESTS="shader_validation gpu_parity gpu_paint gpu_bench"
+status=0
+
+left() { echo $((DEADLINE - SECONDS)); }
+
+newest_bin() {
+    # Newest executable test binary of that name (skip .d files).
+    find "$TARGET/release/deps" -maxdepth 1 -type f -name "$1-*" -perm -u+x 2>/dev/null |
+        xargs -r ls -t 2>/dev/null | head -n 1
+}
+
+echo "== gpu-check: $(date -u +%FT%TZ), WGPU_BACKEND=$WGPU_BACKEND WGPU_ADAPTER_NAME=${WGPU_ADAPTER_NAME:-}"
+if command -v nvidia-smi >/dev/null 2>&1; then
+    nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader || true
+fi
+
+if command -v cargo >/dev/null 2>&1; then
+    args=()
+    for t in $TESTS; do args+=(--test "$t"); done
+    echo "== building release test binaries (offline, at most 240 s)"
+    if timeout 240 cargo test --release --offline --no-run "${args[@]}" >"$LOG_DIR/build.log" 2>&1; then
+        echo "   built"
+    else
+        echo "   cargo build failed or timed out (see $LOG_DIR/build.log); using carried binaries"
+    fi
+else
+    echo "== no cargo here; using carried binaries in target/release/deps"
+fi
+
+run_test() {
+    local name=$1
+    shift
+    local bin
+    bin=$(newest_bin "$name")
+    if [ -z "$bin" ]; then
+        echo "!! $name: no test binary in target/release/deps"
+        status=1
+        return
+    fi
+    local budget
+    budget=$(left)
+    if [ "$budget" -le 10 ]; then
+        echo "!! $name: out of time"
+        status=1
+        return
+    fi
+    echo "== $name ($bin, at most ${budget} s)"
+    if timeout "$budget" "$bin" "$@" >"$LOG_DIR/$name.log" 2>&1; then
+        :
+    else
+        echo "!! $name failed (exit $?), see $LOG_DIR/$name.log"
+        status=1
+    fi
+    # The measured numbers each suite prints, then its verdict.
+    grep -E "GPU test device|max \|dx\||md_steps cpu|f32 vs f64|cancelled after|test result|panicked|FAILED" \
+        "$LOG_DIR/$name.log" | sort -u | sed 's/^/   /'
+}
+
+run_test shader_validation
+run_test gpu_parity --test-threads 1 --nocapture
+run_test gpu_paint --nocapture
+
+echo "== benchmark"
+export BASINS_BENCH_SIDE="${GPU_CHECK_SIDE:-256}"
+export BASINS_BENCH_CPU="${GPU_CHECK_CPU:-512}"
+export BASINS_BENCH_PRESET="${GPU_CHECK_PRESET:-preview}"
+export BASINS_BENCH_JSON="$LOG_DIR/bench.json"
+bin=$(newest_bin gpu_bench)
+budget=$(left)
+if [ -z "$bin" ]; then
+    echo "!! gpu_bench: no test binary"
+    status=1
+elif [ "$budget" -le 10 ]; then
+    echo "!! benchmark: out of time"
+    status=1
+else
+    echo "   $((BASINS_BENCH_SIDE * BASINS_BENCH_SIDE)) trajectories, preset $BASINS_BENCH_PRESET, CPU on $BASINS_BENCH_CPU, at most ${budget} s"
+    if ! timeout "$budget" "$bin" --ignored --nocapture --exact bench_large >"$LOG_DIR/bench.log" 2>&1; then
+        echo "!! benchmark failed or timed out, see $LOG_DIR/bench.log"
+        status=1
+    fi
+    # The table: from the "system:" line to the end of the report.
+    sed -n '/^system:/,/^test bench_large/p' "$LOG_DIR/bench.log" | grep -v '^test bench_large' | sed 's/^/   /'
+fi
+
+echo "== gpu-check done in ${SECONDS} s: $([ $status -eq 0 ] && echo PASS || echo FAIL) (logs in $LOG_DIR)"
+exit $status
