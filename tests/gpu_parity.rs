@@ -333,7 +333,10 @@ fn cancel_stops_early_with_none_for_the_rest() {
     let results = gpu.try_run(&batch, &control).expect("GPU run");
     let done = results.iter().filter(|r| r.is_some()).count();
     assert_eq!(results.len(), 64);
-    assert!((1..64).contains(&done), "{done} of 64 finished after cancel");
+    assert!(
+        (1..64).contains(&done),
+        "{done} of 64 finished after cancel"
+    );
     eprintln!("cancelled after {done} of 64 in {:?}", start.elapsed());
 }
 
