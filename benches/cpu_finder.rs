@@ -32,6 +32,7 @@ fn fig2_slice(c: &mut Criterion) {
         let engine = CpuEngine::default();
         let steps: u64 = engine
             .run(&batch, &control)
+            .unwrap()
             .iter()
             .flatten()
             .map(|r| r.md_steps)

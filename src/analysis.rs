@@ -33,7 +33,8 @@ pub fn sphere_area(k: usize) -> f64 {
 
 /// Volume of the ball of radius `l` in `R^(2N)`: `pi^N l^(2N) / Gamma(N + 1)`.
 pub fn core_volume(n: usize, l: f64) -> f64 {
-    (n as f64 * std::f64::consts::PI.ln() + 2.0 * n as f64 * l.ln() - libm::lgamma(n as f64 + 1.0)).exp()
+    (n as f64 * std::f64::consts::PI.ln() + 2.0 * n as f64 * l.ln() - libm::lgamma(n as f64 + 1.0))
+        .exp()
 }
 
 /// 95% Wilson score interval of a binomial proportion `k / m`.
@@ -47,8 +48,16 @@ pub fn wilson_interval(k: usize, m: usize) -> [f64; 2] {
     let denom = 1.0 + z * z / m;
     let centre = (p + z * z / (2.0 * m)) / denom;
     let half = z * ((p * (1.0 - p) + z * z / (4.0 * m)) / m).sqrt() / denom;
-    let lo = if k == 0.0 { 0.0 } else { (centre - half).max(0.0) };
-    let hi = if k == m { 1.0 } else { (centre + half).min(1.0) };
+    let lo = if k == 0.0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if k == m {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
     [lo, hi]
 }
 
@@ -81,7 +90,9 @@ impl GammaFit {
     }
 
     pub fn from_samples(l: &[f64]) -> Option<GammaFit> {
-        let m = l.iter().fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
+        let m = l
+            .iter()
+            .fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
         Self::from_moments(m)
     }
 
@@ -90,7 +101,11 @@ impl GammaFit {
         if l <= 0.0 {
             return 0.0;
         }
-        ((self.k - 1.0) * (l / self.theta).ln() - l / self.theta - self.theta.ln() - libm::lgamma(self.k)).exp()
+        ((self.k - 1.0) * (l / self.theta).ln()
+            - l / self.theta
+            - self.theta.ln()
+            - libm::lgamma(self.k))
+        .exp()
     }
 }
 
@@ -182,7 +197,9 @@ impl Profile {
             f.push(density / shell);
             f_err.push(counts[k].sqrt() / (samples as f64 * width) / shell);
         }
-        let moments = distances.iter().fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
+        let moments = distances
+            .iter()
+            .fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
         Profile {
             edges,
             counts,
@@ -195,7 +212,11 @@ impl Profile {
     }
 
     /// `S(l) = sum_n P_n S_n(l)` over `(P_n, profile)` pairs on the same bins.
-    pub fn average<'a>(parts: impl Iterator<Item = (f64, &'a Profile)>, n: usize, options: &ProfileOptions) -> Profile {
+    pub fn average<'a>(
+        parts: impl Iterator<Item = (f64, &'a Profile)>,
+        n: usize,
+        options: &ProfileOptions,
+    ) -> Profile {
         let bins = options.bins.max(1);
         let edges = log_edges(bins, options.l_min, (2.0 * n as f64).sqrt());
         let mut out = Profile {
@@ -268,7 +289,11 @@ pub fn shell_point(centre: &[f64], l: f64, seed: u64, shell: u64, index: u64) ->
         })
         .collect();
     let norm = g.iter().map(|x| x * x).sum::<f64>().sqrt();
-    centre.iter().zip(&g).map(|(c, x)| c + l * x / norm).collect()
+    centre
+        .iter()
+        .zip(&g)
+        .map(|(c, x)| c + l * x / norm)
+        .collect()
 }
 
 /// Method 1: `points` starts on each shell of `radii` around the reference
@@ -289,34 +314,53 @@ pub fn method1(
     let reference = catalogue
         .packings
         .get(packing)
-        .ok_or_else(|| BasinsError::invalid(format!("the catalogue has no packing {packing} ({} packings)", catalogue.packings.len())))?
+        .ok_or_else(|| {
+            BasinsError::invalid(format!(
+                "the catalogue has no packing {packing} ({} packings)",
+                catalogue.packings.len()
+            ))
+        })?
         .reference
         .clone();
     let phi = catalogue.packings[packing].phi_j;
-    let target = match catalogue.classify(&system, &reference, &analyze(&system, &reference, phi), phi) {
-        Outcome::Stable { microstate, .. } => microstate,
-        other => return Err(BasinsError::invalid(format!("packing {packing}'s reference state classifies as {other:?}"))),
-    };
+    let target =
+        match catalogue.classify(&system, &reference, &analyze(&system, &reference, phi), phi) {
+            Outcome::Stable { microstate, .. } => microstate,
+            other => {
+                return Err(BasinsError::invalid(format!(
+                    "packing {packing}'s reference state classifies as {other:?}"
+                )));
+            }
+        };
     if let Some(bad) = radii.iter().find(|l| !l.is_finite() || **l <= 0.0) {
-        return Err(BasinsError::invalid(format!("radius {bad} is not a positive finite number")));
+        return Err(BasinsError::invalid(format!(
+            "radius {bad} is not a positive finite number"
+        )));
     }
     let mut shells = Vec::new();
     for (s, &l) in radii.iter().enumerate() {
-        let starts: Vec<Vec<f64>> = (0..points as u64).map(|i| shell_point(&reference, l, seed, s as u64, i)).collect();
-        let inside: Vec<&Vec<f64>> = starts.iter().filter(|p| p.iter().all(|c| (0.0..=1.0).contains(c))).collect();
+        let starts: Vec<Vec<f64>> = (0..points as u64)
+            .map(|i| shell_point(&reference, l, seed, s as u64, i))
+            .collect();
+        let inside: Vec<&Vec<f64>> = starts
+            .iter()
+            .filter(|p| p.iter().all(|c| (0.0..=1.0).contains(c)))
+            .collect();
         let initial: Vec<f64> = inside.iter().flat_map(|p| p.iter().copied()).collect();
         let batch = Batch {
             system: &system,
             protocol,
             initial: &initial,
         };
-        let runs = engine.run(&batch, control);
+        let runs = engine.run(&batch, control)?;
         if runs.iter().any(Option::is_none) {
             return Err(BasinsError::Interrupted);
         }
         let returned = classify_runs(catalogue, &runs)
             .iter()
-            .filter(|(o, _)| matches!(o, Outcome::Stable { microstate, .. } if *microstate == target))
+            .filter(
+                |(o, _)| matches!(o, Outcome::Stable { microstate, .. } if *microstate == target),
+            )
             .count();
         let f = returned as f64 / points.max(1) as f64;
         shells.push(Shell {

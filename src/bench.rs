@@ -72,7 +72,7 @@ pub fn measure(
         cancel: &cancel,
     };
     let start = Instant::now();
-    let runs = engine.run(&batch, &control);
+    let runs = engine.run(&batch, &control)?;
     let seconds = start.elapsed().as_secs_f64();
     let md_steps: u64 = runs.iter().flatten().map(|r| r.md_steps).sum();
     Ok(Throughput {

@@ -81,7 +81,8 @@ impl Shard {
 impl std::str::FromStr for Shard {
     type Err = BasinsError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let bad = || BasinsError::invalid(format!("shard '{s}' is not K/COUNT with 0 <= K < COUNT"));
+        let bad =
+            || BasinsError::invalid(format!("shard '{s}' is not K/COUNT with 0 <= K < COUNT"));
         let (k, c) = s.split_once('/').ok_or_else(bad)?;
         let index: u32 = k.trim().parse().map_err(|_| bad())?;
         let count: u32 = c.trim().parse().map_err(|_| bad())?;
@@ -149,7 +150,9 @@ impl RecordsWriter {
     pub fn append(&mut self, records: &[SampleRecord]) -> Result<(), BasinsError> {
         let mut text = String::new();
         for r in records {
-            text.push_str(&serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?);
+            text.push_str(
+                &serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?,
+            );
             text.push('\n');
         }
         // One write per batch, then sync: a kill leaves at most one torn last line.
@@ -172,10 +175,13 @@ pub fn read_records(path: &Path) -> Result<(RecordsHeader, Vec<SampleRecord>), B
         .next()
         .ok_or_else(|| bad(1, "empty file, expected a census records header".into()))?
         .map_err(|e| BasinsError::io(path, e))?;
-    let header: RecordsHeader =
-        serde_json::from_str(&first).map_err(|e| bad(1, format!("not a census records header: {e}")))?;
+    let header: RecordsHeader = serde_json::from_str(&first)
+        .map_err(|e| bad(1, format!("not a census records header: {e}")))?;
     if header.format != RECORDS_FORMAT {
-        return Err(bad(1, format!("format '{}', expected '{RECORDS_FORMAT}'", header.format)));
+        return Err(bad(
+            1,
+            format!("format '{}', expected '{RECORDS_FORMAT}'", header.format),
+        ));
     }
     let all: Vec<String> = lines
         .collect::<Result<_, _>>()
@@ -213,10 +219,13 @@ pub fn open_records(
             )));
         }
         // Rewrite without a torn last line before appending.
-        let mut text = serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
+        let mut text =
+            serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
         text.push('\n');
         for r in &records {
-            text.push_str(&serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?);
+            text.push_str(
+                &serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?,
+            );
             text.push('\n');
         }
         let tmp = path.with_extension("tmp");
@@ -224,7 +233,8 @@ pub fn open_records(
         std::fs::rename(&tmp, path).map_err(|e| BasinsError::io(path, e))?;
         records
     } else {
-        let mut text = serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
+        let mut text =
+            serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
         text.push('\n');
         std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))?;
         Vec::new()
@@ -259,13 +269,16 @@ pub fn run_samples(
     let todo: Vec<u64> = range.filter(|i| !done.contains(i)).collect();
     let mut out = Vec::with_capacity(todo.len());
     for chunk in todo.chunks(batch_size.max(1)) {
-        let initial: Vec<f64> = chunk.iter().flat_map(|&i| random_start(spec.n, spec.seed, i)).collect();
+        let initial: Vec<f64> = chunk
+            .iter()
+            .flat_map(|&i| random_start(spec.n, spec.seed, i))
+            .collect();
         let batch = Batch {
             system: &system,
             protocol: &spec.protocol,
             initial: &initial,
         };
-        let runs = engine.run(&batch, control);
+        let runs = engine.run(&batch, control)?;
         let finished: Vec<SampleRecord> = chunk
             .iter()
             .zip(runs)
@@ -283,7 +296,9 @@ pub fn run_samples(
 
 /// Merge the records of several files (shards, or runs resumed elsewhere):
 /// same spec everywhere, no sample twice. Sorted by sample index.
-pub fn merge_records(parts: Vec<(RecordsHeader, Vec<SampleRecord>)>) -> Result<(CensusSpec, Vec<SampleRecord>), BasinsError> {
+pub fn merge_records(
+    parts: Vec<(RecordsHeader, Vec<SampleRecord>)>,
+) -> Result<(CensusSpec, Vec<SampleRecord>), BasinsError> {
     let spec = parts
         .first()
         .map(|p| p.0.spec)
@@ -291,11 +306,16 @@ pub fn merge_records(parts: Vec<(RecordsHeader, Vec<SampleRecord>)>) -> Result<(
     let mut by_index = BTreeMap::new();
     for (header, records) in parts {
         if header.spec != spec {
-            return Err(BasinsError::invalid("the parts were made with different census specs"));
+            return Err(BasinsError::invalid(
+                "the parts were made with different census specs",
+            ));
         }
         for r in records {
             if r.index >= spec.samples {
-                return Err(BasinsError::invalid(format!("sample {} is outside the census of {}", r.index, spec.samples)));
+                return Err(BasinsError::invalid(format!(
+                    "sample {} is outside the census of {}",
+                    r.index, spec.samples
+                )));
             }
             if by_index.insert(r.index, r).is_some() {
                 return Err(BasinsError::invalid("a sample appears in two parts"));
@@ -374,11 +394,29 @@ pub fn run_census(
     };
     spec.validate()?;
     let started = Instant::now();
-    let records = run_samples(&spec, 0..spec.samples, &BTreeSet::new(), usize::MAX, engine, control, &mut |_| Ok(()))?;
+    let records = run_samples(
+        &spec,
+        0..spec.samples,
+        &BTreeSet::new(),
+        usize::MAX,
+        engine,
+        control,
+        &mut |_| Ok(()),
+    )?;
     let mut report = report(&spec, &records, catalogue, &ProfileOptions::default())?;
     report.backend = engine.describe();
     report.elapsed_s = started.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// What a census counts for one packing.
+#[derive(Default)]
+struct Tally {
+    count: usize,
+    polarizations: BTreeSet<usize>,
+    microstates: BTreeSet<usize>,
+    /// `l` of every run that reached the packing.
+    distances: Vec<f64>,
 }
 
 /// The report of a complete set of records (every sample of the spec once).
@@ -389,7 +427,9 @@ pub fn report(
     options: &ProfileOptions,
 ) -> Result<CensusReport, BasinsError> {
     let system = spec.system()?;
-    if records.len() as u64 != spec.samples || records.iter().enumerate().any(|(k, r)| r.index != k as u64) {
+    if records.len() as u64 != spec.samples
+        || records.iter().enumerate().any(|(k, r)| r.index != k as u64)
+    {
         return Err(BasinsError::invalid(format!(
             "the records hold {} of the census's {} samples; run the missing ones first",
             records.len(),
@@ -397,9 +437,12 @@ pub fn report(
         )));
     }
     let runs: Vec<Option<RunResult>> = records.iter().map(|r| Some(r.run())).collect();
-    let outcomes: Vec<Outcome> = classify_runs(catalogue, &runs).into_iter().map(|o| o.0).collect();
+    let outcomes: Vec<Outcome> = classify_runs(catalogue, &runs)
+        .into_iter()
+        .map(|o| o.0)
+        .collect();
     let samples = records.len();
-    let mut per_packing: BTreeMap<usize, (usize, BTreeSet<usize>, BTreeSet<usize>, Vec<f64>)> = BTreeMap::new();
+    let mut per_packing: BTreeMap<usize, Tally> = BTreeMap::new();
     let mut microstates = BTreeSet::new();
     let mut unstable = 0;
     let mut failed_by_status = BTreeMap::new();
@@ -417,44 +460,61 @@ pub fn report(
                 };
                 let l = analysis::distance(&start, &record.positions, &rattler);
                 let e = per_packing.entry(microstate.packing).or_default();
-                e.0 += 1;
-                e.1.insert(microstate.polarization);
-                e.2.insert(id);
-                e.3.push(l);
+                e.count += 1;
+                e.polarizations.insert(microstate.polarization);
+                e.microstates.insert(id);
+                e.distances.push(l);
                 microstates.insert(id);
             }
             Outcome::Unstable => unstable += 1,
             Outcome::NotJammed => {
-                *failed_by_status.entry(record.status.name().to_string()).or_insert(0) += 1;
+                *failed_by_status
+                    .entry(record.status.name().to_string())
+                    .or_insert(0) += 1;
             }
         }
     }
     let perms = system.label_permutations();
     let mut distinct_packings: Vec<PackingCount> = per_packing
         .into_iter()
-        .map(|(id, (count, pols, micro, distances))| {
-            let p = &catalogue.packings[id];
-            let pol_total = catalogue.symmetric_polarizations(id);
-            PackingCount {
+        .map(
+            |(
                 id,
-                count,
-                fraction: count as f64 / samples as f64,
-                fraction_ci: wilson_interval(count, samples),
-                phi_j: p.phi_j,
-                rattlers: p.n_rattlers,
-                polarizations: pols.len(),
-                polarizations_total: pol_total,
-                microstates_seen: micro.len(),
-                profile: Profile::method2(
-                    &distances,
-                    samples,
-                    spec.n,
-                    2 * (spec.n - if options.exclude_rattlers { p.n_rattlers } else { 0 }),
-                    pol_total as f64 * perms,
-                    options,
-                ),
-            }
-        })
+                Tally {
+                    count,
+                    polarizations: pols,
+                    microstates: micro,
+                    distances,
+                },
+            )| {
+                let p = &catalogue.packings[id];
+                let pol_total = catalogue.symmetric_polarizations(id);
+                PackingCount {
+                    id,
+                    count,
+                    fraction: count as f64 / samples as f64,
+                    fraction_ci: wilson_interval(count, samples),
+                    phi_j: p.phi_j,
+                    rattlers: p.n_rattlers,
+                    polarizations: pols.len(),
+                    polarizations_total: pol_total,
+                    microstates_seen: micro.len(),
+                    profile: Profile::method2(
+                        &distances,
+                        samples,
+                        spec.n,
+                        2 * (spec.n
+                            - if options.exclude_rattlers {
+                                p.n_rattlers
+                            } else {
+                                0
+                            }),
+                        pol_total as f64 * perms,
+                        options,
+                    ),
+                }
+            },
+        )
         .collect();
     distinct_packings.sort_by(|a, b| b.count.cmp(&a.count).then(a.id.cmp(&b.id)));
     let microstates_by_formula = distinct_packings
@@ -501,7 +561,11 @@ impl CensusReport {
 
 impl std::fmt::Display for CensusReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "census: N = {} {}, {} samples, seed {}", self.n, self.sizes, self.samples, self.seed)?;
+        writeln!(
+            f,
+            "census: N = {} {}, {} samples, seed {}",
+            self.n, self.sizes, self.samples, self.seed
+        )?;
         writeln!(f, "protocol: {}", self.protocol_description)?;
         if !self.backend.is_empty() {
             writeln!(f, "backend: {}", self.backend)?;
@@ -513,9 +577,16 @@ impl std::fmt::Display for CensusReport {
             self.microstates_seen,
             self.microstates_by_formula
         )?;
-        writeln!(f, "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta")?;
+        writeln!(
+            f,
+            "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta"
+        )?;
         for p in &self.distinct_packings {
-            let (k, theta, mean) = p.profile.gamma.map(|g| (g.k, g.theta, g.mean)).unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+            let (k, theta, mean) = p.profile.gamma.map(|g| (g.k, g.theta, g.mean)).unwrap_or((
+                f64::NAN,
+                f64::NAN,
+                f64::NAN,
+            ));
             writeln!(
                 f,
                 "  {:<4}  {:>5}  {:>7.4}  [{:.4}, {:.4}]  {:.7}   {:>8}  {:>6} of {:<4}  {:>11}  {:<6.3}  {:<6.2}  {:.4}",
@@ -546,7 +617,11 @@ impl std::fmt::Display for CensusReport {
         }
         writeln!(f)?;
         if let Some(g) = self.average_profile.gamma {
-            writeln!(f, "S(l): <l> = {:.4}, Gamma fit k = {:.3}, theta = {:.4}", g.mean, g.k, g.theta)?;
+            writeln!(
+                f,
+                "S(l): <l> = {:.4}, Gamma fit k = {:.3}, theta = {:.4}",
+                g.mean, g.k, g.theta
+            )?;
         }
         write!(
             f,

@@ -113,6 +113,10 @@ struct EngineArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// GPU kernel precision: f64 (MODEL.md's protocol, the CPU engine's results)
+    /// or f32 (its own looser tolerances, see the README).
+    #[arg(long, value_enum, default_value_t = basins::gpu::Precision::F64)]
+    precision: basins::gpu::Precision,
 }
 
 /// Slice flags: build a scene without a file, or override one.
@@ -324,7 +328,11 @@ struct SweepArgs {
     #[arg(long, default_value = "bi")]
     sizes: Sizes,
     /// Damping values, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "0.01,0.03,0.1,0.3,1,3,10")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.01,0.03,0.1,0.3,1,3,10"
+    )]
     b_tilde: Vec<f64>,
     #[arg(long, default_value_t = 500)]
     samples: u64,
@@ -354,6 +362,13 @@ struct BenchArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Also time the GPU engine (f64 and f32) on `--gpu-trajectories` pixels,
+    /// with the CPU on `--trajectories`, and print the ratios.
+    #[arg(long)]
+    gpu: bool,
+    /// Trajectories for the GPU runs (the slice is tiled to reach the count).
+    #[arg(long, default_value_t = 4096)]
+    gpu_trajectories: usize,
 }
 
 fn parse_pair(s: &str) -> Result<[f64; 2], String> {
@@ -461,11 +476,15 @@ fn progress_bar(len: usize, what: &str) -> ProgressBar {
 }
 
 fn make_engine(args: &EngineArgs) -> Result<Box<dyn Engine>> {
-    let engine = basins::engine::select(args.backend, args.threads)?;
-    if let Some(note) = &engine.note {
+    Ok(select_engine(args)?.engine)
+}
+
+fn select_engine(args: &EngineArgs) -> Result<basins::engine::Selected> {
+    let selected = basins::engine::select(args.backend, args.threads, args.precision)?;
+    if let Some(note) = &selected.note {
         eprintln!("{note}");
     }
-    Ok(engine.engine)
+    Ok(selected)
 }
 
 fn load_catalogue(path: Option<&Path>, system: &System) -> Result<Catalogue> {
@@ -497,7 +516,8 @@ fn run_map(args: MapArgs) -> Result<()> {
     }
     scene.view.mark_rattlers |= args.mark_rattlers;
     scene.check()?;
-    let engine = make_engine(&args.engine)?;
+    let selected = select_engine(&args.engine)?;
+    let engine = selected.engine;
     let catalogue = load_catalogue(args.catalogue.as_deref(), &scene.system)?;
     eprintln!(
         "map: {} | N = {} {} | free disk {} | {}x{} | {}",
@@ -522,7 +542,12 @@ fn run_map(args: MapArgs) -> Result<()> {
     let summary = map.summary();
 
     let (field, palette, legend) = map.paint_input(scene.view.color);
-    let rgba = basins::paint::paint_pixels(&field, &palette);
+    // The GPU engine paints on its device (the texture the explorer shows);
+    // the CPU engine paints with the CPU twin. Both give the same bytes.
+    let rgba = match &selected.gpu {
+        Some(ctx) => basins::gpu::paint_on_gpu(ctx, &field, &palette)?,
+        None => basins::paint::paint_pixels(&field, &palette),
+    };
     let scale = args
         .scale
         .unwrap_or_else(|| (512 / scene.slice.width.max(scene.slice.height)).max(1));
@@ -630,13 +655,24 @@ fn run_census(args: CensusArgs) -> Result<()> {
         bail!("--shard needs --records FILE: `basins merge` joins the shards' records");
     }
     let engine = make_engine(&args.engine)?;
-    eprintln!("census: N = {} {}, {} samples, seed {} | {}", spec.n, spec.sizes, spec.samples, spec.seed, spec.protocol.describe());
+    eprintln!(
+        "census: N = {} {}, {} samples, seed {} | {}",
+        spec.n,
+        spec.sizes,
+        spec.samples,
+        spec.seed,
+        spec.protocol.describe()
+    );
     eprintln!("engine: {}", engine.describe());
     let (mut writer, mut records) = match &args.records {
         Some(path) => {
             let (w, existing) = basins::census::open_records(path, &spec, shard)?;
             if !existing.is_empty() {
-                eprintln!("{}: resuming after {} finished samples", path.display(), existing.len());
+                eprintln!(
+                    "{}: resuming after {} finished samples",
+                    path.display(),
+                    existing.len()
+                );
             }
             (Some(w), existing)
         }
@@ -657,14 +693,27 @@ fn run_census(args: CensusArgs) -> Result<()> {
         Some(w) => w.append(batch),
         None => Ok(()),
     };
-    let result = basins::census::run_samples(&spec, range.clone(), &done, args.batch, engine.as_ref(), &control, &mut sink);
+    let result = basins::census::run_samples(
+        &spec,
+        range.clone(),
+        &done,
+        args.batch,
+        engine.as_ref(),
+        &control,
+        &mut sink,
+    );
     bar.finish_and_clear();
     match result {
         Ok(new) => records.extend(new),
         Err(basins::BasinsError::Interrupted) => {
             match &args.records {
-                Some(p) => eprintln!("interrupted: finished samples are in {}; run the same command to resume", p.display()),
-                None => eprintln!("interrupted: nothing was saved (use --records FILE to checkpoint)"),
+                Some(p) => eprintln!(
+                    "interrupted: finished samples are in {}; run the same command to resume",
+                    p.display()
+                ),
+                None => {
+                    eprintln!("interrupted: nothing was saved (use --records FILE to checkpoint)")
+                }
             }
             std::process::exit(130);
         }
@@ -683,10 +732,16 @@ fn run_census(args: CensusArgs) -> Result<()> {
     }
     records.sort_by_key(|r| r.index);
     let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
-    let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+    let mut report =
+        basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
     report.backend = engine.describe();
     report.elapsed_s = started.elapsed().as_secs_f64();
-    finish_census(&report, args.json.as_deref(), args.catalogue.as_deref(), &catalogue)
+    finish_census(
+        &report,
+        args.json.as_deref(),
+        args.catalogue.as_deref(),
+        &catalogue,
+    )
 }
 
 fn finish_census(
@@ -723,16 +778,24 @@ fn run_merge(args: MergeArgs) -> Result<()> {
     }
     let system = spec.system()?;
     let mut catalogue = load_catalogue(args.catalogue.as_deref(), &system)?;
-    let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+    let mut report =
+        basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
     report.backend = format!("merged from {} records files", args.records.len());
-    finish_census(&report, args.json.as_deref(), args.catalogue.as_deref(), &catalogue)
+    finish_census(
+        &report,
+        args.json.as_deref(),
+        args.catalogue.as_deref(),
+        &catalogue,
+    )
 }
 
 fn run_profile(args: ProfileArgs) -> Result<()> {
     let mut catalogue = Catalogue::load(&args.catalogue)?;
     let protocol = args.protocol.apply(Protocol::default())?;
     let radii = if args.radii.is_empty() {
-        (0..12).map(|k| 0.005 * 100f64.powf(k as f64 / 11.0)).collect()
+        (0..12)
+            .map(|k| 0.005 * 100f64.powf(k as f64 / 11.0))
+            .collect()
     } else {
         args.radii.clone()
     };
@@ -742,7 +805,13 @@ fn run_profile(args: ProfileArgs) -> Result<()> {
         args.packing.clone()
     };
     let engine = make_engine(&args.engine)?;
-    eprintln!("Method 1: {} packings x {} shells x {} points | {}", packings.len(), radii.len(), args.points, protocol.describe());
+    eprintln!(
+        "Method 1: {} packings x {} shells x {} points | {}",
+        packings.len(),
+        radii.len(),
+        args.points,
+        protocol.describe()
+    );
     eprintln!("engine: {}", engine.describe());
     let cancel = interrupt_flag();
     let bar = progress_bar(packings.len() * radii.len() * args.points, "points");
@@ -754,17 +823,32 @@ fn run_profile(args: ProfileArgs) -> Result<()> {
     let mut results = Vec::new();
     for &p in &packings {
         let before = bar.position();
-        let r = basins::analysis::method1(&mut catalogue, p, &radii, args.points, args.seed, &protocol, engine.as_ref(), &control)?;
+        let r = basins::analysis::method1(
+            &mut catalogue,
+            p,
+            &radii,
+            args.points,
+            args.seed,
+            &protocol,
+            engine.as_ref(),
+            &control,
+        )?;
         // Points outside the box are never run: count them as done.
         bar.set_position(before + (radii.len() * args.points) as u64);
         results.push(r);
     }
     bar.finish_and_clear();
     for r in &results {
-        println!("packing {} (microstate pol {} perm {}):", r.packing, r.microstate.polarization, r.microstate.permutation);
+        println!(
+            "packing {} (microstate pol {} perm {}):",
+            r.packing, r.microstate.polarization, r.microstate.permutation
+        );
         println!("  l          f_n(l)    +-        inside/points");
         for s in &r.shells {
-            println!("  {:<9.4}  {:<8.4}  {:<8.4}  {}/{}", s.l, s.f, s.f_err, s.inside, s.points);
+            println!(
+                "  {:<9.4}  {:<8.4}  {:<8.4}  {}/{}",
+                s.l, s.f, s.f_err, s.inside, s.points
+            );
         }
         match (r.l_c, r.v_c) {
             (Some(l), Some(v)) => println!("  core size l_c = {l:.4}, core volume V_c = {v:.3e}"),
@@ -772,7 +856,8 @@ fn run_profile(args: ProfileArgs) -> Result<()> {
         }
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&results)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(path, serde_json::to_string_pretty(&results)?)
+            .with_context(|| format!("writing {}", path.display()))?;
         println!("wrote {}", path.display());
     }
     catalogue.save(&args.catalogue)?;
@@ -788,10 +873,14 @@ fn run_figure(args: FigureArgs) -> Result<()> {
     let method1 = |required: bool| -> Result<Vec<basins::analysis::Method1>> {
         match &args.method1 {
             Some(p) => {
-                let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-                serde_json::from_str(&text).with_context(|| format!("{}: not a `basins profile --json` file", p.display()))
+                let text = std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?;
+                serde_json::from_str(&text)
+                    .with_context(|| format!("{}: not a `basins profile --json` file", p.display()))
             }
-            None if required => bail!("this figure needs --method1 FILE (from `basins profile --json`)"),
+            None if required => {
+                bail!("this figure needs --method1 FILE (from `basins profile --json`)")
+            }
             None => Ok(Vec::new()),
         }
     };
@@ -820,7 +909,8 @@ fn run_gallery(args: GalleryArgs) -> Result<()> {
 }
 
 fn run_sweep(args: SweepArgs) -> Result<()> {
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
     let engine = make_engine(&args.engine)?;
     eprintln!("engine: {}", engine.describe());
     let cancel = interrupt_flag();
@@ -838,7 +928,8 @@ fn run_sweep(args: SweepArgs) -> Result<()> {
         };
         spec.validate()?;
         let records_path = args.out.join(format!("records-b{b}.jsonl"));
-        let (mut writer, mut records) = basins::census::open_records(&records_path, &spec, basins::census::Shard::WHOLE)?;
+        let (mut writer, mut records) =
+            basins::census::open_records(&records_path, &spec, basins::census::Shard::WHOLE)?;
         let done: std::collections::BTreeSet<u64> = records.iter().map(|r| r.index).collect();
         let bar = progress_bar(spec.samples as usize, &format!("b_tilde {b}"));
         bar.inc(done.len() as u64);
@@ -848,31 +939,46 @@ fn run_sweep(args: SweepArgs) -> Result<()> {
             cancel: &cancel,
         };
         let started = std::time::Instant::now();
-        let result = basins::census::run_samples(&spec, 0..spec.samples, &done, 256, engine.as_ref(), &control, &mut |batch| writer.append(batch));
+        let result = basins::census::run_samples(
+            &spec,
+            0..spec.samples,
+            &done,
+            256,
+            engine.as_ref(),
+            &control,
+            &mut |batch| writer.append(batch),
+        );
         bar.finish_and_clear();
         match result {
             Ok(new) => records.extend(new),
             Err(basins::BasinsError::Interrupted) => {
-                eprintln!("interrupted: run the same command to resume (records are in {})", args.out.display());
+                eprintln!(
+                    "interrupted: run the same command to resume (records are in {})",
+                    args.out.display()
+                );
                 std::process::exit(130);
             }
             Err(e) => return Err(e.into()),
         }
         records.sort_by_key(|r| r.index);
         let mut catalogue = Catalogue::new(&spec.system()?);
-        let mut report = basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+        let mut report =
+            basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
         report.backend = engine.describe();
         report.elapsed_s = started.elapsed().as_secs_f64();
         let path = args.out.join(format!("census-b{b}.json"));
-        std::fs::write(&path, serde_json::to_string_pretty(&report)?).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
         let g = report.average_profile.gamma;
         println!(
             "b_tilde = {b}: {} packings, {} unstable, {} failed, S(l) k = {}, theta = {}  ({})",
             report.distinct_packings.len(),
             report.unstable,
             report.failed,
-            g.map(|g| format!("{:.3}", g.k)).unwrap_or_else(|| "-".into()),
-            g.map(|g| format!("{:.4}", g.theta)).unwrap_or_else(|| "-".into()),
+            g.map(|g| format!("{:.3}", g.k))
+                .unwrap_or_else(|| "-".into()),
+            g.map(|g| format!("{:.4}", g.theta))
+                .unwrap_or_else(|| "-".into()),
             path.display()
         );
         reports.push(report);
@@ -886,7 +992,26 @@ fn run_sweep(args: SweepArgs) -> Result<()> {
 fn run_bench(args: BenchArgs) -> Result<()> {
     let mut scene = load_scene(args.scene.as_deref())?;
     scene.protocol = args.protocol.apply(scene.protocol)?;
-    let report = basins::bench::cpu_bench(&scene, args.trajectories, args.threads)?;
+    if !args.gpu {
+        let report = basins::bench::cpu_bench(&scene, args.trajectories, args.threads)?;
+        println!("{report}");
+        return Ok(());
+    }
+    // The slice's pixels, repeated until the GPU batch is full.
+    let one = basins::bench::sample_pixels(&scene, scene.slice.pixels());
+    let initial: Vec<f64> = one
+        .iter()
+        .copied()
+        .cycle()
+        .take(args.gpu_trajectories.max(1) * 2 * scene.system.n())
+        .collect();
+    let options = basins::gpu::bench::BenchOptions {
+        cpu_trajectories: Some(args.trajectories),
+        cpu_threads: args.threads,
+        ..Default::default()
+    };
+    let report = basins::gpu::bench::bench(&scene.system, &scene.protocol, &initial, &options)?;
+    println!("protocol: {}", scene.protocol.describe());
     println!("{report}");
     Ok(())
 }

@@ -78,7 +78,7 @@ pub fn compute_map(
         protocol: &scene.protocol,
         initial: &initial,
     };
-    let runs = engine.run(&batch, control);
+    let runs = engine.run(&batch, control)?;
     let classified = classify_runs(&mut catalogue, &runs);
     let w = scene.slice.width;
     let pixels = runs

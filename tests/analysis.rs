@@ -5,8 +5,12 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use basins::analysis::{GammaFit, ProfileOptions, core_volume, method1, sphere_area, wilson_interval};
-use basins::census::{CensusReport, CensusSpec, Shard, merge_records, open_records, read_records, report, run_samples};
+use basins::analysis::{
+    GammaFit, ProfileOptions, core_volume, method1, sphere_area, wilson_interval,
+};
+use basins::census::{
+    CensusReport, CensusSpec, Shard, merge_records, open_records, read_records, report, run_samples,
+};
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::model::classify::Catalogue;
@@ -35,7 +39,10 @@ fn quiet() -> (AtomicBool, impl Fn(usize) + Sync) {
 }
 
 fn tempdir(tag: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos();
     let dir = std::env::temp_dir().join(format!("basins-{tag}-{}-{nanos}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -43,8 +50,20 @@ fn tempdir(tag: &str) -> PathBuf {
 
 fn full_report(spec: &CensusSpec) -> CensusReport {
     let (cancel, progress) = quiet();
-    let control = Control { progress: &progress, cancel: &cancel };
-    let records = run_samples(spec, 0..spec.samples, &BTreeSet::new(), 5, &CpuEngine::default(), &control, &mut |_| Ok(())).unwrap();
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let records = run_samples(
+        spec,
+        0..spec.samples,
+        &BTreeSet::new(),
+        5,
+        &CpuEngine::default(),
+        &control,
+        &mut |_| Ok(()),
+    )
+    .unwrap();
     let mut catalogue = Catalogue::new(&spec.system().unwrap());
     report(spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap()
 }
@@ -57,11 +76,17 @@ fn gamma_fit_recovers_k_and_theta_from_synthetic_samples() {
         let l: Vec<f64> = (0..200_000).map(|_| gamma.sample(&mut rng)).collect();
         let fit = GammaFit::from_samples(&l).unwrap();
         assert!((fit.k - k).abs() < 0.03 * k, "k {} vs {k}", fit.k);
-        assert!((fit.theta - theta).abs() < 0.03 * theta, "theta {} vs {theta}", fit.theta);
+        assert!(
+            (fit.theta - theta).abs() < 0.03 * theta,
+            "theta {} vs {theta}",
+            fit.theta
+        );
         // The density integrates to one.
         let (lo, hi, steps) = (0.0, k * theta * 10.0, 20_000);
         let h = (hi - lo) / steps as f64;
-        let total: f64 = (0..steps).map(|i| fit.density(lo + (i as f64 + 0.5) * h) * h).sum();
+        let total: f64 = (0..steps)
+            .map(|i| fit.density(lo + (i as f64 + 0.5) * h) * h)
+            .sum();
         assert!((total - 1.0).abs() < 1e-3, "{total}");
     }
     assert!(GammaFit::from_samples(&[]).is_none());
@@ -86,12 +111,20 @@ fn probabilities_sum_to_one_with_failures_counted() {
     let r = full_report(&spec(4, Sizes::Bi, 30, 5));
     let stable: usize = r.distinct_packings.iter().map(|p| p.count).sum();
     assert_eq!(stable + r.unstable + r.failed, 30);
-    let total: f64 = r.distinct_packings.iter().map(|p| p.fraction).sum::<f64>() + (r.unstable + r.failed) as f64 / 30.0;
+    let total: f64 = r.distinct_packings.iter().map(|p| p.fraction).sum::<f64>()
+        + (r.unstable + r.failed) as f64 / 30.0;
     assert!((total - 1.0).abs() < 1e-12, "{total}");
     // int S_n dl = P_n over the bins.
     for p in &r.distinct_packings {
-        let integral: f64 = (0..p.profile.s.len()).map(|k| p.profile.s[k] * (p.profile.edges[k + 1] - p.profile.edges[k])).sum();
-        assert!((integral - p.fraction).abs() < 1e-12, "packing {}: {integral} vs {}", p.id, p.fraction);
+        let integral: f64 = (0..p.profile.s.len())
+            .map(|k| p.profile.s[k] * (p.profile.edges[k + 1] - p.profile.edges[k]))
+            .sum();
+        assert!(
+            (integral - p.fraction).abs() < 1e-12,
+            "packing {}: {integral} vs {}",
+            p.id,
+            p.fraction
+        );
         assert!(p.fraction_ci[0] <= p.fraction && p.fraction <= p.fraction_ci[1]);
     }
 }
@@ -109,11 +142,25 @@ fn merged_shards_equal_the_single_run() {
         let (mut writer, existing) = open_records(&path, &spec, shard).unwrap();
         assert!(existing.is_empty());
         let (cancel, progress) = quiet();
-        let control = Control { progress: &progress, cancel: &cancel };
-        run_samples(&spec, shard.range(spec.samples), &BTreeSet::new(), 4, &CpuEngine::default(), &control, &mut |b| writer.append(b)).unwrap();
+        let control = Control {
+            progress: &progress,
+            cancel: &cancel,
+        };
+        run_samples(
+            &spec,
+            shard.range(spec.samples),
+            &BTreeSet::new(),
+            4,
+            &CpuEngine::default(),
+            &control,
+            &mut |b| writer.append(b),
+        )
+        .unwrap();
         parts.push(read_records(&path).unwrap());
     }
-    let covered: u64 = (0..3).map(|k| Shard { index: k, count: 3 }.range(17).count() as u64).sum();
+    let covered: u64 = (0..3)
+        .map(|k| Shard { index: k, count: 3 }.range(17).count() as u64)
+        .sum();
     assert_eq!(covered, 17);
     let (merged_spec, records) = merge_records(parts.clone()).unwrap();
     assert_eq!(merged_spec, spec);
@@ -146,9 +193,23 @@ fn a_killed_and_resumed_census_equals_an_uninterrupted_one() {
                 cancel.store(true, Ordering::SeqCst);
             }
         };
-        let control = Control { progress: &progress, cancel: &cancel };
-        let engine = CpuEngine { threads: Some(1), ..Default::default() };
-        let r = run_samples(&spec, 0..15, &BTreeSet::new(), 4, &engine, &control, &mut |b| writer.append(b));
+        let control = Control {
+            progress: &progress,
+            cancel: &cancel,
+        };
+        let engine = CpuEngine {
+            threads: Some(1),
+            ..Default::default()
+        };
+        let r = run_samples(
+            &spec,
+            0..15,
+            &BTreeSet::new(),
+            4,
+            &engine,
+            &control,
+            &mut |b| writer.append(b),
+        );
         assert!(matches!(r, Err(basins::BasinsError::Interrupted)));
     }
     // The kill also tore the last line.
@@ -159,8 +220,20 @@ fn a_killed_and_resumed_census_equals_an_uninterrupted_one() {
     assert!((6..15).contains(&existing.len()), "{}", existing.len());
     let done: BTreeSet<u64> = existing.iter().map(|r| r.index).collect();
     let (cancel, progress) = quiet();
-    let control = Control { progress: &progress, cancel: &cancel };
-    let new = run_samples(&spec, 0..15, &done, 4, &CpuEngine::default(), &control, &mut |b| writer.append(b)).unwrap();
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let new = run_samples(
+        &spec,
+        0..15,
+        &done,
+        4,
+        &CpuEngine::default(),
+        &control,
+        &mut |b| writer.append(b),
+    )
+    .unwrap();
     assert_eq!(new.len() + existing.len(), 15);
     let (header, records) = read_records(&path).unwrap();
     let (_, records) = merge_records(vec![(header, records)]).unwrap();
@@ -178,26 +251,59 @@ fn a_killed_and_resumed_census_equals_an_uninterrupted_one() {
 fn core_volume_never_exceeds_the_basin_volume() {
     let spec = spec(2, Sizes::Bi, 200, 4);
     let (cancel, progress) = quiet();
-    let control = Control { progress: &progress, cancel: &cancel };
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
     let engine = CpuEngine::default();
-    let records = run_samples(&spec, 0..spec.samples, &BTreeSet::new(), 64, &engine, &control, &mut |_| Ok(())).unwrap();
+    let records = run_samples(
+        &spec,
+        0..spec.samples,
+        &BTreeSet::new(),
+        64,
+        &engine,
+        &control,
+        &mut |_| Ok(()),
+    )
+    .unwrap();
     let mut catalogue = Catalogue::new(&spec.system().unwrap());
     let r = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
     assert_eq!(r.distinct_packings.len(), 1);
     let p = &r.distinct_packings[0];
-    let m1 = method1(&mut catalogue, p.id, &[0.01, 0.03, 0.1, 0.3], 20, 1, &spec.protocol, &engine, &control).unwrap();
+    let m1 = method1(
+        &mut catalogue,
+        p.id,
+        &[0.01, 0.03, 0.1, 0.3],
+        20,
+        1,
+        &spec.protocol,
+        &engine,
+        &control,
+    )
+    .unwrap();
     let l_c = m1.l_c.expect("small shells return fully");
     assert!(m1.shells[0].f == 1.0 && l_c >= 0.01);
     // f_n decays away from the packing.
     assert!(m1.shells.last().unwrap().f < 1.0, "{:?}", m1.shells);
     let microstates = p.polarizations_total as f64;
     let basin = p.fraction_ci[1] / microstates;
-    assert!(m1.v_c.unwrap() <= basin, "V_c {} > basin {basin}", m1.v_c.unwrap());
+    assert!(
+        m1.v_c.unwrap() <= basin,
+        "V_c {} > basin {basin}",
+        m1.v_c.unwrap()
+    );
 }
 
 fn basins_cli(args: &[&str]) -> String {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins")).args(args).output().unwrap();
-    assert!(out.status.success(), "basins {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "basins {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -207,27 +313,77 @@ fn basins_cli(args: &[&str]) -> String {
 fn cli_shards_and_merge_match_one_census() {
     let dir = tempdir("cli-shards");
     let p = |name: &str| dir.join(name).to_str().unwrap().to_string();
-    let common = ["census", "--n", "2", "--sizes", "bi", "--samples", "6", "--seed", "4", "--preset", "survey", "--backend", "cpu"];
-    let with = |extra: &[&str]| -> Vec<String> { common.iter().map(|s| s.to_string()).chain(extra.iter().map(|s| s.to_string())).collect() };
+    let common = [
+        "census",
+        "--n",
+        "2",
+        "--sizes",
+        "bi",
+        "--samples",
+        "6",
+        "--seed",
+        "4",
+        "--preset",
+        "survey",
+        "--backend",
+        "cpu",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        common
+            .iter()
+            .map(|s| s.to_string())
+            .chain(extra.iter().map(|s| s.to_string()))
+            .collect()
+    };
     let run = |args: Vec<String>| basins_cli(&args.iter().map(String::as_str).collect::<Vec<_>>());
     run(with(&["--json", &p("single.json")]));
     run(with(&["--shard", "0/2", "--records", &p("a.jsonl")]));
     run(with(&["--shard", "1/2", "--records", &p("b.jsonl")]));
-    basins_cli(&["merge", &p("a.jsonl"), &p("b.jsonl"), "--json", &p("merged.json")]);
-    let read = |name: &str| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap() };
+    basins_cli(&[
+        "merge",
+        &p("a.jsonl"),
+        &p("b.jsonl"),
+        "--json",
+        &p("merged.json"),
+    ]);
+    let read = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap()
+    };
     let (single, merged) = (read("single.json"), read("merged.json"));
-    for key in ["samples", "distinct_packings", "microstates_seen", "unstable", "failed", "average_profile", "mean_md_steps"] {
+    for key in [
+        "samples",
+        "distinct_packings",
+        "microstates_seen",
+        "unstable",
+        "failed",
+        "average_profile",
+        "mean_md_steps",
+    ] {
         assert_eq!(single[key], merged[key], "{key}");
     }
     // The first 4 samples of the merged records are the census of 4 samples.
-    basins_cli(&["merge", &p("a.jsonl"), &p("b.jsonl"), "--first", "4", "--json", &p("first4.json")]);
-    let four: Vec<String> = with(&["--json", &p("four.json")]).into_iter().map(|a| if a == "6" { "4".to_string() } else { a }).collect();
+    basins_cli(&[
+        "merge",
+        &p("a.jsonl"),
+        &p("b.jsonl"),
+        "--first",
+        "4",
+        "--json",
+        &p("first4.json"),
+    ]);
+    let four: Vec<String> = with(&["--json", &p("four.json")])
+        .into_iter()
+        .map(|a| if a == "6" { "4".to_string() } else { a })
+        .collect();
     run(four);
     let (first4, four) = (read("first4.json"), read("four.json"));
     assert_eq!(first4["samples"], 4);
     assert_eq!(first4["distinct_packings"], four["distinct_packings"]);
     // A shard without a records file is refused.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins")).args(with(&["--shard", "0/2"])).output().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(with(&["--shard", "0/2"]))
+        .output()
+        .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("--records"));
 }
 
@@ -240,28 +396,61 @@ fn cli_shards_and_merge_match_one_census() {
 fn methods_1_and_2_agree_on_f_of_l_for_n4() {
     let spec = spec(4, Sizes::Bi, 800, 2);
     let (cancel, progress) = quiet();
-    let control = Control { progress: &progress, cancel: &cancel };
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
     let engine = CpuEngine::default();
-    let records = run_samples(&spec, 0..spec.samples, &BTreeSet::new(), 800, &engine, &control, &mut |_| Ok(())).unwrap();
+    let records = run_samples(
+        &spec,
+        0..spec.samples,
+        &BTreeSet::new(),
+        800,
+        &engine,
+        &control,
+        &mut |_| Ok(()),
+    )
+    .unwrap();
     let mut catalogue = Catalogue::new(&spec.system().unwrap());
     let r = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
-    let p = r.distinct_packings.iter().find(|p| p.rattlers == 0).expect("a rattler-free packing");
+    let p = r
+        .distinct_packings
+        .iter()
+        .find(|p| p.rattlers == 0)
+        .expect("a rattler-free packing");
     let radii = [0.3, 0.37, 0.44, 0.51];
-    let m1 = method1(&mut catalogue, p.id, &radii, 120, 3, &spec.protocol, &engine, &control).unwrap();
+    let m1 = method1(
+        &mut catalogue,
+        p.id,
+        &radii,
+        120,
+        3,
+        &spec.protocol,
+        &engine,
+        &control,
+    )
+    .unwrap();
     let mut compared = 0;
     for k in 0..p.profile.s.len() {
         let l = p.profile.centre(k);
         if p.profile.counts[k] < 15.0 || l < radii[0] || l > radii[radii.len() - 1] {
             continue;
         }
-        let j = radii.iter().rposition(|&r| r <= l).unwrap().min(radii.len() - 2);
+        let j = radii
+            .iter()
+            .rposition(|&r| r <= l)
+            .unwrap()
+            .min(radii.len() - 2);
         let (a, b) = (&m1.shells[j], &m1.shells[j + 1]);
         let t = (l - a.l) / (b.l - a.l);
         let f1 = a.f + t * (b.f - a.f);
         let e1 = a.f_err.max(b.f_err).max(1.0 / 120.0);
         let (f2, e2) = (p.profile.f[k], p.profile.f_err[k]);
         let sigma = (e1 * e1 + e2 * e2).sqrt();
-        assert!((f1 - f2).abs() < 3.0 * sigma, "l = {l:.3}: Method 1 {f1:.3} +- {e1:.3}, Method 2 {f2:.3} +- {e2:.3}");
+        assert!(
+            (f1 - f2).abs() < 3.0 * sigma,
+            "l = {l:.3}: Method 1 {f1:.3} +- {e1:.3}, Method 2 {f2:.3} +- {e2:.3}"
+        );
         compared += 1;
     }
     assert!(compared >= 2, "only {compared} bins overlap");

@@ -106,12 +106,14 @@ fn results_do_not_depend_on_thread_count() {
         threads: Some(1),
         ..Default::default()
     }
-    .run(&batch, &control);
+    .run(&batch, &control)
+    .unwrap();
     let two = CpuEngine {
         threads: Some(2),
         ..Default::default()
     }
-    .run(&batch, &control);
+    .run(&batch, &control)
+    .unwrap();
     assert_eq!(one, two);
     assert!(one.iter().all(Option::is_some));
 }

@@ -49,14 +49,18 @@ impl Engine for CpuEngine {
         format!("cpu (rayon, {threads} threads, f64)")
     }
 
-    fn run(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>> {
+    fn run(&self, batch: &Batch, control: &Control) -> crate::Result<Vec<Option<RunResult>>> {
         match self.threads {
-            Some(t) => rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .expect("a rayon pool")
-                .install(|| self.run_all(batch, control)),
-            None => self.run_all(batch, control),
+            Some(t) => {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map_err(|e| {
+                        crate::BasinsError::invalid(format!("cannot start {t} CPU threads: {e}"))
+                    })?;
+                Ok(pool.install(|| self.run_all(batch, control)))
+            }
+            None => Ok(self.run_all(batch, control)),
         }
     }
 }

@@ -69,7 +69,9 @@ impl Control<'_> {
 pub trait Engine {
     /// A name for reports ("cpu (rayon, 2 threads, f64)", the adapter's name).
     fn describe(&self) -> String;
-    fn run(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>>;
+    /// Run a batch; `None` marks a trajectory left unfinished by a cancel. An
+    /// engine that cannot run (a lost device, a refused pipeline) says so here.
+    fn run(&self, batch: &Batch, control: &Control) -> crate::Result<Vec<Option<RunResult>>>;
 }
 
 /// An engine chosen for a [`BackendChoice`], with a note for the user when the
@@ -77,11 +79,36 @@ pub trait Engine {
 pub struct Selected {
     pub engine: Box<dyn Engine>,
     pub note: Option<String>,
+    /// The GPU device when the GPU engine was chosen, to paint on it too.
+    pub gpu: Option<std::sync::Arc<crate::gpu::GpuContext>>,
 }
 
 /// Pick the engine for `choice`: `gpu` fails without an adapter, `auto` falls
-/// back to the CPU engine and says so.
-pub fn select(choice: BackendChoice, threads: Option<usize>) -> crate::Result<Selected> {
+/// back to the CPU engine and says so. `precision` applies to the GPU engine
+/// (the CPU engine is always f64; asking it for f32 is refused).
+pub fn select(
+    choice: BackendChoice,
+    threads: Option<usize>,
+    precision: crate::gpu::Precision,
+) -> crate::Result<Selected> {
+    use crate::gpu::{GpuEngine, GpuOptions, Precision};
+    let gpu = || -> crate::Result<Selected> {
+        let engine = GpuEngine::new(GpuOptions {
+            precision,
+            ..Default::default()
+        })?;
+        let context = engine.context().clone();
+        Ok(Selected {
+            engine: Box::new(engine),
+            note: None,
+            gpu: Some(context),
+        })
+    };
+    if choice == BackendChoice::Cpu && precision == Precision::F32 {
+        return Err(crate::BasinsError::invalid(
+            "the CPU engine runs in f64 only: use --backend gpu for --precision f32",
+        ));
+    }
     let cpu = || {
         Box::new(cpu::CpuEngine {
             threads,
@@ -92,16 +119,15 @@ pub fn select(choice: BackendChoice, threads: Option<usize>) -> crate::Result<Se
         BackendChoice::Cpu => Ok(Selected {
             engine: cpu(),
             note: None,
+            gpu: None,
         }),
-        BackendChoice::Gpu => {
-            crate::gpu::default_engine().map(|engine| Selected { engine, note: None })
-        }
-        BackendChoice::Auto => match crate::gpu::default_engine() {
-            Ok(engine) => Ok(Selected { engine, note: None }),
-            Err(e) => Ok(Selected {
+        BackendChoice::Gpu => gpu(),
+        BackendChoice::Auto => gpu().or_else(|e| {
+            Ok(Selected {
                 engine: cpu(),
                 note: Some(format!("backend auto: {e}; using the CPU engine")),
-            }),
-        },
+                gpu: None,
+            })
+        }),
     }
 }

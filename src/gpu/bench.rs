@@ -156,7 +156,7 @@ pub fn bench(
             initial: &initial[..cpu_count * w],
         };
         let start = Instant::now();
-        cpu_runs = engine.run(&batch, &control);
+        cpu_runs = engine.run(&batch, &control)?;
         report.cpu = Some(timing(
             engine.describe(),
             &cpu_runs,

@@ -49,7 +49,6 @@ pub struct GpuEngine {
     ctx: Arc<GpuContext>,
     options: GpuOptions,
     pipelines: Mutex<HashMap<String, Arc<FinderPipeline>>>,
-    last_error: Mutex<Option<BasinsError>>,
     last_stats: Mutex<RunStats>,
 }
 
@@ -88,7 +87,6 @@ impl GpuEngine {
             ctx,
             options,
             pipelines: Mutex::new(HashMap::new()),
-            last_error: Mutex::new(None),
             last_stats: Mutex::new(RunStats::default()),
         })
     }
@@ -158,7 +156,7 @@ impl GpuEngine {
         self.pipeline(self.spec(system, protocol)).map(|_| ())
     }
 
-    /// [`Engine::run`] with the error kept: the CLI should call this one.
+    /// [`Engine::run`] for callers holding a `GpuEngine`.
     pub fn try_run(
         &self,
         batch: &Batch,
@@ -172,11 +170,6 @@ impl GpuEngine {
             *s = stats;
         }
         Ok(results)
-    }
-
-    /// The error of the last [`Engine::run`] that failed, if any (taken).
-    pub fn take_error(&self) -> Option<BasinsError> {
-        self.last_error.lock().ok().and_then(|mut e| e.take())
     }
 
     /// Dispatch counts and wall time of the last successful run.
@@ -198,17 +191,7 @@ impl Engine for GpuEngine {
         format!("gpu ({}, {})", self.ctx.describe(), self.options.precision)
     }
 
-    /// Errors (a device lost, a pipeline refused) leave every result `None`
-    /// and are kept for [`GpuEngine::take_error`]; prefer [`GpuEngine::try_run`].
-    fn run(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>> {
-        match self.try_run(batch, control) {
-            Ok(results) => results,
-            Err(e) => {
-                if let Ok(mut slot) = self.last_error.lock() {
-                    *slot = Some(e);
-                }
-                vec![None; batch.len()]
-            }
-        }
+    fn run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {
+        self.try_run(batch, control)
     }
 }

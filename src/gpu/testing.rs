@@ -41,5 +41,5 @@ pub fn run_quiet(engine: &dyn Engine, batch: &Batch) -> Vec<Option<RunResult>> {
         progress: &|_| {},
         cancel: &cancel,
     };
-    engine.run(batch, &control)
+    engine.run(batch, &control).expect("the engine runs")
 }

@@ -161,15 +161,20 @@ impl Protocol {
     /// The preset whose accuracy knobs these are, if any. `b_tilde` is the
     /// physics being studied, not an accuracy knob, so it may differ.
     pub fn preset_name(&self) -> Option<&'static str> {
-        [Preset::Reference, Preset::Fast, Preset::Survey, Preset::Preview]
-            .into_iter()
-            .find(|p| {
-                Protocol {
-                    b_tilde: self.b_tilde,
-                    ..p.protocol()
-                } == *self
-            })
-            .map(Preset::name)
+        [
+            Preset::Reference,
+            Preset::Fast,
+            Preset::Survey,
+            Preset::Preview,
+        ]
+        .into_iter()
+        .find(|p| {
+            Protocol {
+                b_tilde: self.b_tilde,
+                ..p.protocol()
+            } == *self
+        })
+        .map(Preset::name)
     }
 
     /// One line for reports: preset name (or "custom") and every value.
