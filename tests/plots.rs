@@ -1,0 +1,506 @@
+//! The figures: each writes a PNG of the stated size with something drawn on
+//! it, fig4's fit recovers a known exponent, and empty input is refused.
+//!
+//! Inputs are synthetic (Gamma-distributed distances, made-up Method 1
+//! shells) except the gallery's catalogue and the report they are grafted on,
+//! which come from a six-sample N = 3 census with a loose protocol. The PNGs
+//! stay in `$CARGO_TARGET_TMPDIR/plots` for looking at.
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+use std::sync::atomic::AtomicBool;
+
+use basins::analysis::{Method1, Profile, ProfileOptions, Shell, core_volume};
+use basins::census::{CensusReport, run_census};
+use basins::engine::Control;
+use basins::engine::cpu::CpuEngine;
+use basins::error::BasinsError;
+use basins::model::classify::{Catalogue, Microstate};
+use basins::model::{Preset, Protocol, Sizes, System};
+use basins::plots;
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, Gamma};
+
+fn out(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("plots");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+fn loose() -> Protocol {
+    Protocol {
+        dphi: 2e-3,
+        ..Preset::Preview.protocol()
+    }
+}
+
+/// A real (tiny) census and its catalogue: N = 3 monodisperse, six starts.
+fn base() -> &'static (CensusReport, Catalogue) {
+    static BASE: OnceLock<(CensusReport, Catalogue)> = OnceLock::new();
+    BASE.get_or_init(|| {
+        let system = System::new(3, Sizes::Mono).unwrap();
+        let mut catalogue = Catalogue::new(&system);
+        let cancel = AtomicBool::new(false);
+        let control = Control {
+            progress: &|_| {},
+            cancel: &cancel,
+        };
+        let report = run_census(
+            &system,
+            &loose(),
+            6,
+            1,
+            &CpuEngine::default(),
+            &mut catalogue,
+            &control,
+        )
+        .unwrap();
+        assert!(!report.distinct_packings.is_empty(), "{report}");
+        (report, catalogue)
+    })
+}
+
+/// A report of `n` disks whose packings `(P_n, k, theta)` have Gamma(k, theta)
+/// distances, grafted on the real report so that every other field is sound.
+fn synthetic(
+    n: usize,
+    b_tilde: f64,
+    packings: &[(f64, f64, f64)],
+    samples: usize,
+    seed: u64,
+) -> CensusReport {
+    let mut report = base().0.clone();
+    let template = report.distinct_packings[0].clone();
+    let options = ProfileOptions::default();
+    let mut rng = StdRng::seed_from_u64(seed);
+    report.n = n;
+    report.sizes = "bi".into();
+    report.samples = samples;
+    report.protocol.b_tilde = b_tilde;
+    report.distinct_packings = packings
+        .iter()
+        .enumerate()
+        .map(|(id, &(p, k, theta))| {
+            let count = (p * samples as f64).round() as usize;
+            let gamma = Gamma::new(k, theta).unwrap();
+            let distances: Vec<f64> = (0..count).map(|_| gamma.sample(&mut rng)).collect();
+            let mut pc = template.clone();
+            pc.id = id;
+            pc.count = count;
+            pc.fraction = count as f64 / samples as f64;
+            pc.phi_j = 0.78 + 0.01 * id as f64;
+            pc.profile = Profile::method2(&distances, samples, n, 2 * n, 8.0 * 24.0, &options);
+            pc
+        })
+        .collect();
+    report.average_profile = Profile::average(
+        report
+            .distinct_packings
+            .iter()
+            .map(|p| (p.fraction, &p.profile)),
+        n,
+        &options,
+    );
+    report
+}
+
+fn n4() -> CensusReport {
+    synthetic(
+        4,
+        1.0,
+        &[
+            (0.42, 9.0, 0.03),
+            (0.27, 8.0, 0.035),
+            (0.15, 10.0, 0.03),
+            (0.1, 7.0, 0.045),
+            (0.06, 12.0, 0.025),
+            // A rare packing: three runs, lone bins.
+            (0.00015, 9.0, 0.03),
+        ],
+        20_000,
+        4,
+    )
+}
+
+/// Method 1 around `packing`: full return up to `l_c`, then an exponential decay.
+fn method1(packing: usize, l_c: f64, n: usize) -> Method1 {
+    let points = 400;
+    let shells = (0..16)
+        .map(|k| {
+            let l = 0.004 * 1.4f64.powi(k);
+            let f_true = if l <= l_c {
+                1.0
+            } else {
+                (-(l - l_c) / (2.0 * l_c)).exp()
+            };
+            let returned = (f_true * points as f64).round() as usize;
+            let f = returned as f64 / points as f64;
+            Shell {
+                l,
+                points,
+                inside: points,
+                returned,
+                f,
+                f_err: (f * (1.0 - f) / points as f64).sqrt(),
+            }
+        })
+        .collect::<Vec<_>>();
+    let l_c = shells
+        .iter()
+        .take_while(|s| s.returned == s.points)
+        .last()
+        .map(|s| s.l);
+    Method1 {
+        packing,
+        microstate: Microstate {
+            packing,
+            polarization: 0,
+            permutation: 0,
+        },
+        n,
+        protocol: loose(),
+        seed: 1,
+        backend: "synthetic".into(),
+        shells,
+        l_c,
+        v_c: l_c.map(|l| core_volume(n, l)),
+    }
+}
+
+/// Pixels that are not (nearly) white, in the image and in its rows `rows`.
+fn inked(path: &PathBuf, size: (u32, u32), rows: std::ops::Range<u32>) -> (usize, usize) {
+    let img = image::open(path).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), size, "{}", path.display());
+    let mut all = 0;
+    let mut part = 0;
+    for (_, y, p) in img.enumerate_pixels() {
+        if p.0.iter().any(|&c| c < 235) {
+            all += 1;
+            if rows.contains(&y) {
+                part += 1;
+            }
+        }
+    }
+    (all, part)
+}
+
+fn empty_census() -> CensusReport {
+    let mut report = base().0.clone();
+    report.distinct_packings.clear();
+    report.average_profile = Profile::average(std::iter::empty(), 3, &ProfileOptions::default());
+    report
+}
+
+#[test]
+fn log_points_drops_what_a_log_axis_cannot_show() {
+    let kept = plots::log_points([
+        (1.0, 2.0),
+        (0.0, 1.0),
+        (1.0, 0.0),
+        (f64::NAN, 1.0),
+        (2.0, f64::INFINITY),
+        (-1.0, 1.0),
+        (3.0, 4.0),
+    ]);
+    assert_eq!(kept, vec![(1.0, 2.0), (3.0, 4.0)]);
+}
+
+#[test]
+fn figfands_draws_both_profiles() {
+    let census = n4();
+    // Method 1 for two packings and for one that the census lacks.
+    let m1 = [
+        method1(0, 0.05, 4),
+        method1(4, 0.02, 4),
+        method1(9, 0.01, 4),
+    ];
+    let path = out("figfands.png");
+    plots::figfands(&census, &m1, &path).unwrap();
+    let (h, w) = (plots::FIGFANDS_SIZE.1, plots::FIGFANDS_SIZE.0);
+    let (all, top) = inked(&path, (w, h), 0..h / 2);
+    assert!(top > 8_000, "top panel: {top} inked pixels");
+    assert!(
+        all - top > 6_000,
+        "bottom panel: {} inked pixels",
+        all - top
+    );
+}
+
+#[test]
+fn fig4_recovers_a_known_exponent() {
+    let probabilities = [0.4, 0.25, 0.15, 0.1, 0.06, 0.04];
+    let mut census = synthetic(4, 1.0, &probabilities.map(|p| (p, 9.0, 0.03)), 20_000, 5);
+    let mut runs = Vec::new();
+    for (k, p) in census.distinct_packings.iter_mut().enumerate() {
+        p.fraction = probabilities[k];
+        let mut m = method1(p.id, 0.05, 4);
+        m.v_c = Some(2.5e-4 * p.fraction.powi(3));
+        runs.push(m);
+    }
+    // A Method 1 run without a core and one of an unknown packing are left out.
+    runs.push(Method1 {
+        v_c: None,
+        ..method1(0, 0.05, 4)
+    });
+    runs.push(method1(42, 0.05, 4));
+    let path = out("fig4.png");
+    let lambda = plots::fig4(&census, &runs, &path)
+        .unwrap()
+        .expect("six points give a fit");
+    assert!((lambda - 3.0).abs() < 1e-6, "lambda = {lambda}");
+    let (all, _) = inked(&path, plots::FIG4_SIZE, 0..0);
+    assert!(all > 5_000, "{all} inked pixels");
+
+    // One point: a plot but no exponent; none: an error.
+    let path = out("fig4-one.png");
+    assert_eq!(plots::fig4(&census, &runs[..1], &path).unwrap(), None);
+    assert!(path.exists());
+    let path = out("fig4-none.png");
+    assert!(matches!(
+        plots::fig4(&census, &runs[6..7], &path),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(!path.exists());
+}
+
+#[test]
+fn fig3_draws_profiles_and_their_collapse() {
+    let census = n4();
+    let path = out("fig3.png");
+    plots::fig3(&census, &path).unwrap();
+    let img = image::open(&path).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), plots::PANELS_SIZE);
+    let half = plots::PANELS_SIZE.0 / 2;
+    let left = img
+        .enumerate_pixels()
+        .filter(|(x, _, p)| *x < half && p.0.iter().any(|&c| c < 235))
+        .count();
+    let right = img
+        .enumerate_pixels()
+        .filter(|(x, _, p)| *x >= half && p.0.iter().any(|&c| c < 235))
+        .count();
+    assert!(left > 8_000 && right > 8_000, "left {left}, right {right}");
+}
+
+#[test]
+fn sn_and_fig5_draw_average_profiles_and_fits() {
+    let by_n: Vec<CensusReport> = [
+        (4, 9.0, 0.03),
+        (6, 14.0, 0.03),
+        (8, 18.0, 0.032),
+        (10, 24.0, 0.03),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(s, &(n, k, theta))| {
+        synthetic(
+            n,
+            1.0,
+            &[
+                (0.5, k, theta),
+                (0.3, k * 1.1, theta),
+                (0.2, k * 0.9, theta * 1.1),
+            ],
+            10_000,
+            s as u64,
+        )
+    })
+    .collect();
+    let path = out("sn.png");
+    plots::sn(&by_n, &path).unwrap();
+    let (all, _) = inked(&path, plots::PANELS_SIZE, 0..0);
+    assert!(all > 15_000, "{all} inked pixels");
+
+    let by_b: Vec<CensusReport> = [
+        (0.01, 5.0, 0.07),
+        (0.1, 6.0, 0.055),
+        (1.0, 9.0, 0.03),
+        (10.0, 12.0, 0.02),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(s, &(b, k, theta))| {
+        synthetic(
+            4,
+            b,
+            &[(0.6, k, theta), (0.4, k, theta * 1.2)],
+            10_000,
+            10 + s as u64,
+        )
+    })
+    .collect();
+    let path = out("fig5.png");
+    plots::fig5(&by_b, &path).unwrap();
+    let (all, _) = inked(&path, plots::PANELS_SIZE, 0..0);
+    assert!(all > 15_000, "{all} inked pixels");
+}
+
+#[test]
+fn gallery_draws_every_packing_of_a_real_catalogue() {
+    let (census, catalogue) = base();
+    let path = out("gallery.png");
+    plots::gallery(census, catalogue, &path).unwrap();
+    let tiles = census.distinct_packings.len().min(plots::GALLERY_MAX_TILES);
+    let cols = tiles.min(plots::GALLERY_COLUMNS) as u32;
+    let rows = tiles.div_ceil(plots::GALLERY_COLUMNS) as u32;
+    let size = (
+        cols * plots::GALLERY_TILE + 20,
+        rows * (plots::GALLERY_TILE + plots::GALLERY_CAPTION) + plots::GALLERY_HEADER + 10,
+    );
+    let img = image::open(&path).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), size);
+    // N = 3 monodisperse: three backbone disks (blue), no rattler (red).
+    let blue = img
+        .pixels()
+        .filter(|p| p.0[2] > 150 && p.0[0] < 120)
+        .count();
+    let red = img
+        .pixels()
+        .filter(|p| p.0[0] > 180 && p.0[1] < 110)
+        .count();
+    assert!(blue > 3_000, "{blue} blue pixels");
+    assert_eq!(red, 0);
+
+    // Packings that the catalogue lacks are refused.
+    let mut wrong = census.clone();
+    wrong.distinct_packings[0].id = 99;
+    assert!(matches!(
+        plots::gallery(&wrong, catalogue, &out("gallery-wrong.png")),
+        Err(BasinsError::Format(_))
+    ));
+}
+
+#[test]
+fn empty_or_degenerate_input_is_an_error_or_a_valid_plot() {
+    let empty = empty_census();
+    let catalogue = &base().1;
+    let path = out("empty.png");
+    assert!(matches!(
+        plots::figfands(&empty, &[], &path),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(matches!(
+        plots::fig3(&empty, &path),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(matches!(
+        plots::fig4(&empty, &[method1(0, 0.05, 3)], &path),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(matches!(
+        plots::gallery(&empty, catalogue, &path),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(matches!(plots::sn(&[], &path), Err(BasinsError::Format(_))));
+    assert!(matches!(
+        plots::fig5(&[], &path),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(!path.exists());
+
+    // Profiles with no runs, NaN and a report without a Gamma fit still plot.
+    let mut odd = n4();
+    for p in &mut odd.distinct_packings[1..] {
+        p.profile.counts.iter_mut().for_each(|c| *c = 0.0);
+        p.profile.s.iter_mut().for_each(|s| *s = 0.0);
+        p.profile.f.iter_mut().for_each(|f| *f = f64::NAN);
+        p.profile.gamma = None;
+    }
+    odd.distinct_packings[0].profile.s[3] = f64::NAN;
+    let mut flat = odd.clone();
+    flat.n = 6;
+    flat.average_profile.gamma = None;
+    flat.average_profile
+        .counts
+        .iter_mut()
+        .for_each(|c| *c = 0.0);
+    let path = out("odd-figfands.png");
+    plots::figfands(&odd, &[method1(1, 0.03, 4)], &path).unwrap();
+    plots::fig3(&odd, &out("odd-fig3.png")).unwrap();
+    plots::sn(&[odd.clone(), flat], &out("odd-sn.png")).unwrap();
+    assert!(path.exists());
+
+    // An unwritable path is an I/O error naming it.
+    let bad = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("no-such-dir")
+        .join("x.png");
+    match plots::fig3(&odd, &bad) {
+        Err(BasinsError::Io { path, .. }) => assert_eq!(path, bad),
+        other => panic!("expected an I/O error, got {other:?}"),
+    }
+}
+
+/// A gallery with rattlers and several packings to look at (N = 4
+/// bidisperse, a real census): `cargo test --release --test plots -- --ignored`.
+#[test]
+#[ignore = "about a minute of packing finding; for looking at the PNG"]
+fn gallery_of_n4_bidisperse_for_looking_at() {
+    let system = System::new(4, Sizes::Bi).unwrap();
+    let mut catalogue = Catalogue::new(&system);
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let report = run_census(
+        &system,
+        &Preset::Preview.protocol(),
+        200,
+        3,
+        &CpuEngine::default(),
+        &mut catalogue,
+        &control,
+    )
+    .unwrap();
+    println!("{report}");
+    let path = out("gallery-n4.png");
+    plots::gallery(&report, &catalogue, &path).unwrap();
+    plots::fig3(&report, &out("fig3-n4.png")).unwrap();
+    plots::figfands(&report, &[], &out("figfands-n4.png")).unwrap();
+    plots::sn(std::slice::from_ref(&report), &out("sn-n4.png")).unwrap();
+}
+
+/// Many packings (N = 6 has 80): legends are capped, colours ramp by rank,
+/// the gallery stops at its cap and stays readable.
+#[test]
+fn many_packings_cap_legends_and_the_gallery() {
+    let packings: Vec<(f64, f64, f64)> = (0..120)
+        .map(|k| {
+            (
+                0.2 * 0.95f64.powi(k),
+                10.0 + (k % 7) as f64,
+                0.03 + 0.0002 * k as f64,
+            )
+        })
+        .collect();
+    let census = synthetic(6, 1.0, &packings, 50_000, 8);
+    let path = out("fig3-many.png");
+    plots::fig3(&census, &path).unwrap();
+    let (all, _) = inked(&path, plots::PANELS_SIZE, 0..0);
+    assert!(all > 20_000, "{all} inked pixels");
+
+    // A catalogue of 120 copies of the real packing stands in for N = 6's.
+    let (real, catalogue) = base();
+    let mut catalogue = catalogue.clone();
+    catalogue.packings = vec![catalogue.packings[0].clone(); 120];
+    let mut census = real.clone();
+    census.distinct_packings = (0..120)
+        .map(|id| {
+            let mut p = real.distinct_packings[0].clone();
+            p.id = id;
+            p.fraction = 0.2 * 0.95f64.powi(id as i32);
+            p
+        })
+        .collect();
+    let path = out("gallery-many.png");
+    plots::gallery(&census, &catalogue, &path).unwrap();
+    let rows = plots::GALLERY_MAX_TILES.div_ceil(plots::GALLERY_COLUMNS) as u32;
+    let size = (
+        plots::GALLERY_COLUMNS as u32 * plots::GALLERY_TILE + 20,
+        rows * (plots::GALLERY_TILE + plots::GALLERY_CAPTION) + plots::GALLERY_HEADER + 10,
+    );
+    assert_eq!(image::open(&path).unwrap().to_rgb8().dimensions(), size);
+}
