@@ -122,12 +122,23 @@ pub fn select(
             gpu: None,
         }),
         BackendChoice::Gpu => gpu(),
-        BackendChoice::Auto => gpu().or_else(|e| {
-            Ok(Selected {
+        BackendChoice::Auto => match gpu() {
+            // A software adapter (lavapipe) is slower than the CPU engine on
+            // the same cores: auto means "the fastest", so it is skipped.
+            Ok(selected) if selected.gpu.as_ref().is_some_and(|ctx| ctx.is_cpu()) => Ok(Selected {
+                engine: cpu(),
+                note: Some(format!(
+                    "backend auto: the only adapter is a software one ({}); using the CPU engine, which is faster here (--backend gpu forces it)",
+                    selected.engine.describe()
+                )),
+                gpu: None,
+            }),
+            Ok(selected) => Ok(selected),
+            Err(e) => Ok(Selected {
                 engine: cpu(),
                 note: Some(format!("backend auto: {e}; using the CPU engine")),
                 gpu: None,
-            })
-        }),
+            }),
+        },
     }
 }
