@@ -256,7 +256,8 @@ struct MergeArgs {
 
 #[derive(Args)]
 struct ProfileArgs {
-    /// Packing catalogue (JSON) written by `basins census --catalogue` or `map --catalogue`.
+    /// Packing catalogue (JSON) written by `basins census --catalogue` or `map
+    /// --catalogue`; saved back with what the shells added, so numbers stay shared.
     #[arg(long)]
     catalogue: PathBuf,
     /// Packing number in the catalogue (repeat for several; default: all).
