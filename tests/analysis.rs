@@ -48,7 +48,8 @@ fn tempdir(tag: &str) -> PathBuf {
     dir
 }
 
-fn full_report(spec: &CensusSpec) -> CensusReport {
+/// A whole census in memory, with the catalogue its numbers refer to.
+fn full_census(spec: &CensusSpec) -> (CensusReport, Catalogue) {
     let (cancel, progress) = quiet();
     let control = Control {
         progress: &progress,
@@ -58,14 +59,19 @@ fn full_report(spec: &CensusSpec) -> CensusReport {
         spec,
         0..spec.samples,
         &BTreeSet::new(),
-        5,
+        64,
         &CpuEngine::default(),
         &control,
         &mut |_| Ok(()),
     )
     .unwrap();
     let mut catalogue = Catalogue::new(&spec.system().unwrap());
-    report(spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap()
+    let r = report(spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    (r, catalogue)
+}
+
+fn full_report(spec: &CensusSpec) -> CensusReport {
+    full_census(spec).0
 }
 
 #[test]
@@ -256,18 +262,7 @@ fn core_volume_never_exceeds_the_basin_volume() {
         cancel: &cancel,
     };
     let engine = CpuEngine::default();
-    let records = run_samples(
-        &spec,
-        0..spec.samples,
-        &BTreeSet::new(),
-        64,
-        &engine,
-        &control,
-        &mut |_| Ok(()),
-    )
-    .unwrap();
-    let mut catalogue = Catalogue::new(&spec.system().unwrap());
-    let r = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    let (r, mut catalogue) = full_census(&spec);
     assert_eq!(r.distinct_packings.len(), 1);
     let p = &r.distinct_packings[0];
     let m1 = method1(
@@ -401,18 +396,7 @@ fn methods_1_and_2_agree_on_f_of_l_for_n4() {
         cancel: &cancel,
     };
     let engine = CpuEngine::default();
-    let records = run_samples(
-        &spec,
-        0..spec.samples,
-        &BTreeSet::new(),
-        800,
-        &engine,
-        &control,
-        &mut |_| Ok(()),
-    )
-    .unwrap();
-    let mut catalogue = Catalogue::new(&spec.system().unwrap());
-    let r = report(&spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
+    let (r, mut catalogue) = full_census(&spec);
     let p = r
         .distinct_packings
         .iter()
