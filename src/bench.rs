@@ -22,6 +22,27 @@ pub struct Throughput {
     pub md_steps_per_s: f64,
 }
 
+impl Throughput {
+    /// The rates of the finished runs of one batch that took `seconds`.
+    pub fn of_runs(
+        engine: String,
+        runs: &[Option<crate::model::RunResult>],
+        seconds: f64,
+    ) -> Throughput {
+        let seconds = seconds.max(1e-9);
+        let done = runs.iter().flatten().count();
+        let md_steps: u64 = runs.iter().flatten().map(|r| r.md_steps).sum();
+        Throughput {
+            engine,
+            trajectories: done,
+            md_steps,
+            seconds,
+            trajectories_per_s: done as f64 / seconds,
+            md_steps_per_s: md_steps as f64 / seconds,
+        }
+    }
+}
+
 impl std::fmt::Display for Throughput {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
@@ -73,16 +94,11 @@ pub fn measure(
     };
     let start = Instant::now();
     let runs = engine.run(&batch, &control)?;
-    let seconds = start.elapsed().as_secs_f64();
-    let md_steps: u64 = runs.iter().flatten().map(|r| r.md_steps).sum();
-    Ok(Throughput {
-        engine: engine.describe(),
-        trajectories: batch.len(),
-        md_steps,
-        seconds,
-        trajectories_per_s: batch.len() as f64 / seconds,
-        md_steps_per_s: md_steps as f64 / seconds,
-    })
+    Ok(Throughput::of_runs(
+        engine.describe(),
+        &runs,
+        start.elapsed().as_secs_f64(),
+    ))
 }
 
 /// The CPU engine on `count` pixels of the scene, plus its per-core rate.

@@ -37,18 +37,21 @@ fn bench_reports_cpu_and_both_precisions() {
     let report = bench(&system, &protocol, &initial, &BenchOptions::default()).expect("bench");
     eprintln!("{report}");
     let cpu = report.cpu.as_ref().expect("a CPU row");
-    assert_eq!(cpu.trajectories, 9);
+    assert_eq!(cpu.throughput.trajectories, 9);
     assert!(report.adapter.is_some());
     let precisions: Vec<bool> = report
         .gpu
         .iter()
-        .map(|t| t.engine.contains("f64"))
+        .map(|t| t.throughput.engine.contains("f64"))
         .collect();
     assert_eq!(report.gpu.len() + report.notes.len(), 2, "{report}");
     if precisions.first() == Some(&true) {
         let f64_row = &report.gpu[0];
         assert_eq!(f64_row.agree_with_cpu, Some((9, 9)), "{report}");
-        assert_eq!(f64_row.md_steps, cpu.md_steps, "{report}");
+        assert_eq!(
+            f64_row.throughput.md_steps, cpu.throughput.md_steps,
+            "{report}"
+        );
         assert!(f64_row.vs_cpu_trajectories.unwrap() > 0.0);
     }
 }
@@ -96,6 +99,6 @@ fn bench_large() {
             .expect("write bench JSON");
     }
     for t in &report.gpu {
-        assert_eq!(t.trajectories, side * side, "{report}");
+        assert_eq!(t.throughput.trajectories, side * side, "{report}");
     }
 }

@@ -3,6 +3,7 @@
 //! CPU. A library function returning data (and a `Display` table) for
 //! `basins bench` and `scripts/gpu-check.sh`.
 
+use crate::bench::Throughput;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -44,12 +45,8 @@ impl Default for BenchOptions {
 /// One engine's numbers.
 #[derive(Clone, Debug, Serialize)]
 pub struct EngineTiming {
-    pub engine: String,
-    pub trajectories: usize,
-    pub md_steps: u64,
-    pub seconds: f64,
-    pub trajectories_per_s: f64,
-    pub md_steps_per_s: f64,
+    #[serde(flatten)]
+    pub throughput: Throughput,
     pub jammed: usize,
     /// Trajectories/s over the CPU's (GPU rows with a CPU row only).
     pub vs_cpu_trajectories: Option<f64>,
@@ -73,17 +70,13 @@ pub struct GpuBench {
 }
 
 fn timing(engine: String, runs: &[Option<RunResult>], seconds: f64) -> EngineTiming {
-    let done: Vec<&RunResult> = runs.iter().flatten().collect();
-    let md_steps: u64 = done.iter().map(|r| r.md_steps).sum();
-    let seconds = seconds.max(1e-9);
     EngineTiming {
-        engine,
-        trajectories: done.len(),
-        md_steps,
-        seconds,
-        trajectories_per_s: done.len() as f64 / seconds,
-        md_steps_per_s: md_steps as f64 / seconds,
-        jammed: done.iter().filter(|r| r.status == Status::Jammed).count(),
+        throughput: Throughput::of_runs(engine, runs, seconds),
+        jammed: runs
+            .iter()
+            .flatten()
+            .filter(|r| r.status == Status::Jammed)
+            .count(),
         vs_cpu_trajectories: None,
         vs_cpu_md_steps: None,
         agree_with_cpu: None,
@@ -205,8 +198,11 @@ pub fn bench(
         };
         let mut t = timing(engine.describe(), &runs, start.elapsed().as_secs_f64());
         if let Some(cpu) = &report.cpu {
-            t.vs_cpu_trajectories = Some(t.trajectories_per_s / cpu.trajectories_per_s.max(1e-300));
-            t.vs_cpu_md_steps = Some(t.md_steps_per_s / cpu.md_steps_per_s.max(1e-300));
+            t.vs_cpu_trajectories = Some(
+                t.throughput.trajectories_per_s / cpu.throughput.trajectories_per_s.max(1e-300),
+            );
+            t.vs_cpu_md_steps =
+                Some(t.throughput.md_steps_per_s / cpu.throughput.md_steps_per_s.max(1e-300));
             let tol = match precision {
                 Precision::F64 => 1e-9,
                 Precision::F32 => F32Protocol::POSITION_TOL,
@@ -250,12 +246,12 @@ impl std::fmt::Display for GpuBench {
             writeln!(
                 f,
                 "{:<58} {:>8} {:>8} {:>10.3} {:>11.2} {:>9.3e} {:>9} {:>7} {:>12}",
-                t.engine,
-                t.trajectories,
+                t.throughput.engine,
+                t.throughput.trajectories,
                 t.jammed,
-                t.seconds,
-                t.trajectories_per_s,
-                t.md_steps_per_s,
+                t.throughput.seconds,
+                t.throughput.trajectories_per_s,
+                t.throughput.md_steps_per_s,
                 ratio(t.vs_cpu_trajectories),
                 ratio(t.vs_cpu_md_steps),
                 agree
@@ -268,12 +264,12 @@ impl std::fmt::Display for GpuBench {
             row(f, t)?;
         }
         if let (Some(cpu), Some(g)) = (&self.cpu, self.gpu.first())
-            && cpu.trajectories != g.trajectories
+            && cpu.throughput.trajectories != g.throughput.trajectories
         {
             writeln!(
                 f,
                 "(the CPU ran the first {} of the {} trajectories; ratios compare rates)",
-                cpu.trajectories, g.trajectories
+                cpu.throughput.trajectories, g.throughput.trajectories
             )?;
         }
         for note in &self.notes {
@@ -304,7 +300,10 @@ mod tests {
             adapter: None,
             cpu: Some(t.clone()),
             gpu: vec![EngineTiming {
-                engine: "gpu (y, f64)".into(),
+                throughput: Throughput {
+                    engine: "gpu (y, f64)".into(),
+                    ..t.throughput.clone()
+                },
                 vs_cpu_trajectories: Some(3.0),
                 agree_with_cpu: Some((2, 2)),
                 ..t
