@@ -3,7 +3,7 @@
 //! symmetries of the box.
 
 use basins::model::classify::{Catalogue, Outcome, analyze, diameters};
-use basins::model::contact::{energy, forces, hessian};
+use basins::model::contact::{NeighbourList, energy, forces, forces_listed, forces_n, hessian};
 use basins::model::finder::{Finder, FinderOptions};
 use basins::model::symmetry::{Symmetry, relabel};
 use basins::model::{Preset, Protocol, Sizes, Status, System, find_packing};
@@ -25,6 +25,38 @@ fn overlapping(n: usize) -> impl Strategy<Value = Vec<f64>> {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// The Verlet list is exact: along a random walk with growing diameters
+    /// (what a compression does to it) its forces equal the full pair loop's
+    /// bit for bit, and it is rebuilt far less often than it is used.
+    #[test]
+    fn neighbour_list_forces_equal_the_pair_loop(
+        x0 in overlapping(40),
+        kicks in prop::collection::vec(-1.0f64..1.0, 80),
+        phi0 in 0.4f64..0.85,
+    ) {
+        let n = 40;
+        let system = System::new(n, Sizes::Bi).unwrap();
+        let mut x = x0;
+        let mut list = NeighbourList::default();
+        let steps: u64 = 200;
+        for step in 0..steps {
+            // Diameters grow ~1% of phi per step; disks drift by up to 2e-3.
+            let sigma = diameters(&system, phi0 * (1.0 + 1e-3 * step as f64));
+            for (k, xk) in x.iter_mut().enumerate() {
+                *xk += 2e-3 * kicks[(k + step as usize) % kicks.len()];
+            }
+            let (mut full, mut listed) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
+            let touching_full = forces_n(n, &x, &sigma, &mut full);
+            let touching_listed = forces_listed(n, &x, &sigma, &mut listed, &mut list);
+            prop_assert_eq!(touching_full, touching_listed);
+            for k in 0..2 * n {
+                prop_assert_eq!(full[k].to_bits(), listed[k].to_bits(), "step {} coordinate {}", step, k);
+            }
+        }
+        prop_assert!(list.rebuilds() < steps / 4, "{} rebuilds in {} steps", list.rebuilds(), steps);
+        prop_assert!(list.len() < n * (n - 1) / 2, "the list holds all {} pairs", list.len());
+    }
 
     /// F = -dV/dx by central differences, for every coordinate.
     #[test]
@@ -117,6 +149,7 @@ fn no_contact_shortcut_equals_plain_stepping() {
                 &start,
                 FinderOptions {
                     no_contact_shortcut: shortcut,
+                    ..FinderOptions::default()
                 },
             );
             f.advance(u64::MAX);
@@ -318,4 +351,45 @@ fn overdamped_loose_tolerance_stops_on_a_saddle() {
         Outcome::Unstable
     );
     assert!(catalogue.packings.is_empty());
+}
+
+/// The finder's neighbour list changes how forces are summed, never what:
+/// the same run at N = 24 with and without it is bitwise the same, in the
+/// middle of a relaxation (bounded budget) and at its end.
+#[test]
+fn neighbour_list_leaves_runs_bitwise_unchanged() {
+    let n = 24;
+    let system = System::new(n, Sizes::Bi).unwrap();
+    let protocol = Protocol {
+        dphi: 1e-2,
+        k_tol: 1e-16,
+        max_relax_steps: 20_000,
+        ..Protocol::default()
+    };
+    let start: Vec<f64> = (0..2 * n)
+        .map(|k| 0.1 + 0.8 * ((k as f64 * 0.618_033_988_75).fract()))
+        .collect();
+    let run = |neighbour_list, budget| {
+        let mut f = Finder::with_options(
+            &system,
+            &protocol,
+            &start,
+            FinderOptions {
+                neighbour_list,
+                ..FinderOptions::default()
+            },
+        );
+        f.advance(budget);
+        f.result()
+    };
+    for budget in [5_000, 400_000] {
+        let (with, without) = (run(true, budget), run(false, budget));
+        assert!(with.md_steps > 1_000, "the run did work: {with:?}");
+        assert_eq!(with.status, without.status);
+        assert_eq!(with.md_steps, without.md_steps);
+        for (a, b) in with.positions.iter().zip(&without.positions) {
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+        assert_eq!(with.phi.to_bits(), without.phi.to_bits());
+    }
 }

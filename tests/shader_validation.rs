@@ -39,6 +39,7 @@ fn finder_specs() -> Vec<(String, FinderSpec)> {
                 for shortcut in [true, false] {
                     let options = FinderOptions {
                         no_contact_shortcut: shortcut,
+                        ..FinderOptions::default()
                     };
                     let name =
                         format!("finder N={n} {sizes} {precision} {pname} shortcut={shortcut}");

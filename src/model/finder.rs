@@ -87,12 +87,16 @@ pub struct FinderOptions {
     /// Skip the contact-free start of the schedule without evaluating forces
     /// (MODEL.md's exact shortcut). Bitwise the same result either way.
     pub no_contact_shortcut: bool,
+    /// From [`contact::NEIGHBOUR_LIST_MIN_N`] disks on, evaluate forces through
+    /// an exact Verlet list. Bitwise the same result either way.
+    pub neighbour_list: bool,
 }
 
 impl Default for FinderOptions {
     fn default() -> Self {
         FinderOptions {
             no_contact_shortcut: true,
+            neighbour_list: true,
         }
     }
 }
@@ -121,6 +125,8 @@ pub struct Finder {
     md_steps: u64,
     v_per_n: f64,
     status: Status,
+    /// Present when the options and N call for one.
+    neighbours: Option<contact::NeighbourList>,
 }
 
 impl Finder {
@@ -161,6 +167,8 @@ impl Finder {
             md_steps: 0,
             v_per_n: 0.0,
             status: Status::Running,
+            neighbours: (options.neighbour_list && n >= contact::NEIGHBOUR_LIST_MIN_N)
+                .then(contact::NeighbourList::default),
         }
     }
 
@@ -263,7 +271,8 @@ impl Finder {
         self.phi += self.direction * self.dphi;
         self.compression_steps += 1;
         self.set_scale();
-        let touching = contact::forces(&self.x, &self.sigma, &mut self.f);
+        let n = self.n();
+        let touching = compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
         if !touching {
             // Nothing moves: a one-step relaxation with K = 0 and V = 0, exact.
             self.md_steps += 1;
@@ -297,7 +306,7 @@ impl Finder {
                 v[k] = vh;
                 x[k] += dt * vh;
             }
-            contact::forces_n(n, x, sigma, f);
+            compute_forces(n, x, sigma, f, &mut self.neighbours);
             let mut sum_v2 = 0.0;
             for k in 0..2 * n {
                 let vk = (v[k] + hdt * f[k]) * inv;
@@ -366,6 +375,21 @@ impl Finder {
             compression_steps: self.compression_steps,
             md_steps: self.md_steps,
         }
+    }
+}
+
+/// Forces through the neighbour list when there is one (bitwise the same).
+#[inline(always)]
+fn compute_forces(
+    n: usize,
+    x: &[f64],
+    sigma: &[f64],
+    f: &mut [f64],
+    neighbours: &mut Option<contact::NeighbourList>,
+) -> bool {
+    match neighbours {
+        Some(list) => contact::forces_listed(n, x, sigma, f, list),
+        None => contact::forces_n(n, x, sigma, f),
     }
 }
 
