@@ -117,6 +117,11 @@ struct EngineArgs {
     /// or f32 (its own looser tolerances, see the README).
     #[arg(long, value_enum, default_value_t = basins::gpu::Precision::F64)]
     precision: basins::gpu::Precision,
+    /// GPU kernel layout: thread (one invocation per trajectory, small N),
+    /// workgroup (one workgroup per trajectory, one invocation per disk,
+    /// large N) or auto (workgroup from N = 24 on).
+    #[arg(long, value_enum, default_value_t = basins::gpu::KernelLayout::Auto)]
+    gpu_layout: basins::gpu::KernelLayout,
 }
 
 /// Slice flags: build a scene without a file, or override one.
@@ -481,7 +486,12 @@ fn make_engine(args: &EngineArgs) -> Result<Box<dyn Engine>> {
 }
 
 fn select_engine(args: &EngineArgs) -> Result<basins::engine::Selected> {
-    let selected = basins::engine::select(args.backend, args.threads, args.precision)?;
+    let selected = basins::engine::select_with_layout(
+        args.backend,
+        args.threads,
+        args.precision,
+        args.gpu_layout,
+    )?;
     if let Some(note) = &selected.note {
         eprintln!("{note}");
     }

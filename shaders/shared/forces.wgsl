@@ -6,7 +6,9 @@
 // disk), same expressions, so that the f64 kernel rounds exactly like the CPU.
 //
 // Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, N_SMALL,
-// A_SMALL, A_LARGE, COINCIDENT, REAL_MAX, FREE_MARGIN.
+// A_SMALL, A_LARGE, COINCIDENT, REAL_MAX, FREE_MARGIN, and the helpers of
+// `shaders/shared/common.wgsl` (relative, wall_distance, is_finite, min_rs,
+// wall_energy).
 
 // Per-invocation state of one trajectory: positions, velocities, forces and
 // the current diameters (the `x`, `v`, `f`, `sigma` fields of `Finder`).
@@ -18,38 +20,6 @@ var<private> f: array<real, N2>;
 // an ulp still accumulate instead of freezing a disk in place.
 var<private> xc: array<real, N2>;
 var<private> sigma: array<real, N>;
-
-// Relative diameter `a_i`: small labels first (System::relative_diameters).
-fn relative(i: u32) -> real {
-    return select(A_SMALL, A_LARGE, i >= N_SMALL);
-}
-
-// `Wall::distance` for Left (0), Right (1), Bottom (2), Top (3).
-fn wall_distance(wall: u32, xi: real, yi: real) -> real {
-    switch wall {
-        case 0u: { return xi; }
-        case 1u: { return 1.0 - xi; }
-        case 2u: { return yi; }
-        default: { return 1.0 - yi; }
-    }
-}
-
-// A finite number (not NaN, not infinite). Written as a comparison because
-// WGSL has no isnan/isinf and cannot bitcast f64; false for NaN under IEEE.
-fn is_finite(a: real) -> bool {
-    return abs(a) <= REAL_MAX;
-}
-
-// Rust's `f64::min`: a NaN argument loses to the other one.
-fn min_rs(a: real, b: real) -> real {
-    if b < a {
-        return b;
-    }
-    if a == a {
-        return a;
-    }
-    return b;
-}
 
 // Add one disk-wall contact of disk `i` (inward normal along `axis` with
 // `sign`) to the forces; returns whether it touches. Same expression as the
@@ -110,16 +80,6 @@ fn forces() -> bool {
         touching = touching || t0 || t1 || t2 || t3;
     }
     return touching;
-}
-
-// One wall term `(delta / sigma)^2 / 2` of `energy`.
-fn wall_energy(wall: u32, xi: real, yi: real, si: real) -> real {
-    let delta = 0.5 * si - wall_distance(wall, xi, yi);
-    if delta > 0.0 {
-        let q = delta / si;
-        return 0.5 * q * q;
-    }
-    return 0.0;
 }
 
 // Total energy `V = sum (delta/c)^2 / 2`, summed in the CPU's order.

@@ -91,10 +91,22 @@ pub fn select(
     threads: Option<usize>,
     precision: crate::gpu::Precision,
 ) -> crate::Result<Selected> {
+    select_with_layout(choice, threads, precision, crate::gpu::KernelLayout::Auto)
+}
+
+/// [`select`] with the GPU engine's kernel layout (`--gpu-layout`; the CPU
+/// engine ignores it).
+pub fn select_with_layout(
+    choice: BackendChoice,
+    threads: Option<usize>,
+    precision: crate::gpu::Precision,
+    layout: crate::gpu::KernelLayout,
+) -> crate::Result<Selected> {
     use crate::gpu::{GpuEngine, GpuOptions, Precision};
     let gpu = || -> crate::Result<Selected> {
         let engine = GpuEngine::new(GpuOptions {
             precision,
+            layout,
             ..Default::default()
         })?;
         let context = engine.context().clone();

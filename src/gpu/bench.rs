@@ -1,6 +1,7 @@
-//! CPU engine vs GPU f64 vs GPU f32 on the same initial conditions, in one
-//! run: trajectories/s, MD steps/s, GPU/CPU ratios and agreement with the
-//! CPU. A library function returning data (and a `Display` table) for
+//! CPU engine vs GPU f64 vs GPU f32, each GPU precision in both kernel
+//! layouts (thread and workgroup per trajectory), on the same initial
+//! conditions, in one run: trajectories/s, MD steps/s, GPU/CPU ratios and
+//! agreement with the CPU. A library function returning data (and a `Display` table) for
 //! `basins bench` and `scripts/gpu-check.sh`.
 
 use crate::bench::Throughput;
@@ -13,6 +14,7 @@ use serde::Serialize;
 use super::device::{DeviceRequest, GpuContext};
 use super::engine::{GpuEngine, GpuOptions};
 use super::precision::{F32Protocol, Precision};
+use super::shader::KernelLayout;
 use crate::engine::cpu::CpuEngine;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
@@ -27,7 +29,10 @@ pub struct BenchOptions {
     pub cpu_threads: Option<usize>,
     /// GPU precisions to time, in this order.
     pub precisions: Vec<Precision>,
-    /// Slots and dispatch budget of the GPU runs (precision is overridden).
+    /// Kernel layouts to time for each precision, in this order.
+    pub layouts: Vec<KernelLayout>,
+    /// Slots and dispatch budget of the GPU runs (precision and layout are
+    /// overridden).
     pub gpu: GpuOptions,
 }
 
@@ -37,6 +42,7 @@ impl Default for BenchOptions {
             cpu_trajectories: None,
             cpu_threads: None,
             precisions: vec![Precision::F64, Precision::F32],
+            layouts: vec![KernelLayout::Thread, KernelLayout::Workgroup],
             gpu: GpuOptions::default(),
         }
     }
@@ -170,39 +176,47 @@ pub fn bench(
         protocol,
         initial,
     };
-    for &precision in &options.precisions {
-        let engine = match GpuEngine::with_context(
+    let runs_of = |precision: Precision, layout: KernelLayout| {
+        let what = format!("gpu {precision} {layout}");
+        let engine = GpuEngine::with_context(
             Arc::clone(&ctx),
             GpuOptions {
                 precision,
+                layout,
                 ..options.gpu
             },
-        ) {
-            Ok(e) => e,
-            Err(e) => {
-                report.notes.push(format!("gpu {precision}: {e}"));
-                continue;
-            }
-        };
-        if let Err(e) = engine.prepare(system, protocol) {
-            report.notes.push(format!("gpu {precision}: {e}"));
-            continue;
-        }
+        )
+        .map_err(|e| format!("{what}: {e}"))?;
+        engine
+            .prepare(system, protocol)
+            .map_err(|e| format!("{what}: {e}"))?;
         let start = Instant::now();
-        let runs = match engine.try_run(&batch, &control) {
+        let runs = engine
+            .try_run(&batch, &control)
+            .map_err(|e| format!("{what}: {e}"))?;
+        Ok::<_, String>((engine.describe(), runs, start.elapsed().as_secs_f64()))
+    };
+    let combos = options
+        .precisions
+        .iter()
+        .flat_map(|&p| options.layouts.iter().map(move |&l| (p, l)));
+    for (precision, layout) in combos {
+        let (describe, runs, seconds) = match runs_of(precision, layout) {
             Ok(r) => r,
-            Err(e) => {
-                report.notes.push(format!("gpu {precision}: {e}"));
+            Err(note) => {
+                report.notes.push(note);
                 continue;
             }
         };
-        let mut t = timing(engine.describe(), &runs, start.elapsed().as_secs_f64());
+        let mut t = timing(describe, &runs, seconds);
         if let Some(cpu) = &report.cpu {
             t.vs_cpu_trajectories = Some(
                 t.throughput.trajectories_per_s / cpu.throughput.trajectories_per_s.max(1e-300),
             );
             t.vs_cpu_md_steps =
                 Some(t.throughput.md_steps_per_s / cpu.throughput.md_steps_per_s.max(1e-300));
+            // f64: both layouts sum each force in the CPU's order (the
+            // workgroup layout's K and V differ in the last bits only).
             let tol = match precision {
                 Precision::F64 => 1e-9,
                 Precision::F32 => F32Protocol::POSITION_TOL,

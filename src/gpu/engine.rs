@@ -4,9 +4,11 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use super::device::{DeviceRequest, GpuContext};
-use super::finder::{FinderPipeline, RunShape, RunStats, default_steps_per_dispatch};
+use super::finder::{
+    FinderPipeline, RunShape, RunStats, default_steps_per_dispatch, wide_steps_per_dispatch,
+};
 use super::precision::{F32Protocol, Precision};
-use super::shader::FinderSpec;
+use super::shader::{FinderSpec, KernelLayout, wide_workgroup};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::model::RunResult;
@@ -25,11 +27,22 @@ pub struct GpuOptions {
     /// latency; each costs `(4N + 4)` reals of state.
     pub slots: Option<usize>,
     /// MD steps per slot and dispatch. Default
-    /// [`default_steps_per_dispatch`] (722 for N = 3). On a CPU adapter it is
+    /// [`super::finder::safe_steps_per_dispatch`] (722 for N = 3 in the thread layout, 132
+    /// for N = 100 in the workgroup layout). On a CPU adapter it is
     /// capped there, because lavapipe silently ends invocations after 65,535
     /// loop iterations; a real GPU takes any value (larger: fewer dispatches,
     /// longer ones).
     pub steps_per_dispatch: Option<u32>,
+    /// Kernel layout: one invocation or one workgroup per trajectory.
+    /// Default [`KernelLayout::Auto`] (by N, see [`KernelLayout::resolve`]).
+    /// Slots of the workgroup layout default to 4,096 on a GPU (x up to 128
+    /// invocations each) and 256 on a CPU adapter.
+    pub layout: KernelLayout,
+    /// Invocations per workgroup of the workgroup layout, a power of two up
+    /// to 256. Default [`wide_workgroup`] (N rounded up to a power of two,
+    /// 32 to 128). Smaller values stride several disks over each invocation
+    /// (the tests use it to run that path at N <= 100).
+    pub wide_workgroup: Option<u32>,
 }
 
 impl Default for GpuOptions {
@@ -39,6 +52,8 @@ impl Default for GpuOptions {
             finder: FinderOptions::default(),
             slots: None,
             steps_per_dispatch: None,
+            layout: KernelLayout::Auto,
+            wide_workgroup: None,
         }
     }
 }
@@ -78,6 +93,13 @@ impl GpuEngine {
                 ctx.describe()
             )));
         }
+        if let Some(wg) = options.wide_workgroup
+            && !(wg.is_power_of_two() && wg <= 256)
+        {
+            return Err(BasinsError::invalid(format!(
+                "the workgroup layout's workgroup size must be a power of two up to 256, not {wg}"
+            )));
+        }
         if options.slots == Some(0) || options.steps_per_dispatch == Some(0) {
             return Err(BasinsError::invalid(
                 "GPU slots and steps per dispatch must be at least 1",
@@ -98,15 +120,38 @@ impl GpuEngine {
         &self.options
     }
 
+    /// The layout a batch of `n`-disk trajectories runs with.
+    pub fn layout(&self, n: usize) -> KernelLayout {
+        self.options.layout.resolve(n)
+    }
+
+    /// Invocations per workgroup of the workgroup layout for `n` disks.
+    pub fn wide_workgroup(&self, n: usize) -> u32 {
+        self.options
+            .wide_workgroup
+            .unwrap_or_else(|| wide_workgroup(n))
+    }
+
     /// The shape a batch of `n`-disk trajectories runs with.
     pub fn shape(&self, n: usize, batch_len: usize) -> RunShape {
-        let safe = default_steps_per_dispatch(n);
+        let layout = self.layout(n);
+        let safe = match layout {
+            KernelLayout::Workgroup => wide_steps_per_dispatch(n, self.wide_workgroup(n)),
+            _ => default_steps_per_dispatch(n),
+        };
         let steps = match self.options.steps_per_dispatch {
             Some(s) if self.ctx.is_cpu() => s.min(safe),
             Some(s) => s,
             None => safe,
         };
-        let default_slots = if self.ctx.is_cpu() { 1024 } else { 65_536 };
+        let default_slots = match (layout, self.ctx.is_cpu()) {
+            // A workgroup per slot: 4,096 x 128 invocations fill any GPU,
+            // and the count stays within one dispatch dimension (65,535).
+            (KernelLayout::Workgroup, false) => 4096,
+            (KernelLayout::Workgroup, true) => 256,
+            (_, true) => 1024,
+            (_, false) => 65_536,
+        };
         RunShape {
             slots: self
                 .options
@@ -123,12 +168,17 @@ impl GpuEngine {
         system: &crate::model::System,
         protocol: &crate::model::Protocol,
     ) -> FinderSpec {
-        FinderSpec::new(
+        let mut spec = FinderSpec::new(
             system,
             protocol,
             self.options.precision,
             self.options.finder,
         )
+        .with_layout(self.options.layout);
+        if spec.layout == KernelLayout::Workgroup {
+            spec.workgroup = self.wide_workgroup(spec.n);
+        }
+        spec
     }
 
     fn pipeline(&self, spec: FinderSpec) -> Result<Arc<FinderPipeline>, BasinsError> {
@@ -188,7 +238,15 @@ impl GpuEngine {
 
 impl Engine for GpuEngine {
     fn describe(&self) -> String {
-        format!("gpu ({}, {})", self.ctx.describe(), self.options.precision)
+        let layout = match self.options.layout {
+            KernelLayout::Auto => "auto layout".to_string(),
+            l => format!("{l} layout"),
+        };
+        format!(
+            "gpu ({}, {}, {layout})",
+            self.ctx.describe(),
+            self.options.precision
+        )
     }
 
     fn run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {

@@ -23,7 +23,7 @@ use std::time::{Duration, Instant};
 use super::device::GpuContext;
 use super::layout::{FinderControl, FinderParams, OutMeta, SlotMeta};
 use super::precision::Precision;
-use super::shader::FinderSpec;
+use super::shader::{FinderSpec, KernelLayout};
 use crate::engine::{Batch, Control};
 use crate::error::BasinsError;
 use crate::model::{RunResult, Status};
@@ -57,6 +57,41 @@ pub fn default_steps_per_dispatch(n: usize) -> u32 {
     steps.clamp(1, 1 << 16) as u32
 }
 
+/// Worst-case loop iterations of one MD step of the wide kernel
+/// (`shaders/finder_wide.wgsl`) for `n` disks in workgroups of `wg`, per
+/// invocation: `d = ceil(n / wg)` owned disks, each with a j-loop of `n`
+/// (forces, energy, contact-free scale) and `log2(wg)` levels per tree
+/// reduction. A relaxation step: drift (d), forces (d (n + 1)), kick (d), a
+/// sum; plus what can happen at most once per step: energy (a sum), the
+/// bisection (d, an any), a new relaxation's forces (an any), the
+/// shortcut's contact-free scale (a min).
+pub fn wide_loop_iterations_per_step(n: usize, wg: u32) -> usize {
+    let d = n.div_ceil(wg as usize);
+    let levels = wg.max(1).ilog2() as usize;
+    let pair_loops = d * (n + 1);
+    4 * pair_loops + 4 * d + 5 * levels + 8
+}
+
+/// [`default_steps_per_dispatch`] of the wide kernel: 1,131 for N = 3
+/// (workgroups of 32), 132 for N = 100 (128).
+pub fn wide_steps_per_dispatch(n: usize, wg: u32) -> u32 {
+    let d = n.div_ceil(wg as usize);
+    let levels = wg.max(1).ilog2() as usize;
+    // Once per dispatch and trajectory: load/store, start, record, forces,
+    // the claim and record places.
+    let fixed = d * (n + 1) + 9 * d + 2 * levels + 16;
+    let steps = LOOP_ITERATION_BUDGET.saturating_sub(fixed) / wide_loop_iterations_per_step(n, wg);
+    steps.clamp(1, 1 << 16) as u32
+}
+
+/// The lavapipe-safe MD steps per dispatch of `spec`'s kernel.
+pub fn safe_steps_per_dispatch(spec: &FinderSpec) -> u32 {
+    match spec.layout {
+        KernelLayout::Workgroup => wide_steps_per_dispatch(spec.n, spec.workgroup),
+        _ => default_steps_per_dispatch(spec.n),
+    }
+}
+
 /// One specialised finder pipeline (label `basins::finder`).
 pub struct FinderPipeline {
     pub spec: FinderSpec,
@@ -85,6 +120,32 @@ impl FinderPipeline {
                 ctx.describe()
             )));
         }
+        if spec.layout == KernelLayout::Workgroup {
+            let limits = ctx.device.limits();
+            let wg = spec.workgroup;
+            if wg > limits.max_compute_invocations_per_workgroup
+                || wg > limits.max_compute_workgroup_size_x
+            {
+                return Err(gpu_err(format!(
+                    "the workgroup finder layout needs {wg} invocations per workgroup for N = {}, {} allows {}; use --gpu-layout thread",
+                    spec.n,
+                    ctx.describe(),
+                    limits
+                        .max_compute_invocations_per_workgroup
+                        .min(limits.max_compute_workgroup_size_x)
+                )));
+            }
+            let bytes = spec.workgroup_storage();
+            if bytes > limits.max_compute_workgroup_storage_size as usize {
+                return Err(gpu_err(format!(
+                    "the workgroup finder layout needs {bytes} bytes of workgroup memory for N = {} ({}), {} allows {}; use --gpu-layout thread",
+                    spec.n,
+                    spec.precision,
+                    ctx.describe(),
+                    limits.max_compute_workgroup_storage_size
+                )));
+            }
+        }
         let device = &ctx.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         // SAFETY: every loop of the finder is bounded (constant trip counts,
@@ -95,7 +156,10 @@ impl FinderPipeline {
         let module = unsafe {
             device.create_shader_module_trusted(
                 wgpu::ShaderModuleDescriptor {
-                    label: Some("basins::finder"),
+                    label: Some(match spec.layout {
+                        KernelLayout::Workgroup => "basins::finder_wide",
+                        _ => "basins::finder",
+                    }),
                     source: wgpu::ShaderSource::Wgsl(spec.source().into()),
                 },
                 wgpu::ShaderRuntimeChecks {
@@ -142,8 +206,8 @@ impl FinderPipeline {
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(gpu_err(format!(
-                "finder pipeline (N = {}, {}): {e}",
-                spec.n, spec.precision
+                "finder pipeline (N = {}, {}, {} layout): {e}",
+                spec.n, spec.precision, spec.layout
             )));
         }
         ctx.check()?;
@@ -447,7 +511,20 @@ impl FinderPipeline {
         let mut claimed = 0usize;
         let mut received = 0usize;
         let mut dispatches: u32 = 1;
-        let workgroups = slots.div_ceil(spec.workgroup as usize) as u32;
+        // Thread layout: one invocation per slot; workgroup layout: one
+        // workgroup per slot, within the dispatch limit of one dimension.
+        let workgroups = match spec.layout {
+            KernelLayout::Workgroup => {
+                let max = ctx.device.limits().max_compute_workgroups_per_dimension as usize;
+                if slots > max {
+                    return Err(gpu_err(format!(
+                        "{slots} slots in the workgroup layout need {slots} workgroups per dispatch; the device allows {max}: use fewer slots"
+                    )));
+                }
+                slots as u32
+            }
+            _ => slots.div_ceil(spec.workgroup as usize) as u32,
+        };
         while received < total {
             if control.cancelled() {
                 break;

@@ -23,6 +23,7 @@ pub use device::{DeviceRequest, GpuContext, gpu_available};
 pub use engine::{GpuEngine, GpuOptions};
 pub use paint::{PaintedTexture, Painter, paint_on_gpu, read_texture_rgba8};
 pub use precision::{F32Protocol, Precision};
+pub use shader::KernelLayout;
 
 use crate::engine::Engine;
 use crate::error::BasinsError;

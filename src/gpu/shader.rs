@@ -14,12 +14,94 @@ use crate::model::contact::COINCIDENT;
 use crate::model::finder::FinderOptions;
 use crate::model::{Protocol, Status, System};
 
+pub const COMMON_WGSL: &str = include_str!("../../shaders/shared/common.wgsl");
 pub const FORCES_WGSL: &str = include_str!("../../shaders/shared/forces.wgsl");
 pub const FINDER_WGSL: &str = include_str!("../../shaders/finder.wgsl");
+pub const FINDER_WIDE_WGSL: &str = include_str!("../../shaders/finder_wide.wgsl");
 pub const PAINT_WGSL: &str = include_str!("../../shaders/paint.wgsl");
 
 /// Threads per workgroup of the finder (one thread per slot).
 pub const FINDER_WORKGROUP: u32 = 64;
+/// Smallest workgroup of the wide finder: one NVIDIA warp (half an AMD
+/// wave64), so a workgroup never leaves most of a hardware SIMD group idle.
+pub const WIDE_MIN_WORKGROUP: u32 = 32;
+/// Largest workgroup of the wide finder. Up to N = 128 every invocation owns
+/// one disk; beyond, disks are strided over the invocations. 128 keeps the
+/// tree reductions at 7 levels and fits every device (WebGPU's minimum
+/// limit is 256 invocations).
+pub const WIDE_MAX_WORKGROUP: u32 = 128;
+/// `--gpu-layout auto` takes the wide layout from this many disks on (see
+/// [`KernelLayout::resolve`]).
+pub const WIDE_FROM_N: usize = 24;
+
+/// How the finder maps trajectories onto the device.
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum KernelLayout {
+    /// By N: `thread` below [`WIDE_FROM_N`] disks, `workgroup` from there.
+    #[default]
+    Auto,
+    /// One invocation per trajectory (`shaders/finder.wgsl`): all of its
+    /// state in private arrays, O(N^2) pair loop per invocation. Best for
+    /// small N.
+    Thread,
+    /// One workgroup per trajectory (`shaders/finder_wide.wgsl`): one
+    /// invocation per disk, positions in workgroup memory, tree reductions.
+    /// For large N.
+    Workgroup,
+}
+
+impl KernelLayout {
+    /// The layout a batch of `n`-disk trajectories runs with (never `Auto`).
+    ///
+    /// The threshold is argued, not measured on a GPU (untested on real
+    /// hardware; see docs/gpu.md): the thread layout keeps `7N` reals
+    /// (x, v, f, sigma, Kahan terms) per invocation, 1.3 KiB in f64 at
+    /// N = 24, far beyond the registers an invocation gets at useful
+    /// occupancy (~32-64 32-bit registers), so its pair loop runs out of
+    /// spilled local memory and occupancy collapses, while the wide layout
+    /// keeps a few registers per invocation, positions in shared memory,
+    /// and fills at least 75% of a 32-lane warp from N = 24.
+    pub fn resolve(self, n: usize) -> KernelLayout {
+        match self {
+            KernelLayout::Auto if n >= WIDE_FROM_N => KernelLayout::Workgroup,
+            KernelLayout::Auto => KernelLayout::Thread,
+            other => other,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelLayout::Auto => "auto",
+            KernelLayout::Thread => "thread",
+            KernelLayout::Workgroup => "workgroup",
+        }
+    }
+}
+
+impl std::fmt::Display for KernelLayout {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Invocations per workgroup of the wide finder for `n` disks: the next
+/// power of two (the tree reductions need one), within
+/// [`WIDE_MIN_WORKGROUP`, `WIDE_MAX_WORKGROUP`].
+pub fn wide_workgroup(n: usize) -> u32 {
+    (n.next_power_of_two() as u32).clamp(WIDE_MIN_WORKGROUP, WIDE_MAX_WORKGROUP)
+}
 /// Threads per workgroup side of the painter.
 pub const PAINT_WORKGROUP: u32 = 8;
 
@@ -35,6 +117,9 @@ pub struct FinderSpec {
     pub precision: Precision,
     pub protocol: KernelProtocol,
     pub shortcut: bool,
+    /// Thread or Workgroup (never Auto).
+    pub layout: KernelLayout,
+    /// Invocations per workgroup.
     pub workgroup: u32,
 }
 
@@ -65,7 +150,38 @@ impl FinderSpec {
                 Precision::F32 => F32Protocol::from_protocol(protocol).kernel,
             },
             shortcut: options.no_contact_shortcut,
+            layout: KernelLayout::Thread,
             workgroup: FINDER_WORKGROUP,
+        }
+    }
+
+    /// This spec in `layout` (`Auto` resolved by N).
+    pub fn with_layout(mut self, layout: KernelLayout) -> FinderSpec {
+        self.layout = layout.resolve(self.n);
+        self.workgroup = match self.layout {
+            KernelLayout::Workgroup => wide_workgroup(self.n),
+            _ => FINDER_WORKGROUP,
+        };
+        self
+    }
+
+    /// Disks per invocation of the wide kernel (1 up to N = 128).
+    pub fn disks_per_invocation(&self) -> usize {
+        self.n.div_ceil(self.workgroup as usize)
+    }
+
+    /// Bytes of workgroup memory of the wide kernel: positions, the two
+    /// reduction arrays, the published meta, claim and ring place.
+    pub fn workgroup_storage(&self) -> usize {
+        match self.layout {
+            KernelLayout::Workgroup => {
+                let wg = self.workgroup as usize;
+                2 * self.n * self.real_size()
+                    + wg * (self.real_size() + 4)
+                    + std::mem::size_of::<super::layout::SlotMeta>()
+                    + 16
+            }
+            _ => 0,
         }
     }
 
@@ -103,6 +219,7 @@ impl FinderSpec {
             s.push('\n');
         };
         line("// Generated by src/gpu/shader.rs (FinderSpec::prelude).".into());
+        line(format!("// Layout: {}.", self.layout));
         line(format!("alias real = {};", self.precision.name()));
         line(format!("const N: u32 = {}u;", self.n));
         line(format!("const N2: u32 = {}u;", 2 * self.n));
@@ -129,6 +246,11 @@ impl FinderSpec {
         line(format!("const SHORTCUT: bool = {};", self.shortcut));
         line(format!("const COMPENSATED: bool = {};", self.compensated()));
         line(format!("const WG: u32 = {}u;", self.workgroup));
+        if self.layout == KernelLayout::Workgroup {
+            let dpt = self.disks_per_invocation();
+            line(format!("const DPT: u32 = {dpt}u;"));
+            line(format!("const DPT2: u32 = {}u;", 2 * dpt));
+        }
         line(format!("const SLOT_REALS: u32 = {}u;", self.slot_reals()));
         line(format!("const OUT_REALS: u32 = {}u;", self.out_reals()));
         line(format!("const EMPTY: u32 = {EMPTY}u;"));
@@ -148,9 +270,17 @@ impl FinderSpec {
         s
     }
 
-    /// The full finder source: prelude, shared forces, kernel.
+    /// The full finder source: prelude, shared pieces, the layout's kernel.
     pub fn source(&self) -> String {
-        format!("{}\n{FORCES_WGSL}\n{FINDER_WGSL}", self.prelude())
+        match self.layout {
+            KernelLayout::Workgroup => {
+                format!("{}\n{COMMON_WGSL}\n{FINDER_WIDE_WGSL}", self.prelude())
+            }
+            _ => format!(
+                "{}\n{COMMON_WGSL}\n{FORCES_WGSL}\n{FINDER_WGSL}",
+                self.prelude()
+            ),
+        }
     }
 }
 
@@ -184,6 +314,31 @@ mod tests {
             assert_eq!(lit(v).parse::<f64>().unwrap(), v);
         }
         assert_eq!(lit(1.0), "1e0");
+    }
+
+    #[test]
+    fn auto_layout_and_wide_workgroup_by_n() {
+        assert_eq!(KernelLayout::Auto.resolve(3), KernelLayout::Thread);
+        assert_eq!(KernelLayout::Auto.resolve(23), KernelLayout::Thread);
+        assert_eq!(KernelLayout::Auto.resolve(24), KernelLayout::Workgroup);
+        assert_eq!(KernelLayout::Thread.resolve(100), KernelLayout::Thread);
+        assert_eq!(KernelLayout::Workgroup.resolve(2), KernelLayout::Workgroup);
+        assert_eq!(wide_workgroup(3), 32);
+        assert_eq!(wide_workgroup(33), 64);
+        assert_eq!(wide_workgroup(100), 128);
+        assert_eq!(wide_workgroup(300), 128);
+        let sys = System::new(100, Sizes::Mono).unwrap();
+        let spec = FinderSpec::new(
+            &sys,
+            &Protocol::default(),
+            Precision::F64,
+            FinderOptions::default(),
+        )
+        .with_layout(KernelLayout::Auto);
+        assert_eq!(spec.layout, KernelLayout::Workgroup);
+        assert_eq!(spec.disks_per_invocation(), 1);
+        assert!(spec.prelude().contains("const DPT: u32 = 1u;"));
+        assert!(spec.source().contains("var<workgroup> x"));
     }
 
     #[test]

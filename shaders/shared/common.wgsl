@@ -1,0 +1,48 @@
+// Pure per-disk helpers of MODEL.md ("Interactions"), shared by both finder
+// layouts (`shaders/finder.wgsl` with `shaders/shared/forces.wgsl`, and
+// `shaders/finder_wide.wgsl`). Same expressions as `src/model/contact.rs`.
+//
+// Needs from the prelude (src/gpu/shader.rs): `real`, N_SMALL, A_SMALL,
+// A_LARGE, REAL_MAX.
+
+// Relative diameter `a_i`: small labels first (System::relative_diameters).
+fn relative(i: u32) -> real {
+    return select(A_SMALL, A_LARGE, i >= N_SMALL);
+}
+
+// `Wall::distance` for Left (0), Right (1), Bottom (2), Top (3).
+fn wall_distance(wall: u32, xi: real, yi: real) -> real {
+    switch wall {
+        case 0u: { return xi; }
+        case 1u: { return 1.0 - xi; }
+        case 2u: { return yi; }
+        default: { return 1.0 - yi; }
+    }
+}
+
+// A finite number (not NaN, not infinite). Written as a comparison because
+// WGSL has no isnan/isinf and cannot bitcast f64; false for NaN under IEEE.
+fn is_finite(a: real) -> bool {
+    return abs(a) <= REAL_MAX;
+}
+
+// Rust's `f64::min`: a NaN argument loses to the other one.
+fn min_rs(a: real, b: real) -> real {
+    if b < a {
+        return b;
+    }
+    if a == a {
+        return a;
+    }
+    return b;
+}
+
+// One wall term `(delta / sigma)^2 / 2` of `energy`.
+fn wall_energy(wall: u32, xi: real, yi: real, si: real) -> real {
+    let delta = 0.5 * si - wall_distance(wall, xi, yi);
+    if delta > 0.0 {
+        let q = delta / si;
+        return 0.5 * q * q;
+    }
+    return 0.0;
+}

@@ -1,0 +1,286 @@
+//! The workgroup-per-trajectory kernel (`shaders/finder_wide.wgsl`) against
+//! the CPU engine.
+//!
+//! Tolerance: the wide kernel sums the force on each disk in the CPU's order
+//! (bitwise the same forces, so the same positions step by step), but sums
+//! K and V with tree reductions, which round differently in the last bits.
+//! Those sums only feed the comparisons with K_tol and V_tol and the
+//! reported V/N: a decision flips only if K or V lands within ~1e-15
+//! (relative) of its threshold, so status, step counts and `phi` come out
+//! equal, positions within 1e-9 (the f64 tolerance of `tests/gpu_parity.rs`,
+//! room for fused multiply-adds on real GPUs) and V/N within 1e-9 relative
+//! (a few ulps of summation order; the bound leaves room).
+//!
+//! Without an adapter these tests print "skipped" and pass, unless
+//! `BASINS_REQUIRE_GPU=1` (CI), where they fail.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use basins::census::random_starts;
+use basins::engine::cpu::CpuEngine;
+use basins::engine::{Batch, Control};
+use basins::gpu::testing::{run_quiet, test_context};
+use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout, Precision};
+use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+
+const POSITION_TOL: f64 = 1e-9;
+const V_PER_N_REL_TOL: f64 = 1e-9;
+
+fn context() -> Option<Arc<GpuContext>> {
+    test_context(DeviceRequest { require_f64: true }).map(Arc::new)
+}
+
+fn wide(ctx: &Arc<GpuContext>, options: GpuOptions) -> GpuEngine {
+    GpuEngine::with_context(
+        Arc::clone(ctx),
+        GpuOptions {
+            layout: KernelLayout::Workgroup,
+            ..options
+        },
+    )
+    .expect("engine on the test device")
+}
+
+fn gpu_run(engine: &GpuEngine, batch: &Batch) -> Vec<Option<RunResult>> {
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    engine.try_run(batch, &control).expect("GPU run")
+}
+
+/// The paper's slice: disks 1 and 2 fixed, disk 0 at `(x, y)`.
+fn paper(x: f64, y: f64) -> [f64; 6] {
+    [x, y, 0.2, 0.6, 0.45, 0.85]
+}
+
+/// A looser protocol for long batches (as in tests/gpu_parity.rs).
+fn loose() -> Protocol {
+    Protocol {
+        dphi: 1e-2,
+        k_tol: 1e-16,
+        v_tol: 1e-12,
+        max_relax_steps: 1_000_000,
+        ..Protocol::default()
+    }
+}
+
+/// Assert the parity of the header; returns the largest position difference.
+fn assert_parity(what: &str, cpu: &[Option<RunResult>], gpu: &[Option<RunResult>]) -> f64 {
+    assert_eq!(cpu.len(), gpu.len());
+    let mut max_dx: f64 = 0.0;
+    for (k, (c, g)) in cpu.iter().zip(gpu).enumerate() {
+        let c = c.as_ref().expect("CPU finished");
+        let g = g
+            .as_ref()
+            .unwrap_or_else(|| panic!("{what}: GPU trajectory {k} missing"));
+        assert_eq!(
+            c.status, g.status,
+            "{what}: trajectory {k} status (cpu md {}, gpu md {})",
+            c.md_steps, g.md_steps
+        );
+        assert!(
+            g.positions.iter().all(|x| x.is_finite()) && g.phi.is_finite(),
+            "{what}: trajectory {k} not finite"
+        );
+        let dx = c
+            .positions
+            .iter()
+            .zip(&g.positions)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            dx <= POSITION_TOL,
+            "{what}: trajectory {k} positions differ by {dx:e}"
+        );
+        assert!(
+            (c.phi - g.phi).abs() <= 1e-12,
+            "{what}: trajectory {k} phi {} vs {}",
+            c.phi,
+            g.phi
+        );
+        let dv = (c.v_per_n - g.v_per_n).abs();
+        assert!(
+            dv <= V_PER_N_REL_TOL * c.v_per_n.abs().max(1e-300),
+            "{what}: trajectory {k} V/N {:e} vs {:e}",
+            c.v_per_n,
+            g.v_per_n
+        );
+        assert_eq!(
+            (c.compression_steps, c.md_steps),
+            (g.compression_steps, g.md_steps),
+            "{what}: trajectory {k} compression and MD steps"
+        );
+        max_dx = max_dx.max(dx);
+    }
+    let jammed = cpu
+        .iter()
+        .flatten()
+        .filter(|r| r.status == Status::Jammed)
+        .count();
+    eprintln!(
+        "{what}: {} trajectories, {jammed} jammed, max |dx| = {max_dx:e}",
+        cpu.len()
+    );
+    max_dx
+}
+
+#[test]
+fn wide_matches_cpu_on_paper_slice_pixels() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let protocol = Preset::Preview.protocol();
+    let starts = [
+        paper(0.7, 0.3),
+        // Free disk on its partner's centre: the fixed +x normal rule.
+        paper(0.2, 0.6),
+        // Free disk in the corner, touching two walls at once.
+        paper(0.0, 0.0),
+        paper(0.5, 1.0),
+        paper(0.15625, 0.84375),
+    ];
+    let initial: Vec<f64> = starts.concat();
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    let engine = wide(&ctx, GpuOptions::default());
+    let gpu = gpu_run(&engine, &batch);
+    assert_parity("N = 3 paper slice (preview), workgroup layout", &cpu, &gpu);
+    // Runs span many dispatches, so resumption is exercised.
+    let stats = engine.last_stats();
+    assert!(
+        stats.dispatches > 10,
+        "only {} dispatches",
+        stats.dispatches
+    );
+}
+
+#[test]
+fn wide_matches_cpu_at_n16_with_refills_and_strided_disks() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(16, Sizes::Bi).unwrap();
+    let protocol = loose();
+    let count = 6;
+    let initial = random_starts(16, 11, 0..count as u64);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    // Default width (32: disks 16..31 idle), and width 4 (4 disks per
+    // invocation, the strided path of N > 128) with few slots and short
+    // dispatches, so every slot is refilled and resumed many times.
+    for (wg, slots, steps) in [(None, None, None), (Some(4), Some(2), Some(97))] {
+        let engine = wide(
+            &ctx,
+            GpuOptions {
+                wide_workgroup: wg,
+                slots,
+                steps_per_dispatch: steps,
+                ..Default::default()
+            },
+        );
+        let done = AtomicUsize::new(0);
+        let cancel = AtomicBool::new(false);
+        let control = Control {
+            progress: &|k| {
+                done.fetch_add(k, Ordering::Relaxed);
+            },
+            cancel: &cancel,
+        };
+        let gpu = engine.try_run(&batch, &control).expect("GPU run");
+        assert_eq!(done.load(Ordering::Relaxed), count);
+        let what = format!("N = 16 bi, workgroup {wg:?}, slots {slots:?}");
+        assert_parity(&what, &cpu, &gpu);
+    }
+}
+
+/// A bounded protocol for N = 100: big compression steps, loose tolerances
+/// and a short relaxation cap, so every run ends (most as `relax-failed`)
+/// within a few thousand MD steps.
+fn bounded() -> Protocol {
+    Protocol {
+        dphi: 5e-2,
+        k_tol: 1e-12,
+        v_tol: 1e-8,
+        max_relax_steps: 1_500,
+        ..Protocol::default()
+    }
+}
+
+#[test]
+fn wide_matches_cpu_at_n100_on_a_bounded_protocol() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(100, Sizes::Bi).unwrap();
+    let protocol = bounded();
+    let initial = random_starts(100, 3, 0..2);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    let engine = wide(&ctx, GpuOptions::default());
+    assert_eq!(engine.spec(&system, &protocol).workgroup, 128);
+    let gpu = gpu_run(&engine, &batch);
+    assert_parity("N = 100 bi (bounded), workgroup layout", &cpu, &gpu);
+    let md: Vec<u64> = cpu.iter().flatten().map(|r| r.md_steps).collect();
+    let steps = u64::from(engine.shape(100, 2).steps_per_dispatch);
+    assert!(
+        md.iter().all(|&m| m > 3 * steps),
+        "MD steps {md:?} vs {steps} per dispatch"
+    );
+}
+
+#[test]
+fn wide_f32_is_honest_at_n16() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(16, Sizes::Bi).unwrap();
+    let protocol = loose();
+    let initial = random_starts(16, 5, 0..4);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let engine = wide(
+        &ctx,
+        GpuOptions {
+            precision: Precision::F32,
+            ..Default::default()
+        },
+    );
+    for (k, r) in gpu_run(&engine, &batch).iter().enumerate() {
+        let r = r.as_ref().expect("finished");
+        assert!(
+            r.positions.iter().all(|x| x.is_finite()) && r.phi.is_finite(),
+            "f32 run {k}: not finite"
+        );
+        assert!(
+            !matches!(r.status, Status::Running | Status::NonFinite),
+            "f32 run {k}: {}",
+            r.status
+        );
+    }
+}
+
+#[test]
+fn wide_layout_refuses_a_bad_workgroup_size() {
+    let Some(ctx) = context() else { return };
+    let err = GpuEngine::with_context(
+        Arc::clone(&ctx),
+        GpuOptions {
+            layout: KernelLayout::Workgroup,
+            wide_workgroup: Some(48),
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("power of two"), "{err}");
+}
