@@ -11,12 +11,12 @@
 // - positions live in workgroup memory (every invocation reads all of
 //   them); velocities, forces and the Kahan compensation of the owned disks
 //   stay private, since only their owner touches them;
-// - the force on disk i is summed over j in ascending order, the pairs
-//   j < i subtracted as the CPU's row j does and the pairs j > i added as
-//   its row i does, then the walls: exactly the CPU's sequence of additions
-//   into f[2i] and f[2i+1], so forces (and therefore positions) round as on
-//   the CPU. Each pair is evaluated twice (once per disk) instead of once:
-//   the price of no float atomics;
+// - the force on disk i is summed over j in ascending order, then the
+//   walls: the CPU's sequence of additions into f[2i] and f[2i+1] (its row
+//   j < i subtracts the pair term, its row i adds it; see `force_on` for
+//   why the terms are bitwise the same), so forces, and therefore
+//   positions, round as on the CPU. Each pair is evaluated twice (once per
+//   disk) instead of once: the price of no float atomics;
 // - K, V, the contact-free scale and the any-contact / any-non-finite flags
 //   are per-invocation partials combined by fixed tree reductions in
 //   workgroup memory: deterministic, but K and V round differently from the
@@ -219,12 +219,15 @@ fn force_on(k: u32) -> bool {
         if j == i {
             continue;
         }
-        // The CPU's pair (lo, hi), lo < hi: offsets and normal on lo.
-        let lo = min(i, j);
-        let hi = max(i, j);
-        let dx = x[2u * lo] - x[2u * hi];
-        let dy = x[2u * lo + 1u] - x[2u * hi + 1u];
-        let sij = 0.5 * (scale * relative(lo) + scale * relative(hi));
+        // Offsets from j to i. The CPU's pair (lo, hi) uses x_lo - x_hi,
+        // which is exactly -dx when i is hi (IEEE subtraction is
+        // antisymmetric), so r2, r, delta and |n| are the CPU's, and its
+        // `f_lo += mag n`, `f_hi -= mag n` both equal `f_i += mag (dx / r)`
+        // bit for bit. j is the same in every invocation: the loads of x_j
+        // are broadcasts, not gathers.
+        let dx = xi - x[2u * j];
+        let dy = yi - x[2u * j + 1u];
+        let sij = 0.5 * (si + scale * relative(j));
         let r2 = dx * dx + dy * dy;
         if r2 >= sij * sij {
             continue;
@@ -233,19 +236,13 @@ fn force_on(k: u32) -> bool {
         let delta = sij - r;
         if delta > 0.0 {
             touching = true;
-            var nx: real = 1.0;
-            var ny: real = 0.0;
-            if !(r < COINCIDENT * sij) {
-                nx = dx / r;
-                ny = dy / r;
-            }
             let mag = delta / (sij * sij);
-            if i == lo {
-                fx += mag * nx;
-                fy += mag * ny;
+            if r < COINCIDENT * sij {
+                // `pair_normal`: +x on the lower label, so -x on the higher.
+                fx += select(-mag, mag, i < j);
             } else {
-                fx -= mag * nx;
-                fy -= mag * ny;
+                fx += mag * (dx / r);
+                fy += mag * (dy / r);
             }
         }
     }

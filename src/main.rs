@@ -375,6 +375,23 @@ struct BenchArgs {
     /// Trajectories for the GPU runs (the slice is tiled to reach the count).
     #[arg(long, default_value_t = 4096)]
     gpu_trajectories: usize,
+    /// GPU kernel layouts to time (comma-separated): thread, workgroup.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [basins::gpu::KernelLayout::Thread, basins::gpu::KernelLayout::Workgroup])]
+    gpu_layouts: Vec<basins::gpu::KernelLayout>,
+    /// GPU precisions to time (comma-separated): f64, f32.
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [basins::gpu::Precision::F64, basins::gpu::Precision::F32])]
+    precisions: Vec<basins::gpu::Precision>,
+    /// Time N disks from uniform random starts (census streams of
+    /// `--seed`) instead of the scene's slice, e.g. `--n 100 --sizes bi`
+    /// with a bounded protocol (`--preset preview --max-relax-steps 2000`).
+    #[arg(long)]
+    n: Option<usize>,
+    /// Size classes of `--n`.
+    #[arg(long, default_value = "bi")]
+    sizes: Sizes,
+    /// Seed of the `--n` starts.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
 }
 
 fn parse_pair(s: &str) -> Result<[f64; 2], String> {
@@ -1003,6 +1020,24 @@ fn run_sweep(args: SweepArgs) -> Result<()> {
 fn run_bench(args: BenchArgs) -> Result<()> {
     let mut scene = load_scene(args.scene.as_deref())?;
     scene.protocol = args.protocol.apply(scene.protocol)?;
+    if let Some(n) = args.n {
+        if !args.gpu {
+            bail!("--n times uniform starts on the GPU path: add --gpu");
+        }
+        let system = System::new(n, args.sizes)?;
+        let initial =
+            basins::census::random_starts(n, args.seed, 0..args.gpu_trajectories.max(1) as u64);
+        let options = basins::gpu::bench::BenchOptions {
+            cpu_trajectories: Some(args.trajectories),
+            cpu_threads: args.threads,
+            precisions: args.precisions.clone(),
+            layouts: args.gpu_layouts.clone(),
+            ..Default::default()
+        };
+        let report = basins::gpu::bench::bench(&system, &scene.protocol, &initial, &options)?;
+        println!("{report}");
+        return Ok(());
+    }
     if !args.gpu {
         let report = basins::bench::cpu_bench(&scene, args.trajectories, args.threads)?;
         println!("{report}");
@@ -1019,6 +1054,8 @@ fn run_bench(args: BenchArgs) -> Result<()> {
     let options = basins::gpu::bench::BenchOptions {
         cpu_trajectories: Some(args.trajectories),
         cpu_threads: args.threads,
+        precisions: args.precisions.clone(),
+        layouts: args.gpu_layouts.clone(),
         ..Default::default()
     };
     let report = basins::gpu::bench::bench(&scene.system, &scene.protocol, &initial, &options)?;

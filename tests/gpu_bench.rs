@@ -2,9 +2,10 @@
 //! run), and the large benchmark of `scripts/gpu-check.sh` (ignored; run with
 //! `--ignored`, sized by environment variables).
 
-use basins::gpu::Precision;
+use basins::census::random_starts;
 use basins::gpu::bench::{BenchOptions, bench};
 use basins::gpu::testing::{REQUIRE_GPU_ENV, test_context};
+use basins::gpu::{KernelLayout, Precision};
 use basins::model::{Preset, Protocol, Sizes, System};
 
 /// The paper's slice on a `side x side` grid: disk 0 free, disks 1 and 2 at
@@ -22,7 +23,7 @@ fn paper_slice(side: usize) -> Vec<f64> {
 }
 
 #[test]
-fn bench_reports_cpu_and_both_precisions() {
+fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
     if test_context(Default::default()).is_none() {
         return;
     }
@@ -39,20 +40,30 @@ fn bench_reports_cpu_and_both_precisions() {
     let cpu = report.cpu.as_ref().expect("a CPU row");
     assert_eq!(cpu.throughput.trajectories, 9);
     assert!(report.adapter.is_some());
-    let precisions: Vec<bool> = report
+    // Two precisions x two layouts: a row or a note each.
+    assert_eq!(report.gpu.len() + report.notes.len(), 4, "{report}");
+    let f64_rows: Vec<_> = report
         .gpu
         .iter()
-        .map(|t| t.throughput.engine.contains("f64"))
+        .filter(|t| t.throughput.engine.contains("f64"))
         .collect();
-    assert_eq!(report.gpu.len() + report.notes.len(), 2, "{report}");
-    if precisions.first() == Some(&true) {
-        let f64_row = &report.gpu[0];
-        assert_eq!(f64_row.agree_with_cpu, Some((9, 9)), "{report}");
-        assert_eq!(
-            f64_row.throughput.md_steps, cpu.throughput.md_steps,
-            "{report}"
+    for row in &f64_rows {
+        assert_eq!(row.agree_with_cpu, Some((9, 9)), "{report}");
+        assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
+        assert!(row.vs_cpu_trajectories.unwrap() > 0.0);
+    }
+    for layout in ["thread layout", "workgroup layout"] {
+        assert!(
+            report
+                .gpu
+                .iter()
+                .any(|t| t.throughput.engine.contains(layout))
+                || report
+                    .notes
+                    .iter()
+                    .any(|n| n.contains(layout.split(' ').next().unwrap())),
+            "no {layout} row or note: {report}"
         );
-        assert!(f64_row.vs_cpu_trajectories.unwrap() > 0.0);
     }
 }
 
@@ -65,8 +76,12 @@ fn env_usize(name: &str, default: usize) -> usize {
 
 /// `BASINS_BENCH_SIDE` (grid side, default 256: 65,536 trajectories),
 /// `BASINS_BENCH_CPU` (CPU subset, default 512), `BASINS_BENCH_PRESET`
-/// (preview, fast or reference; default preview), `BASINS_BENCH_PRECISION`
-/// (f64, f32 or both; default both).
+/// (preview, fast or reference; default preview), `BASINS_BENCH_MAX_RELAX`
+/// (overrides the preset's relaxation cap), `BASINS_BENCH_PRECISION`
+/// (f64, f32 or both; default both), `BASINS_BENCH_LAYOUT` (thread,
+/// workgroup or both; default both), `BASINS_BENCH_N` (unset: the paper's
+/// N = 3 slice; set: that many bidisperse disks from `side x side` uniform
+/// random starts, e.g. 100 with side 16 and a bounded preset).
 #[test]
 #[ignore]
 fn bench_large() {
@@ -85,14 +100,35 @@ fn bench_large() {
         Ok("f32") => vec![Precision::F32],
         _ => vec![Precision::F64, Precision::F32],
     };
-    let system = System::new(3, Sizes::Mono).unwrap();
-    let initial = paper_slice(side);
+    let layouts = match std::env::var("BASINS_BENCH_LAYOUT").as_deref() {
+        Ok("thread") => vec![KernelLayout::Thread],
+        Ok("workgroup") => vec![KernelLayout::Workgroup],
+        _ => vec![KernelLayout::Thread, KernelLayout::Workgroup],
+    };
+    let (system, initial) = match std::env::var("BASINS_BENCH_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        Some(n) => (
+            System::new(n, Sizes::Bi).unwrap(),
+            random_starts(n, 1, 0..(side * side) as u64),
+        ),
+        None => (System::new(3, Sizes::Mono).unwrap(), paper_slice(side)),
+    };
+    let mut protocol = preset.protocol();
+    if let Some(cap) = std::env::var("BASINS_BENCH_MAX_RELAX")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        protocol.max_relax_steps = cap;
+    }
     let options = BenchOptions {
         cpu_trajectories: Some(env_usize("BASINS_BENCH_CPU", 512)),
         precisions,
+        layouts,
         ..BenchOptions::default()
     };
-    let report = bench(&system, &preset.protocol(), &initial, &options).expect("bench");
+    let report = bench(&system, &protocol, &initial, &options).expect("bench");
     println!("{report}");
     if let Ok(path) = std::env::var("BASINS_BENCH_JSON") {
         std::fs::write(&path, serde_json::to_string_pretty(&report).unwrap())
