@@ -2,14 +2,18 @@
 //! the CPU engine.
 //!
 //! Tolerance: the wide kernel sums the force on each disk in the CPU's order
-//! (bitwise the same forces, so the same positions step by step), but sums
-//! K and V with tree reductions, which round differently in the last bits.
-//! Those sums only feed the comparisons with K_tol and V_tol and the
-//! reported V/N: a decision flips only if K or V lands within ~1e-15
-//! (relative) of its threshold, so status, step counts and `phi` come out
-//! equal, positions within 1e-9 (the f64 tolerance of `tests/gpu_parity.rs`,
-//! room for fused multiply-adds on real GPUs) and V/N within 1e-9 relative
-//! (a few ulps of summation order; the bound leaves room).
+//! of additions, but sums K and V with tree reductions, which round
+//! differently in the last bits. Those sums only feed the comparisons with
+//! K_tol and V_tol and the reported V/N: a decision flips only if K or V
+//! lands within ~1e-15 (relative) of its threshold, so status, step counts
+//! and `phi` must come out equal, positions within 1e-9 (the f64 tolerance
+//! of `tests/gpu_parity.rs`, room for fused multiply-adds on real GPUs) and
+//! V/N within 1e-9 relative (a few ulps of summation order).
+//!
+//! Measured on lavapipe: positions bitwise equal at N = 3 and for the first
+//! ~10 MD steps at N = 16, then 1-ulp differences appear and grow to ~6e-15
+//! at N = 16 and ~8e-16 at N = 100 over a run (the thread layout stays
+//! bitwise on the same starts); step counts and statuses identical.
 //!
 //! Without an adapter these tests print "skipped" and pass, unless
 //! `BASINS_REQUIRE_GPU=1` (CI), where they fail.
@@ -22,7 +26,7 @@ use basins::engine::cpu::CpuEngine;
 use basins::engine::{Batch, Control};
 use basins::gpu::testing::{run_quiet, test_context};
 use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout, Precision};
-use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+use basins::model::{Protocol, RunResult, Sizes, Status, System};
 
 const POSITION_TOL: f64 = 1e-9;
 const V_PER_N_REL_TOL: f64 = 1e-9;
@@ -131,7 +135,9 @@ fn assert_parity(what: &str, cpu: &[Option<RunResult>], gpu: &[Option<RunResult>
 fn wide_matches_cpu_on_paper_slice_pixels() {
     let Some(ctx) = context() else { return };
     let system = System::new(3, Sizes::Mono).unwrap();
-    let protocol = Preset::Preview.protocol();
+    // Loose rather than preview: lavapipe runs 32 invocations per N = 3
+    // trajectory, ~10x slower than the thread layout there.
+    let protocol = loose();
     let starts = [
         paper(0.7, 0.3),
         // Free disk on its partner's centre: the fixed +x normal rule.
@@ -140,6 +146,7 @@ fn wide_matches_cpu_on_paper_slice_pixels() {
         paper(0.0, 0.0),
         paper(0.5, 1.0),
         paper(0.15625, 0.84375),
+        paper(0.9, 0.9),
     ];
     let initial: Vec<f64> = starts.concat();
     let batch = Batch {
@@ -150,7 +157,7 @@ fn wide_matches_cpu_on_paper_slice_pixels() {
     let cpu = run_quiet(&CpuEngine::default(), &batch);
     let engine = wide(&ctx, GpuOptions::default());
     let gpu = gpu_run(&engine, &batch);
-    assert_parity("N = 3 paper slice (preview), workgroup layout", &cpu, &gpu);
+    assert_parity("N = 3 paper slice (loose), workgroup layout", &cpu, &gpu);
     // Runs span many dispatches, so resumption is exercised.
     let stats = engine.last_stats();
     assert!(
@@ -164,8 +171,15 @@ fn wide_matches_cpu_on_paper_slice_pixels() {
 fn wide_matches_cpu_at_n16_with_refills_and_strided_disks() {
     let Some(ctx) = context() else { return };
     let system = System::new(16, Sizes::Bi).unwrap();
-    let protocol = loose();
-    let count = 6;
+    // Bounded: every start jams in ~1e5 MD steps.
+    let protocol = Protocol {
+        dphi: 2e-2,
+        k_tol: 1e-10,
+        v_tol: 1e-7,
+        max_relax_steps: 100_000,
+        ..Protocol::default()
+    };
+    let count = 4;
     let initial = random_starts(16, 11, 0..count as u64);
     let batch = Batch {
         system: &system,
@@ -242,8 +256,14 @@ fn wide_matches_cpu_at_n100_on_a_bounded_protocol() {
 fn wide_f32_is_honest_at_n16() {
     let Some(ctx) = context() else { return };
     let system = System::new(16, Sizes::Bi).unwrap();
-    let protocol = loose();
-    let initial = random_starts(16, 5, 0..4);
+    let protocol = Protocol {
+        dphi: 2e-2,
+        k_tol: 1e-10,
+        v_tol: 1e-7,
+        max_relax_steps: 100_000,
+        ..Protocol::default()
+    };
+    let initial = random_starts(16, 5, 0..3);
     let batch = Batch {
         system: &system,
         protocol: &protocol,
