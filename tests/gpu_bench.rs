@@ -34,11 +34,13 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
         v_tol: 1e-12,
         ..Protocol::default()
     };
-    let initial = paper_slice(3);
+    // 2 x 2: the workgroup layout runs N = 3 ~10x slower than the thread
+    // layout on lavapipe, and this test times four GPU rows.
+    let initial = paper_slice(2);
     let report = bench(&system, &protocol, &initial, &BenchOptions::default()).expect("bench");
     eprintln!("{report}");
     let cpu = report.cpu.as_ref().expect("a CPU row");
-    assert_eq!(cpu.throughput.trajectories, 9);
+    assert_eq!(cpu.throughput.trajectories, 4);
     assert!(report.adapter.is_some());
     // Two precisions x two layouts: a row or a note each.
     assert_eq!(report.gpu.len() + report.notes.len(), 4, "{report}");
@@ -48,7 +50,7 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
         .filter(|t| t.throughput.engine.contains("f64"))
         .collect();
     for row in &f64_rows {
-        assert_eq!(row.agree_with_cpu, Some((9, 9)), "{report}");
+        assert_eq!(row.agree_with_cpu, Some((4, 4)), "{report}");
         assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
         assert!(row.vs_cpu_trajectories.unwrap() > 0.0);
     }

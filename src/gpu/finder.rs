@@ -625,3 +625,30 @@ impl FinderPipeline {
         Ok((results, stats))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dispatch_budgets_stay_under_lavapipes_loop_cap() {
+        assert_eq!(default_steps_per_dispatch(3), 722);
+        assert_eq!(wide_steps_per_dispatch(3, 32), 1131);
+        assert_eq!(wide_steps_per_dispatch(100, 128), 132);
+        // The thread layout at N = 100 gets 2 steps per dispatch: why the
+        // workgroup layout exists on lavapipe too.
+        assert_eq!(default_steps_per_dispatch(100), 2);
+        for (n, wg) in [(2, 32), (16, 32), (16, 4), (100, 128), (100, 32), (100, 1)] {
+            let steps = wide_steps_per_dispatch(n, wg) as usize;
+            assert!(steps >= 1);
+            let d = n.div_ceil(wg as usize);
+            let fixed = d * (n + 1) + 9 * d + 2 * (wg.ilog2() as usize) + 16;
+            assert!(
+                steps == 1
+                    || fixed + steps * wide_loop_iterations_per_step(n, wg)
+                        <= LOOP_ITERATION_BUDGET,
+                "N = {n}, workgroup {wg}: {steps} steps"
+            );
+        }
+    }
+}
