@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# GPU check on a machine with a real GPU: shader validation, GPU parity and
-# painter tests, then the benchmark (CPU vs GPU f64 vs GPU f32) at 65,536
-# trajectories of the paper's N = 3 slice, with a short summary. Whole run
-# bounded to 8 minutes.
+# GPU check on a machine with a real GPU: shader validation, GPU parity
+# (both kernel layouts) and painter tests, then the benchmark (CPU vs GPU f64
+# vs GPU f32, each in the thread and the workgroup layout) at 65,536
+# trajectories of the paper's N = 3 slice and at N = 100 on a bounded
+# protocol, with a short summary. Whole run bounded to 8 minutes.
 #
 # Assumptions (the target machine has no network):
 # - A Vulkan driver for the GPU is installed (libvulkan1 + the vendor ICD,
@@ -13,13 +14,15 @@
 #   (`cargo test --release --offline --no-run`, at most 4 minutes),
 # - or the release test binaries were built elsewhere (same OS/glibc) with
 #   `cargo test --release --no-run` and carried in target/release/deps/
-#   (gpu_parity-*, gpu_paint-*, gpu_bench-*, shader_validation-*); the
+#   (gpu_parity-*, gpu_wide-*, gpu_paint-*, gpu_bench-*, shader_validation-*); the
 #   newest of each is run.
 # - BASINS_REQUIRE_GPU=1 is exported, so a missing adapter fails the tests
 #   instead of skipping them.
 # Knobs: GPU_CHECK_SIDE (grid side of the benchmark, default 256 = 65,536
 # trajectories), GPU_CHECK_CPU (trajectories the CPU engine times, default
-# 512), GPU_CHECK_PRESET (preview | fast | reference, default preview).
+# 512), GPU_CHECK_PRESET (preview | fast | reference | bounded, default preview),
+# GPU_CHECK_WIDE_N (disks of the large-N benchmark, default 100; 0 skips it),
+# GPU_CHECK_WIDE_SIDE (its grid side, default 64 = 4,096 starts).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 
@@ -29,7 +32,7 @@ TARGET="${CARGO_TARGET_DIR:-target}"
 DEADLINE=$((SECONDS + 470))
 LOG_DIR="${GPU_CHECK_LOGS:-$TARGET/gpu-check}"
 mkdir -p "$LOG_DIR"
-TESTS="shader_validation gpu_parity gpu_paint gpu_bench"
+TESTS="shader_validation gpu_parity gpu_wide gpu_paint gpu_bench"
 status=0
 
 left() { echo $((DEADLINE - SECONDS)); }
@@ -89,29 +92,48 @@ run_test() {
 
 run_test shader_validation
 run_test gpu_parity --test-threads 1 --nocapture
+run_test gpu_wide --test-threads 1 --nocapture
 run_test gpu_paint --nocapture
 
-echo "== benchmark"
+# bench NAME BUDGET_SHARE: the ignored large benchmark with the BASINS_BENCH_*
+# variables set by the caller, at most that share (percent) of the time left.
+bench() {
+    local name=$1 share=$2 bin budget
+    bin=$(newest_bin gpu_bench)
+    budget=$(($(left) * share / 100))
+    if [ -z "$bin" ]; then
+        echo "!! gpu_bench: no test binary"
+        status=1
+        return
+    elif [ "$budget" -le 10 ]; then
+        echo "!! benchmark $name: out of time"
+        status=1
+        return
+    fi
+    echo "== benchmark $name: $((BASINS_BENCH_SIDE * BASINS_BENCH_SIDE)) trajectories, preset $BASINS_BENCH_PRESET, CPU on $BASINS_BENCH_CPU, at most ${budget} s"
+    if ! timeout "$budget" "$bin" --ignored --nocapture --exact bench_large >"$LOG_DIR/bench-$name.log" 2>&1; then
+        echo "!! benchmark $name failed or timed out, see $LOG_DIR/bench-$name.log"
+        status=1
+    fi
+    # The table: from the "system:" line to the end of the report.
+    sed -n '/^system:/,/^test bench_large/p' "$LOG_DIR/bench-$name.log" | grep -v '^test bench_large' | sed 's/^/   /'
+}
+
 export BASINS_BENCH_SIDE="${GPU_CHECK_SIDE:-256}"
 export BASINS_BENCH_CPU="${GPU_CHECK_CPU:-512}"
 export BASINS_BENCH_PRESET="${GPU_CHECK_PRESET:-preview}"
 export BASINS_BENCH_JSON="$LOG_DIR/bench.json"
-bin=$(newest_bin gpu_bench)
-budget=$(left)
-if [ -z "$bin" ]; then
-    echo "!! gpu_bench: no test binary"
-    status=1
-elif [ "$budget" -le 10 ]; then
-    echo "!! benchmark: out of time"
-    status=1
-else
-    echo "   $((BASINS_BENCH_SIDE * BASINS_BENCH_SIDE)) trajectories, preset $BASINS_BENCH_PRESET, CPU on $BASINS_BENCH_CPU, at most ${budget} s"
-    if ! timeout "$budget" "$bin" --ignored --nocapture --exact bench_large >"$LOG_DIR/bench.log" 2>&1; then
-        echo "!! benchmark failed or timed out, see $LOG_DIR/bench.log"
-        status=1
-    fi
-    # The table: from the "system:" line to the end of the report.
-    sed -n '/^system:/,/^test bench_large/p' "$LOG_DIR/bench.log" | grep -v '^test bench_large' | sed 's/^/   /'
+WIDE_N="${GPU_CHECK_WIDE_N:-100}"
+# The N = 3 slice gets half the time left when a large-N run follows.
+bench n3 "$([ "$WIDE_N" -gt 0 ] && echo 50 || echo 100)"
+if [ "$WIDE_N" -gt 0 ]; then
+    # Large N from uniform starts on the bounded protocol of tests/gpu_wide.rs
+    # (dphi 5e-2, relaxation cap 1,500: most runs end relax-failed after a
+    # few thousand MD steps; the rates are what counts).
+    export BASINS_BENCH_N="$WIDE_N" BASINS_BENCH_PRESET=bounded
+    export BASINS_BENCH_SIDE="${GPU_CHECK_WIDE_SIDE:-64}" BASINS_BENCH_CPU=8
+    export BASINS_BENCH_JSON="$LOG_DIR/bench-n$WIDE_N.json"
+    bench "n$WIDE_N" 100
 fi
 
 echo "== gpu-check done in ${SECONDS} s: $([ $status -eq 0 ] && echo PASS || echo FAIL) (logs in $LOG_DIR)"

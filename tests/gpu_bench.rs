@@ -78,7 +78,7 @@ fn env_usize(name: &str, default: usize) -> usize {
 
 /// `BASINS_BENCH_SIDE` (grid side, default 256: 65,536 trajectories),
 /// `BASINS_BENCH_CPU` (CPU subset, default 512), `BASINS_BENCH_PRESET`
-/// (preview, fast or reference; default preview), `BASINS_BENCH_MAX_RELAX`
+/// (preview, fast, reference or bounded; default preview), `BASINS_BENCH_MAX_RELAX`
 /// (overrides the preset's relaxation cap), `BASINS_BENCH_PRECISION`
 /// (f64, f32 or both; default both), `BASINS_BENCH_LAYOUT` (thread,
 /// workgroup or both; default both), `BASINS_BENCH_N` (unset: the paper's
@@ -92,10 +92,19 @@ fn bench_large() {
         return;
     }
     let side = env_usize("BASINS_BENCH_SIDE", 256);
-    let preset = match std::env::var("BASINS_BENCH_PRESET").as_deref() {
-        Ok("fast") => Preset::Fast,
-        Ok("reference") => Preset::Reference,
-        _ => Preset::Preview,
+    let mut protocol = match std::env::var("BASINS_BENCH_PRESET").as_deref() {
+        Ok("fast") => Preset::Fast.protocol(),
+        Ok("reference") => Preset::Reference.protocol(),
+        // Large-N rates in seconds, not physics: big compression steps, loose
+        // tolerances, a short cap (the N = 100 protocol of tests/gpu_wide.rs).
+        Ok("bounded") => Protocol {
+            dphi: 5e-2,
+            k_tol: 1e-12,
+            v_tol: 1e-8,
+            max_relax_steps: 1_500,
+            ..Protocol::default()
+        },
+        _ => Preset::Preview.protocol(),
     };
     let precisions = match std::env::var("BASINS_BENCH_PRECISION").as_deref() {
         Ok("f64") => vec![Precision::F64],
@@ -117,7 +126,6 @@ fn bench_large() {
         ),
         None => (System::new(3, Sizes::Mono).unwrap(), paper_slice(side)),
     };
-    let mut protocol = preset.protocol();
     if let Some(cap) = std::env::var("BASINS_BENCH_MAX_RELAX")
         .ok()
         .and_then(|v| v.parse().ok())
