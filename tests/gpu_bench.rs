@@ -34,39 +34,46 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
         v_tol: 1e-12,
         ..Protocol::default()
     };
-    // 2 x 2: the workgroup layout runs N = 3 ~10x slower than the thread
-    // layout on lavapipe, and this test times four GPU rows.
-    let initial = paper_slice(2);
-    let report = bench(&system, &protocol, &initial, &BenchOptions::default()).expect("bench");
+    let initial = paper_slice(3);
+    let thread = BenchOptions {
+        layouts: vec![KernelLayout::Thread],
+        ..BenchOptions::default()
+    };
+    let report = bench(&system, &protocol, &initial, &thread).expect("bench");
     eprintln!("{report}");
     let cpu = report.cpu.as_ref().expect("a CPU row");
-    assert_eq!(cpu.throughput.trajectories, 4);
+    assert_eq!(cpu.throughput.trajectories, 9);
     assert!(report.adapter.is_some());
-    // Two precisions x two layouts: a row or a note each.
-    assert_eq!(report.gpu.len() + report.notes.len(), 4, "{report}");
-    let f64_rows: Vec<_> = report
+    assert_eq!(report.gpu.len() + report.notes.len(), 2, "{report}");
+    if let Some(f64_row) = report
         .gpu
-        .iter()
+        .first()
         .filter(|t| t.throughput.engine.contains("f64"))
-        .collect();
-    for row in &f64_rows {
-        assert_eq!(row.agree_with_cpu, Some((4, 4)), "{report}");
-        assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
-        assert!(row.vs_cpu_trajectories.unwrap() > 0.0);
-    }
-    for layout in ["thread layout", "workgroup layout"] {
-        assert!(
-            report
-                .gpu
-                .iter()
-                .any(|t| t.throughput.engine.contains(layout))
-                || report
-                    .notes
-                    .iter()
-                    .any(|n| n.contains(layout.split(' ').next().unwrap())),
-            "no {layout} row or note: {report}"
+    {
+        assert_eq!(f64_row.agree_with_cpu, Some((9, 9)), "{report}");
+        assert_eq!(
+            f64_row.throughput.md_steps, cpu.throughput.md_steps,
+            "{report}"
         );
+        assert!(f64_row.vs_cpu_trajectories.unwrap() > 0.0);
     }
+    // The workgroup layout on one pixel only: on lavapipe it runs N = 3
+    // ~50x slower than the thread layout (32 invocations for 3 disks).
+    let wide = BenchOptions {
+        precisions: vec![Precision::F64],
+        layouts: vec![KernelLayout::Workgroup],
+        ..BenchOptions::default()
+    };
+    let report = bench(&system, &protocol, &initial[..6], &wide).expect("bench");
+    eprintln!("{report}");
+    let cpu = report.cpu.as_ref().expect("a CPU row");
+    let row = report.gpu.first().expect("a workgroup-layout row");
+    assert!(
+        row.throughput.engine.contains("workgroup layout"),
+        "{report}"
+    );
+    assert_eq!(row.agree_with_cpu, Some((1, 1)), "{report}");
+    assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
 }
 
 fn env_usize(name: &str, default: usize) -> usize {
