@@ -383,7 +383,8 @@ struct BenchArgs {
     precisions: Vec<basins::gpu::Precision>,
     /// Time N disks from uniform random starts (census streams of
     /// `--seed`) instead of the scene's slice, e.g. `--n 100 --sizes bi`
-    /// with a bounded protocol (`--preset preview --max-relax-steps 2000`).
+    /// with a bounded protocol (`--dphi 5e-2 --k-tol 1e-12 --v-tol 1e-8
+    /// --max-relax-steps 1500`, docs/gpu.md).
     #[arg(long)]
     n: Option<usize>,
     /// Size classes of `--n`.
