@@ -559,6 +559,17 @@ impl CensusReport {
     }
 }
 
+/// A count that may be astronomically large (the paper's microstate formula
+/// at N = 100 exceeds 10^130): exact below a million, scientific above.
+fn count_text(count: f64) -> String {
+    if count.abs() < 1e6 {
+        // `+ 0.0` turns the -0 of an empty sum into 0.
+        format!("{:.0}", count + 0.0)
+    } else {
+        format!("{count:.3e}")
+    }
+}
+
 impl std::fmt::Display for CensusReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
@@ -575,21 +586,26 @@ impl std::fmt::Display for CensusReport {
             "distinct MS packings N_s = {}   microstates seen N_m = {} (by position; paper's formula: {})",
             self.distinct_packings.len(),
             self.microstates_seen,
-            self.microstates_by_formula
+            count_text(self.microstates_by_formula)
         )?;
         writeln!(
             f,
             "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta"
         )?;
         for p in &self.distinct_packings {
-            let (k, theta, mean) = p.profile.gamma.map(|g| (g.k, g.theta, g.mean)).unwrap_or((
-                f64::NAN,
-                f64::NAN,
-                f64::NAN,
-            ));
+            // A packing seen once (or at one distance) has no Gamma fit: say so
+            // with a dash rather than print NaN.
+            let (mean, k, theta) = match p.profile.gamma {
+                Some(g) => (
+                    format!("{:<6.3}", g.mean),
+                    format!("{:<6.2}", g.k),
+                    format!("{:.4}", g.theta),
+                ),
+                None => ("-     ".into(), "-     ".into(), "-".into()),
+            };
             writeln!(
                 f,
-                "  {:<4}  {:>5}  {:>7.4}  [{:.4}, {:.4}]  {:.7}   {:>8}  {:>6} of {:<4}  {:>11}  {:<6.3}  {:<6.2}  {:.4}",
+                "  {:<4}  {:>5}  {:>7.4}  [{:.4}, {:.4}]  {:.7}   {:>8}  {:>6} of {:<4}  {:>11}  {mean}  {k}  {theta}",
                 p.id,
                 p.count,
                 p.fraction,
@@ -600,9 +616,6 @@ impl std::fmt::Display for CensusReport {
                 p.polarizations,
                 p.polarizations_total,
                 p.microstates_seen,
-                mean,
-                k,
-                theta
             )?;
         }
         writeln!(
