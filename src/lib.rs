@@ -10,6 +10,7 @@ pub mod bench;
 pub mod census;
 pub mod engine;
 pub mod error;
+pub mod explore;
 pub mod figure;
 pub mod gpu;
 pub mod map;

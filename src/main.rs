@@ -50,6 +50,9 @@ enum Command {
     Gallery(GalleryArgs),
     /// Run one census per damping b_tilde (the paper's Fig. 5 series).
     Sweep(SweepArgs),
+    /// Open the interactive explorer: the basin slice refining live in a window
+    /// (drag partners, change damping and protocol, inspect and replay pixels).
+    Explore(ExploreArgs),
     /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
     Bench(BenchArgs),
 }
@@ -174,6 +177,33 @@ struct MapArgs {
     /// PNG pixels per map pixel (default: fills ~512 px).
     #[arg(long)]
     scale: Option<u32>,
+}
+
+#[derive(Args)]
+struct ExploreArgs {
+    /// Scene file (TOML); without one, the paper's Fig. 2 slice.
+    scene: Option<PathBuf>,
+    #[command(flatten)]
+    slice: SliceArgs,
+    #[command(flatten)]
+    protocol: ProtocolArgs,
+    #[command(flatten)]
+    engine: EngineArgs,
+    /// Pixels per side of the map (sets --width and --height).
+    #[arg(long)]
+    resolution: Option<u32>,
+    /// Colour mode (default: the scene's).
+    #[arg(long, value_enum)]
+    color: Option<ColorMode>,
+    /// Save a screenshot of the window (PNG) once the map is finished, then quit.
+    #[arg(long)]
+    screenshot: Option<PathBuf>,
+    /// Quit after this many seconds (with --screenshot: shoot then, finished or not).
+    #[arg(long)]
+    exit_after: Option<f64>,
+    /// Print frame times (median and max, ms) at exit.
+    #[arg(long)]
+    frame_stats: bool,
 }
 
 #[derive(Args)]
@@ -542,48 +572,9 @@ fn run_map(args: MapArgs) -> Result<()> {
     bar.finish_and_clear();
     let summary = map.summary();
 
-    let (field, palette, legend) = map.paint_input(scene.view.color);
     // The GPU engine paints on its device (the texture the explorer shows);
     // the CPU engine paints with the CPU twin. Both give the same bytes.
-    let rgba = match &selected.gpu {
-        Some(ctx) => basins::gpu::paint_on_gpu(ctx, &field, &palette)?,
-        None => basins::paint::paint_pixels(&field, &palette),
-    };
-    let scale = args
-        .scale
-        .unwrap_or_else(|| (512 / scene.slice.width.max(scene.slice.height)).max(1));
-    let marks = partner_marks(&scene);
-    let title = vec![
-        scene.title.clone(),
-        format!(
-            "N={} {} free={} {}x{} b_tilde={} {} | {}",
-            scene.system.n(),
-            scene.system.sizes(),
-            scene.slice.free,
-            scene.slice.width,
-            scene.slice.height,
-            scene.protocol.b_tilde,
-            scene.protocol.preset_name().unwrap_or("custom"),
-            map.engine
-        ),
-        format!(
-            "colour: {} | {} microstates, {} packings, {} unstable, {} failed",
-            scene.view.color.name(),
-            summary.microstates,
-            summary.packings,
-            summary.unstable,
-            summary.failed
-        ),
-    ];
-    let img = basins::figure::compose(
-        &rgba,
-        scene.slice.width,
-        scene.slice.height,
-        scale,
-        &marks,
-        &title,
-        &legend,
-    );
+    let img = map.figure(selected.gpu.as_deref(), args.scale)?;
     img.save(&args.output)
         .with_context(|| format!("writing {}", args.output.display()))?;
     if let Some(path) = &args.data {
@@ -624,21 +615,35 @@ fn run_map(args: MapArgs) -> Result<()> {
     Ok(())
 }
 
-/// Partner starts inside the window, in map pixel coordinates.
-fn partner_marks(scene: &Scene) -> Vec<[f64; 2]> {
-    let [x0, x1, y0, y1] = scene.slice.window;
-    scene
-        .slice
-        .partners
-        .iter()
-        .filter(|p| (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]))
-        .map(|p| {
-            [
-                (p[0] - x0) / (x1 - x0) * scene.slice.width as f64,
-                (y1 - p[1]) / (y1 - y0) * scene.slice.height as f64,
-            ]
-        })
-        .collect()
+fn run_explore(args: ExploreArgs) -> Result<()> {
+    let mut scene = load_scene(args.scene.as_deref())?;
+    apply_slice(&mut scene, &args.slice)?;
+    if let Some(r) = args.resolution {
+        scene.slice.width = r;
+        scene.slice.height = r;
+    }
+    scene.protocol = args.protocol.apply(scene.protocol)?;
+    if let Some(c) = args.color {
+        scene.view.color = c;
+    }
+    scene.check()?;
+    if let Some(t) = args.exit_after
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--exit-after must be a positive number of seconds, got {t}");
+    }
+    basins::explore::run(
+        scene,
+        basins::explore::ExploreOptions {
+            backend: args.engine.backend,
+            threads: args.engine.threads,
+            precision: args.engine.precision,
+            screenshot: args.screenshot,
+            exit_after: args.exit_after,
+            frame_stats: args.frame_stats,
+        },
+    )?;
+    Ok(())
 }
 
 fn run_census(args: CensusArgs) -> Result<()> {
@@ -1047,6 +1052,7 @@ fn main() {
         Command::Gallery(a) => run_gallery(a),
         Command::Sweep(a) => run_sweep(a),
         Command::Bench(a) => run_bench(a),
+        Command::Explore(a) => run_explore(a),
     };
     if let Err(e) = result {
         if matches!(

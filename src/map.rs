@@ -213,10 +213,78 @@ impl BasinMap {
         Ok(())
     }
 
+    /// The PNG figure of `basins map`: the map painted in the scene's colour
+    /// mode (on `gpu` when given, else by the CPU twin: the same bytes),
+    /// scaled by `scale` (default: fills ~512 px), partners marked, a title
+    /// and the legend. The explorer's export calls this too.
+    pub fn figure(
+        &self,
+        gpu: Option<&crate::gpu::GpuContext>,
+        scale: Option<u32>,
+    ) -> Result<image::RgbaImage, BasinsError> {
+        let scene = &self.scene;
+        let summary = self.summary();
+        let (field, palette, legend) = self.paint_input(scene.view.color);
+        let rgba = match gpu {
+            Some(ctx) => crate::gpu::paint_on_gpu(ctx, &field, &palette)?,
+            None => paint::paint_pixels(&field, &palette),
+        };
+        let scale =
+            scale.unwrap_or_else(|| (512 / scene.slice.width.max(scene.slice.height)).max(1));
+        let title = vec![
+            scene.title.clone(),
+            format!(
+                "N={} {} free={} {}x{} b_tilde={} {} | {}",
+                scene.system.n(),
+                scene.system.sizes(),
+                scene.slice.free,
+                scene.slice.width,
+                scene.slice.height,
+                scene.protocol.b_tilde,
+                scene.protocol.preset_name().unwrap_or("custom"),
+                self.engine
+            ),
+            format!(
+                "colour: {} | {} microstates, {} packings, {} unstable, {} failed",
+                scene.view.color.name(),
+                summary.microstates,
+                summary.packings,
+                summary.unstable,
+                summary.failed
+            ),
+        ];
+        Ok(crate::figure::compose(
+            &rgba,
+            scene.slice.width,
+            scene.slice.height,
+            scale,
+            &partner_marks(scene),
+            &title,
+            &legend,
+        ))
+    }
+
     /// The painter's input for `mode` and the legend that names its colours.
     pub fn paint_input(&self, mode: ColorMode) -> (PixelField, Palette, Vec<LegendEntry>) {
         paint_input(&self.scene, &self.catalogue, &self.pixels, mode)
     }
+}
+
+/// Partner starts inside the window, in map pixel coordinates (fractional).
+pub fn partner_marks(scene: &Scene) -> Vec<[f64; 2]> {
+    let [x0, x1, y0, y1] = scene.slice.window;
+    scene
+        .slice
+        .partners
+        .iter()
+        .filter(|p| (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]))
+        .map(|p| {
+            [
+                (p[0] - x0) / (x1 - x0) * scene.slice.width as f64,
+                (y1 - p[1]) / (y1 - y0) * scene.slice.height as f64,
+            ]
+        })
+        .collect()
 }
 
 /// One line of a legend.

@@ -139,6 +139,14 @@ impl GpuContext {
                 describe_adapter(&info)
             ))
         })?;
+        Ok(GpuContext::from_device(adapter, device, queue))
+    }
+
+    /// A context on a device opened elsewhere (the explorer's window, whose
+    /// egui renderer shares it), so that computing and painting need no copy.
+    /// The device should have `SHADER_F64` for the f64 kernels.
+    pub fn from_device(adapter: wgpu::Adapter, device: wgpu::Device, queue: wgpu::Queue) -> Self {
+        let info = adapter.get_info();
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = Arc::clone(&errors);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -146,13 +154,13 @@ impl GpuContext {
                 list.push(e.to_string());
             }
         }));
-        Ok(GpuContext {
+        GpuContext {
             adapter,
             device,
             queue,
             info,
             errors,
-        })
+        }
     }
 
     /// Adapter name, backend and device type.

@@ -1,0 +1,181 @@
+//! `basins explore`: an interactive egui window over the engines.
+//!
+//! - [`session`]: the refinement scheduler, the compute worker and the pixels
+//!   of one scene; knows nothing of egui (unit-tested without a window).
+//! - [`replay`]: one pixel's trajectory recorded on the CPU finder.
+//! - [`app`]: the eframe shell (panels, map, legend, inspector).
+//! - [`view`]: drawing helpers (configurations to scale, axes).
+//!
+//! When egui renders with wgpu the explorer builds a [`GpuContext`] on egui's
+//! own device: the GPU engine computes there and the painter writes the map
+//! texture there, which egui samples directly (no copy through the CPU).
+
+pub mod app;
+pub mod replay;
+pub mod session;
+pub mod view;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+pub use app::ExplorerApp;
+
+use crate::engine::cpu::CpuEngine;
+use crate::engine::{BackendChoice, Engine};
+use crate::error::BasinsError;
+use crate::gpu::{GpuContext, GpuEngine, GpuOptions, Precision};
+use crate::scene::Scene;
+
+/// How the explorer runs (the flags of `basins explore`).
+#[derive(Clone, Debug, Default)]
+pub struct ExploreOptions {
+    pub backend: BackendChoice,
+    pub threads: Option<usize>,
+    pub precision: Precision,
+    /// Save a screenshot of the window here once the map is finished (or
+    /// `exit_after` has passed), then quit.
+    pub screenshot: Option<PathBuf>,
+    /// Quit after this many seconds.
+    pub exit_after: Option<f64>,
+    /// Print frame-time statistics at exit.
+    pub frame_stats: bool,
+}
+
+/// An engine for the explorer's worker, the pixels per chunk that suit it,
+/// and a note when the backend choice was not taken literally.
+pub struct ChosenEngine {
+    pub engine: Box<dyn Engine + Send>,
+    pub chunk: usize,
+    pub note: Option<String>,
+}
+
+/// Chunk size of the CPU engine: a few pixels per thread, so that a chunk
+/// ends (and an edit's new work starts) within a second or two.
+fn cpu_chunk(threads: Option<usize>) -> usize {
+    4 * threads.unwrap_or_else(rayon::current_num_threads).max(1)
+}
+
+/// Pick the explorer's engine. `shared` is egui's device when the window
+/// renders with wgpu; the GPU engine then computes on it. `auto` takes the GPU
+/// only when it is a hardware adapter (lavapipe is slower than the CPU engine).
+pub fn choose_engine(
+    backend: BackendChoice,
+    threads: Option<usize>,
+    precision: Precision,
+    shared: Option<&Arc<GpuContext>>,
+) -> Result<ChosenEngine, BasinsError> {
+    let cpu = |note: Option<String>| -> Result<ChosenEngine, BasinsError> {
+        if precision == Precision::F32 {
+            return Err(BasinsError::invalid(
+                "the CPU engine runs in f64 only: choose the GPU backend for f32",
+            ));
+        }
+        Ok(ChosenEngine {
+            engine: Box::new(CpuEngine {
+                threads,
+                ..Default::default()
+            }),
+            chunk: cpu_chunk(threads),
+            note,
+        })
+    };
+    let gpu = || -> Result<ChosenEngine, BasinsError> {
+        let options = GpuOptions {
+            precision,
+            ..Default::default()
+        };
+        let engine = match shared {
+            Some(ctx) => GpuEngine::with_context(Arc::clone(ctx), options)?,
+            None => GpuEngine::new(options)?,
+        };
+        let chunk = if engine.context().is_cpu() {
+            256
+        } else {
+            16_384
+        };
+        Ok(ChosenEngine {
+            engine: Box::new(engine),
+            chunk,
+            note: None,
+        })
+    };
+    match backend {
+        BackendChoice::Cpu => cpu(None),
+        BackendChoice::Gpu => gpu(),
+        BackendChoice::Auto => {
+            let hardware = match shared {
+                Some(ctx) => !ctx.is_cpu() && (precision == Precision::F32 || ctx.has_f64()),
+                None => false,
+            };
+            // f32 exists only on the GPU engine: asking for it picks the GPU.
+            if hardware || precision == Precision::F32 {
+                gpu()
+            } else {
+                cpu(Some(match shared {
+                    Some(ctx) => format!(
+                        "backend auto: the window's adapter {} is a software one or lacks f64; computing on the CPU engine",
+                        ctx.describe()
+                    ),
+                    None => "backend auto: the window does not render with wgpu; computing on the CPU engine".into(),
+                }))
+            }
+        }
+    }
+}
+
+/// The device descriptor the explorer asks eframe for: egui's defaults plus
+/// `SHADER_F64` and the adapter's own buffer limits, so that the finder
+/// kernels can run on the same device.
+fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
+    let limits = adapter.limits();
+    wgpu::DeviceDescriptor {
+        label: Some("basins explore (egui + engine)"),
+        required_features: adapter.features() & wgpu::Features::SHADER_F64,
+        required_limits: wgpu::Limits {
+            max_texture_dimension_2d: limits.max_texture_dimension_2d.max(8192),
+            ..limits
+        },
+        ..Default::default()
+    }
+}
+
+/// Open the explorer window on `scene` and run until it is closed.
+pub fn run(scene: Scene, options: ExploreOptions) -> Result<(), BasinsError> {
+    use eframe::egui_wgpu::{WgpuSetup, WgpuSetupCreateNew};
+    scene.check()?;
+    let mut native = eframe::NativeOptions {
+        viewport: eframe::egui::ViewportBuilder::default()
+            .with_title(format!("basins explore: {}", scene.title))
+            .with_inner_size([1280.0, 820.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    native.wgpu_options.wgpu_setup = WgpuSetup::CreateNew(WgpuSetupCreateNew {
+        device_descriptor: Arc::new(device_descriptor),
+        ..WgpuSetupCreateNew::without_display_handle()
+    });
+    let result: Arc<std::sync::Mutex<Option<BasinsError>>> = Default::default();
+    let failure = Arc::clone(&result);
+    eframe::run_native(
+        "basins explore",
+        native,
+        Box::new(move |cc| match ExplorerApp::new(cc, scene, options) {
+            Ok(app) => Ok(Box::new(app)),
+            Err(e) => {
+                let msg = e.to_string();
+                if let Ok(mut slot) = failure.lock() {
+                    *slot = Some(e);
+                }
+                Err(msg.into())
+            }
+        }),
+    )
+    .map_err(|e| {
+        result
+            .lock()
+            .ok()
+            .and_then(|mut r| r.take())
+            .unwrap_or_else(|| BasinsError::invalid(format!("cannot open the window: {e}")))
+    })
+}

@@ -1,0 +1,139 @@
+//! Replay of one pixel's trajectory: the CPU finder run again from the pixel's
+//! start, with snapshots of the positions taken between bounded advances.
+//!
+//! [`Finder::advance`] is resumable by design (the GPU kernel's shape), so
+//! cutting the run into pieces changes nothing: the replayed run ends exactly
+//! where the map's run ended (a test checks it). No hook inside the finder.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use crate::model::finder::Finder;
+use crate::model::{Protocol, RunResult, Status, System};
+
+/// One snapshot of a replayed trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub md_steps: u64,
+    pub phi: f64,
+    pub positions: Vec<f64>,
+}
+
+/// A recorded trajectory.
+#[derive(Clone, Debug)]
+pub struct Replay {
+    pub system: System,
+    pub frames: Vec<Snapshot>,
+    pub result: RunResult,
+}
+
+/// Run `initial` to its end twice: once to learn its length, once taking
+/// about `frames` snapshots evenly spaced in MD steps (plus the start and the
+/// end). `None` if `cancel` is set first.
+pub fn record(
+    system: &System,
+    protocol: &Protocol,
+    initial: &[f64],
+    frames: usize,
+    cancel: &AtomicBool,
+) -> Option<Replay> {
+    // Advances between cancel checks in the first run.
+    const CHECK: u64 = 1 << 20;
+    let mut finder = Finder::new(system, protocol, initial);
+    while finder.status() == Status::Running {
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        finder.advance(CHECK);
+    }
+    let total = finder.md_steps().max(1);
+    let budget = (total / frames.max(1) as u64).max(1);
+    let mut finder = Finder::new(system, protocol, initial);
+    let snap = |f: &Finder| Snapshot {
+        md_steps: f.md_steps(),
+        phi: f.phi(),
+        positions: f.positions().to_vec(),
+    };
+    let mut out = vec![snap(&finder)];
+    while finder.status() == Status::Running {
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        finder.advance(budget);
+        out.push(snap(&finder));
+    }
+    Some(Replay {
+        system: system.clone(),
+        frames: out,
+        result: finder.result(),
+    })
+}
+
+/// A replay computed on a thread of its own; poll [`ReplayJob::take`].
+pub struct ReplayJob {
+    pub pixel: (u32, u32),
+    cancel: Arc<AtomicBool>,
+    rx: std::sync::mpsc::Receiver<Option<Replay>>,
+}
+
+impl ReplayJob {
+    pub fn spawn(
+        pixel: (u32, u32),
+        system: System,
+        protocol: Protocol,
+        initial: Vec<f64>,
+        frames: usize,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> ReplayJob {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (tx, rx) = std::sync::mpsc::channel();
+        let flag = Arc::clone(&cancel);
+        std::thread::spawn(move || {
+            let replay = record(&system, &protocol, &initial, frames, &flag);
+            let _ = tx.send(replay);
+            wake();
+        });
+        ReplayJob { pixel, cancel, rx }
+    }
+
+    /// The replay once it is ready (`Some(None)`: it was cancelled).
+    pub fn take(&self) -> Option<Option<Replay>> {
+        self.rx.try_recv().ok()
+    }
+
+    pub fn wait(&self) -> Option<Replay> {
+        self.rx.recv().ok().flatten()
+    }
+}
+
+impl Drop for ReplayJob {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Preset, Sizes, find_packing};
+
+    #[test]
+    fn a_replay_ends_where_the_run_ends() {
+        let system = System::new(2, Sizes::Mono).unwrap();
+        let protocol = Preset::Fast.protocol();
+        let initial = [0.3, 0.4, 0.7, 0.55];
+        let direct = find_packing(&system, &protocol, &initial);
+        let replay = record(&system, &protocol, &initial, 50, &AtomicBool::new(false)).unwrap();
+        assert_eq!(replay.result, direct);
+        let last = replay.frames.last().unwrap();
+        assert_eq!(last.positions, direct.positions);
+        assert_eq!(replay.frames[0].positions, initial.to_vec());
+        assert!(replay.frames.len() >= 40 && replay.frames.len() <= 60);
+        assert!(
+            replay
+                .frames
+                .windows(2)
+                .all(|w| w[0].md_steps < w[1].md_steps)
+        );
+    }
+}

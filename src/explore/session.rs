@@ -1,0 +1,756 @@
+//! The explorer's compute side, free of any UI: the coarse-to-fine refinement
+//! scheduler ([`Refiner`]), the worker thread that drives an [`Engine`]
+//! ([`Worker`]), and the [`Session`] that joins them to the pixels of one scene.
+//!
+//! Every edit of the scene starts a new *generation*: the worker's cancel flag
+//! of the old one is set at once (the engines stop at their next check) and
+//! whatever the old generation still sends back is dropped.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use crate::engine::{Batch, Control, Engine};
+use crate::error::BasinsError;
+use crate::map::{BasinMap, PixelRecord, classify_runs};
+use crate::model::classify::{Catalogue, Outcome};
+use crate::model::{Protocol, RunResult, System};
+use crate::scene::Scene;
+
+/// Samples per side of the first (coarsest) pass, at least.
+pub const FIRST_PASS_SIDE: u32 = 4;
+
+/// A category key of a finished pixel: two pixels with one key look the same
+/// in every colour mode that matters for refinement (the microstate, or the
+/// kind of failure).
+fn outcome_key(outcome: &Outcome) -> u64 {
+    match outcome {
+        Outcome::Stable { id, .. } => *id as u64,
+        Outcome::Unstable => u64::MAX - 1,
+        Outcome::NotJammed => u64::MAX,
+    }
+}
+
+/// Coarse-to-fine order of the pixels of a `width x height` grid.
+///
+/// Pass `k` computes the pixels whose column and row are multiples of the
+/// block size `s_k` (halving from the first pass's size down to 1), reusing
+/// every pixel the coarser passes computed. Mariani-Silver's shortcut: a
+/// block of side `2s` whose corner pixels all agree (same microstate or same
+/// failure) has its new pixels of pass `s` *deferred*: they are computed last,
+/// after every block with a boundary through it. Nothing is ever skipped, so
+/// the finished map is exactly the full-resolution map.
+#[derive(Clone, Debug)]
+pub struct Refiner {
+    width: u32,
+    height: u32,
+    /// Block size of the pass being issued; 0 once the deferred pass is issued.
+    block: u32,
+    first_block: u32,
+    queue: VecDeque<u32>,
+    deferred: Vec<u32>,
+    /// Pixels issued but not finished, of the current pass.
+    pending: usize,
+    keys: Vec<Option<u64>>,
+    /// The deferred pixels are being issued (the last pass).
+    filling: bool,
+    finished: usize,
+}
+
+impl Refiner {
+    pub fn new(width: u32, height: u32) -> Refiner {
+        let mut block = 1u32;
+        while width.div_ceil(block * 2) >= FIRST_PASS_SIDE
+            && height.div_ceil(block * 2) >= FIRST_PASS_SIDE
+        {
+            block *= 2;
+        }
+        let mut r = Refiner {
+            width,
+            height,
+            block,
+            first_block: block,
+            queue: VecDeque::new(),
+            deferred: Vec::new(),
+            pending: 0,
+            keys: vec![None; width as usize * height as usize],
+            filling: false,
+            finished: 0,
+        };
+        for row in (0..height).step_by(block as usize) {
+            for col in (0..width).step_by(block as usize) {
+                r.queue.push_back(r.index(col, row));
+            }
+        }
+        r
+    }
+
+    fn index(&self, col: u32, row: u32) -> u32 {
+        row * self.width + col
+    }
+
+    /// Block size of the pass now running (1 for the last passes).
+    pub fn block(&self) -> u32 {
+        self.block.max(1)
+    }
+    pub fn first_block(&self) -> u32 {
+        self.first_block
+    }
+    pub fn finished(&self) -> usize {
+        self.finished
+    }
+    pub fn total(&self) -> usize {
+        self.keys.len()
+    }
+    pub fn is_done(&self) -> bool {
+        self.finished == self.keys.len()
+    }
+    /// Pixels deferred by the Mariani-Silver test so far.
+    pub fn deferred(&self) -> usize {
+        self.deferred.len()
+    }
+    pub fn is_known(&self, index: u32) -> bool {
+        self.keys[index as usize].is_some()
+    }
+
+    /// Record a finished pixel.
+    pub fn finish(&mut self, index: u32, outcome: &Outcome) {
+        let slot = &mut self.keys[index as usize];
+        if slot.is_none() {
+            *slot = Some(outcome_key(outcome));
+            self.finished += 1;
+            self.pending = self.pending.saturating_sub(1);
+        }
+    }
+
+    /// Up to `max` pixels to compute next, in order. Empty while a pass waits
+    /// for its last results (the next pass's test needs them) or when done.
+    pub fn next(&mut self, max: usize) -> Vec<u32> {
+        if self.queue.is_empty() && self.pending == 0 {
+            self.advance_pass();
+        }
+        let k = max.min(self.queue.len());
+        let out: Vec<u32> = self.queue.drain(..k).collect();
+        self.pending += out.len();
+        out
+    }
+
+    /// Build the next pass's queue once the current one has fully finished.
+    fn advance_pass(&mut self) {
+        while self.queue.is_empty() && !self.filling {
+            if self.block > 1 {
+                let s = self.block / 2;
+                let big = self.block;
+                for r0 in (0..self.height).step_by(big as usize) {
+                    for c0 in (0..self.width).step_by(big as usize) {
+                        let new: Vec<u32> = [(c0 + s, r0), (c0, r0 + s), (c0 + s, r0 + s)]
+                            .into_iter()
+                            .filter(|&(c, r)| c < self.width && r < self.height)
+                            .map(|(c, r)| self.index(c, r))
+                            .collect();
+                        if new.is_empty() {
+                            continue;
+                        }
+                        if self.corners_agree(c0, r0, big) {
+                            self.deferred.extend(new);
+                        } else {
+                            self.queue.extend(new);
+                        }
+                    }
+                }
+                self.block = s;
+            } else {
+                self.filling = true;
+                self.block = 0;
+                self.queue.extend(self.deferred.iter().copied());
+            }
+        }
+    }
+
+    /// The corners of the block `(c0, r0)` of side `side` that lie on the grid
+    /// are known and share one key.
+    fn corners_agree(&self, c0: u32, r0: u32, side: u32) -> bool {
+        let mut key = None;
+        for (c, r) in [
+            (c0, r0),
+            (c0 + side, r0),
+            (c0, r0 + side),
+            (c0 + side, r0 + side),
+        ] {
+            if c >= self.width || r >= self.height {
+                continue;
+            }
+            match (self.keys[self.index(c, r) as usize], key) {
+                (None, _) => return false,
+                (Some(k), None) => key = Some(k),
+                (Some(k), Some(first)) if k != first => return false,
+                _ => {}
+            }
+        }
+        true
+    }
+
+    /// The finished pixel that stands for `(col, row)` until it is computed:
+    /// itself, else the corner of the smallest computed block containing it.
+    pub fn representative(&self, col: u32, row: u32) -> Option<u32> {
+        let mut s = 1;
+        while s <= self.first_block {
+            let i = self.index(col / s * s, row / s * s);
+            if self.keys[i as usize].is_some() {
+                return Some(i);
+            }
+            s *= 2;
+        }
+        None
+    }
+}
+
+/// One chunk of pixels for the worker.
+struct Chunk {
+    generation: u64,
+    cancel: Arc<AtomicBool>,
+    system: System,
+    protocol: Protocol,
+    pixels: Vec<u32>,
+    initial: Vec<f64>,
+}
+
+/// What the worker sends back for a chunk.
+struct ChunkDone {
+    generation: u64,
+    pixels: Vec<u32>,
+    results: Result<Vec<Option<RunResult>>, String>,
+}
+
+/// A thread that runs chunks on an engine, one at a time, in order.
+pub struct Worker {
+    tx: Option<Sender<Chunk>>,
+    rx: Receiver<ChunkDone>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    describe: String,
+}
+
+impl Worker {
+    /// Start a worker on `engine`; `wake` is called after every chunk (the UI
+    /// passes its repaint request).
+    pub fn spawn(engine: Box<dyn Engine + Send>, wake: Arc<dyn Fn() + Send + Sync>) -> Worker {
+        let describe = engine.describe();
+        let (tx, job_rx) = channel::<Chunk>();
+        let (done_tx, rx) = channel::<ChunkDone>();
+        let thread = std::thread::Builder::new()
+            .name("basins-explore-worker".into())
+            .spawn(move || {
+                for chunk in job_rx {
+                    let results = if chunk.cancel.load(Ordering::Relaxed) {
+                        Ok(vec![None; chunk.pixels.len()])
+                    } else {
+                        let batch = Batch {
+                            system: &chunk.system,
+                            protocol: &chunk.protocol,
+                            initial: &chunk.initial,
+                        };
+                        let progress = |_: usize| {};
+                        let control = Control {
+                            progress: &progress,
+                            cancel: &chunk.cancel,
+                        };
+                        engine.run(&batch, &control).map_err(|e| e.to_string())
+                    };
+                    let done = ChunkDone {
+                        generation: chunk.generation,
+                        pixels: chunk.pixels,
+                        results,
+                    };
+                    if done_tx.send(done).is_err() {
+                        break;
+                    }
+                    wake();
+                }
+            })
+            .expect("spawning a thread");
+        Worker {
+            tx: Some(tx),
+            rx,
+            thread: Some(thread),
+            describe,
+        }
+    }
+
+    pub fn describe(&self) -> &str {
+        &self.describe
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        // Closing the channel ends the thread after its current chunk (which
+        // the session has cancelled); it is not joined so the UI never waits.
+        self.tx.take();
+        self.thread.take();
+    }
+}
+
+/// Where a session stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Progress {
+    pub finished: usize,
+    pub total: usize,
+    /// Block size of the pass now running; 1 in the last passes.
+    pub block: u32,
+    pub deferred: usize,
+    pub done: bool,
+}
+
+/// Chunks kept queued at the worker: one running, one waiting, so that it never
+/// idles between chunks and an edit leaves little stale work.
+const CHUNKS_IN_FLIGHT: usize = 2;
+
+/// One scene being refined: its pixels, its catalogue, its worker.
+pub struct Session {
+    scene: Scene,
+    generation: u64,
+    cancel: Arc<AtomicBool>,
+    refiner: Refiner,
+    pixels: Vec<Option<PixelRecord>>,
+    catalogue: Catalogue,
+    worker: Worker,
+    in_flight: usize,
+    chunk: usize,
+    error: Option<String>,
+    started: Instant,
+    elapsed: Option<Duration>,
+    /// Chunks sent by this session, all generations (for tests and the status line).
+    chunks_sent: u64,
+}
+
+impl Session {
+    /// A session on `scene` computing with `engine`; pixels go to the worker
+    /// in chunks of `chunk` (a few per CPU core; thousands on a GPU).
+    pub fn new(
+        scene: Scene,
+        engine: Box<dyn Engine + Send>,
+        chunk: usize,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> Result<Session, BasinsError> {
+        scene.check()?;
+        let worker = Worker::spawn(engine, wake);
+        let mut s = Session {
+            refiner: Refiner::new(scene.slice.width, scene.slice.height),
+            pixels: vec![None; scene.slice.pixels()],
+            catalogue: Catalogue::new(&scene.system),
+            scene,
+            generation: 0,
+            cancel: Arc::new(AtomicBool::new(false)),
+            worker,
+            in_flight: 0,
+            chunk: chunk.max(1),
+            error: None,
+            started: Instant::now(),
+            elapsed: None,
+            chunks_sent: 0,
+        };
+        s.feed();
+        Ok(s)
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+    pub fn catalogue(&self) -> &Catalogue {
+        &self.catalogue
+    }
+    pub fn engine(&self) -> &str {
+        self.worker.describe()
+    }
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+    pub fn chunks_sent(&self) -> u64 {
+        self.chunks_sent
+    }
+    /// Wall time of the finished map (`None` while refining).
+    pub fn elapsed(&self) -> Option<Duration> {
+        self.elapsed
+    }
+
+    pub fn progress(&self) -> Progress {
+        Progress {
+            finished: self.refiner.finished(),
+            total: self.refiner.total(),
+            block: self.refiner.block(),
+            deferred: self.refiner.deferred(),
+            done: self.refiner.is_done(),
+        }
+    }
+
+    /// Replace the engine (a new backend or precision) and start over.
+    pub fn set_engine(
+        &mut self,
+        engine: Box<dyn Engine + Send>,
+        chunk: usize,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) {
+        self.cancel.store(true, Ordering::Relaxed);
+        self.worker = Worker::spawn(engine, wake);
+        self.chunk = chunk.max(1);
+        self.restart();
+    }
+
+    /// Change the scene: a change of the system, protocol or slice starts a new
+    /// generation (stale work cancelled at once); a change of the view only
+    /// repaints. A scene that fails its checks is refused and nothing changes.
+    pub fn set_scene(&mut self, scene: Scene) -> Result<bool, BasinsError> {
+        scene.check()?;
+        let recompute = scene.system != self.scene.system
+            || scene.protocol != self.scene.protocol
+            || scene.slice != self.scene.slice;
+        self.scene = scene;
+        if recompute {
+            self.restart();
+        }
+        Ok(recompute)
+    }
+
+    /// Drop every pixel and start again (new generation).
+    pub fn restart(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        self.cancel = Arc::new(AtomicBool::new(false));
+        self.generation += 1;
+        self.refiner = Refiner::new(self.scene.slice.width, self.scene.slice.height);
+        self.pixels = vec![None; self.scene.slice.pixels()];
+        // A new system needs a new catalogue; a new protocol or slice of the
+        // same system keeps the numbers of what was seen.
+        if self.catalogue.n != self.scene.system.n()
+            || self.catalogue.sizes != self.scene.system.sizes()
+        {
+            self.catalogue = Catalogue::new(&self.scene.system);
+        }
+        self.in_flight = 0;
+        self.error = None;
+        self.started = Instant::now();
+        self.elapsed = None;
+        self.feed();
+    }
+
+    /// Keep the worker busy with the next pixels of the refinement.
+    fn feed(&mut self) {
+        if self.error.is_some() {
+            return;
+        }
+        while self.in_flight < CHUNKS_IN_FLIGHT {
+            let pixels = self.refiner.next(self.chunk);
+            if pixels.is_empty() {
+                break;
+            }
+            let w = self.scene.slice.width;
+            let mut initial = Vec::with_capacity(pixels.len() * 2 * self.scene.system.n());
+            for &i in &pixels {
+                let start = self.scene.slice.pixel_start(i % w, i / w);
+                initial.extend(self.scene.slice.initial_condition(start));
+            }
+            let chunk = Chunk {
+                generation: self.generation,
+                cancel: Arc::clone(&self.cancel),
+                system: self.scene.system.clone(),
+                protocol: self.scene.protocol,
+                pixels,
+                initial,
+            };
+            let Some(tx) = &self.worker.tx else { break };
+            if tx.send(chunk).is_err() {
+                self.error = Some("the compute worker stopped".into());
+                break;
+            }
+            self.in_flight += 1;
+            self.chunks_sent += 1;
+        }
+    }
+
+    /// Take in what the worker finished; true if any pixel changed.
+    pub fn poll(&mut self) -> bool {
+        let mut changed = false;
+        while let Ok(done) = self.worker.rx.try_recv() {
+            changed |= self.accept(done);
+        }
+        self.feed();
+        changed
+    }
+
+    /// Block until the worker sends something or `timeout` passes; for
+    /// headless callers (tests, the screenshot mode) that have no frame loop.
+    pub fn poll_blocking(&mut self, timeout: Duration) -> bool {
+        match self.worker.rx.recv_timeout(timeout) {
+            Ok(done) => {
+                let changed = self.accept(done);
+                self.poll() || changed
+            }
+            Err(RecvTimeoutError::Timeout) | Err(RecvTimeoutError::Disconnected) => false,
+        }
+    }
+
+    /// Run until the map is complete (or an error, or `timeout`).
+    pub fn run_to_end(&mut self, timeout: Duration) -> Result<(), BasinsError> {
+        let deadline = Instant::now() + timeout;
+        while !self.progress().done {
+            if let Some(e) = &self.error {
+                return Err(BasinsError::invalid(e.clone()));
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(BasinsError::invalid(format!(
+                    "the map did not finish within {timeout:?}"
+                )));
+            }
+            self.poll_blocking(left.min(Duration::from_millis(200)));
+        }
+        Ok(())
+    }
+
+    fn accept(&mut self, done: ChunkDone) -> bool {
+        if done.generation != self.generation {
+            return false;
+        }
+        self.in_flight = self.in_flight.saturating_sub(1);
+        let runs = match done.results {
+            Ok(r) => r,
+            Err(e) => {
+                self.error = Some(e);
+                return true;
+            }
+        };
+        if runs.iter().any(|r| r.is_none()) {
+            // Only a cancel leaves pixels unfinished, and a cancel comes with a
+            // new generation, so this chunk would have been dropped above.
+            self.error = Some("the engine left pixels unfinished".into());
+            return true;
+        }
+        let classified = classify_runs(&mut self.catalogue, &runs);
+        let w = self.scene.slice.width;
+        for ((&i, run), (outcome, n_rattlers)) in done.pixels.iter().zip(runs).zip(classified) {
+            let (col, row) = (i % w, i / w);
+            self.refiner.finish(i, &outcome);
+            self.pixels[i as usize] = Some(PixelRecord {
+                col,
+                row,
+                start: self.scene.slice.pixel_start(col, row),
+                run,
+                outcome,
+                n_rattlers,
+            });
+        }
+        if self.refiner.is_done() && self.elapsed.is_none() {
+            self.elapsed = Some(self.started.elapsed());
+        }
+        true
+    }
+
+    /// The computed record of pixel `(col, row)`, if it is finished.
+    pub fn pixel(&self, col: u32, row: u32) -> Option<&PixelRecord> {
+        let w = self.scene.slice.width;
+        if col >= w || row >= self.scene.slice.height {
+            return None;
+        }
+        self.pixels[(row * w + col) as usize].as_ref()
+    }
+
+    /// Every finished pixel.
+    pub fn finished_pixels(&self) -> impl Iterator<Item = &PixelRecord> {
+        self.pixels.iter().flatten()
+    }
+
+    /// The map as shown: every pixel, those not yet computed standing in for
+    /// by their representative (coarser pass); `run: None` before any.
+    pub fn display_pixels(&self) -> Vec<PixelRecord> {
+        let (w, h) = (self.scene.slice.width, self.scene.slice.height);
+        let mut out = Vec::with_capacity(self.pixels.len());
+        for row in 0..h {
+            for col in 0..w {
+                let rec = self
+                    .refiner
+                    .representative(col, row)
+                    .and_then(|i| self.pixels[i as usize].as_ref());
+                out.push(match rec {
+                    Some(r) => PixelRecord {
+                        col,
+                        row,
+                        start: self.scene.slice.pixel_start(col, row),
+                        ..r.clone()
+                    },
+                    None => PixelRecord {
+                        col,
+                        row,
+                        start: self.scene.slice.pixel_start(col, row),
+                        run: None,
+                        outcome: Outcome::NotJammed,
+                        n_rattlers: None,
+                    },
+                });
+            }
+        }
+        out
+    }
+
+    /// The map as `basins map` computes it: the runs in row-major order
+    /// classified into a fresh catalogue, so that packing and microstate
+    /// numbers (and colours) are those of the batch order. Once every pixel is
+    /// finished it is exactly `basins map`'s; before, the pixels not yet
+    /// computed are "not run", as in an interrupted `basins map`.
+    pub fn map_for_export(&self) -> BasinMap {
+        let runs: Vec<Option<RunResult>> = self
+            .pixels
+            .iter()
+            .map(|p| p.as_ref().and_then(|p| p.run.clone()))
+            .collect();
+        let mut catalogue = Catalogue::new(&self.scene.system);
+        let classified = classify_runs(&mut catalogue, &runs);
+        let w = self.scene.slice.width;
+        let pixels = runs
+            .into_iter()
+            .zip(classified)
+            .enumerate()
+            .map(|(k, (run, (outcome, n_rattlers)))| {
+                let (col, row) = (k as u32 % w, k as u32 / w);
+                PixelRecord {
+                    col,
+                    row,
+                    start: self.scene.slice.pixel_start(col, row),
+                    run,
+                    outcome,
+                    n_rattlers,
+                }
+            })
+            .collect();
+        BasinMap {
+            scene: self.scene.clone(),
+            engine: self.engine().to_string(),
+            pixels,
+            catalogue,
+            elapsed: self.elapsed.unwrap_or_default(),
+        }
+    }
+}
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// An engine that records every batch it is given, then runs it on `inner`:
+/// lets tests assert what the explorer asked for.
+pub struct RecordingEngine {
+    pub inner: Box<dyn Engine + Send>,
+    pub log: Arc<Mutex<Vec<RecordedBatch>>>,
+}
+
+/// One batch seen by a [`RecordingEngine`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedBatch {
+    pub protocol: Protocol,
+    pub n: usize,
+    pub initial: Vec<f64>,
+}
+
+impl Engine for RecordingEngine {
+    fn describe(&self) -> String {
+        self.inner.describe()
+    }
+    fn run(&self, batch: &Batch, control: &Control) -> crate::Result<Vec<Option<RunResult>>> {
+        if let Ok(mut log) = self.log.lock() {
+            log.push(RecordedBatch {
+                protocol: *batch.protocol,
+                n: batch.system.n(),
+                initial: batch.initial.to_vec(),
+            });
+        }
+        self.inner.run(batch, control)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::classify::Microstate;
+
+    fn stable(id: usize) -> Outcome {
+        Outcome::Stable {
+            microstate: Microstate {
+                packing: 0,
+                polarization: 0,
+                permutation: id,
+            },
+            id,
+        }
+    }
+
+    /// Drive a refiner to the end with `truth(col, row)` as the outcome.
+    fn drive(w: u32, h: u32, truth: impl Fn(u32, u32) -> Outcome) -> (Vec<u32>, Refiner) {
+        let mut r = Refiner::new(w, h);
+        let mut order = Vec::new();
+        loop {
+            let next = r.next(5);
+            if next.is_empty() {
+                break;
+            }
+            for i in next {
+                order.push(i);
+                r.finish(i, &truth(i % w, i / w));
+            }
+        }
+        (order, r)
+    }
+
+    #[test]
+    fn every_pixel_is_computed_once() {
+        for (w, h) in [(1, 1), (3, 7), (8, 8), (32, 32), (33, 17)] {
+            let (order, r) = drive(w, h, |c, _| stable((c > w / 2) as usize));
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            sorted.dedup();
+            assert_eq!(sorted.len(), order.len(), "{w}x{h}: a pixel ran twice");
+            assert_eq!(order.len(), (w * h) as usize, "{w}x{h}: a pixel never ran");
+            assert!(r.is_done());
+        }
+    }
+
+    #[test]
+    fn first_pass_is_coarse_and_uniform_tiles_wait() {
+        let (w, h) = (32, 32);
+        let r = Refiner::new(w, h);
+        assert_eq!(r.first_block(), 8);
+        // A map of one microstate: after the 4x4 first pass every tile agrees,
+        // so every other pixel is deferred to the fill pass.
+        let (order, r) = drive(w, h, |_, _| stable(0));
+        assert_eq!(r.deferred(), (w * h) as usize - 16);
+        assert!(
+            order[..16]
+                .iter()
+                .all(|i| (i % w) % 8 == 0 && (i / w) % 8 == 0)
+        );
+        // With a boundary (left half / right half), tiles across it refine first.
+        let (order, _) = drive(w, h, |c, _| stable((c >= 13) as usize));
+        let pos = |c: u32, r: u32| order.iter().position(|&i| i == r * w + c).unwrap();
+        assert!(
+            pos(12, 4) < pos(2, 4),
+            "boundary pixel waited for a uniform tile"
+        );
+    }
+
+    #[test]
+    fn representative_falls_back_to_the_coarse_corner() {
+        let mut r = Refiner::new(16, 16);
+        let first = r.next(100);
+        assert_eq!(first.len(), 16);
+        assert_eq!(r.representative(5, 6), None);
+        for i in first {
+            r.finish(i, &stable(0));
+        }
+        assert_eq!(r.representative(5, 6), Some(4 * 16 + 4));
+        assert_eq!(r.representative(3, 3), Some(0));
+    }
+}

@@ -1,0 +1,288 @@
+//! The explorer without a window: the session's refinement against
+//! `basins map`, and the egui app driven headlessly by egui_kittest (a slider
+//! changes the protocol the engine gets; dragging a partner recomputes).
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use basins::engine::cpu::CpuEngine;
+use basins::engine::{Control, Engine};
+use basins::explore::session::{RecordedBatch, RecordingEngine, Session};
+use basins::explore::{ExploreOptions, ExplorerApp};
+use basins::map::compute_map;
+use basins::model::classify::Catalogue;
+use basins::scene::{Scene, shipped_scenes_dir};
+use eframe::egui;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+/// Generous bound on waiting for a few tiny maps (never a timing assertion:
+/// it only turns a hang into a failure).
+const PATIENCE: Duration = Duration::from_secs(300);
+
+fn fig2(side: u32) -> Scene {
+    let mut scene = Scene::load(&shipped_scenes_dir().join("fig2-b1.toml")).unwrap();
+    scene.slice.width = side;
+    scene.slice.height = side;
+    scene
+}
+
+fn cpu() -> Box<dyn Engine + Send> {
+    Box::new(CpuEngine::default())
+}
+
+fn noop() -> Arc<dyn Fn() + Send + Sync> {
+    Arc::new(|| {})
+}
+
+#[test]
+fn a_refined_map_exports_exactly_what_basins_map_writes() {
+    let scene = fig2(6);
+    let mut session = Session::new(scene.clone(), cpu(), 8, noop()).unwrap();
+    session.run_to_end(PATIENCE).unwrap();
+    let ours = session.map_for_export();
+
+    let progress = |_: usize| {};
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let engine = CpuEngine::default();
+    let theirs = compute_map(&scene, &engine, Catalogue::new(&scene.system), &control).unwrap();
+
+    let mut a = Vec::new();
+    let mut b = Vec::new();
+    ours.write_csv_to(&mut a).unwrap();
+    theirs.write_csv_to(&mut b).unwrap();
+    assert_eq!(String::from_utf8(a).unwrap(), String::from_utf8(b).unwrap());
+    let png_a = ours.figure(None, None).unwrap();
+    let png_b = theirs.figure(None, None).unwrap();
+    assert_eq!(png_a.dimensions(), png_b.dimensions());
+    assert!(png_a == png_b, "explorer PNG differs from basins map's");
+}
+
+#[test]
+fn an_edit_cancels_stale_work_and_restarts_coarse() {
+    let scene = fig2(32);
+    let log: Arc<Mutex<Vec<RecordedBatch>>> = Default::default();
+    let engine = RecordingEngine {
+        inner: cpu(),
+        log: Arc::clone(&log),
+    };
+    let mut session = Session::new(scene.clone(), Box::new(engine), 4, noop()).unwrap();
+    // The first pass is 4x4 samples of the 32x32 map: chunks of 4 pixels,
+    // all on multiples of 8.
+    while session.progress().finished < 4 {
+        session.poll_blocking(Duration::from_millis(200));
+    }
+    assert_eq!(session.progress().block, 8);
+    let mut edited = scene.clone();
+    edited.protocol.b_tilde = 0.1;
+    let before = session.generation();
+    assert!(session.set_scene(edited).unwrap());
+    assert_eq!(session.generation(), before + 1);
+    assert_eq!(session.progress().finished, 0, "stale pixels were kept");
+    // The edit reaches the engine: a batch with the new damping.
+    let deadline = Instant::now() + PATIENCE;
+    while !log
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|b| b.protocol.b_tilde == 0.1)
+    {
+        assert!(
+            Instant::now() < deadline,
+            "the edit never reached the engine"
+        );
+        session.poll_blocking(Duration::from_millis(100));
+    }
+    // A view-only change does not recompute.
+    let mut view_only = session.scene().clone();
+    view_only.view.color = basins::paint::ColorMode::Steps;
+    assert!(!session.set_scene(view_only).unwrap());
+    assert_eq!(session.generation(), before + 1);
+    // A bad scene is refused and changes nothing.
+    let mut bad = session.scene().clone();
+    bad.slice.partners[0] = [2.0, 0.5];
+    assert!(session.set_scene(bad).is_err());
+    assert_eq!(session.scene().slice.partners[0], [0.2, 0.6]);
+}
+
+/// The app on a recording CPU engine, driven by kittest at a window's size.
+fn harness(
+    scene: Scene,
+) -> (
+    Harness<'static, ExplorerApp>,
+    Arc<Mutex<Vec<RecordedBatch>>>,
+) {
+    let log: Arc<Mutex<Vec<RecordedBatch>>> = Default::default();
+    let engine = RecordingEngine {
+        inner: cpu(),
+        log: Arc::clone(&log),
+    };
+    let app = ExplorerApp::with_engine(
+        scene,
+        ExploreOptions::default(),
+        Box::new(engine),
+        8,
+        None,
+        None,
+    )
+    .unwrap();
+    let harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 820.0))
+        .build_ui_state(|ui, app: &mut ExplorerApp| app.show(ui), app);
+    (harness, log)
+}
+
+fn wait_for(
+    harness: &mut Harness<'static, ExplorerApp>,
+    what: &str,
+    done: impl Fn(&ExplorerApp) -> bool,
+) {
+    let deadline = Instant::now() + PATIENCE;
+    while !done(harness.state()) {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+        harness.step();
+    }
+}
+
+#[test]
+fn the_damping_slider_sets_the_protocol_the_engine_gets() {
+    let (mut harness, log) = harness(fig2(4));
+    harness.step();
+    harness
+        .get_by_label("b_tilde (damping)")
+        .set_value_accesskit(0.1);
+    harness.step();
+    harness.step();
+    let b = harness.state().session.scene().protocol.b_tilde;
+    assert!((b - 0.1).abs() < 1e-12, "slider gave b_tilde = {b}");
+    wait_for(&mut harness, "a batch at b_tilde 0.1", |_| {
+        log.lock()
+            .unwrap()
+            .iter()
+            .any(|batch| (batch.protocol.b_tilde - 0.1).abs() < 1e-12)
+    });
+    wait_for(&mut harness, "the map at b_tilde 0.1", |app| {
+        app.session.progress().done
+    });
+    // Every pixel of the finished map ran with the new damping.
+    let scene = harness.state().session.scene().clone();
+    let n = scene.system.n();
+    let fresh: usize = log
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|batch| (batch.protocol.b_tilde - 0.1).abs() < 1e-12)
+        .map(|batch| batch.initial.len() / (2 * n))
+        .sum();
+    assert!(fresh >= scene.slice.pixels());
+}
+
+#[test]
+fn dragging_a_partner_recomputes_the_slice() {
+    let (mut harness, log) = harness(fig2(4));
+    harness.step();
+    harness.step();
+    let start = harness
+        .state()
+        .partner_screen_pos(0)
+        .expect("partner 0 is on the map");
+    let target = harness.state().box_to_screen([0.3, 0.5]).unwrap();
+    let generation = harness.state().session.generation();
+    harness.hover_at(start);
+    harness.step();
+    harness.drag_at(start);
+    harness.step();
+    for k in 1..=4 {
+        let f = k as f32 / 4.0;
+        harness.hover_at(start + (target - start) * f);
+        harness.step();
+    }
+    harness.drop_at(target);
+    harness.step();
+    harness.step();
+    let app = harness.state();
+    assert_eq!(app.session.generation(), generation + 1, "no recompute");
+    let moved = app.session.scene().slice.partners[0];
+    assert!(
+        (moved[0] - 0.3).abs() < 0.02 && (moved[1] - 0.5).abs() < 0.02,
+        "partner 0 is at {moved:?}"
+    );
+    // The engine gets initial conditions with the partner (label 1) at its
+    // new place.
+    wait_for(&mut harness, "a batch with the moved partner", |_| {
+        log.lock().unwrap().iter().any(|batch| {
+            batch
+                .initial
+                .chunks(2 * batch.n)
+                .all(|ic| ic[2] == moved[0] && ic[3] == moved[1])
+        })
+    });
+}
+
+#[test]
+fn a_clicked_pixel_replays_its_trajectory() {
+    let (mut harness, _log) = harness(fig2(4));
+    wait_for(&mut harness, "the 4x4 map", |app| {
+        app.session.progress().done
+    });
+    let scene = harness.state().session.scene().clone();
+    let start = scene.slice.pixel_start(1, 2);
+    let pos = harness.state().box_to_screen(start).unwrap();
+    harness.hover_at(pos);
+    harness.step();
+    harness.get_by_label("Pixel").hover();
+    harness.hover_at(pos);
+    harness.step();
+    harness.event(egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: egui::Modifiers::NONE,
+    });
+    harness.step();
+    harness.event(egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: egui::Modifiers::NONE,
+    });
+    harness.step();
+    let map_run = harness
+        .state()
+        .session
+        .pixel(1, 2)
+        .and_then(|p| p.run.clone())
+        .unwrap();
+    let replay = harness.state_mut().wait_replay().expect("a replay").clone();
+    assert_eq!(replay.result, map_run, "the replay ended elsewhere");
+    assert_eq!(
+        replay.frames[0].positions,
+        scene.slice.initial_condition(start)
+    );
+    assert!(replay.frames.len() > 100);
+    harness.step();
+}
+
+#[test]
+fn a_scene_saved_from_the_app_loads_back() {
+    let (mut harness, _log) = harness(fig2(4));
+    harness.step();
+    let dir = std::env::temp_dir().join(format!("basins-explore-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("saved.toml");
+    harness.state_mut().scene_path = path.display().to_string();
+    harness.step();
+    harness.get_by_label("save scene").click();
+    harness.step();
+    harness.step();
+    let saved = Scene::load(Path::new(&path)).unwrap();
+    assert_eq!(saved.slice, harness.state().session.scene().slice);
+    assert_eq!(saved.protocol, harness.state().session.scene().protocol);
+    std::fs::remove_dir_all(&dir).ok();
+}
