@@ -155,7 +155,7 @@ fn the_damping_slider_sets_the_protocol_the_engine_gets() {
     let (mut harness, log) = harness(fig2(4));
     harness.step();
     harness
-        .get_by_label("b_tilde (damping)")
+        .get_by_role_and_label(egui::Role::Slider, "b_tilde (damping)")
         .set_value_accesskit(0.1);
     harness.step();
     harness.step();

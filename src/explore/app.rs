@@ -643,8 +643,9 @@ impl ExplorerApp {
         let mut scene = self.session.scene().clone();
         ui.heading("Scene");
         ui.horizontal(|ui| {
-            ui.label("title");
-            ui.text_edit_singleline(&mut scene.title);
+            let label = ui.label("title");
+            ui.text_edit_singleline(&mut scene.title)
+                .labelled_by(label.id);
         });
 
         ui.separator();
@@ -801,8 +802,9 @@ impl ExplorerApp {
         ui.separator();
         ui.label("Files");
         ui.horizontal(|ui| {
-            ui.label("scene");
-            ui.text_edit_singleline(&mut self.scene_path);
+            let label = ui.label("scene");
+            ui.text_edit_singleline(&mut self.scene_path)
+                .labelled_by(label.id);
         });
         let mut open = None;
         ui.horizontal(|ui| {
@@ -819,12 +821,14 @@ impl ExplorerApp {
         });
         ui.small("or drop a scene file on the window");
         ui.horizontal(|ui| {
-            ui.label("PNG");
-            ui.text_edit_singleline(&mut self.png_path);
+            let label = ui.label("PNG");
+            ui.text_edit_singleline(&mut self.png_path)
+                .labelled_by(label.id);
         });
         ui.horizontal(|ui| {
-            ui.label("CSV");
-            ui.text_edit_singleline(&mut self.csv_path);
+            let label = ui.label("CSV");
+            ui.text_edit_singleline(&mut self.csv_path)
+                .labelled_by(label.id);
         });
         ui.horizontal(|ui| {
             if ui.button("export PNG").clicked() {
@@ -1141,7 +1145,14 @@ impl ExplorerApp {
                 );
                 if let Some((positions, phi, analysis)) = &row.thumb {
                     let (rect, response) = ui.allocate_exact_size(vec2(34.0, 34.0), Sense::click());
-                    draw_state(ui.painter(), rect, &system, positions, *phi, analysis);
+                    draw_state(
+                        &ui.painter_at(rect),
+                        rect,
+                        &system,
+                        positions,
+                        *phi,
+                        analysis,
+                    );
                     if response.clicked() {
                         pick = row.packing;
                     }
@@ -1195,7 +1206,7 @@ impl ExplorerApp {
                 ui.small("initial (sizes at phi_J)");
                 let (rect, _) = ui.allocate_exact_size(size, Sense::hover());
                 view::draw_initial(
-                    ui.painter(),
+                    &ui.painter_at(rect),
                     rect,
                     &scene.system,
                     &initial,
@@ -1208,7 +1219,7 @@ impl ExplorerApp {
                 let (rect, _) = ui.allocate_exact_size(size, Sense::hover());
                 if let Some(a) = &ins.analysis {
                     draw_state(
-                        ui.painter(),
+                        &ui.painter_at(rect),
                         rect,
                         &scene.system,
                         &run.positions,
@@ -1266,7 +1277,7 @@ impl ExplorerApp {
         ));
         let (rect, _) = ui.allocate_exact_size(vec2(240.0, 240.0), Sense::hover());
         view::draw_rattler_cloud(
-            ui.painter(),
+            &ui.painter_at(rect),
             rect,
             &system,
             &packing.reference,
@@ -1331,7 +1342,7 @@ impl ExplorerApp {
                 let (rect, _) = ui.allocate_exact_size(vec2(320.0, 320.0), Sense::hover());
                 let a = analyze(&replay.system, &frame.positions, frame.phi.max(0.0));
                 draw_state(
-                    ui.painter(),
+                    &ui.painter_at(rect),
                     rect,
                     &replay.system,
                     &frame.positions,

@@ -51,8 +51,16 @@ pub struct ChosenEngine {
 
 /// Chunk size of the CPU engine: a few pixels per thread, so that a chunk
 /// ends (and an edit's new work starts) within a second or two.
-fn cpu_chunk(threads: Option<usize>) -> usize {
-    4 * threads.unwrap_or_else(rayon::current_num_threads).max(1)
+fn cpu_chunk(threads: usize) -> usize {
+    4 * threads.max(1)
+}
+
+/// CPU engine threads when none are asked for: all cores but one, which is
+/// left to the window (egui and, on a software adapter, its rasteriser) so
+/// that it stays responsive while the map refines.
+pub fn default_cpu_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    cores.saturating_sub(1).max(1)
 }
 
 /// Pick the explorer's engine. `shared` is egui's device when the window
@@ -70,9 +78,10 @@ pub fn choose_engine(
                 "the CPU engine runs in f64 only: choose the GPU backend for f32",
             ));
         }
+        let threads = threads.unwrap_or_else(default_cpu_threads);
         Ok(ChosenEngine {
             engine: Box::new(CpuEngine {
-                threads,
+                threads: Some(threads),
                 ..Default::default()
             }),
             chunk: cpu_chunk(threads),
