@@ -204,6 +204,12 @@ struct ExploreArgs {
     /// Print frame times (median and max, ms) at exit.
     #[arg(long)]
     frame_stats: bool,
+    /// Start with the pixels whose final state has rattlers dotted.
+    #[arg(long)]
+    dot_rattlers: bool,
+    /// Start with the rattler view of packing P (its rattler positions over all pixels).
+    #[arg(long, value_name = "P")]
+    rattlers_of: Option<usize>,
 }
 
 #[derive(Args)]
@@ -641,6 +647,8 @@ fn run_explore(args: ExploreArgs) -> Result<()> {
             screenshot: args.screenshot,
             exit_after: args.exit_after,
             frame_stats: args.frame_stats,
+            dot_rattlers: args.dot_rattlers,
+            rattler_packing: args.rattlers_of,
         },
     )?;
     Ok(())

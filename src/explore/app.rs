@@ -241,6 +241,7 @@ impl ExplorerApp {
             Some(p) => Shot::Waiting(p.clone()),
             None => Shot::Off,
         };
+        let (dot_rattlers, rattler_packing) = (options.dot_rattlers, options.rattler_packing);
         Ok(ExplorerApp {
             session,
             options,
@@ -260,8 +261,8 @@ impl ExplorerApp {
             inspected: None,
             replay_job: None,
             replay: None,
-            dot_rattlers: false,
-            rattler_packing: None,
+            dot_rattlers,
+            rattler_packing,
             scene_path: "scene.toml".into(),
             png_path: "explore.png".into(),
             csv_path: "explore.csv".into(),

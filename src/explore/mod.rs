@@ -39,6 +39,10 @@ pub struct ExploreOptions {
     pub exit_after: Option<f64>,
     /// Print frame-time statistics at exit.
     pub frame_stats: bool,
+    /// Start with the pixels whose final state has rattlers dotted.
+    pub dot_rattlers: bool,
+    /// Start with the rattler view of this packing (once it is found).
+    pub rattler_packing: Option<usize>,
 }
 
 /// An engine for the explorer's worker, the pixels per chunk that suit it,
