@@ -207,9 +207,10 @@ struct ExploreArgs {
     /// Start with the pixels whose final state has rattlers dotted.
     #[arg(long)]
     dot_rattlers: bool,
-    /// Start with the rattler view of packing P (its rattler positions over all pixels).
-    #[arg(long, value_name = "P")]
-    rattlers_of: Option<usize>,
+    /// Start with the rattler view on: the first packing found with rattlers,
+    /// with the final rattler positions of every pixel that reaches it.
+    #[arg(long)]
+    rattler_view: bool,
 }
 
 #[derive(Args)]
@@ -648,7 +649,7 @@ fn run_explore(args: ExploreArgs) -> Result<()> {
             exit_after: args.exit_after,
             frame_stats: args.frame_stats,
             dot_rattlers: args.dot_rattlers,
-            rattler_packing: args.rattlers_of,
+            rattler_view: args.rattler_view,
         },
     )?;
     Ok(())

@@ -140,6 +140,8 @@ pub struct ExplorerApp {
     pan: Option<[f64; 2]>,
     pan_offset: [f64; 2],
     inspected: Option<Inspected>,
+    /// A hovered pixel that is not computed yet.
+    pending_pixel: Option<(u32, u32)>,
     replay_job: Option<ReplayJob>,
     replay: Option<(Replay, f32, bool)>,
     /// Mark pixels whose final state has rattlers with a dot.
@@ -241,7 +243,7 @@ impl ExplorerApp {
             Some(p) => Shot::Waiting(p.clone()),
             None => Shot::Off,
         };
-        let (dot_rattlers, rattler_packing) = (options.dot_rattlers, options.rattler_packing);
+        let dot_rattlers = options.dot_rattlers;
         Ok(ExplorerApp {
             session,
             options,
@@ -259,10 +261,11 @@ impl ExplorerApp {
             pan: None,
             pan_offset: [0.0, 0.0],
             inspected: None,
+            pending_pixel: None,
             replay_job: None,
             replay: None,
             dot_rattlers,
-            rattler_packing,
+            rattler_packing: None,
             scene_path: "scene.toml".into(),
             png_path: "explore.png".into(),
             csv_path: "explore.csv".into(),
@@ -532,6 +535,14 @@ impl ExplorerApp {
             self.replay = result.map(|r| (r, 0.0, true));
             self.replay_job = None;
         }
+        if self.options.rattler_view && self.rattler_packing.is_none() {
+            self.rattler_packing = self
+                .session
+                .catalogue()
+                .packings
+                .iter()
+                .position(|p| p.n_rattlers > 0);
+        }
         let repaint_due = self.last_paint.is_none_or(|t| t.elapsed() >= REPAINT_EVERY)
             || self.session.progress().done;
         if self.dirty && repaint_due {
@@ -584,7 +595,11 @@ impl ExplorerApp {
         egui::CentralPanel::default().show(ui, |ui| self.map_ui(ui));
         self.replay_window(ui.ctx());
 
-        if !self.session.progress().done || self.replay_job.is_some() {
+        if self.options.frame_stats {
+            // Measuring: repaint continuously, so that the intervals are the
+            // cost of a frame rather than the wait for the next event.
+            ui.ctx().request_repaint();
+        } else if !self.session.progress().done || self.replay_job.is_some() {
             ui.ctx().request_repaint_after(REPAINT_EVERY);
         }
         self.stats.ui_ms.push(t0.elapsed().as_secs_f32() * 1e3);
@@ -1103,9 +1118,11 @@ impl ExplorerApp {
         }
         let system = self.session.scene().system.clone();
         let Some(record) = self.session.pixel(col, row).cloned() else {
+            self.pending_pixel = Some((col, row));
             self.inspected = None;
             return;
         };
+        self.pending_pixel = None;
         let analysis = record
             .run
             .as_ref()
@@ -1171,7 +1188,14 @@ impl ExplorerApp {
     fn inspector_ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Pixel");
         let Some(ins) = &self.inspected else {
-            ui.small("hover the map to inspect a pixel; click to replay its trajectory");
+            match self.pending_pixel {
+                Some((c, r)) => ui.label(format!(
+                    "pixel ({c}, {r}) is not computed yet (its colour comes from a coarser pass)"
+                )),
+                None => {
+                    ui.small("hover the map to inspect a pixel; click to replay its trajectory")
+                }
+            };
             return;
         };
         let scene = self.session.scene();

@@ -41,8 +41,9 @@ pub struct ExploreOptions {
     pub frame_stats: bool,
     /// Start with the pixels whose final state has rattlers dotted.
     pub dot_rattlers: bool,
-    /// Start with the rattler view of this packing (once it is found).
-    pub rattler_packing: Option<usize>,
+    /// Start with the rattler view on: the first packing found that has
+    /// rattlers is shown with the rattler positions of all its pixels.
+    pub rattler_view: bool,
 }
 
 /// An engine for the explorer's worker, the pixels per chunk that suit it,

@@ -170,7 +170,9 @@ impl Refiner {
     }
 
     /// The corners of the block `(c0, r0)` of side `side` that lie on the grid
-    /// are known and share one key.
+    /// share one key. A corner deferred in an earlier pass counts with the key
+    /// of its representative (it lies inside a uniform tile), so that a
+    /// uniform region stays deferred all the way down.
     fn corners_agree(&self, c0: u32, r0: u32, side: u32) -> bool {
         let mut key = None;
         for (c, r) in [
@@ -182,7 +184,10 @@ impl Refiner {
             if c >= self.width || r >= self.height {
                 continue;
             }
-            match (self.keys[self.index(c, r) as usize], key) {
+            let known = self
+                .representative(c, r)
+                .and_then(|i| self.keys[i as usize]);
+            match (known, key) {
                 (None, _) => return false,
                 (Some(k), None) => key = Some(k),
                 (Some(k), Some(first)) if k != first => return false,
