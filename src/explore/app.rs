@@ -986,7 +986,8 @@ impl ExplorerApp {
         let px = rect.width() / w as f32;
         if self.dot_rattlers && px >= 4.0 {
             for p in self.session.finished_pixels() {
-                if p.n_rattlers.unwrap_or(0) > 0 {
+                // Packings only: a saddle state's "rattlers" belong to no packing.
+                if matches!(p.outcome, Outcome::Stable { .. }) && p.n_rattlers.unwrap_or(0) > 0 {
                     let c = t.to_screen(p.start[0], p.start[1]);
                     painter.circle_filled(c, (px * 0.18).min(3.0), Color32::BLACK);
                 }
