@@ -211,6 +211,9 @@ struct ExploreArgs {
     /// with the final rattler positions of every pixel that reaches it.
     #[arg(long)]
     rattler_view: bool,
+    /// Start by replaying the trajectory of pixel COL,ROW (row 0 at the top).
+    #[arg(long, value_name = "COL,ROW", value_parser = parse_pixel)]
+    replay: Option<[u32; 2]>,
 }
 
 #[derive(Args)]
@@ -412,6 +415,21 @@ struct BenchArgs {
 fn parse_pair(s: &str) -> Result<[f64; 2], String> {
     let v = parse_list(s, 2)?;
     Ok([v[0], v[1]])
+}
+
+fn parse_pixel(s: &str) -> Result<[u32; 2], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    match parts.as_slice() {
+        [c, r] => Ok([
+            c.trim()
+                .parse()
+                .map_err(|_| format!("'{c}' is not a column"))?,
+            r.trim()
+                .parse()
+                .map_err(|_| format!("'{r}' is not a row"))?,
+        ]),
+        _ => Err(format!("expected COL,ROW, got '{s}'")),
+    }
 }
 
 fn parse_window(s: &str) -> Result<[f64; 4], String> {
@@ -634,6 +652,15 @@ fn run_explore(args: ExploreArgs) -> Result<()> {
         scene.view.color = c;
     }
     scene.check()?;
+    if let Some([c, r]) = args.replay
+        && (c >= scene.slice.width || r >= scene.slice.height)
+    {
+        bail!(
+            "--replay {c},{r} is outside the {}x{} map",
+            scene.slice.width,
+            scene.slice.height
+        );
+    }
     if let Some(t) = args.exit_after
         && !(t.is_finite() && t > 0.0)
     {
@@ -650,6 +677,7 @@ fn run_explore(args: ExploreArgs) -> Result<()> {
             frame_stats: args.frame_stats,
             dot_rattlers: args.dot_rattlers,
             rattler_view: args.rattler_view,
+            replay: args.replay,
         },
     )?;
     Ok(())

@@ -244,7 +244,8 @@ impl ExplorerApp {
             None => Shot::Off,
         };
         let dot_rattlers = options.dot_rattlers;
-        Ok(ExplorerApp {
+        let replay = options.replay;
+        let mut app = ExplorerApp {
             session,
             options,
             render,
@@ -274,7 +275,11 @@ impl ExplorerApp {
             started: Instant::now(),
             shot,
             spare_partners: Vec::new(),
-        })
+        };
+        if let Some([c, r]) = replay {
+            app.start_replay(c, r);
+        }
+        Ok(app)
     }
 
     fn say(&mut self, text: impl Into<String>, error: bool) {
@@ -528,6 +533,10 @@ impl ExplorerApp {
     fn poll(&mut self, ctx: &egui::Context) {
         if self.session.poll() {
             self.dirty = true;
+            // A pixel waited for in the inspector may have arrived.
+            if let Some((c, r)) = self.pending_pixel {
+                self.inspect(c, r);
+            }
         }
         if let Some(job) = &self.replay_job
             && let Some(result) = job.take()
@@ -618,7 +627,9 @@ impl ExplorerApp {
             Shot::Waiting(path) => {
                 // Shoot once the map is complete and painted (a few frames
                 // later, so that the texture is on screen), or when time is up.
-                let ready = self.session.progress().done && !self.dirty;
+                let replaying =
+                    self.replay_job.is_some() || self.replay.as_ref().is_some_and(|r| r.2);
+                let ready = self.session.progress().done && !self.dirty && !replaying;
                 if (ready && self.stats.intervals_ms.len() > 5) || time_up {
                     let (tx, rx) = channel();
                     let ctx2 = ctx.clone();

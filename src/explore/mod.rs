@@ -44,6 +44,8 @@ pub struct ExploreOptions {
     /// Start with the rattler view on: the first packing found that has
     /// rattlers is shown with the rattler positions of all its pixels.
     pub rattler_view: bool,
+    /// Start by replaying this pixel (column, row).
+    pub replay: Option<[u32; 2]>,
 }
 
 /// An engine for the explorer's worker, the pixels per chunk that suit it,
