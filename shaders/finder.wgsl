@@ -14,7 +14,8 @@
 // out ring between dispatch rounds.
 //
 // Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, WG, PI_SUM_A2,
-// B_TILDE, DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, MAX_RELAX,
+// B_TILDE, DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, MAX_RELAX, ESCAPE,
+// CONFIRM_K_TOL,
 // SHORTCUT, COMPENSATED, `opaque`, SLOT_REALS, OUT_REALS, EMPTY and the STATUS_* codes, plus
 // `shaders/shared/forces.wgsl`.
 
@@ -56,7 +57,8 @@ struct SlotMeta {
     id: u32,
     status: u32,
     relaxing: u32,
-    _pad0: u32,
+    // The saddle-escape kicks' seed (`Finder::seed`).
+    seed: u32,
     relax_lo: u32,
     relax_hi: u32,
     compression_lo: u32,
@@ -96,6 +98,8 @@ var<private> phi: real;
 var<private> dphi: real;
 var<private> direction: real;
 var<private> relaxing: bool;
+// The current relaxation is a jam confirmation (Protocol::confirm_k_tol).
+var<private> confirming: bool;
 var<private> relax_steps: vec2<u32>;
 var<private> b: real;
 var<private> dt: real;
@@ -103,6 +107,7 @@ var<private> compression_steps: vec2<u32>;
 var<private> md_steps: vec2<u32>;
 var<private> v_per_n: real;
 var<private> status: u32;
+var<private> seed: u32;
 // MD steps spent in this dispatch (the budget is per slot, not per trajectory).
 var<private> used: u32;
 
@@ -119,6 +124,47 @@ fn ge64(a: vec2<u32>, limit: vec2<u32>) -> bool {
 fn count_md_step() {
     md_steps = inc64(md_steps);
     used += 1u;
+}
+
+// `hash32` of src/model/finder.rs (lowbias32; u32 arithmetic wraps).
+fn hash32(a: u32) -> u32 {
+    var h = a;
+    h ^= h >> 16u;
+    h *= 0x7feb352du;
+    h ^= h >> 15u;
+    h *= 0x846ca68bu;
+    h ^= h >> 16u;
+    return h;
+}
+
+// `escape_seed`: a hash of the initial coordinates as 31-bit fixed point.
+fn escape_seed() -> u32 {
+    var h = 0x9e3779b9u;
+    for (var k = 0u; k < N2; k++) {
+        h = hash32(h ^ u32(clamp(x[k], 0.0, 1.0) * 2147483648.0));
+    }
+    return h;
+}
+
+// `escape_unit`: the kick direction in [-1, 1), exact in f64.
+fn escape_unit(step: u32, k: u32) -> real {
+    let h = hash32(hash32(step * N2 + k) ^ seed);
+    return real(h) * (2.0 / 4294967296.0) - 1.0;
+}
+
+// `Finder::kick`: seed the buckling of saddles (Protocol::escape). The f32
+// kernel adds it through the compensation, since 1e-9 is below an f32 ulp
+// of a position and would otherwise vanish.
+fn kick() {
+    let amp = ESCAPE * sigma[0];
+    for (var k = 0u; k < N2; k++) {
+        let d = amp * escape_unit(compression_steps.x, k);
+        if COMPENSATED {
+            xc[k] -= d;
+        } else {
+            x[k] += d;
+        }
+    }
 }
 
 // Diameters, damping and time step at the current `phi`.
@@ -183,10 +229,23 @@ fn finish_relaxation(vpn: real) {
             direction = 1.0;
             dphi *= 0.5;
         }
+    } else if CONFIRM_K_TOL > 0.0 && !confirming {
+        // Relax once more from rest at this phi; `f` holds the forces of the
+        // current positions and diameters.
+        confirming = true;
+        relaxing = true;
+        relax_steps = vec2<u32>(0u, 0u);
+        return;
     } else {
         status = STATUS_JAMMED;
         return;
     }
+    if confirming && vpn < V_TOL {
+        // The state crept out of the window: compress again from it.
+        direction = 1.0;
+        dphi = DPHI0;
+    }
+    confirming = false;
     if dphi < DPHI_MIN {
         status = STATUS_BISECTION_STALLED;
     } else if phi > PHI_MAX {
@@ -206,6 +265,10 @@ fn begin_relaxation() {
         finish_relaxation(0.0);
         return;
     }
+    if ESCAPE > 0.0 {
+        kick();
+        forces();
+    }
     relaxing = true;
     relax_steps = vec2<u32>(0u, 0u);
 }
@@ -216,6 +279,7 @@ fn relax(budget: u32) {
     let dtl = dt;
     let bl = b;
     let inv = 1.0 / (1.0 + bl * hdt);
+    let ktol = select(K_TOL, CONFIRM_K_TOL, confirming);
     for (var step = 0u; step < budget; step++) {
         for (var k = 0u; k < N2; k++) {
             let vh = v[k] + hdt * (f[k] - bl * v[k]);
@@ -245,7 +309,7 @@ fn relax(budget: u32) {
             status = STATUS_NON_FINITE;
             return;
         }
-        if k_per_n < K_TOL {
+        if k_per_n < ktol {
             relaxing = false;
             let e = energy() / real(N);
             finish_relaxation(e);
@@ -291,10 +355,12 @@ fn start_trajectory(idx: u32) {
         xc[k] = 0.0;
         v[k] = 0.0;
     }
+    seed = escape_seed();
     phi = 0.0;
     dphi = DPHI0;
     direction = 1.0;
     relaxing = false;
+    confirming = false;
     relax_steps = vec2<u32>(0u, 0u);
     b = 0.0;
     dt = 0.0;
@@ -320,7 +386,9 @@ fn load_slot(slot: u32, m: SlotMeta) {
     direction = slot_real[base + 2u * N2 + 2u];
     v_per_n = slot_real[base + 2u * N2 + 3u];
     status = m.status;
-    relaxing = m.relaxing != 0u;
+    seed = m.seed;
+    relaxing = (m.relaxing & 1u) != 0u;
+    confirming = (m.relaxing & 2u) != 0u;
     relax_steps = vec2<u32>(m.relax_lo, m.relax_hi);
     compression_steps = vec2<u32>(m.compression_lo, m.compression_hi);
     md_steps = vec2<u32>(m.md_lo, m.md_hi);
@@ -348,7 +416,7 @@ fn store_slot(slot: u32, id: u32) {
     slot_real[base + 2u * N2 + 2u] = direction;
     slot_real[base + 2u * N2 + 3u] = v_per_n;
     slot_meta[slot] = SlotMeta(
-        id, status, select(0u, 1u, relaxing), 0u,
+        id, status, select(0u, 1u, relaxing) | select(0u, 2u, confirming), seed,
         relax_steps.x, relax_steps.y,
         compression_steps.x, compression_steps.y,
         md_steps.x, md_steps.y, 0u, 0u,

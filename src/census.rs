@@ -373,6 +373,13 @@ pub struct CensusReport {
     pub mean_md_steps: f64,
     pub mean_compression_steps: f64,
     pub elapsed_s: f64,
+    /// Kernel precision of the engine (`f64` on the CPU engine).
+    #[serde(default)]
+    pub precision: String,
+    /// The error budget: what the shipped accuracy table measured for this
+    /// protocol and precision (`accuracy::error_budget`), or "not measured".
+    #[serde(default)]
+    pub expected_error: String,
 }
 
 /// Run a whole census in memory (no checkpoint) and report it.
@@ -534,6 +541,8 @@ pub fn report(
         protocol: spec.protocol,
         protocol_description: spec.protocol.describe(),
         backend: String::new(),
+        precision: String::new(),
+        expected_error: String::new(),
         distinct_packings,
         microstates_seen: microstates.len(),
         microstates_by_formula,
@@ -569,6 +578,12 @@ impl std::fmt::Display for CensusReport {
         writeln!(f, "protocol: {}", self.protocol_description)?;
         if !self.backend.is_empty() {
             writeln!(f, "backend: {}", self.backend)?;
+        }
+        if !self.precision.is_empty() {
+            writeln!(f, "precision: {}", self.precision)?;
+        }
+        if !self.expected_error.is_empty() {
+            writeln!(f, "{}", self.expected_error)?;
         }
         writeln!(
             f,

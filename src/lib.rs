@@ -5,6 +5,7 @@
 //! GPUs or windows; [`engine`] runs batches of trajectories on a backend;
 //! [`scene`], [`map`] and [`census`] are the library API the CLI is a shell over.
 
+pub mod accuracy;
 pub mod analysis;
 pub mod bench;
 pub mod census;

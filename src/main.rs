@@ -52,6 +52,9 @@ enum Command {
     Sweep(SweepArgs),
     /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
     Bench(BenchArgs),
+    /// What accuracy costs in time: the reference and a grid of cheaper settings on
+    /// the same starts (a scene's slice or census starts), as a table and a Pareto plot.
+    Accuracy(AccuracyArgs),
 }
 
 /// Protocol flags shared by every command; each overrides the preset.
@@ -80,6 +83,14 @@ struct ProtocolArgs {
     /// MD steps after which a relaxation fails.
     #[arg(long)]
     max_relax_steps: Option<u64>,
+    /// Saddle-escape kick per relaxation, in units of sigma_s (0 = off, the
+    /// reference; the escape preset uses 1e-9; see docs/accuracy.md).
+    #[arg(long)]
+    escape: Option<f64>,
+    /// Jam confirmation: K_tol of one more relaxation before a state counts
+    /// as jammed (0 = off, the reference; see docs/accuracy.md).
+    #[arg(long)]
+    confirm_k_tol: Option<f64>,
 }
 
 impl ProtocolArgs {
@@ -97,6 +108,8 @@ impl ProtocolArgs {
         set(self.dphi, &mut protocol.dphi);
         set(self.k_tol, &mut protocol.k_tol);
         set(self.v_tol, &mut protocol.v_tol);
+        set(self.escape, &mut protocol.escape);
+        set(self.confirm_k_tol, &mut protocol.confirm_k_tol);
         if let Some(m) = self.max_relax_steps {
             protocol.max_relax_steps = m;
         }
@@ -370,6 +383,152 @@ struct BenchArgs {
     /// Trajectories for the GPU runs (the slice is tiled to reach the count).
     #[arg(long, default_value_t = 4096)]
     gpu_trajectories: usize,
+    /// Ablation of "simulate only what the scene needs": CPU and GPU f64 with and
+    /// without the no-contact shortcut, and the GPU without its work queue, on
+    /// --trajectories pixels of the slice.
+    #[arg(long)]
+    ablation: bool,
+    /// GPU slots for --ablation (the no-queue variant runs chunks of this many).
+    #[arg(long, default_value_t = 16)]
+    slots: usize,
+}
+
+#[derive(Args)]
+struct AccuracyArgs {
+    /// Scene whose slice gives the starts; without one, the paper's Fig. 2 slice.
+    scene: Option<PathBuf>,
+    /// Slice width and height (override the scene's; 12 x 12 fits a few CPU minutes
+    /// per setting, the reference costs ~1.9e7 MD steps per N = 3 start).
+    #[arg(long)]
+    width: Option<u32>,
+    #[arg(long)]
+    height: Option<u32>,
+    /// Use census starts instead of a slice: N disks of --sizes, --samples starts.
+    #[arg(long)]
+    census_n: Option<usize>,
+    #[arg(long, default_value = "bi")]
+    sizes: Sizes,
+    #[arg(long, default_value_t = 64)]
+    samples: u64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Damping b_tilde (physics, not an accuracy knob; default: the scene's).
+    #[arg(long)]
+    b_tilde: Option<f64>,
+    /// Only these settings of the grid (comma-separated names as in the table).
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// Run the reference with dt_tilde and dphi halved on every K-th start (0: skip).
+    #[arg(long, default_value_t = 9)]
+    halving_stride: usize,
+    /// Add the f32 settings (GPU engine; lavapipe here).
+    #[arg(long)]
+    f32: bool,
+    #[command(flatten)]
+    engine: EngineArgs,
+    /// The table as JSON.
+    #[arg(short, long, default_value = "accuracy.json")]
+    output: PathBuf,
+    /// The table as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// The Pareto plot (error against time, log-log) as PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+fn run_accuracy(args: AccuracyArgs) -> Result<()> {
+    use basins::accuracy::{AccuracyJob, StartsInfo, default_grid, run};
+    let scene = load_scene(args.scene.as_deref())?;
+    let b_tilde = args.b_tilde.unwrap_or(scene.protocol.b_tilde);
+    let reference = Protocol {
+        b_tilde,
+        ..Protocol::default()
+    };
+    reference.validate()?;
+    let (title, system, initial, starts) = match args.census_n {
+        Some(n) => {
+            let system = System::new(n, args.sizes)?;
+            let initial = basins::census::random_starts(n, args.seed, 0..args.samples);
+            let info = StartsInfo {
+                kind: format!("census of {} starts, seed {}", args.samples, args.seed),
+                n,
+                sizes: args.sizes.to_string(),
+                count: args.samples as usize,
+            };
+            (
+                format!("census N = {n} {}", args.sizes),
+                system,
+                initial,
+                info,
+            )
+        }
+        None => {
+            let mut scene = scene;
+            if let Some(w) = args.width {
+                scene.slice.width = w;
+            }
+            if let Some(h) = args.height {
+                scene.slice.height = h;
+            }
+            scene.check()?;
+            let info = StartsInfo {
+                kind: format!("slice {}x{}", scene.slice.width, scene.slice.height),
+                n: scene.system.n(),
+                sizes: scene.system.sizes().to_string(),
+                count: scene.slice.pixels(),
+            };
+            let initial = scene.slice.initial_conditions();
+            (scene.title.clone(), scene.system.clone(), initial, info)
+        }
+    };
+    let mut grid = default_grid(&reference, args.f32);
+    if !args.only.is_empty() {
+        let names: Vec<String> = grid.iter().map(|s| s.name.clone()).collect();
+        if let Some(bad) = args.only.iter().find(|o| !names.contains(o)) {
+            bail!(
+                "--only: no setting named '{bad}' (the grid has: {})",
+                names.join(", ")
+            );
+        }
+        grid.retain(|s| args.only.contains(&s.name));
+    }
+    eprintln!(
+        "accuracy: {title} | {} | reference {} | {} settings",
+        starts.kind,
+        reference.describe(),
+        grid.len()
+    );
+    let log = |line: &str| eprintln!("{line}");
+    let report = run(&AccuracyJob {
+        title,
+        starts,
+        system: &system,
+        initial: &initial,
+        reference,
+        grid,
+        halving_stride: args.halving_stride,
+        backend: args.engine.backend,
+        threads: args.engine.threads,
+        log: &log,
+    })?;
+    for note in &report.notes {
+        eprintln!("{note}");
+    }
+    println!("engine: {}", report.engine);
+    print!("{}", report.to_markdown());
+    report.save_json(&args.output)?;
+    println!("wrote {}", args.output.display());
+    if let Some(path) = &args.csv {
+        std::fs::write(path, report.to_csv())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        basins::plots::pareto(&report, path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }
 
 fn parse_pair(s: &str) -> Result<[f64; 2], String> {
@@ -541,6 +700,9 @@ fn run_map(args: MapArgs) -> Result<()> {
     let map = compute_map(&scene, engine.as_ref(), catalogue, &control)?;
     bar.finish_and_clear();
     let summary = map.summary();
+    // The error budget (issue 6): what the shipped accuracy table measured
+    // for this protocol at this precision.
+    let budget = basins::accuracy::error_budget(&scene.protocol, args.engine.precision);
 
     let (field, palette, legend) = map.paint_input(scene.view.color);
     // The GPU engine paints on its device (the texture the explorer shows);
@@ -574,6 +736,7 @@ fn run_map(args: MapArgs) -> Result<()> {
             summary.unstable,
             summary.failed
         ),
+        budget.clone(),
     ];
     let img = basins::figure::compose(
         &rgba,
@@ -587,7 +750,13 @@ fn run_map(args: MapArgs) -> Result<()> {
     img.save(&args.output)
         .with_context(|| format!("writing {}", args.output.display()))?;
     if let Some(path) = &args.data {
-        map.write_csv(path)?;
+        let header = [
+            format!("protocol: {}", scene.protocol.describe()),
+            format!("precision: {}", args.engine.precision),
+            format!("backend: {}", map.engine),
+            budget.clone(),
+        ];
+        map.write_csv_with_header(path, &header)?;
     }
     if let Some(path) = &args.catalogue {
         map.catalogue.save(path)?;
@@ -609,6 +778,7 @@ fn run_map(args: MapArgs) -> Result<()> {
         map.elapsed.as_secs_f64(),
         map.engine
     );
+    println!("{budget}");
     println!("wrote {}", args.output.display());
     if let Some(path) = &args.data {
         println!("wrote {}", path.display());
@@ -736,6 +906,7 @@ fn run_census(args: CensusArgs) -> Result<()> {
     let mut report =
         basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
     report.backend = engine.describe();
+    state_budget(&mut report, args.engine.precision);
     report.elapsed_s = started.elapsed().as_secs_f64();
     finish_census(
         &report,
@@ -743,6 +914,13 @@ fn run_census(args: CensusArgs) -> Result<()> {
         args.catalogue.as_deref(),
         &catalogue,
     )
+}
+
+/// Every census report states its precision and the error budget of its
+/// protocol from the shipped accuracy table (issue 6).
+fn state_budget(report: &mut basins::census::CensusReport, precision: basins::gpu::Precision) {
+    report.precision = precision.to_string();
+    report.expected_error = basins::accuracy::error_budget(&report.protocol, precision);
 }
 
 fn finish_census(
@@ -966,6 +1144,7 @@ fn run_sweep(args: SweepArgs) -> Result<()> {
         let mut report =
             basins::census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
         report.backend = engine.describe();
+        state_budget(&mut report, args.engine.precision);
         report.elapsed_s = started.elapsed().as_secs_f64();
         let path = args.out.join(format!("census-b{b}.json"));
         std::fs::write(&path, serde_json::to_string_pretty(&report)?)
@@ -993,6 +1172,42 @@ fn run_sweep(args: SweepArgs) -> Result<()> {
 fn run_bench(args: BenchArgs) -> Result<()> {
     let mut scene = load_scene(args.scene.as_deref())?;
     scene.protocol = args.protocol.apply(scene.protocol)?;
+    if args.ablation {
+        let initial = basins::bench::sample_pixels(&scene, args.trajectories);
+        let (rows, notes) = basins::gpu::bench::ablation(
+            &scene.system,
+            &scene.protocol,
+            &initial,
+            args.threads,
+            args.slots.max(1),
+        )?;
+        println!("protocol: {}", scene.protocol.describe());
+        println!(
+            "{:<24} {:<44} {:>6} {:>9} {:>9} {:>10} {:>9} {:>8}",
+            "variant", "engine", "traj", "MD steps", "seconds", "traj/s", "MD/s", "x first"
+        );
+        for r in &rows {
+            let t = &r.timing.throughput;
+            println!(
+                "{:<24} {:<44} {:>6} {:>9.3e} {:>9.2} {:>10.3} {:>9.3e} {:>8}",
+                r.variant,
+                t.engine,
+                t.trajectories,
+                t.md_steps as f64,
+                t.seconds,
+                t.trajectories_per_s,
+                t.md_steps_per_s,
+                r.timing
+                    .vs_cpu_trajectories
+                    .map(|x| format!("{x:.2}"))
+                    .unwrap_or_else(|| "1".into())
+            );
+        }
+        for n in notes {
+            println!("note: {n}");
+        }
+        return Ok(());
+    }
     if !args.gpu {
         let report = basins::bench::cpu_bench(&scene, args.trajectories, args.threads)?;
         println!("{report}");
@@ -1047,6 +1262,7 @@ fn main() {
         Command::Gallery(a) => run_gallery(a),
         Command::Sweep(a) => run_sweep(a),
         Command::Bench(a) => run_bench(a),
+        Command::Accuracy(a) => run_accuracy(a),
     };
     if let Err(e) = result {
         if matches!(

@@ -164,6 +164,19 @@ impl BasinMap {
             .map_err(|e| BasinsError::io(path, e))
     }
 
+    /// [`Self::write_csv`] after `# ` comment lines (protocol, precision,
+    /// backend, error budget: what `basins map --data` writes).
+    pub fn write_csv_with_header(&self, path: &Path, header: &[String]) -> Result<(), BasinsError> {
+        let file = std::fs::File::create(path).map_err(|e| BasinsError::io(path, e))?;
+        let mut out = std::io::BufWriter::new(file);
+        header
+            .iter()
+            .try_for_each(|line| writeln!(out, "# {line}"))
+            .and_then(|()| self.write_csv_to(&mut out))
+            .and_then(|()| out.flush())
+            .map_err(|e| BasinsError::io(path, e))
+    }
+
     pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {
         let n = self.scene.system.n();
         write!(

@@ -1324,3 +1324,77 @@ mod tests {
         );
     }
 }
+
+/// The Pareto plot of an accuracy table: (a) the fraction of starts whose
+/// final state differs from the reference's, (b) the unstable (saddle)
+/// fraction, each against wall time, log-log, one labelled point per setting.
+/// A zero cannot sit on a log axis: it is drawn at `1 / (2 starts)` (the
+/// dashed line, "none differs"). [`PANELS_SIZE`] pixels.
+pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(), BasinsError> {
+    let rows: Vec<_> = report.all_rows().collect();
+    if rows.is_empty() {
+        return Err(BasinsError::invalid("the accuracy table has no rows"));
+    }
+    let floor = 0.5 / report.starts.count.max(1) as f64;
+    let panel = |title: &str, y_desc: &str, value: &dyn Fn(&crate::accuracy::Row) -> f64| {
+        let mut p = Panel::new(title, "wall time of the batch (s)", y_desc, true, true);
+        for (k, r) in rows.iter().enumerate() {
+            if !r.wall_s.is_finite() || r.wall_s <= 0.0 {
+                continue;
+            }
+            let y = value(r).max(floor);
+            let color = if r.precision == crate::gpu::Precision::F32 {
+                RGBColor(214, 39, 40)
+            } else if k == 0 {
+                RGBColor(0, 0, 0)
+            } else {
+                RGBColor(31, 119, 180)
+            };
+            p.series
+                .push(Series::new(None, color, Mark::Circles, vec![(r.wall_s, y)]));
+            p.tags.push((r.wall_s, y, r.name.clone()));
+        }
+        let xs: Vec<f64> = rows.iter().map(|r| r.wall_s).collect();
+        let (lo, hi) = (
+            xs.iter()
+                .copied()
+                .filter(|v| *v > 0.0)
+                .fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(0.0, f64::max),
+        );
+        p.series.push(Series::new(
+            Some("0 (none)".into()),
+            RGBColor(127, 127, 127),
+            Mark::Dashed,
+            vec![(lo, floor), (hi, floor)],
+        ));
+        // The axis always spans "none" to "all", so panels compare by eye.
+        p.series.push(Series::new(
+            Some("1 (all)".into()),
+            RGBColor(200, 200, 200),
+            Mark::Dashed,
+            vec![(lo, 1.0), (hi, 1.0)],
+        ));
+        p.legend = Some(SeriesLabelPosition::LowerRight);
+        p.note = Some(format!(
+            "{}: {} starts ({})",
+            report.title, report.starts.count, report.starts.kind
+        ));
+        p
+    };
+    let left = panel(
+        "(a) starts ending elsewhere than the reference",
+        "fraction of starts that differ",
+        &|r| r.differ,
+    );
+    let right = panel(
+        "(b) starts ending on a saddle (unstable)",
+        "unstable fraction",
+        &|r| r.unstable,
+    );
+    render(path, PANELS_SIZE, |root| {
+        let (a, b) = root.split_horizontally(PANELS_SIZE.0 / 2);
+        draw_panel(&a, &left)?;
+        draw_panel(&b, &right)
+    })
+}

@@ -143,6 +143,8 @@ struct RawProtocol {
     dphi: Option<Spanned<f64>>,
     k_tol: Option<Spanned<f64>>,
     v_tol: Option<Spanned<f64>>,
+    escape: Option<Spanned<f64>>,
+    confirm_k_tol: Option<Spanned<f64>>,
     max_relax_steps: Option<Spanned<i64>>,
 }
 
@@ -249,7 +251,7 @@ impl Scene {
                             &name.span(),
                             "protocol.preset",
                             format!(
-                                "unknown preset '{}': expected reference, fast, survey or preview",
+                                "unknown preset '{}': expected reference, fast, survey, preview or escape",
                                 name.get_ref()
                             ),
                         )
@@ -264,6 +266,12 @@ impl Scene {
             ("protocol.dphi", &p.dphi, &mut protocol.dphi),
             ("protocol.k_tol", &p.k_tol, &mut protocol.k_tol),
             ("protocol.v_tol", &p.v_tol, &mut protocol.v_tol),
+            ("protocol.escape", &p.escape, &mut protocol.escape),
+            (
+                "protocol.confirm_k_tol",
+                &p.confirm_k_tol,
+                &mut protocol.confirm_k_tol,
+            ),
         ] {
             if let Some(value) = value {
                 *target = finite(&src, value, field)?;
@@ -289,6 +297,8 @@ impl Scene {
                 ("dphi", &p.dphi),
                 ("k_tol", &p.k_tol),
                 ("v_tol", &p.v_tol),
+                ("escape", &p.escape),
+                ("confirm_k_tol", &p.confirm_k_tol),
             ]
             .into_iter()
             .find(|(name, v)| v.is_some() && e.to_string().contains(name))

@@ -287,6 +287,68 @@ fn f64_queue_refills_slots_in_batch_order() {
     }
 }
 
+/// The saddle-escape options (jam confirmation, seeded kicks) are in both
+/// finders: same bits on lavapipe, also when a confirmation or a kick
+/// straddles a dispatch boundary (short dispatches, few slots).
+#[test]
+fn f64_escape_options_match_cpu() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(4, Sizes::Bi).unwrap();
+    let initial = uniform_starts(4, 10, 29);
+    for (what, protocol) in [
+        (
+            "jam confirmation",
+            Protocol {
+                confirm_k_tol: 1e-20,
+                ..loose()
+            },
+        ),
+        (
+            "kick 1e-9 + confirmation",
+            Protocol {
+                escape: 1e-9,
+                confirm_k_tol: 1e-20,
+                ..loose()
+            },
+        ),
+    ] {
+        let batch = Batch {
+            system: &system,
+            protocol: &protocol,
+            initial: &initial,
+        };
+        let cpu = run_quiet(&CpuEngine::default(), &batch);
+        let gpu = gpu_run(
+            &engine(
+                &ctx,
+                GpuOptions {
+                    slots: Some(3),
+                    steps_per_dispatch: Some(61),
+                    ..Default::default()
+                },
+            ),
+            &batch,
+        );
+        let parity = assert_parity(&system, what, &cpu, &gpu);
+        assert_md_steps(&ctx, what, &parity);
+        // The options must have changed something, or the test is empty.
+        let plain = run_quiet(
+            &CpuEngine::default(),
+            &Batch {
+                system: &system,
+                protocol: &loose(),
+                initial: &initial,
+            },
+        );
+        let changed = plain
+            .iter()
+            .zip(&cpu)
+            .filter(|(a, b)| a.as_ref().unwrap().md_steps != b.as_ref().unwrap().md_steps)
+            .count();
+        assert!(changed > 0, "{what}: no trajectory changed");
+    }
+}
+
 #[test]
 fn without_shortcut_gives_the_same_result() {
     let Some(ctx) = context() else { return };

@@ -279,5 +279,11 @@ fn cli_map_writes_png_and_csv() {
     );
     let img = image::open(&png).unwrap();
     assert!(img.width() > 3 * 100);
-    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 7);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    // Four `# ` lines state the protocol, precision, backend and error budget.
+    let comments: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
+    assert_eq!(comments.len(), 4, "{text}");
+    assert!(comments[0].contains("preview") || comments[0].contains("custom"));
+    assert!(comments[3].contains("expected error"), "{}", comments[3]);
+    assert_eq!(text.lines().filter(|l| !l.starts_with('#')).count(), 7);
 }

@@ -214,6 +214,120 @@ pub fn bench(
     Ok(report)
 }
 
+/// One row of [`ablation`]: what was switched off, and its timing.
+#[derive(Clone, Debug, Serialize)]
+pub struct AblationRow {
+    pub variant: String,
+    #[serde(flatten)]
+    pub timing: EngineTiming,
+}
+
+/// "Simulate only what the scene needs", switched off one piece at a time on
+/// the same starts: the CPU engine with and without the no-contact shortcut,
+/// then the GPU f64 engine as shipped, without the shortcut (`SHORTCUT =
+/// false` in the prelude), and without the work queue (the batch cut into
+/// chunks of `slots` starts, one trajectory per slot, each chunk waiting for
+/// its slowest). Ratios are against the first CPU row. Kernel specialisation
+/// itself has no unspecialised twin to time against (see docs/accuracy.md).
+pub fn ablation(
+    system: &System,
+    protocol: &Protocol,
+    initial: &[f64],
+    cpu_threads: Option<usize>,
+    slots: usize,
+) -> Result<(Vec<AblationRow>, Vec<String>), BasinsError> {
+    protocol.validate()?;
+    let w = 2 * system.n();
+    if initial.is_empty() || initial.len() % w != 0 {
+        return Err(BasinsError::invalid(
+            "ablation needs whole initial conditions",
+        ));
+    }
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let batch = Batch {
+        system,
+        protocol,
+        initial,
+    };
+    let mut rows: Vec<AblationRow> = vec![];
+    let mut notes = vec![];
+    let push = |variant: &str, t: EngineTiming, rows: &mut Vec<AblationRow>| {
+        let mut t = t;
+        if let Some(first) = rows.first() {
+            let base = &first.timing.throughput;
+            t.vs_cpu_trajectories =
+                Some(t.throughput.trajectories_per_s / base.trajectories_per_s.max(1e-300));
+            t.vs_cpu_md_steps = Some(t.throughput.md_steps_per_s / base.md_steps_per_s.max(1e-300));
+        }
+        rows.push(AblationRow {
+            variant: variant.into(),
+            timing: t,
+        });
+    };
+    for (variant, shortcut) in [("cpu", true), ("cpu, no shortcut", false)] {
+        let engine = CpuEngine {
+            threads: cpu_threads,
+            options: crate::model::FinderOptions {
+                no_contact_shortcut: shortcut,
+            },
+        };
+        let start = Instant::now();
+        let runs = engine.run(&batch, &control)?;
+        push(
+            variant,
+            timing(engine.describe(), &runs, start.elapsed().as_secs_f64()),
+            &mut rows,
+        );
+    }
+    let ctx = match GpuContext::new(DeviceRequest { require_f64: true }) {
+        Ok(ctx) => Arc::new(ctx),
+        Err(e) => {
+            notes.push(format!("GPU rows skipped: {e}"));
+            return Ok((rows, notes));
+        }
+    };
+    let total = initial.len() / w;
+    for (variant, shortcut, queue) in [
+        ("gpu f64", true, true),
+        ("gpu f64, no shortcut", false, true),
+        ("gpu f64, no work queue", true, false),
+    ] {
+        let mut options = GpuOptions {
+            precision: Precision::F64,
+            slots: Some(slots),
+            ..Default::default()
+        };
+        options.finder.no_contact_shortcut = shortcut;
+        let engine = GpuEngine::with_context(Arc::clone(&ctx), options)?;
+        engine.prepare(system, protocol)?;
+        let start = Instant::now();
+        let runs = if queue {
+            engine.try_run(&batch, &control)?
+        } else {
+            let mut all = Vec::with_capacity(total);
+            for chunk in initial.chunks(slots * w) {
+                let b = Batch {
+                    system,
+                    protocol,
+                    initial: chunk,
+                };
+                all.extend(engine.try_run(&b, &control)?);
+            }
+            all
+        };
+        push(
+            variant,
+            timing(engine.describe(), &runs, start.elapsed().as_secs_f64()),
+            &mut rows,
+        );
+    }
+    Ok((rows, notes))
+}
+
 impl std::fmt::Display for GpuBench {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(f, "system:   {}", self.system)?;

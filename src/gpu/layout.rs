@@ -51,8 +51,10 @@ pub struct FinderControl {
 pub struct SlotMeta {
     pub id: u32,
     pub status: u32,
+    /// Bit 0: inside a relaxation; bit 1: it is a jam confirmation.
     pub relaxing: u32,
-    pub _pad0: u32,
+    /// The saddle-escape kicks' seed (`Finder::seed`).
+    pub seed: u32,
     pub relax_lo: u32,
     pub relax_hi: u32,
     pub compression_lo: u32,
@@ -68,7 +70,7 @@ impl SlotMeta {
         id: EMPTY,
         status: 0,
         relaxing: 0,
-        _pad0: 0,
+        seed: 0,
         relax_lo: 0,
         relax_hi: 0,
         compression_lo: 0,

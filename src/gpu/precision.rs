@@ -49,6 +49,10 @@ pub struct KernelProtocol {
     pub dphi_min: f64,
     /// `overflow` above this `phi`.
     pub phi_max: f64,
+    /// Saddle-escape kick amplitude ([`Protocol::escape`]), 0 when off.
+    pub escape: f64,
+    /// K_tol of the jam confirmation ([`Protocol::confirm_k_tol`]), 0 when off.
+    pub confirm_k_tol: f64,
 }
 
 impl KernelProtocol {
@@ -63,6 +67,8 @@ impl KernelProtocol {
             max_relax_steps: protocol.max_relax_steps,
             dphi_min: DPHI_MIN,
             phi_max: PHI_MAX,
+            escape: protocol.escape,
+            confirm_k_tol: protocol.confirm_k_tol,
         }
     }
 }
@@ -114,6 +120,9 @@ impl F32Protocol {
         kernel.v_tol = kernel.v_tol.max(Self::V_TOL_FLOOR);
         let b2 = protocol.b_tilde * protocol.b_tilde;
         kernel.k_tol = kernel.k_tol.max(Self::K_TOL_FLOOR / b2);
+        if kernel.confirm_k_tol > 0.0 {
+            kernel.confirm_k_tol = kernel.confirm_k_tol.max(Self::K_TOL_FLOOR / b2);
+        }
         kernel.dphi_min = kernel.dphi_min.max(Self::DPHI_MIN);
         F32Protocol { kernel }
     }

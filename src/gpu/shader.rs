@@ -117,6 +117,11 @@ impl FinderSpec {
         line(format!("const V_TOL: real = {};", lit(p.v_tol)));
         line(format!("const DPHI_MIN: real = {};", lit(p.dphi_min)));
         line(format!("const PHI_MAX: real = {};", lit(p.phi_max)));
+        line(format!("const ESCAPE: real = {};", lit(p.escape)));
+        line(format!(
+            "const CONFIRM_K_TOL: real = {};",
+            lit(p.confirm_k_tol)
+        ));
         line(format!(
             "const MAX_RELAX: vec2<u32> = vec2<u32>({}u, {}u);",
             p.max_relax_steps as u32,

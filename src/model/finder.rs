@@ -113,6 +113,8 @@ pub struct Finder {
     direction: f64,
     /// Inside a relaxation (forces of the current diameters are in `f`).
     relaxing: bool,
+    /// The current relaxation is a jam confirmation ([`Protocol::confirm_k_tol`]).
+    confirming: bool,
     relax_steps: u64,
     /// Per-relaxation constants: damping, time step.
     b: f64,
@@ -121,6 +123,36 @@ pub struct Finder {
     md_steps: u64,
     v_per_n: f64,
     status: Status,
+    /// Hash of the initial position: the saddle-escape kicks' stream.
+    seed: u32,
+}
+
+/// Chris Wellons' `lowbias32` integer hash; `shaders/finder.wgsl` has the
+/// same function (u32 arithmetic wraps in both).
+pub fn hash32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    x
+}
+
+/// The kicks' seed of a trajectory: a hash of its initial coordinates, each
+/// clamped to the box and read as a 31-bit fixed-point number, so that it
+/// never depends on the batch, shard or backend a start runs in.
+pub fn escape_seed(initial: &[f64]) -> u32 {
+    initial.iter().fold(0x9e37_79b9, |h, &x| {
+        let q = (x.clamp(0.0, 1.0) * 2_147_483_648.0) as u32;
+        hash32(h ^ q)
+    })
+}
+
+/// The kick direction `u` in `[-1, 1)` of coordinate `k` at compression step
+/// `step` (its low 32 bits); exact in f64, so the GPU's value is the same.
+pub fn escape_unit(seed: u32, step: u32, k: u32, n2: u32) -> f64 {
+    let h = hash32(hash32(step.wrapping_mul(n2).wrapping_add(k)) ^ seed);
+    f64::from(h) * (2.0 / 4_294_967_296.0) - 1.0
 }
 
 impl Finder {
@@ -154,6 +186,7 @@ impl Finder {
             dphi: protocol.dphi,
             direction: 1.0,
             relaxing: false,
+            confirming: false,
             relax_steps: 0,
             b: 0.0,
             dt: 0.0,
@@ -161,6 +194,7 @@ impl Finder {
             md_steps: 0,
             v_per_n: 0.0,
             status: Status::Running,
+            seed: escape_seed(initial),
         }
     }
 
@@ -270,8 +304,27 @@ impl Finder {
             self.finish_relaxation(0.0);
             return;
         }
+        if self.protocol.escape > 0.0 {
+            self.kick();
+            contact::forces(&self.x, &self.sigma, &mut self.f);
+        }
         self.relaxing = true;
         self.relax_steps = 0;
+    }
+
+    /// The saddle-escape kick (see [`Protocol::escape`]): a straight column
+    /// along a wall buckles only from an asymmetry, which rounding alone makes
+    /// ~1e-16; this seeds it at `escape * sigma_s`, far below the overlaps
+    /// that decide jamming. Contact-free steps are never kicked, so the
+    /// no-contact shortcut stays exact.
+    fn kick(&mut self) {
+        // sigma[0] is sigma_s: small labels come first.
+        let amp = self.protocol.escape * self.sigma[0];
+        let n2 = self.x.len() as u32;
+        let step = self.compression_steps as u32;
+        for (k, x) in self.x.iter_mut().enumerate() {
+            *x += amp * escape_unit(self.seed, step, k as u32, n2);
+        }
     }
 
     /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
@@ -281,7 +334,11 @@ impl Finder {
         let dt = self.dt;
         let b = self.b;
         let inv = 1.0 / (1.0 + b * hdt);
-        let k_tol = self.protocol.k_tol;
+        let k_tol = if self.confirming {
+            self.protocol.confirm_k_tol
+        } else {
+            self.protocol.k_tol
+        };
         let max = self.protocol.max_relax_steps;
         let sigma = &self.sigma[..n];
         let (x, v, f) = (
@@ -346,9 +403,21 @@ impl Finder {
                 self.direction = 1.0;
                 self.dphi *= 0.5;
             }
+        } else if self.protocol.confirm_k_tol > 0.0 && !self.confirming {
+            // Relax once more from rest at this phi; `f` holds the forces of
+            // the current positions and diameters.
+            self.confirming = true;
+            self.relaxing = true;
+            self.relax_steps = 0;
+            return;
         } else {
             self.status = Status::Jammed;
             return;
+        }
+        if std::mem::take(&mut self.confirming) && v_per_n < v_tol {
+            // The state crept out of the window: compress again from it.
+            self.direction = 1.0;
+            self.dphi = self.protocol.dphi;
         }
         if self.dphi < DPHI_MIN {
             self.status = Status::BisectionStalled;

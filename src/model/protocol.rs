@@ -33,11 +33,33 @@ pub struct Protocol {
     /// A relaxation that has not met `k_tol` after this many MD steps fails
     /// (`relax-failed`). Default `10^9`: saddles along walls need ~10^8.
     pub max_relax_steps: u64,
+    /// Saddle escape: at the start of every relaxation that has contacts, each
+    /// coordinate moves by `escape * sigma_s * u`, `u` in `[-1, 1)` from a hash
+    /// of the trajectory's initial position, the compression step and the
+    /// coordinate (deterministic per trajectory, the same on CPU and GPU).
+    /// Default `0` (off: the reference protocol). A seed of `1e-9` gives the
+    /// buckling mode of a wall saddle an amplitude that loose `K_tol` values
+    /// cannot wait for; see `docs/accuracy.md` for what it buys.
+    #[serde(default)]
+    pub escape: f64,
+    /// Jam confirmation: when the bisection is about to declare a state
+    /// jammed, relax it once more, from rest at the same `phi`, until
+    /// `K/N < confirm_k_tol`; only a state still in the jamming window is
+    /// jammed, otherwise the compression restarts from it with `dphi_0`.
+    /// Default `0` (off: the reference protocol). A loose `K_tol` ends
+    /// relaxations while a disk still creeps (residual forces of order
+    /// `b sqrt(2 N K_tol)`); the confirmation catches those states at the cost
+    /// of one tight relaxation per trajectory. See `docs/accuracy.md`.
+    #[serde(default)]
+    pub confirm_k_tol: f64,
 }
 
 /// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
 /// stiff contacts (stiffness up to ~8/sigma^2) turns unstable near 0.7.
 pub const DT_TILDE_MAX: f64 = 0.5;
+/// Largest accepted saddle-escape amplitude (in units of `sigma_s`): larger
+/// kicks would move basin boundaries, not just seed buckling.
+pub const ESCAPE_MAX: f64 = 1e-6;
 /// The finder fails (`overflow`) past this packing fraction.
 pub const PHI_MAX: f64 = 0.95;
 /// The finder fails (`bisection-stalled`) once `dphi` drops below this.
@@ -52,6 +74,8 @@ impl Default for Protocol {
             k_tol: 1e-25,
             v_tol: 1e-16,
             max_relax_steps: 1_000_000_000,
+            escape: 0.0,
+            confirm_k_tol: 0.0,
         }
     }
 }
@@ -79,6 +103,12 @@ pub enum Preset {
     /// trajectory for tests and previews; saddle trajectories end
     /// `relax-failed` instead of escaping.
     Preview,
+    /// `Fast` with jam confirmation (`confirm_k_tol = 1e-25`, the reference's
+    /// `K_tol`): a state is jammed only if it stays in the jamming window
+    /// through one more relaxation at the reference tolerance. Catches the
+    /// creeping states that `fast` declares jammed (docs/accuracy.md has the
+    /// measured price and error).
+    Escape,
 }
 
 impl Preset {
@@ -103,6 +133,12 @@ impl Preset {
                 max_relax_steps: 10_000_000,
                 ..reference
             },
+            Preset::Escape => Protocol {
+                dphi: 1e-3,
+                k_tol: 1e-20,
+                confirm_k_tol: 1e-25,
+                ..reference
+            },
         }
     }
 
@@ -112,6 +148,7 @@ impl Preset {
             Preset::Fast => "fast",
             Preset::Survey => "survey",
             Preset::Preview => "preview",
+            Preset::Escape => "escape",
         }
     }
 }
@@ -150,6 +187,18 @@ impl Protocol {
                 self.dphi
             )));
         }
+        if !(self.escape.is_finite() && (0.0..=ESCAPE_MAX).contains(&self.escape)) {
+            return Err(BasinsError::invalid(format!(
+                "protocol field escape = {} must be in [0, {ESCAPE_MAX:e}] (a seed for buckling, far below the overlaps of V_tol)",
+                self.escape
+            )));
+        }
+        if !(self.confirm_k_tol.is_finite() && self.confirm_k_tol >= 0.0) {
+            return Err(BasinsError::invalid(format!(
+                "protocol field confirm_k_tol = {} must be 0 (off) or positive",
+                self.confirm_k_tol
+            )));
+        }
         if self.max_relax_steps == 0 {
             return Err(BasinsError::invalid(
                 "protocol field max_relax_steps must be at least 1",
@@ -166,6 +215,7 @@ impl Protocol {
             Preset::Fast,
             Preset::Survey,
             Preset::Preview,
+            Preset::Escape,
         ]
         .into_iter()
         .find(|p| {
@@ -180,14 +230,23 @@ impl Protocol {
     /// One line for reports: preset name (or "custom") and every value.
     pub fn describe(&self) -> String {
         format!(
-            "{} (b_tilde={}, dt_tilde={}, dphi={:e}, K_tol={:e}, V_tol={:e}, max_relax_steps={:e})",
+            "{} (b_tilde={}, dt_tilde={}, dphi={:e}, K_tol={:e}, V_tol={:e}, max_relax_steps={:e}{})",
             self.preset_name().unwrap_or("custom"),
             self.b_tilde,
             self.dt_tilde,
             self.dphi,
             self.k_tol,
             self.v_tol,
-            self.max_relax_steps as f64
+            self.max_relax_steps as f64,
+            match (self.escape > 0.0, self.confirm_k_tol > 0.0) {
+                (false, false) => String::new(),
+                (true, false) => format!(", escape={:e}", self.escape),
+                (false, true) => format!(", confirm_K_tol={:e}", self.confirm_k_tol),
+                (true, true) => format!(
+                    ", escape={:e}, confirm_K_tol={:e}",
+                    self.escape, self.confirm_k_tol
+                ),
+            }
         )
     }
 }

@@ -1,0 +1,629 @@
+//! What accuracy costs in time: one set of starts (a map's pixels or a
+//! census's samples) run at the reference protocol and at a grid of cheaper
+//! settings, each compared with the reference start by start.
+//!
+//! A start *differs* when its final state is not the reference's: one is an
+//! MS packing and the other is not, or both are MS with different backbones
+//! or a backbone disk further than the position tolerance from the
+//! reference's (final configurations, never catalogue numbers). `P_n` is the
+//! fraction of the starts in each distinct packing (matched by spectrum in one
+//! shared catalogue); its error is the largest difference over the packings.
+//! The reference is checked against itself with `dt_tilde` and `dphi`
+//! halved, on a subsample: its own error must be below every error it is used
+//! to measure.
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{BackendChoice, Batch, Control, Engine};
+use crate::error::BasinsError;
+use crate::gpu::{F32Protocol, Precision};
+use crate::model::classify::{Analysis, Catalogue, Outcome, POSITION_TOL, analyze};
+use crate::model::{Protocol, RunResult, Status, System};
+
+/// One setting of the grid: a protocol at a precision.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Setting {
+    pub name: String,
+    pub precision: Precision,
+    pub protocol: Protocol,
+}
+
+impl Setting {
+    pub fn new(name: impl Into<String>, precision: Precision, protocol: Protocol) -> Setting {
+        Setting {
+            name: name.into(),
+            precision,
+            protocol,
+        }
+    }
+}
+
+/// The default grid around `base` (its `b_tilde` is kept): every preset, one
+/// knob at a time loosened from the reference, and the saddle-escape variants.
+pub fn default_grid(base: &Protocol, with_f32: bool) -> Vec<Setting> {
+    use crate::model::Preset;
+    let b_tilde = base.b_tilde;
+    let reference = Protocol {
+        b_tilde,
+        ..Protocol::default()
+    };
+    let preset = |p: Preset| Protocol {
+        b_tilde,
+        ..p.protocol()
+    };
+    let mut grid = vec![];
+    for p in [
+        Preset::Fast,
+        Preset::Escape,
+        Preset::Survey,
+        Preset::Preview,
+    ] {
+        grid.push(Setting::new(p.name(), Precision::F64, preset(p)));
+    }
+    for dphi in [1e-3, 1e-2] {
+        grid.push(Setting::new(
+            format!("dphi={dphi:e}"),
+            Precision::F64,
+            Protocol { dphi, ..reference },
+        ));
+    }
+    for k_tol in [1e-22, 1e-20, 1e-18] {
+        grid.push(Setting::new(
+            format!("K_tol={k_tol:e}"),
+            Precision::F64,
+            Protocol { k_tol, ..reference },
+        ));
+    }
+    grid.push(Setting::new(
+        "V_tol=1e-12",
+        Precision::F64,
+        Protocol {
+            v_tol: 1e-12,
+            ..reference
+        },
+    ));
+    grid.push(Setting::new(
+        "dt_tilde=0.2",
+        Precision::F64,
+        Protocol {
+            dt_tilde: 0.2,
+            ..reference
+        },
+    ));
+    grid.push(Setting::new(
+        "fast+kick",
+        Precision::F64,
+        Protocol {
+            escape: 1e-9,
+            ..preset(Preset::Fast)
+        },
+    ));
+    if with_f32 {
+        grid.push(Setting::new(
+            "f32 fast",
+            Precision::F32,
+            preset(Preset::Fast),
+        ));
+        grid.push(Setting::new("f32 reference", Precision::F32, reference));
+    }
+    grid
+}
+
+/// The outcome of one start, reduced to what is compared.
+#[derive(Clone, Debug)]
+struct Final {
+    status: Status,
+    phi: f64,
+    md_steps: u64,
+    /// `Some` for an MS state: backbone labels and positions.
+    ms: Option<(Vec<usize>, Vec<f64>)>,
+    /// Unstable: jammed but not MS.
+    unstable: bool,
+    packing: Option<usize>,
+}
+
+fn reduce(system: &System, catalogue: &mut Catalogue, run: &RunResult) -> Final {
+    let mut out = Final {
+        status: run.status,
+        phi: run.phi,
+        md_steps: run.md_steps,
+        ms: None,
+        unstable: false,
+        packing: None,
+    };
+    if run.status == Status::Jammed {
+        let analysis: Analysis = analyze(system, &run.positions, run.phi);
+        match catalogue.classify(system, &run.positions, &analysis, run.phi) {
+            Outcome::Stable { microstate, .. } => {
+                out.packing = Some(microstate.packing);
+                out.ms = Some((analysis.backbone.clone(), run.positions.clone()));
+            }
+            _ => out.unstable = true,
+        }
+    }
+    out
+}
+
+/// Whether `c` ends where the reference `r` ends (see the module docs).
+fn same_final(r: &Final, c: &Final, tol: f64) -> bool {
+    match (&r.ms, &c.ms) {
+        (None, None) => true,
+        (Some((rb, rx)), Some((cb, cx))) => {
+            rb == cb
+                && rb.iter().all(|&i| {
+                    let (dx, dy) = (rx[2 * i] - cx[2 * i], rx[2 * i + 1] - cx[2 * i + 1]);
+                    (dx * dx + dy * dy).sqrt() < tol
+                })
+        }
+        _ => false,
+    }
+}
+
+/// One row of the accuracy table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    pub name: String,
+    pub precision: Precision,
+    /// `Protocol::describe` of the setting (the f32 protocol for f32).
+    pub protocol: String,
+    pub dt_tilde: f64,
+    pub dphi: f64,
+    pub k_tol: f64,
+    pub v_tol: f64,
+    pub max_relax_steps: u64,
+    pub escape: f64,
+    pub confirm_k_tol: f64,
+    /// Starts compared (all of them, or the subsample of the halving check).
+    pub starts: usize,
+    /// Wall time of the whole batch on the report's engine.
+    pub wall_s: f64,
+    pub md_steps_mean: f64,
+    /// Reference wall time over this wall time (same starts, same engine).
+    pub speedup: f64,
+    /// Fraction of the starts whose final state differs from the reference's.
+    pub differ: f64,
+    /// Fraction ending jammed but not MS (saddles): an accuracy figure of its own.
+    pub unstable: f64,
+    /// Fraction that did not jam (relax-failed, stalled, overflow, non-finite).
+    pub failed: f64,
+    /// Largest and mean `|phi_J - phi_J_ref|` over the starts both bring to
+    /// the same MS state (NaN when there is none).
+    pub phi_j_err_max: f64,
+    pub phi_j_err_mean: f64,
+    /// Largest `|P_n - P_n_ref|` over the distinct packings.
+    pub p_n_err: f64,
+    /// Distinct MS packings reached.
+    pub packings: usize,
+}
+
+/// What the starts were.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartsInfo {
+    /// "slice WxH" or "census of M starts, seed S".
+    pub kind: String,
+    pub n: usize,
+    pub sizes: String,
+    pub count: usize,
+}
+
+/// The accuracy table of one set of starts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AccuracyReport {
+    pub title: String,
+    pub starts: StartsInfo,
+    /// The engine every f64 row ran on; f32 rows name theirs in `protocol`.
+    pub engine: String,
+    pub f32_engine: Option<String>,
+    /// The reference itself (differ 0 by definition), then the halving check
+    /// (`dt_tilde` and `dphi` halved, on every `halving_stride`-th start).
+    pub reference: Row,
+    pub halving: Option<Row>,
+    pub halving_stride: usize,
+    pub rows: Vec<Row>,
+    /// Command-line notes: settings skipped and why.
+    pub notes: Vec<String>,
+}
+
+/// A batch run on `engine`, timed.
+fn run_timed(
+    engine: &dyn Engine,
+    system: &System,
+    protocol: &Protocol,
+    initial: &[f64],
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<(Vec<RunResult>, f64), BasinsError> {
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress,
+        cancel: &cancel,
+    };
+    let batch = Batch {
+        system,
+        protocol,
+        initial,
+    };
+    let start = Instant::now();
+    let runs = engine.run(&batch, &control)?;
+    let wall = start.elapsed().as_secs_f64();
+    let runs = runs
+        .into_iter()
+        .map(|r| r.ok_or(BasinsError::Interrupted))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((runs, wall))
+}
+
+fn p_n(finals: &[&Final], packings: usize) -> Vec<f64> {
+    let mut counts = vec![0usize; packings];
+    for f in finals {
+        if let Some(p) = f.packing {
+            counts[p] += 1;
+        }
+    }
+    counts
+        .into_iter()
+        .map(|c| c as f64 / finals.len().max(1) as f64)
+        .collect()
+}
+
+/// Compare `cand` with `reference` start by start (same order, same length).
+fn compare(
+    setting: &Setting,
+    reference: &[&Final],
+    cand: &[Final],
+    catalogue_packings: usize,
+    ref_wall: f64,
+    wall: f64,
+) -> Row {
+    let tol = match setting.precision {
+        Precision::F64 => POSITION_TOL,
+        Precision::F32 => F32Protocol::POSITION_TOL,
+    };
+    let n = cand.len().max(1) as f64;
+    let mut differ = 0usize;
+    let mut errs = vec![];
+    for (r, c) in reference.iter().zip(cand) {
+        if same_final(r, c, tol) {
+            if r.ms.is_some() {
+                errs.push((r.phi - c.phi).abs());
+            }
+        } else {
+            differ += 1;
+        }
+    }
+    // A start that ends where the reference does is in the reference's
+    // packing (f32 spectra differ from f64 ones by ~1e-6, above the
+    // catalogue's tolerance, so its own classification could split it).
+    let relabelled: Vec<Final> = reference
+        .iter()
+        .zip(cand)
+        .map(|(r, c)| {
+            let mut c = c.clone();
+            if same_final(r, &c, tol) {
+                c.packing = r.packing;
+            }
+            c
+        })
+        .collect();
+    let cand_refs: Vec<&Final> = relabelled.iter().collect();
+    let pr = p_n(reference, catalogue_packings);
+    let pc = p_n(&cand_refs, catalogue_packings);
+    let p_n_err = pr
+        .iter()
+        .zip(&pc)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let packings = pc.iter().filter(|&&p| p > 0.0).count();
+    let p = &setting.protocol;
+    Row {
+        name: setting.name.clone(),
+        precision: setting.precision,
+        protocol: match setting.precision {
+            Precision::F64 => p.describe(),
+            Precision::F32 => F32Protocol::from_protocol(p).describe(),
+        },
+        dt_tilde: p.dt_tilde,
+        dphi: p.dphi,
+        k_tol: p.k_tol,
+        v_tol: p.v_tol,
+        max_relax_steps: p.max_relax_steps,
+        escape: p.escape,
+        confirm_k_tol: p.confirm_k_tol,
+        starts: cand.len(),
+        wall_s: wall,
+        md_steps_mean: cand.iter().map(|c| c.md_steps as f64).sum::<f64>() / n,
+        speedup: ref_wall / wall,
+        differ: differ as f64 / n,
+        unstable: cand.iter().filter(|c| c.unstable).count() as f64 / n,
+        failed: cand.iter().filter(|c| c.status != Status::Jammed).count() as f64 / n,
+        phi_j_err_max: errs.iter().copied().fold(f64::NAN, f64::max),
+        phi_j_err_mean: if errs.is_empty() {
+            f64::NAN
+        } else {
+            errs.iter().sum::<f64>() / errs.len() as f64
+        },
+        p_n_err,
+        packings,
+    }
+}
+
+/// How to run an accuracy table.
+pub struct AccuracyJob<'a> {
+    pub title: String,
+    pub starts: StartsInfo,
+    pub system: &'a System,
+    /// The starts, `2N` coordinates each, flattened.
+    pub initial: &'a [f64],
+    /// The reference (MODEL.md's defaults at the scene's `b_tilde`).
+    pub reference: Protocol,
+    pub grid: Vec<Setting>,
+    /// Run the halving check on every `halving_stride`-th start (0: skip it).
+    pub halving_stride: usize,
+    pub backend: BackendChoice,
+    pub threads: Option<usize>,
+    /// Called with a line per finished setting.
+    pub log: &'a dyn Fn(&str),
+}
+
+/// Run the reference, the halving check and the grid; build the table.
+pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
+    let system = job.system;
+    let w = 2 * system.n();
+    let count = job.initial.len() / w;
+    let quiet = |_: usize| {};
+    let selected = crate::engine::select(job.backend, job.threads, Precision::F64)?;
+    if let Some(note) = &selected.note {
+        (job.log)(note);
+    }
+    let engine = selected.engine;
+    let mut notes = vec![];
+    let needs_f32 = job.grid.iter().any(|s| s.precision == Precision::F32);
+    let f32_engine: Option<Box<dyn Engine>> = if needs_f32 {
+        match crate::engine::select(BackendChoice::Gpu, job.threads, Precision::F32) {
+            Ok(s) => Some(s.engine),
+            Err(e) => {
+                notes.push(format!("f32 settings skipped: {e}"));
+                None
+            }
+        }
+    } else {
+        None
+    };
+
+    let mut catalogue = Catalogue::new(system);
+    let (ref_runs, ref_wall) =
+        run_timed(engine.as_ref(), system, &job.reference, job.initial, &quiet)?;
+    let ref_finals: Vec<Final> = ref_runs
+        .iter()
+        .map(|r| reduce(system, &mut catalogue, r))
+        .collect();
+    (job.log)(&format!(
+        "reference: {count} starts in {ref_wall:.1} s on {}",
+        engine.describe()
+    ));
+    let all_refs: Vec<&Final> = ref_finals.iter().collect();
+    let reference_setting = Setting::new("reference", Precision::F64, job.reference);
+
+    let mut rows = vec![];
+    let mut halving = None;
+    if job.halving_stride > 0 {
+        let picks: Vec<usize> = (0..count).step_by(job.halving_stride).collect();
+        let initial: Vec<f64> = picks
+            .iter()
+            .flat_map(|&k| job.initial[k * w..(k + 1) * w].iter().copied())
+            .collect();
+        let half = Protocol {
+            dt_tilde: job.reference.dt_tilde / 2.0,
+            dphi: job.reference.dphi / 2.0,
+            ..job.reference
+        };
+        let (runs, wall) = run_timed(engine.as_ref(), system, &half, &initial, &quiet)?;
+        let finals: Vec<Final> = runs
+            .iter()
+            .map(|r| reduce(system, &mut catalogue, r))
+            .collect();
+        let sub_refs: Vec<&Final> = picks.iter().map(|&k| &ref_finals[k]).collect();
+        // The subsample's share of the reference time, for a fair ratio.
+        let sub_ref_wall = ref_wall * picks.len() as f64 / count as f64;
+        let mut row = compare(
+            &Setting::new("reference, dt and dphi halved", Precision::F64, half),
+            &sub_refs,
+            &finals,
+            catalogue.packings.len(),
+            sub_ref_wall,
+            wall,
+        );
+        row.p_n_err = f64::NAN; // a subsample's P_n says little
+        (job.log)(&format!(
+            "halving check: {} of {} starts differ, max |dphi_J| {:e}",
+            (row.differ * row.starts as f64).round(),
+            row.starts,
+            row.phi_j_err_max
+        ));
+        halving = Some(row);
+    }
+
+    let mut cand_finals: Vec<(Setting, Vec<Final>, f64)> = vec![];
+    for setting in &job.grid {
+        let eng: &dyn Engine = match setting.precision {
+            Precision::F64 => engine.as_ref(),
+            Precision::F32 => match &f32_engine {
+                Some(e) => e.as_ref(),
+                None => continue,
+            },
+        };
+        let (runs, wall) = run_timed(eng, system, &setting.protocol, job.initial, &quiet)?;
+        let finals: Vec<Final> = runs
+            .iter()
+            .map(|r| reduce(system, &mut catalogue, r))
+            .collect();
+        (job.log)(&format!("{}: {wall:.1} s", setting.name));
+        cand_finals.push((setting.clone(), finals, wall));
+    }
+    // P_n over the final catalogue, so that every row counts the same packings.
+    let packings = catalogue.packings.len();
+    for (setting, finals, wall) in &cand_finals {
+        let mut row = compare(setting, &all_refs, finals, packings, ref_wall, *wall);
+        if setting.precision == Precision::F32 {
+            // Not the reference's engine: the time ratio would mix backends.
+            row.speedup = f64::NAN;
+        }
+        rows.push(row);
+    }
+    let ref_self: Vec<Final> = ref_finals.clone();
+    let reference = compare(
+        &reference_setting,
+        &all_refs,
+        &ref_self,
+        packings,
+        ref_wall,
+        ref_wall,
+    );
+    Ok(AccuracyReport {
+        title: job.title.clone(),
+        starts: job.starts.clone(),
+        engine: engine.describe(),
+        f32_engine: f32_engine.map(|e| e.describe()),
+        reference,
+        halving,
+        halving_stride: job.halving_stride,
+        rows,
+        notes,
+    })
+}
+
+impl AccuracyReport {
+    /// Every row, the reference and the halving check first.
+    pub fn all_rows(&self) -> impl Iterator<Item = &Row> {
+        std::iter::once(&self.reference)
+            .chain(self.halving.iter())
+            .chain(self.rows.iter())
+    }
+
+    pub fn row(&self, name: &str) -> Option<&Row> {
+        self.all_rows().find(|r| r.name == name)
+    }
+
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from(
+            "name,precision,dt_tilde,dphi,k_tol,v_tol,max_relax_steps,escape,confirm_k_tol,starts,wall_s,md_steps_mean,speedup,differ,unstable,failed,phi_j_err_max,phi_j_err_mean,p_n_err,packings\n",
+        );
+        for r in self.all_rows() {
+            s.push_str(&format!(
+                "\"{}\",{},{},{:e},{:e},{:e},{},{:e},{:e},{},{:.3},{:.4e},{:.3},{:.4},{:.4},{:.4},{:e},{:e},{:.4},{}\n",
+                r.name,
+                r.precision,
+                r.dt_tilde,
+                r.dphi,
+                r.k_tol,
+                r.v_tol,
+                r.max_relax_steps,
+                r.escape,
+                r.confirm_k_tol,
+                r.starts,
+                r.wall_s,
+                r.md_steps_mean,
+                r.speedup,
+                r.differ,
+                r.unstable,
+                r.failed,
+                r.phi_j_err_max,
+                r.phi_j_err_mean,
+                r.p_n_err,
+                r.packings
+            ));
+        }
+        s
+    }
+
+    /// A Markdown table for docs and the terminal.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::from(
+            "| setting | precision | MD steps/start | wall s | speed-up | differ | unstable | failed | max abs phi_J err | P_n err | packings |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for r in self.all_rows() {
+            s.push_str(&format!(
+                "| {} | {} | {:.3e} | {:.1} | {} | {:.1}% | {:.1}% | {:.1}% | {} | {} | {} |\n",
+                r.name,
+                r.precision,
+                r.md_steps_mean,
+                r.wall_s,
+                if r.speedup.is_finite() {
+                    format!("{:.2}x", r.speedup)
+                } else {
+                    "other engine".into()
+                },
+                100.0 * r.differ,
+                100.0 * r.unstable,
+                100.0 * r.failed,
+                if r.phi_j_err_max.is_finite() {
+                    format!("{:.1e}", r.phi_j_err_max)
+                } else {
+                    "-".into()
+                },
+                if r.p_n_err.is_finite() {
+                    format!("{:.3}", r.p_n_err)
+                } else {
+                    "-".into()
+                },
+                r.packings
+            ));
+        }
+        s
+    }
+
+    pub fn save_json(&self, path: &Path) -> Result<(), BasinsError> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| BasinsError::Format(format!("accuracy report: {e}")))?;
+        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
+    }
+}
+
+/// The error budget of a protocol: the row of the shipped accuracy table
+/// (`assets/accuracy/fig2.json`, the Fig. 2 slice) measured with the same
+/// accuracy knobs (`b_tilde` may differ), or "not measured".
+pub fn error_budget(protocol: &Protocol, precision: Precision) -> String {
+    let Some(table) = shipped_table() else {
+        return "expected error: not measured (no accuracy table shipped)".into();
+    };
+    let same = |r: &Row| {
+        r.precision == precision
+            && r.dt_tilde == protocol.dt_tilde
+            && r.dphi == protocol.dphi
+            && r.k_tol == protocol.k_tol
+            && r.v_tol == protocol.v_tol
+            && r.max_relax_steps == protocol.max_relax_steps
+            && r.escape == protocol.escape
+            && r.confirm_k_tol == protocol.confirm_k_tol
+    };
+    match table
+        .all_rows()
+        .find(|r| same(r) && !r.name.contains("halved"))
+    {
+        Some(r) => format!(
+            "expected error (assets/accuracy/fig2.json, {} starts of {}, N = {}): {:.1}% of starts differ from the reference, {:.1}% unstable, max |phi_J err| {}",
+            r.starts,
+            table.starts.kind,
+            table.starts.n,
+            100.0 * r.differ,
+            100.0 * r.unstable,
+            if r.phi_j_err_max.is_finite() {
+                format!("{:.1e}", r.phi_j_err_max)
+            } else {
+                "-".into()
+            }
+        ),
+        None => "expected error: not measured for these settings (see docs/accuracy.md)".into(),
+    }
+}
+
+/// The shipped accuracy table of the Fig. 2 slice, if it parses.
+pub fn shipped_table() -> Option<AccuracyReport> {
+    serde_json::from_str(SHIPPED_FIG2).ok()
+}
+
+/// `assets/accuracy/fig2.json`, made by `basins accuracy` (docs/accuracy.md).
+pub const SHIPPED_FIG2: &str = include_str!("../assets/accuracy/fig2.json");

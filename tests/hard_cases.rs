@@ -1,0 +1,381 @@
+//! The hard cases of the numerics, each with the reason it is hard beside it.
+//!
+//! Every case asserts: no NaN or infinity anywhere in the result, an honest
+//! status (never `running`, and `non-finite` only where the case is about a
+//! refused input), bounded work (MD steps under a stated bound), and the same
+//! on the CPU engine and on the GPU engine (lavapipe in CI: f64 bit for bit
+//! with the CPU, f32 on its own floors). Protocols are loose named ones and
+//! budgets small, so the suite fits CI's two cores.
+
+use std::sync::Arc;
+
+use basins::engine::Batch;
+use basins::engine::cpu::CpuEngine;
+use basins::gpu::testing::{run_quiet, test_context};
+use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, Precision};
+use basins::model::classify::{Catalogue, Outcome, analyze};
+use basins::model::finder::Finder;
+use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+
+fn context() -> Option<Arc<GpuContext>> {
+    test_context(DeviceRequest { require_f64: true }).map(Arc::new)
+}
+
+fn gpu_engine(ctx: &Arc<GpuContext>, precision: Precision) -> GpuEngine {
+    GpuEngine::with_context(
+        Arc::clone(ctx),
+        GpuOptions {
+            precision,
+            ..Default::default()
+        },
+    )
+    .expect("engine on the test device")
+}
+
+/// The paper's slice: disks 1 and 2 fixed, disk 0 at `(x, y)`.
+fn paper(x: f64, y: f64) -> Vec<f64> {
+    vec![x, y, 0.2, 0.6, 0.45, 0.85]
+}
+
+/// The densest three-disk packing of the square (MODEL.md).
+const PHI_N3: f64 = 0.6096448;
+
+/// Finite numbers, an honest status, bounded work.
+fn assert_honest(what: &str, r: &RunResult, max_md: u64) {
+    assert!(
+        r.positions.iter().all(|x| x.is_finite()),
+        "{what}: non-finite positions {:?}",
+        r.positions
+    );
+    assert!(
+        r.phi.is_finite() && r.v_per_n.is_finite(),
+        "{what}: phi {} V/N {}",
+        r.phi,
+        r.v_per_n
+    );
+    assert!(
+        r.status != Status::Running && r.status != Status::NonFinite,
+        "{what}: status {}",
+        r.status
+    );
+    assert!(
+        r.md_steps <= max_md,
+        "{what}: {} MD steps, bound {max_md}",
+        r.md_steps
+    );
+    if r.status == Status::Jammed {
+        assert!(
+            r.v_per_n >= 0.0 && r.phi > 0.0 && r.phi < 0.95,
+            "{what}: {r:?}"
+        );
+    }
+}
+
+/// Run `starts` on the CPU and (when a device exists) the GPU f64 engine;
+/// assert every result honest and the GPU bitwise the CPU. Returns the CPU's.
+fn both(
+    what: &str,
+    system: &System,
+    protocol: &Protocol,
+    starts: &[Vec<f64>],
+    max_md: u64,
+) -> Vec<RunResult> {
+    let initial: Vec<f64> = starts.concat();
+    let batch = Batch {
+        system,
+        protocol,
+        initial: &initial,
+    };
+    let cpu: Vec<RunResult> = run_quiet(&CpuEngine::default(), &batch)
+        .into_iter()
+        .map(|r| r.expect("finished"))
+        .collect();
+    for (k, r) in cpu.iter().enumerate() {
+        assert_honest(&format!("{what} [cpu {k}]"), r, max_md);
+    }
+    if let Some(ctx) = context() {
+        let gpu = run_quiet(&gpu_engine(&ctx, Precision::F64), &batch);
+        for (k, (c, g)) in cpu.iter().zip(&gpu).enumerate() {
+            let g = g.as_ref().expect("GPU finished");
+            assert_honest(&format!("{what} [gpu {k}]"), g, max_md);
+            assert_eq!(c.status, g.status, "{what} [{k}]: status");
+            if ctx.is_cpu() {
+                assert_eq!(c.positions, g.positions, "{what} [{k}]: positions");
+                assert_eq!(c.md_steps, g.md_steps, "{what} [{k}]: MD steps");
+            }
+        }
+    }
+    cpu
+}
+
+fn is_ms(system: &System, r: &RunResult) -> bool {
+    r.status == Status::Jammed && analyze(system, &r.positions, r.phi).stable
+}
+
+/// A straight column: three disks on one vertical line, the lower one on the
+/// bottom wall. To compress further the column must buckle sideways, and
+/// only asymmetries of order 1e-16 drive that (MODEL.md, "Saddles"). It must
+/// end in an MS packing or an honest status, never hang: `preview`'s cap
+/// bounds every relaxation at 1e7 steps.
+#[test]
+fn straight_column_along_a_wall_ends_honestly() {
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let starts = vec![
+        vec![0.5, 0.2, 0.5, 0.5, 0.5, 0.8],
+        vec![0.5, 0.0, 0.5, 0.5, 0.5, 1.0],
+        // Two disks side by side on the bottom wall, one above: a horizontal column.
+        vec![0.3, 0.0, 0.7, 0.0, 0.5, 0.6],
+    ];
+    for preset in [Preset::Preview, Preset::Escape] {
+        let protocol = Protocol {
+            max_relax_steps: 10_000_000,
+            ..preset.protocol()
+        };
+        let runs = both(preset.name(), &system, &protocol, &starts, 200_000_000);
+        for (k, r) in runs.iter().enumerate() {
+            eprintln!(
+                "column {k} ({}): {} phi {} MS {} md {}",
+                preset.name(),
+                r.status,
+                r.phi,
+                is_ms(&system, r),
+                r.md_steps
+            );
+        }
+    }
+}
+
+/// Coincident centres have no pair normal: MODEL.md fixes it to +x on the
+/// lower label, never NaN. Nearly coincident ones (1e-13 apart, below the
+/// 1e-12 sigma threshold, and 1e-9 apart, above it) take the two branches.
+#[test]
+fn coincident_and_nearly_coincident_starts() {
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let starts = vec![
+        vec![0.5, 0.5, 0.5, 0.5, 0.5, 0.5],
+        paper(0.2, 0.6),
+        paper(0.2 + 1e-13, 0.6),
+        paper(0.2 + 1e-9, 0.6 - 1e-9),
+    ];
+    let runs = both(
+        "coincident",
+        &system,
+        &Preset::Preview.protocol(),
+        &starts,
+        50_000_000,
+    );
+    // The paper's partners: all three reach the one packing of N = 3.
+    for r in &runs[1..] {
+        assert!(is_ms(&system, r), "{r:?}");
+        assert!((r.phi - PHI_N3).abs() < 1e-6, "phi {}", r.phi);
+    }
+}
+
+/// A centre exactly on a wall or in a corner starts with half a disk outside
+/// the box: the signed wall distance pushes it back in.
+#[test]
+fn starts_on_walls_and_in_corners() {
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let starts = vec![
+        paper(0.0, 0.0),
+        paper(1.0, 1.0),
+        paper(0.0, 0.5),
+        paper(1.0, 0.3),
+        paper(0.5, 1.0),
+        vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0],
+    ];
+    let runs = both(
+        "walls",
+        &system,
+        &Preset::Preview.protocol(),
+        &starts,
+        50_000_000,
+    );
+    for r in &runs[..5] {
+        assert!(is_ms(&system, r), "{r:?}");
+        assert!((r.phi - PHI_N3).abs() < 1e-6, "phi {}", r.phi);
+    }
+}
+
+/// The damping extremes: b_tilde = 0.01 is inertial (disks bounce for a long
+/// time), b_tilde = 10 overdamped (they creep, and a loose K_tol stops them on
+/// a saddle: `fast` jams an unstable state at phi = 0.595, which the jam
+/// confirmation of `escape` resolves into the MS packing).
+#[test]
+fn extreme_damping() {
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let start = vec![paper(0.7, 0.3)];
+    let inertial = Protocol {
+        b_tilde: 0.01,
+        ..Preset::Preview.protocol()
+    };
+    let r = &both("b_tilde = 0.01", &system, &inertial, &start, 100_000_000)[0];
+    assert!(is_ms(&system, r), "{r:?}");
+    let fast = Protocol {
+        b_tilde: 10.0,
+        ..Preset::Fast.protocol()
+    };
+    let r = &both("b_tilde = 10 fast", &system, &fast, &start, 100_000_000)[0];
+    assert!(!is_ms(&system, r) && r.phi < 0.6, "fast: {r:?}");
+    let escape = Protocol {
+        b_tilde: 10.0,
+        ..Preset::Escape.protocol()
+    };
+    let r = &both("b_tilde = 10 escape", &system, &escape, &start, 200_000_000)[0];
+    assert!(is_ms(&system, r), "escape: {r:?}");
+    assert!((r.phi - PHI_N3).abs() < 1e-6, "escape: phi {}", r.phi);
+}
+
+/// dt_tilde near the stability limit of velocity Verlet: just below the
+/// accepted maximum it still runs honestly; above it the protocol is refused
+/// with an error naming the field, and a finder forced to run anyway ends
+/// with a status (here: whatever it reaches), never a hang or a panic.
+#[test]
+fn dt_tilde_near_the_stability_limit() {
+    use basins::model::protocol::DT_TILDE_MAX;
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let near = Protocol {
+        dt_tilde: 0.45,
+        ..Preset::Preview.protocol()
+    };
+    near.validate().unwrap();
+    let runs = both(
+        "dt_tilde = 0.45",
+        &system,
+        &near,
+        &[paper(0.7, 0.3)],
+        50_000_000,
+    );
+    assert!(is_ms(&system, &runs[0]), "{:?}", runs[0]);
+    let above = Protocol {
+        dt_tilde: 2.5,
+        ..near
+    };
+    let e = above.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("dt_tilde") && e.contains("stability") && e.contains(&DT_TILDE_MAX.to_string()),
+        "{e}"
+    );
+    // Unvalidated on purpose: the finder itself must not explode either.
+    let mut finder = Finder::new(&system, &above, &paper(0.7, 0.3));
+    finder.advance(5_000_000);
+    let r = finder.result();
+    assert!(
+        r.status != Status::Running || r.md_steps == 5_000_000,
+        "{r:?}"
+    );
+    if r.status != Status::NonFinite {
+        assert!(r.positions.iter().all(|x| x.is_finite()), "{r:?}");
+    }
+}
+
+/// f32 near jamming: overlaps of 1e-6 of a diameter are a few ulps, so the
+/// f32 protocol's floors (V_tol >= 1e-12, K_tol >= 1e-16/b^2, Kahan-summed
+/// positions) must still end jammed near the f64 phi_J, not stall.
+#[test]
+fn f32_near_jamming() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(3, Sizes::Mono).unwrap();
+    let initial: Vec<f64> = [paper(0.7, 0.3), paper(0.1, 0.9), paper(0.0, 0.0)].concat();
+    for preset in [Preset::Preview, Preset::Escape] {
+        let protocol = preset.protocol();
+        let batch = Batch {
+            system: &system,
+            protocol: &protocol,
+            initial: &initial,
+        };
+        let gpu = run_quiet(&gpu_engine(&ctx, Precision::F32), &batch);
+        for (k, r) in gpu.iter().enumerate() {
+            let r = r.as_ref().expect("finished");
+            let what = format!("f32 {} [{k}]", preset.name());
+            assert_honest(&what, r, 50_000_000);
+            assert_eq!(r.status, Status::Jammed, "{what}");
+            assert!((r.phi - PHI_N3).abs() < 1e-5, "{what}: phi {}", r.phi);
+        }
+    }
+}
+
+/// N = 100, the model's largest system: 4950 pairs per force evaluation.
+/// A bounded budget only (a full run is a benchmark, not a test): finite
+/// numbers and an honest status on both engines.
+#[test]
+fn n100_bounded_run() {
+    let system = System::new(100, Sizes::Bi).unwrap();
+    let start = basins::census::random_start(100, 7, 0);
+    let protocol = Protocol {
+        dphi: 1e-2,
+        k_tol: 1e-14,
+        v_tol: 1e-10,
+        max_relax_steps: 2_000,
+        ..Protocol::default()
+    };
+    both("N = 100", &system, &protocol, &[start], 400_000);
+}
+
+/// The N = 4 bidisperse packing with two rattlers (a small disk in a corner
+/// and one caged by the large disks), reached from a slice pixel: the
+/// rattler pruning must run to its fixed point and the backbone stay MS.
+/// Then the classification must be stable under 1e-12 perturbations of the
+/// final state (its spectrum has close eigenvalues: the sort and the 1e-6
+/// matching must not flip).
+#[test]
+fn several_rattlers_and_perturbed_classification() {
+    let system = System::new(4, Sizes::Bi).unwrap();
+    let start = vec![vec![
+        0.041666666666666664,
+        0.9583333333333334,
+        0.7,
+        0.3,
+        0.3,
+        0.7,
+        0.75,
+        0.75,
+    ]];
+    let r = both(
+        "rattlers",
+        &system,
+        &Preset::Preview.protocol(),
+        &start,
+        50_000_000,
+    )
+    .remove(0);
+    let a = analyze(&system, &r.positions, r.phi);
+    assert!(a.stable, "{r:?}");
+    assert_eq!(a.n_rattlers(), 2, "{r:?}");
+    let n3 = System::new(3, Sizes::Mono).unwrap();
+    let r3 = both(
+        "N = 3",
+        &n3,
+        &Preset::Preview.protocol(),
+        &[paper(0.7, 0.3)],
+        50_000_000,
+    )
+    .remove(0);
+    for (system, r) in [(&system, &r), (&n3, &r3)] {
+        let mut catalogue = Catalogue::new(system);
+        let a = analyze(system, &r.positions, r.phi);
+        let first = catalogue.classify(system, &r.positions, &a, r.phi);
+        assert!(matches!(first, Outcome::Stable { .. }));
+        // Deterministic +-1e-12 perturbations, 16 of them.
+        let mut state = 0x2545f4914f6cdd1du64;
+        for _ in 0..16 {
+            let x: Vec<f64> = r
+                .positions
+                .iter()
+                .map(|&x| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    x + 1e-12 * ((state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0)
+                })
+                .collect();
+            let b = analyze(system, &x, r.phi);
+            assert_eq!(b.backbone, a.backbone);
+            assert_eq!(b.n_rattlers(), a.n_rattlers());
+            let again = catalogue.classify(system, &x, &b, r.phi);
+            assert_eq!(again, first, "perturbed state classified differently");
+        }
+        assert_eq!(catalogue.packings.len(), 1);
+        assert_eq!(catalogue.microstates.len(), 1);
+    }
+}
