@@ -1264,67 +1264,6 @@ pub fn gallery(
     })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// An exact Gamma profile collapses onto `Sbar = lbar` (with `exp(+l/theta)`).
-    #[test]
-    fn an_exact_gamma_profile_collapses_onto_slope_one() {
-        let g = GammaFit {
-            mean: 0.27,
-            k: 9.0,
-            theta: 0.03,
-        };
-        let options = crate::analysis::ProfileOptions::default();
-        let mut profile = Profile::method2(&[0.2, 0.3], 100, 4, 8, 1.0, &options);
-        let fraction = 0.4;
-        for k in 0..profile.s.len() {
-            profile.counts[k] = 1.0;
-            profile.s[k] = fraction * g.density(profile.centre(k));
-        }
-        for (lbar, sbar) in collapse(&profile, fraction, &g) {
-            assert!((sbar / lbar - 1.0).abs() < 1e-9, "{lbar} {sbar}");
-        }
-    }
-
-    #[test]
-    fn log_slope_needs_two_distinct_abscissae() {
-        assert_eq!(log_slope(&[(0.1, 1.0)]), None);
-        assert_eq!(log_slope(&[(0.1, 1.0), (0.1, 2.0)]), None);
-        let (s, c) = log_slope(&[
-            (0.1, 2.0 * 0.1f64.powf(1.5)),
-            (0.4, 2.0 * 0.4f64.powf(1.5)),
-            (0.0, 5.0),
-        ])
-        .unwrap();
-        assert!((s - 1.5).abs() < 1e-12 && (c - 2f64.ln()).abs() < 1e-12);
-    }
-
-    #[test]
-    fn ticks_and_numbers_read_well() {
-        assert_eq!(short(0.01), "0.01");
-        assert_eq!(short(10.0), "10");
-        assert_eq!(short(0.123456), "0.123");
-        assert_eq!(short(3.2e-5), "3.2e-5");
-        let f = tick_formatter(true, &(1e-4..1.0));
-        assert_eq!(f(&1e-3), "10⁻³");
-        assert_eq!(f(&1.0), "1");
-        assert_eq!(tick_formatter(true, &(0.3..3.0))(&2.0), "2");
-        // Wide log axes label powers of ten only; narrow ones 1-2-3-5 too.
-        let (bold, light) = log_ticks(&(1e-4..1.5));
-        assert_eq!(bold.len(), 5, "{bold:?}");
-        assert!(light.iter().any(|v| (v - 2e-3).abs() < 1e-12));
-        let (bold, _) = log_ticks(&(2.5..30.0));
-        let want = [3.0, 5.0, 10.0, 20.0, 30.0];
-        assert_eq!(bold.len(), want.len(), "{bold:?}");
-        assert!(
-            bold.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-9),
-            "{bold:?}"
-        );
-    }
-}
-
 /// The Pareto plot of an accuracy table: (a) the fraction of starts whose
 /// final state differs from the reference's, (b) the unstable (saddle)
 /// fraction, each against wall time, log-log, one labelled point per setting.
@@ -1397,4 +1336,65 @@ pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(
         draw_panel(&a, &left)?;
         draw_panel(&b, &right)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An exact Gamma profile collapses onto `Sbar = lbar` (with `exp(+l/theta)`).
+    #[test]
+    fn an_exact_gamma_profile_collapses_onto_slope_one() {
+        let g = GammaFit {
+            mean: 0.27,
+            k: 9.0,
+            theta: 0.03,
+        };
+        let options = crate::analysis::ProfileOptions::default();
+        let mut profile = Profile::method2(&[0.2, 0.3], 100, 4, 8, 1.0, &options);
+        let fraction = 0.4;
+        for k in 0..profile.s.len() {
+            profile.counts[k] = 1.0;
+            profile.s[k] = fraction * g.density(profile.centre(k));
+        }
+        for (lbar, sbar) in collapse(&profile, fraction, &g) {
+            assert!((sbar / lbar - 1.0).abs() < 1e-9, "{lbar} {sbar}");
+        }
+    }
+
+    #[test]
+    fn log_slope_needs_two_distinct_abscissae() {
+        assert_eq!(log_slope(&[(0.1, 1.0)]), None);
+        assert_eq!(log_slope(&[(0.1, 1.0), (0.1, 2.0)]), None);
+        let (s, c) = log_slope(&[
+            (0.1, 2.0 * 0.1f64.powf(1.5)),
+            (0.4, 2.0 * 0.4f64.powf(1.5)),
+            (0.0, 5.0),
+        ])
+        .unwrap();
+        assert!((s - 1.5).abs() < 1e-12 && (c - 2f64.ln()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ticks_and_numbers_read_well() {
+        assert_eq!(short(0.01), "0.01");
+        assert_eq!(short(10.0), "10");
+        assert_eq!(short(0.123456), "0.123");
+        assert_eq!(short(3.2e-5), "3.2e-5");
+        let f = tick_formatter(true, &(1e-4..1.0));
+        assert_eq!(f(&1e-3), "10⁻³");
+        assert_eq!(f(&1.0), "1");
+        assert_eq!(tick_formatter(true, &(0.3..3.0))(&2.0), "2");
+        // Wide log axes label powers of ten only; narrow ones 1-2-3-5 too.
+        let (bold, light) = log_ticks(&(1e-4..1.5));
+        assert_eq!(bold.len(), 5, "{bold:?}");
+        assert!(light.iter().any(|v| (v - 2e-3).abs() < 1e-12));
+        let (bold, _) = log_ticks(&(2.5..30.0));
+        let want = [3.0, 5.0, 10.0, 20.0, 30.0];
+        assert_eq!(bold.len(), want.len(), "{bold:?}");
+        assert!(
+            bold.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-9),
+            "{bold:?}"
+        );
+    }
 }
