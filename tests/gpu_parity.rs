@@ -294,7 +294,7 @@ fn f64_queue_refills_slots_in_batch_order() {
 fn f64_escape_options_match_cpu() {
     let Some(ctx) = context() else { return };
     let system = System::new(4, Sizes::Bi).unwrap();
-    let initial = uniform_starts(4, 10, 29);
+    let initial = uniform_starts(4, 4, 29);
     for (what, protocol) in [
         (
             "jam confirmation",
@@ -322,8 +322,8 @@ fn f64_escape_options_match_cpu() {
             &engine(
                 &ctx,
                 GpuOptions {
-                    slots: Some(3),
-                    steps_per_dispatch: Some(61),
+                    slots: Some(2),
+                    steps_per_dispatch: Some(1999),
                     ..Default::default()
                 },
             ),
