@@ -73,7 +73,9 @@ struct SlotMeta {
     id: u32,
     status: u32,
     relaxing: u32,
-    _pad0: u32,
+    // The saddle-escape kicks' seed of finder.wgsl (unused here: this layout
+    // refuses the escape options, see `KernelLayout::resolve`).
+    seed: u32,
     relax_lo: u32,
     relax_hi: u32,
     compression_lo: u32,

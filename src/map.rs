@@ -164,6 +164,30 @@ impl BasinMap {
             .map_err(|e| BasinsError::io(path, e))
     }
 
+    /// The lines that state how this map was made: protocol, precision,
+    /// backend and the expected error from the shipped accuracy table.
+    pub fn provenance(&self, precision: crate::gpu::Precision) -> Vec<String> {
+        vec![
+            format!("protocol: {}", self.scene.protocol.describe()),
+            format!("precision: {precision}"),
+            format!("backend: {}", self.engine),
+            crate::accuracy::error_budget(&self.scene.protocol, precision),
+        ]
+    }
+
+    /// [`Self::write_csv`] after `# ` comment lines (protocol, precision,
+    /// backend, error budget: what `basins map --data` writes).
+    pub fn write_csv_with_header(&self, path: &Path, header: &[String]) -> Result<(), BasinsError> {
+        let file = std::fs::File::create(path).map_err(|e| BasinsError::io(path, e))?;
+        let mut out = std::io::BufWriter::new(file);
+        header
+            .iter()
+            .try_for_each(|line| writeln!(out, "# {line}"))
+            .and_then(|()| self.write_csv_to(&mut out))
+            .and_then(|()| out.flush())
+            .map_err(|e| BasinsError::io(path, e))
+    }
+
     pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {
         let n = self.scene.system.n();
         write!(
@@ -221,6 +245,7 @@ impl BasinMap {
         &self,
         gpu: Option<&crate::gpu::GpuContext>,
         scale: Option<u32>,
+        precision: crate::gpu::Precision,
     ) -> Result<image::RgbaImage, BasinsError> {
         let scene = &self.scene;
         let summary = self.summary();
@@ -252,6 +277,7 @@ impl BasinMap {
                 summary.unstable,
                 summary.failed
             ),
+            crate::accuracy::error_budget(&scene.protocol, precision),
         ];
         Ok(crate::figure::compose(
             &rgba,

@@ -57,8 +57,12 @@ fn a_refined_map_exports_exactly_what_basins_map_writes() {
     ours.write_csv_to(&mut a).unwrap();
     theirs.write_csv_to(&mut b).unwrap();
     assert_eq!(String::from_utf8(a).unwrap(), String::from_utf8(b).unwrap());
-    let png_a = ours.figure(None, None).unwrap();
-    let png_b = theirs.figure(None, None).unwrap();
+    let png_a = ours
+        .figure(None, None, basins::gpu::Precision::F64)
+        .unwrap();
+    let png_b = theirs
+        .figure(None, None, basins::gpu::Precision::F64)
+        .unwrap();
     assert_eq!(png_a.dimensions(), png_b.dimensions());
     assert!(png_a == png_b, "explorer PNG differs from basins map's");
 }

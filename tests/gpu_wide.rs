@@ -215,6 +215,49 @@ fn wide_matches_cpu_at_n16_with_refills_and_strided_disks() {
     }
 }
 
+/// The wide kernel does not implement the saddle-escape options: asked for
+/// explicitly it refuses them by name, and `auto` runs them on the thread
+/// layout (bitwise the CPU's results) even where N would pick the wide one.
+#[test]
+fn wide_layout_refuses_escape_options_and_auto_falls_back() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(24, Sizes::Bi).unwrap();
+    let protocol = Protocol {
+        escape: 1e-9,
+        max_relax_steps: 300,
+        dphi: 5e-2,
+        k_tol: 1e-10,
+        v_tol: 1e-7,
+        ..Protocol::default()
+    };
+    let initial = random_starts(24, 5, 0..1);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let err = wide(&ctx, GpuOptions::default())
+        .try_run(&batch, &control)
+        .expect_err("the workgroup layout must refuse kicks");
+    assert!(err.to_string().contains("saddle-escape"), "{err}");
+    let auto = GpuEngine::with_context(Arc::clone(&ctx), GpuOptions::default()).unwrap();
+    assert_eq!(auto.layout(24), KernelLayout::Workgroup);
+    assert_eq!(
+        auto.layout_for(24, &protocol).unwrap(),
+        KernelLayout::Thread
+    );
+    let gpu = gpu_run(&auto, &batch);
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    let (g, c) = (gpu[0].as_ref().unwrap(), cpu[0].as_ref().unwrap());
+    assert_eq!((g.status, g.md_steps), (c.status, c.md_steps));
+    assert_eq!(g.positions, c.positions);
+}
+
 /// A bounded protocol for N = 100: big compression steps, loose tolerances
 /// and a short relaxation cap, so every run ends (most as `relax-failed`)
 /// within a few thousand MD steps.

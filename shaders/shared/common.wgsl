@@ -46,3 +46,14 @@ fn wall_energy(wall: u32, xi: real, yi: real, si: real) -> real {
     }
     return 0.0;
 }
+
+// `hash32` of src/model/finder.rs (lowbias32; u32 arithmetic wraps).
+fn hash32(a: u32) -> u32 {
+    var h = a;
+    h ^= h >> 16u;
+    h *= 0x7feb352du;
+    h ^= h >> 15u;
+    h *= 0x846ca68bu;
+    h ^= h >> 16u;
+    return h;
+}

@@ -340,13 +340,14 @@ impl ExplorerApp {
     /// Export the map as `basins map` would write it (PNG) and its CSV.
     pub fn export_png(&mut self, path: &Path) -> Result<(), BasinsError> {
         let map = self.session.map_for_export();
-        let img = map.figure(None, None)?;
+        let img = map.figure(None, None, self.options.precision)?;
         img.save(path)
             .map_err(|e| BasinsError::invalid(format!("writing {}: {e}", path.display())))
     }
 
     pub fn export_csv(&mut self, path: &Path) -> Result<(), BasinsError> {
-        self.session.map_for_export().write_csv(path)
+        let map = self.session.map_for_export();
+        map.write_csv_with_header(path, &map.provenance(self.options.precision))
     }
 
     /// Rebuild the texture and the legend from the session's pixels.

@@ -27,7 +27,7 @@ pub struct GpuOptions {
     /// latency; each costs `(4N + 4)` reals of state.
     pub slots: Option<usize>,
     /// MD steps per slot and dispatch. Default
-    /// [`super::finder::safe_steps_per_dispatch`] (722 for N = 3 in the thread layout, 132
+    /// [`super::finder::safe_steps_per_dispatch`] (631 for N = 3 in the thread layout, 107
     /// for N = 100 in the workgroup layout). On a CPU adapter it is
     /// capped there, because lavapipe silently ends invocations after 65,535
     /// loop iterations; a real GPU takes any value (larger: fewer dispatches,
@@ -125,6 +125,27 @@ impl GpuEngine {
         self.options.layout.resolve(n)
     }
 
+    /// The layout for `n` disks under `protocol`. The workgroup kernel does
+    /// not implement the saddle-escape options (`escape`, `confirm_k_tol`)
+    /// yet, so `auto` keeps such protocols on the thread layout and an
+    /// explicit `workgroup` is refused rather than run without them.
+    pub fn layout_for(
+        &self,
+        n: usize,
+        protocol: &crate::model::Protocol,
+    ) -> Result<KernelLayout, BasinsError> {
+        let escapes = protocol.escape > 0.0 || protocol.confirm_k_tol > 0.0;
+        match (self.options.layout, self.layout(n)) {
+            (_, KernelLayout::Workgroup) if !escapes => Ok(KernelLayout::Workgroup),
+            (KernelLayout::Auto, _) => Ok(KernelLayout::Thread),
+            (KernelLayout::Workgroup, _) => Err(BasinsError::invalid(
+                "the workgroup kernel layout does not implement the saddle-escape options \
+                 (escape, confirm_k_tol) yet: use --gpu-layout thread or auto",
+            )),
+            (_, layout) => Ok(layout),
+        }
+    }
+
     /// Invocations per workgroup of the workgroup layout for `n` disks.
     pub fn wide_workgroup(&self, n: usize) -> u32 {
         self.options
@@ -134,7 +155,10 @@ impl GpuEngine {
 
     /// The shape a batch of `n`-disk trajectories runs with.
     pub fn shape(&self, n: usize, batch_len: usize) -> RunShape {
-        let layout = self.layout(n);
+        self.shape_in(self.layout(n), n, batch_len)
+    }
+
+    fn shape_in(&self, layout: KernelLayout, n: usize, batch_len: usize) -> RunShape {
         let safe = match layout {
             KernelLayout::Workgroup => wide_steps_per_dispatch(n, self.wide_workgroup(n)),
             _ => default_steps_per_dispatch(n),
@@ -174,7 +198,10 @@ impl GpuEngine {
             self.options.precision,
             self.options.finder,
         )
-        .with_layout(self.options.layout);
+        .with_layout(
+            self.layout_for(system.n(), protocol)
+                .unwrap_or(KernelLayout::Thread),
+        );
         if spec.layout == KernelLayout::Workgroup {
             spec.workgroup = self.wide_workgroup(spec.n);
         }
@@ -203,6 +230,7 @@ impl GpuEngine {
         protocol: &crate::model::Protocol,
     ) -> Result<(), BasinsError> {
         protocol.validate()?;
+        self.layout_for(system.n(), protocol)?;
         self.pipeline(self.spec(system, protocol)).map(|_| ())
     }
 
@@ -213,8 +241,11 @@ impl GpuEngine {
         control: &Control,
     ) -> Result<Vec<Option<RunResult>>, BasinsError> {
         batch.protocol.validate()?;
-        let pipeline = self.pipeline(self.spec(batch.system, batch.protocol))?;
-        let shape = self.shape(batch.system.n(), batch.len());
+        let layout = self.layout_for(batch.system.n(), batch.protocol)?;
+        let spec = self.spec(batch.system, batch.protocol);
+        debug_assert_eq!(spec.layout, layout);
+        let pipeline = self.pipeline(spec)?;
+        let shape = self.shape_in(layout, batch.system.n(), batch.len());
         let (results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;
         if let Ok(mut s) = self.last_stats.lock() {
             *s = stats;

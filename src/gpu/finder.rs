@@ -40,19 +40,22 @@ pub const LOOP_ITERATION_BUDGET: usize = 60_000;
 /// Worst-case loop iterations of one MD step of the kernel for `n` disks:
 /// the relaxation step (two kicks of 2N, forces), plus everything that can
 /// happen at most once per step (energy, the bisection's 2 x 2N loops, a new
-/// relaxation's set_scale and forces, the shortcut's contact-free scale).
-/// `p = N + N(N-1)/2` counts the iterations of one pair loop nest.
+/// relaxation's set_scale and forces, the shortcut's contact-free scale,
+/// and with `Protocol::escape` a kick of 2N and a second forces).
+/// `p = N + N(N-1)/2` counts the iterations of one pair loop nest. The escape
+/// terms are counted whether or not a scene kicks: one model, always safe.
 pub fn loop_iterations_per_step(n: usize) -> usize {
     let p = n + n * (n - 1) / 2;
-    4 * p + 17 * n + 8
+    5 * p + 19 * n + 8
 }
 
 /// MD steps per slot and dispatch that keep an invocation under
-/// [`LOOP_ITERATION_BUDGET`] (at least 1): 722 for N = 3, 72 for N = 16.
+/// [`LOOP_ITERATION_BUDGET`] (at least 1): 631 for N = 3, 60 for N = 16.
 pub fn default_steps_per_dispatch(n: usize) -> u32 {
     let p = n + n * (n - 1) / 2;
-    // Once per dispatch and trajectory: load/store, start, record, forces.
-    let fixed = 9 * n + p;
+    // Once per dispatch and trajectory: load/store, start (and its escape
+    // seed, 2N), record, forces.
+    let fixed = 11 * n + p;
     let steps = LOOP_ITERATION_BUDGET.saturating_sub(fixed) / loop_iterations_per_step(n);
     steps.clamp(1, 1 << 16) as u32
 }
@@ -64,22 +67,23 @@ pub fn default_steps_per_dispatch(n: usize) -> u32 {
 /// reduction. A relaxation step: drift (d), forces (d (n + 1)), kick (d), a
 /// sum; plus what can happen at most once per step: energy (a sum), the
 /// bisection (d, an any), a new relaxation's forces (an any), the
-/// shortcut's contact-free scale (a min).
+/// shortcut's contact-free scale (a min), and with `Protocol::escape` a kick
+/// (2d) and a second forces (counted always, as in the thread layout).
 pub fn wide_loop_iterations_per_step(n: usize, wg: u32) -> usize {
     let d = n.div_ceil(wg as usize);
     let levels = wg.max(1).ilog2() as usize;
     let pair_loops = d * (n + 1);
-    4 * pair_loops + 4 * d + 5 * levels + 8
+    5 * pair_loops + 6 * d + 5 * levels + 8
 }
 
-/// [`default_steps_per_dispatch`] of the wide kernel: 1,131 for N = 3
-/// (workgroups of 32), 132 for N = 100 (128).
+/// [`default_steps_per_dispatch`] of the wide kernel: 1,016 for N = 3
+/// (workgroups of 32), 107 for N = 100 (128).
 pub fn wide_steps_per_dispatch(n: usize, wg: u32) -> u32 {
     let d = n.div_ceil(wg as usize);
     let levels = wg.max(1).ilog2() as usize;
     // Once per dispatch and trajectory: load/store, start, record, forces,
-    // the claim and record places.
-    let fixed = d * (n + 1) + 9 * d + 2 * levels + 16;
+    // the claim and record places, the escape seed (a loop of 2n).
+    let fixed = d * (n + 1) + 9 * d + 2 * levels + 16 + 2 * n;
     let steps = LOOP_ITERATION_BUDGET.saturating_sub(fixed) / wide_loop_iterations_per_step(n, wg);
     steps.clamp(1, 1 << 16) as u32
 }
@@ -632,17 +636,17 @@ mod tests {
 
     #[test]
     fn dispatch_budgets_stay_under_lavapipes_loop_cap() {
-        assert_eq!(default_steps_per_dispatch(3), 722);
-        assert_eq!(wide_steps_per_dispatch(3, 32), 1131);
-        assert_eq!(wide_steps_per_dispatch(100, 128), 132);
-        // The thread layout at N = 100 gets 2 steps per dispatch: why the
+        assert_eq!(default_steps_per_dispatch(3), 631);
+        assert_eq!(wide_steps_per_dispatch(3, 32), 1016);
+        assert_eq!(wide_steps_per_dispatch(100, 128), 107);
+        // The thread layout at N = 100 gets 1 step per dispatch: why the
         // workgroup layout exists on lavapipe too.
-        assert_eq!(default_steps_per_dispatch(100), 2);
+        assert_eq!(default_steps_per_dispatch(100), 1);
         for (n, wg) in [(2, 32), (16, 32), (16, 4), (100, 128), (100, 32), (100, 1)] {
             let steps = wide_steps_per_dispatch(n, wg) as usize;
             assert!(steps >= 1);
             let d = n.div_ceil(wg as usize);
-            let fixed = d * (n + 1) + 9 * d + 2 * (wg.ilog2() as usize) + 16;
+            let fixed = d * (n + 1) + 9 * d + 2 * (wg.ilog2() as usize) + 16 + 2 * n;
             assert!(
                 steps == 1
                     || fixed + steps * wide_loop_iterations_per_step(n, wg)

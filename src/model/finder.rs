@@ -117,6 +117,8 @@ pub struct Finder {
     direction: f64,
     /// Inside a relaxation (forces of the current diameters are in `f`).
     relaxing: bool,
+    /// The current relaxation is a jam confirmation ([`Protocol::confirm_k_tol`]).
+    confirming: bool,
     relax_steps: u64,
     /// Per-relaxation constants: damping, time step.
     b: f64,
@@ -127,6 +129,36 @@ pub struct Finder {
     status: Status,
     /// Present when the options and N call for one.
     neighbours: Option<contact::NeighbourList>,
+    /// Hash of the initial position: the saddle-escape kicks' stream.
+    seed: u32,
+}
+
+/// Chris Wellons' `lowbias32` integer hash; `shaders/finder.wgsl` has the
+/// same function (u32 arithmetic wraps in both).
+pub fn hash32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    x
+}
+
+/// The kicks' seed of a trajectory: a hash of its initial coordinates, each
+/// clamped to the box and read as a 31-bit fixed-point number, so that it
+/// never depends on the batch, shard or backend a start runs in.
+pub fn escape_seed(initial: &[f64]) -> u32 {
+    initial.iter().fold(0x9e37_79b9, |h, &x| {
+        let q = (x.clamp(0.0, 1.0) * 2_147_483_648.0) as u32;
+        hash32(h ^ q)
+    })
+}
+
+/// The kick direction `u` in `[-1, 1)` of coordinate `k` at compression step
+/// `step` (its low 32 bits); exact in f64, so the GPU's value is the same.
+pub fn escape_unit(seed: u32, step: u32, k: u32, n2: u32) -> f64 {
+    let h = hash32(hash32(step.wrapping_mul(n2).wrapping_add(k)) ^ seed);
+    f64::from(h) * (2.0 / 4_294_967_296.0) - 1.0
 }
 
 impl Finder {
@@ -160,6 +192,7 @@ impl Finder {
             dphi: protocol.dphi,
             direction: 1.0,
             relaxing: false,
+            confirming: false,
             relax_steps: 0,
             b: 0.0,
             dt: 0.0,
@@ -169,6 +202,7 @@ impl Finder {
             status: Status::Running,
             neighbours: (options.neighbour_list && n >= contact::NEIGHBOUR_LIST_MIN_N)
                 .then(contact::NeighbourList::default),
+            seed: escape_seed(initial),
         }
     }
 
@@ -279,8 +313,27 @@ impl Finder {
             self.finish_relaxation(0.0);
             return;
         }
+        if self.protocol.escape > 0.0 {
+            self.kick();
+            compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
+        }
         self.relaxing = true;
         self.relax_steps = 0;
+    }
+
+    /// The saddle-escape kick (see [`Protocol::escape`]): a straight column
+    /// along a wall buckles only from an asymmetry, which rounding alone makes
+    /// ~1e-16; this seeds it at `escape * sigma_s`, far below the overlaps
+    /// that decide jamming. Contact-free steps are never kicked, so the
+    /// no-contact shortcut stays exact.
+    fn kick(&mut self) {
+        // sigma[0] is sigma_s: small labels come first.
+        let amp = self.protocol.escape * self.sigma[0];
+        let n2 = self.x.len() as u32;
+        let step = self.compression_steps as u32;
+        for (k, x) in self.x.iter_mut().enumerate() {
+            *x += amp * escape_unit(self.seed, step, k as u32, n2);
+        }
     }
 
     /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
@@ -290,7 +343,11 @@ impl Finder {
         let dt = self.dt;
         let b = self.b;
         let inv = 1.0 / (1.0 + b * hdt);
-        let k_tol = self.protocol.k_tol;
+        let k_tol = if self.confirming {
+            self.protocol.confirm_k_tol
+        } else {
+            self.protocol.k_tol
+        };
         let max = self.protocol.max_relax_steps;
         let sigma = &self.sigma[..n];
         let (x, v, f) = (
@@ -355,9 +412,21 @@ impl Finder {
                 self.direction = 1.0;
                 self.dphi *= 0.5;
             }
+        } else if self.protocol.confirm_k_tol > 0.0 && !self.confirming {
+            // Relax once more from rest at this phi; `f` holds the forces of
+            // the current positions and diameters.
+            self.confirming = true;
+            self.relaxing = true;
+            self.relax_steps = 0;
+            return;
         } else {
             self.status = Status::Jammed;
             return;
+        }
+        if std::mem::take(&mut self.confirming) && v_per_n < v_tol {
+            // The state crept out of the window: compress again from it.
+            self.direction = 1.0;
+            self.dphi = self.protocol.dphi;
         }
         if self.dphi < DPHI_MIN {
             self.status = Status::BisectionStalled;
