@@ -180,24 +180,39 @@ pub struct Row {
     /// Starts compared (all of them, or the subsample of the halving check).
     pub starts: usize,
     /// Wall time of the whole batch on the report's engine.
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_s: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub md_steps_mean: f64,
     /// Reference wall time over this wall time (same starts, same engine).
+    #[serde(deserialize_with = "nan_if_null")]
     pub speedup: f64,
     /// Fraction of the starts whose final state differs from the reference's.
+    #[serde(deserialize_with = "nan_if_null")]
     pub differ: f64,
     /// Fraction ending jammed but not MS (saddles): an accuracy figure of its own.
+    #[serde(deserialize_with = "nan_if_null")]
     pub unstable: f64,
     /// Fraction that did not jam (relax-failed, stalled, overflow, non-finite).
+    #[serde(deserialize_with = "nan_if_null")]
     pub failed: f64,
     /// Largest and mean `|phi_J - phi_J_ref|` over the starts both bring to
     /// the same MS state (NaN when there is none).
+    #[serde(deserialize_with = "nan_if_null")]
     pub phi_j_err_max: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub phi_j_err_mean: f64,
     /// Largest `|P_n - P_n_ref|` over the distinct packings.
+    #[serde(deserialize_with = "nan_if_null")]
     pub p_n_err: f64,
     /// Distinct MS packings reached.
     pub packings: usize,
+}
+
+/// serde_json writes a NaN (an error not defined for a row, such as the
+/// speed-up of an f32 row on another engine) as `null`; read it back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// What the starts were.
@@ -623,6 +638,21 @@ pub fn error_budget(protocol: &Protocol, precision: Precision) -> String {
 /// The shipped accuracy table of the Fig. 2 slice, if it parses.
 pub fn shipped_table() -> Option<AccuracyReport> {
     serde_json::from_str(SHIPPED_FIG2).ok()
+}
+
+#[cfg(test)]
+mod shipped_tests {
+    use super::*;
+
+    /// The shipped table parses (a silent parse failure once made every
+    /// output say "not measured") and gives `fast` in f64 a measured budget.
+    #[test]
+    fn the_shipped_table_parses_and_budgets_fast() {
+        serde_json::from_str::<AccuracyReport>(SHIPPED_FIG2).expect("assets/accuracy/fig2.json");
+        let fast = crate::model::Preset::Fast.protocol();
+        let budget = error_budget(&fast, Precision::F64);
+        assert!(!budget.contains("not measured"), "{budget}");
+    }
 }
 
 /// `assets/accuracy/fig2.json`, made by `basins accuracy` (docs/accuracy.md).
