@@ -640,6 +640,9 @@ pub fn shipped_table() -> Option<AccuracyReport> {
     serde_json::from_str(SHIPPED_FIG2).ok()
 }
 
+/// `assets/accuracy/fig2.json`, made by `basins accuracy` (docs/accuracy.md).
+pub const SHIPPED_FIG2: &str = include_str!("../assets/accuracy/fig2.json");
+
 #[cfg(test)]
 mod shipped_tests {
     use super::*;
@@ -654,6 +657,3 @@ mod shipped_tests {
         assert!(!budget.contains("not measured"), "{budget}");
     }
 }
-
-/// `assets/accuracy/fig2.json`, made by `basins accuracy` (docs/accuracy.md).
-pub const SHIPPED_FIG2: &str = include_str!("../assets/accuracy/fig2.json");
