@@ -12,7 +12,7 @@ use std::sync::Arc;
 use basins::engine::Batch;
 use basins::engine::cpu::CpuEngine;
 use basins::gpu::testing::{run_quiet, test_context};
-use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, Precision};
+use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout, Precision};
 use basins::model::classify::{Catalogue, Outcome, analyze};
 use basins::model::finder::Finder;
 use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
@@ -94,14 +94,29 @@ fn both(
         assert_honest(&format!("{what} [cpu {k}]"), r, max_md);
     }
     if let Some(ctx) = context() {
-        let gpu = run_quiet(&gpu_engine(&ctx, Precision::F64), &batch);
+        let engine = gpu_engine(&ctx, Precision::F64);
+        // The thread layout is bitwise the CPU on lavapipe; the workgroup
+        // layout (auto from N = 24) sums its reductions in a tree, so its
+        // positions agree to rounding (tests/gpu_wide.rs, docs/gpu.md).
+        let layout = engine.layout_for(system.n(), protocol).expect("layout");
+        let gpu = run_quiet(&engine, &batch);
         for (k, (c, g)) in cpu.iter().zip(&gpu).enumerate() {
             let g = g.as_ref().expect("GPU finished");
             assert_honest(&format!("{what} [gpu {k}]"), g, max_md);
             assert_eq!(c.status, g.status, "{what} [{k}]: status");
             if ctx.is_cpu() {
-                assert_eq!(c.positions, g.positions, "{what} [{k}]: positions");
                 assert_eq!(c.md_steps, g.md_steps, "{what} [{k}]: MD steps");
+                if layout == KernelLayout::Thread {
+                    assert_eq!(c.positions, g.positions, "{what} [{k}]: positions");
+                } else {
+                    let worst = c
+                        .positions
+                        .iter()
+                        .zip(&g.positions)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    assert!(worst < 1e-9, "{what} [{k}]: positions differ by {worst:e}");
+                }
             }
         }
     }
