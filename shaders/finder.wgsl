@@ -17,81 +17,8 @@
 // B_TILDE, DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, MAX_RELAX, ESCAPE,
 // CONFIRM_K_TOL,
 // SHORTCUT, COMPENSATED, `opaque`, SLOT_REALS, OUT_REALS, EMPTY and the STATUS_* codes, plus
-// `shaders/shared/forces.wgsl`.
+// `shaders/shared/buffers.wgsl` and `shaders/shared/forces.wgsl`.
 
-// Keep in sync with `gpu::layout::FinderParams` (src/gpu/layout.rs).
-struct FinderParams {
-    slots: u32,
-    steps_per_dispatch: u32,
-    inbox_capacity: u32,
-    out_capacity: u32,
-    // Always 0, but unknown to the compiler: `opaque` uses it to stop
-    // algebraic simplification (lavapipe's NIR folds (t - x) - y to 0 for
-    // non-`exact` SPIR-V, which would erase the Kahan compensation).
-    opaque_zero: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-
-// Keep in sync with `gpu::layout::FinderControl`.
-struct FinderControl {
-    // First batch index of the inbox not yet claimed (host-written).
-    claim_base: u32,
-    // One past the last batch index uploaded into the inbox (host-written).
-    claim_limit: u32,
-    // Claims made since the host reset it; indices past the limit fail.
-    claimed: atomic<u32>,
-    // Records written into the out ring since the host reset it.
-    finished: atomic<u32>,
-    // Slots still holding a running trajectory after the dispatch.
-    live: atomic<u32>,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-// Keep in sync with `gpu::layout::SlotMeta`. 64-bit counters are (lo, hi).
-struct SlotMeta {
-    id: u32,
-    status: u32,
-    relaxing: u32,
-    // The saddle-escape kicks' seed (`Finder::seed`).
-    seed: u32,
-    relax_lo: u32,
-    relax_hi: u32,
-    compression_lo: u32,
-    compression_hi: u32,
-    md_lo: u32,
-    md_hi: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-// Keep in sync with `gpu::layout::OutMeta`.
-struct OutMeta {
-    id: u32,
-    status: u32,
-    compression_lo: u32,
-    compression_hi: u32,
-    md_lo: u32,
-    md_hi: u32,
-    _pad0: u32,
-    _pad1: u32,
-}
-
-@group(0) @binding(0) var<uniform> params: FinderParams;
-@group(0) @binding(1) var<storage, read_write> control: FinderControl;
-@group(0) @binding(2) var<storage, read_write> slot_meta: array<SlotMeta>;
-// Per slot: x[2N], v[2N], phi, dphi, direction, v_per_n, then (COMPENSATED
-// only) xc[2N]: SLOT_REALS.
-@group(0) @binding(3) var<storage, read_write> slot_real: array<real>;
-// Ring of initial positions, 2N per entry; entry of batch index k at k % capacity.
-@group(0) @binding(4) var<storage, read> inbox: array<real>;
-@group(0) @binding(5) var<storage, read_write> out_meta: array<OutMeta>;
-// Per record: positions[2N], phi, v_per_n (OUT_REALS).
-@group(0) @binding(6) var<storage, read_write> out_real: array<real>;
 
 // The scalar fields of `Finder`.
 var<private> phi: real;
@@ -124,21 +51,6 @@ fn ge64(a: vec2<u32>, limit: vec2<u32>) -> bool {
 fn count_md_step() {
     md_steps = inc64(md_steps);
     used += 1u;
-}
-
-// `escape_seed`: a hash of the initial coordinates as 31-bit fixed point.
-fn escape_seed() -> u32 {
-    var h = 0x9e3779b9u;
-    for (var k = 0u; k < N2; k++) {
-        h = hash32(h ^ u32(clamp(x[k], 0.0, 1.0) * 2147483648.0));
-    }
-    return h;
-}
-
-// `escape_unit`: the kick direction in [-1, 1), exact in f64.
-fn escape_unit(step: u32, k: u32) -> real {
-    let h = hash32(hash32(step * N2 + k) ^ seed);
-    return real(h) * (2.0 / 4294967296.0) - 1.0;
 }
 
 // `Finder::kick`: seed the buckling of saddles (Protocol::escape). The f32
@@ -439,6 +351,9 @@ fn find(@builtin(global_invocation_id) gid: vec3<u32>) {
     if slot >= params.slots {
         return;
     }
+    // Empty in a specialised kernel; the unspecialised one reads N, the
+    // sizes, the protocol and the flags here (FinderSpec::specialised).
+    load_scene();
     let budget = params.steps_per_dispatch;
     used = 0u;
     let m = slot_meta[slot];

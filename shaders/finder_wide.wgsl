@@ -33,81 +33,11 @@
 //
 // Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, WG (a power of
 // two), DPT (= ceil(N / WG)), DPT2 (= 2 DPT), PI_SUM_A2, B_TILDE,
-// DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, MAX_RELAX, SHORTCUT,
+// DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, ESCAPE, CONFIRM_K_TOL,
+// MAX_RELAX, SHORTCUT,
 // COMPENSATED, COINCIDENT, REAL_MAX, FREE_MARGIN, `opaque`, SLOT_REALS,
-// OUT_REALS, EMPTY and the STATUS_* codes, plus `shaders/shared/common.wgsl`.
-
-// Keep the four structs below identical to `shaders/finder.wgsl` (and so to
-// `gpu::layout`); tests/shader_validation.rs checks that they are.
-struct FinderParams {
-    slots: u32,
-    steps_per_dispatch: u32,
-    inbox_capacity: u32,
-    out_capacity: u32,
-    // Always 0, but unknown to the compiler: `opaque` uses it to stop
-    // algebraic simplification (lavapipe's NIR folds (t - x) - y to 0 for
-    // non-`exact` SPIR-V, which would erase the Kahan compensation).
-    opaque_zero: u32,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-struct FinderControl {
-    // First batch index of the inbox not yet claimed (host-written).
-    claim_base: u32,
-    // One past the last batch index uploaded into the inbox (host-written).
-    claim_limit: u32,
-    // Claims made since the host reset it; indices past the limit fail.
-    claimed: atomic<u32>,
-    // Records written into the out ring since the host reset it.
-    finished: atomic<u32>,
-    // Slots still holding a running trajectory after the dispatch.
-    live: atomic<u32>,
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-struct SlotMeta {
-    id: u32,
-    status: u32,
-    relaxing: u32,
-    // The saddle-escape kicks' seed of finder.wgsl (unused here: this layout
-    // refuses the escape options, see `KernelLayout::resolve`).
-    seed: u32,
-    relax_lo: u32,
-    relax_hi: u32,
-    compression_lo: u32,
-    compression_hi: u32,
-    md_lo: u32,
-    md_hi: u32,
-    _pad1: u32,
-    _pad2: u32,
-}
-
-struct OutMeta {
-    id: u32,
-    status: u32,
-    compression_lo: u32,
-    compression_hi: u32,
-    md_lo: u32,
-    md_hi: u32,
-    _pad0: u32,
-    _pad1: u32,
-}
-
-@group(0) @binding(0) var<uniform> params: FinderParams;
-@group(0) @binding(1) var<storage, read_write> control: FinderControl;
-@group(0) @binding(2) var<storage, read_write> slot_meta: array<SlotMeta>;
-// Per slot: x[2N], v[2N], phi, dphi, direction, v_per_n, then (COMPENSATED
-// only) xc[2N]: SLOT_REALS. Slot = workgroup.
-@group(0) @binding(3) var<storage, read_write> slot_real: array<real>;
-// Ring of initial positions, 2N per entry; entry of batch index k at k % capacity.
-@group(0) @binding(4) var<storage, read> inbox: array<real>;
-@group(0) @binding(5) var<storage, read_write> out_meta: array<OutMeta>;
-// Per record: positions[2N], phi, v_per_n (OUT_REALS).
-@group(0) @binding(6) var<storage, read_write> out_real: array<real>;
+// OUT_REALS, EMPTY and the STATUS_* codes, plus `shaders/shared/common.wgsl`
+// and `shaders/shared/buffers.wgsl`.
 
 // Positions of the slot's trajectory, written by their owners only and read
 // by all after a barrier.
@@ -132,6 +62,8 @@ var<private> phi: real;
 var<private> dphi: real;
 var<private> direction: real;
 var<private> relaxing: bool;
+// The current relaxation is a jam confirmation (Protocol::confirm_k_tol).
+var<private> confirming: bool;
 var<private> relax_steps: vec2<u32>;
 // Current scale `s`: sigma_i = scale * relative(i), recomputed where needed
 // with the CPU's expression instead of kept in an array.
@@ -142,6 +74,7 @@ var<private> compression_steps: vec2<u32>;
 var<private> md_steps: vec2<u32>;
 var<private> v_per_n: real;
 var<private> status: u32;
+var<private> seed: u32;
 // MD steps spent in this dispatch (the budget is per slot, not per trajectory).
 var<private> used: u32;
 
@@ -157,6 +90,30 @@ fn ge64(a: vec2<u32>, limit: vec2<u32>) -> bool {
 fn count_md_step() {
     md_steps = inc64(md_steps);
     used += 1u;
+}
+
+// `Finder::kick`: seed the buckling of saddles (Protocol::escape), each
+// invocation on its own disks, with the thread layout's stream (the
+// coordinate's label 2i + c). The f32 kernel adds it through the
+// compensation, since 1e-9 is below an f32 ulp of a position. The caller
+// puts a barrier between this and the next read of `x`.
+fn kick() {
+    let amp = ESCAPE * (scale * relative(0u));
+    for (var k = 0u; k < DPT; k++) {
+        let i = owned(k);
+        if i >= N {
+            continue;
+        }
+        let dx = amp * escape_unit(compression_steps.x, 2u * i);
+        let dy = amp * escape_unit(compression_steps.x, 2u * i + 1u);
+        if COMPENSATED {
+            xc[2u * k] -= dx;
+            xc[2u * k + 1u] -= dy;
+        } else {
+            x[2u * i] += dx;
+            x[2u * i + 1u] += dy;
+        }
+    }
 }
 
 // Label of owned disk `k` (may be >= N: idle).
@@ -397,10 +354,23 @@ fn finish_relaxation(vpn: real) {
             direction = 1.0;
             dphi *= 0.5;
         }
+    } else if CONFIRM_K_TOL > 0.0 && !confirming {
+        // Relax once more from rest at this phi; `f` holds the forces of the
+        // current positions and diameters.
+        confirming = true;
+        relaxing = true;
+        relax_steps = vec2<u32>(0u, 0u);
+        return;
     } else {
         status = STATUS_JAMMED;
         return;
     }
+    if confirming && vpn < V_TOL {
+        // The state crept out of the window: compress again from it.
+        direction = 1.0;
+        dphi = DPHI0;
+    }
+    confirming = false;
     if dphi < DPHI_MIN {
         status = STATUS_BISECTION_STALLED;
     } else if phi > PHI_MAX {
@@ -419,6 +389,12 @@ fn begin_relaxation() {
         finish_relaxation(0.0);
         return;
     }
+    if ESCAPE > 0.0 {
+        // The reduction's barriers ended every read of `x` by forces_owned.
+        kick();
+        workgroupBarrier();
+        forces_owned();
+    }
     relaxing = true;
     relax_steps = vec2<u32>(0u, 0u);
 }
@@ -429,6 +405,7 @@ fn relax(budget: u32) {
     let dtl = dt;
     let bl = b;
     let inv = 1.0 / (1.0 + bl * hdt);
+    let ktol = select(K_TOL, CONFIRM_K_TOL, confirming);
     for (var step = 0u; step < budget; step++) {
         for (var k = 0u; k < DPT; k++) {
             let i = owned(k);
@@ -478,7 +455,7 @@ fn relax(budget: u32) {
             status = STATUS_NON_FINITE;
             return;
         }
-        if k_per_n < K_TOL {
+        if k_per_n < ktol {
             relaxing = false;
             let e = energy() / real(N);
             finish_relaxation(e);
@@ -533,6 +510,7 @@ fn start_trajectory(idx: u32) {
     dphi = DPHI0;
     direction = 1.0;
     relaxing = false;
+    confirming = false;
     relax_steps = vec2<u32>(0u, 0u);
     scale = 0.0;
     b = 0.0;
@@ -543,6 +521,7 @@ fn start_trajectory(idx: u32) {
     status = STATUS_RUNNING;
     // The new positions are visible before anything reads them.
     workgroupBarrier();
+    seed = escape_seed();
 }
 
 fn load_slot(slot: u32, m: SlotMeta) {
@@ -567,7 +546,9 @@ fn load_slot(slot: u32, m: SlotMeta) {
     direction = slot_real[base + 2u * N2 + 2u];
     v_per_n = slot_real[base + 2u * N2 + 3u];
     status = m.status;
-    relaxing = m.relaxing != 0u;
+    seed = m.seed;
+    relaxing = (m.relaxing & 1u) != 0u;
+    confirming = (m.relaxing & 2u) != 0u;
     relax_steps = vec2<u32>(m.relax_lo, m.relax_hi);
     compression_steps = vec2<u32>(m.compression_lo, m.compression_hi);
     md_steps = vec2<u32>(m.md_lo, m.md_hi);
@@ -601,7 +582,7 @@ fn store_slot(slot: u32, id: u32) {
         slot_real[base + 2u * N2 + 2u] = direction;
         slot_real[base + 2u * N2 + 3u] = v_per_n;
         slot_meta[slot] = SlotMeta(
-            id, status, select(0u, 1u, relaxing), 0u,
+            id, status, select(0u, 1u, relaxing) | select(0u, 2u, confirming), seed,
             relax_steps.x, relax_steps.y,
             compression_steps.x, compression_steps.y,
             md_steps.x, md_steps.y, 0u, 0u,

@@ -59,6 +59,7 @@ pub fn default_grid(base: &Protocol, with_f32: bool) -> Vec<Setting> {
     for p in [
         Preset::Fast,
         Preset::Escape,
+        Preset::Quick,
         Preset::Survey,
         Preset::Preview,
     ] {
@@ -92,6 +93,26 @@ pub fn default_grid(base: &Protocol, with_f32: bool) -> Vec<Setting> {
         Protocol {
             dt_tilde: 0.2,
             ..reference
+        },
+    ));
+    // The escape preset without its saddle resolution: what each half buys.
+    grid.push(Setting::new(
+        "fast+confirm",
+        Precision::F64,
+        Protocol {
+            confirm_k_tol: 1e-25,
+            ..preset(Preset::Fast)
+        },
+    ));
+    // dt_tilde = 0.2 loosened alone costs nothing measurable on the Fig. 2
+    // slice (docs/accuracy.md), so it is also tried on top of `fast` (on top
+    // of `escape` it is the preset `quick`).
+    grid.push(Setting::new(
+        "fast+dt_tilde=0.2",
+        Precision::F64,
+        Protocol {
+            dt_tilde: 0.2,
+            ..preset(Preset::Fast)
         },
     ));
     grid.push(Setting::new(
@@ -177,6 +198,8 @@ pub struct Row {
     pub max_relax_steps: u64,
     pub escape: f64,
     pub confirm_k_tol: f64,
+    #[serde(default)]
+    pub saddle_retries: u32,
     /// Starts compared (all of them, or the subsample of the halving check).
     pub starts: usize,
     /// Wall time of the whole batch on the report's engine.
@@ -207,6 +230,13 @@ pub struct Row {
     pub p_n_err: f64,
     /// Distinct MS packings reached.
     pub packings: usize,
+    /// Indices (into all the starts, row-major for a slice) of the starts
+    /// whose final state differs from the reference's.
+    #[serde(default)]
+    pub differing: Vec<usize>,
+    /// The starts that did not jam, with their status.
+    #[serde(default)]
+    pub not_jammed: Vec<(usize, Status)>,
 }
 
 /// serde_json writes a NaN (an error not defined for a row, such as the
@@ -287,6 +317,7 @@ fn p_n(finals: &[&Final], packings: usize) -> Vec<f64> {
 /// Compare `cand` with `reference` start by start (same order, same length).
 fn compare(
     setting: &Setting,
+    index: &[usize],
     reference: &[&Final],
     cand: &[Final],
     catalogue_packings: usize,
@@ -298,17 +329,23 @@ fn compare(
         Precision::F32 => F32Protocol::POSITION_TOL,
     };
     let n = cand.len().max(1) as f64;
-    let mut differ = 0usize;
+    let mut differing = vec![];
     let mut errs = vec![];
-    for (r, c) in reference.iter().zip(cand) {
+    for ((r, c), &k) in reference.iter().zip(cand).zip(index) {
         if same_final(r, c, tol) {
             if r.ms.is_some() {
                 errs.push((r.phi - c.phi).abs());
             }
         } else {
-            differ += 1;
+            differing.push(k);
         }
     }
+    let not_jammed = cand
+        .iter()
+        .zip(index)
+        .filter(|(c, _)| c.status != Status::Jammed)
+        .map(|(c, &k)| (k, c.status))
+        .collect();
     // A start that ends where the reference does is in the reference's
     // packing (f32 spectra differ from f64 ones by ~1e-6, above the
     // catalogue's tolerance, so its own classification could split it).
@@ -347,11 +384,12 @@ fn compare(
         max_relax_steps: p.max_relax_steps,
         escape: p.escape,
         confirm_k_tol: p.confirm_k_tol,
+        saddle_retries: p.saddle_retries,
         starts: cand.len(),
         wall_s: wall,
         md_steps_mean: cand.iter().map(|c| c.md_steps as f64).sum::<f64>() / n,
         speedup: ref_wall / wall,
-        differ: differ as f64 / n,
+        differ: differing.len() as f64 / n,
         unstable: cand.iter().filter(|c| c.unstable).count() as f64 / n,
         failed: cand.iter().filter(|c| c.status != Status::Jammed).count() as f64 / n,
         phi_j_err_max: errs.iter().copied().fold(f64::NAN, f64::max),
@@ -362,6 +400,8 @@ fn compare(
         },
         p_n_err,
         packings,
+        differing,
+        not_jammed,
     }
 }
 
@@ -419,6 +459,17 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
         "reference: {count} starts in {ref_wall:.1} s on {}",
         engine.describe()
     ));
+    for (k, f) in ref_finals.iter().enumerate() {
+        if f.status != Status::Jammed {
+            // A reference that does not jam cannot judge that start: say so.
+            (job.log)(&format!(
+                "reference: start {k} ended {} at phi {} after {:.3e} MD steps",
+                f.status.name(),
+                f.phi,
+                f.md_steps as f64
+            ));
+        }
+    }
     let all_refs: Vec<&Final> = ref_finals.iter().collect();
     let reference_setting = Setting::new("reference", Precision::F64, job.reference);
 
@@ -445,6 +496,7 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
         let sub_ref_wall = ref_wall * picks.len() as f64 / count as f64;
         let mut row = compare(
             &Setting::new("reference, dt and dphi halved", Precision::F64, half),
+            &picks,
             &sub_refs,
             &finals,
             catalogue.packings.len(),
@@ -480,8 +532,9 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     }
     // P_n over the final catalogue, so that every row counts the same packings.
     let packings = catalogue.packings.len();
+    let all: Vec<usize> = (0..count).collect();
     for (setting, finals, wall) in &cand_finals {
-        let mut row = compare(setting, &all_refs, finals, packings, ref_wall, *wall);
+        let mut row = compare(setting, &all, &all_refs, finals, packings, ref_wall, *wall);
         if setting.precision == Precision::F32 {
             // Not the reference's engine: the time ratio would mix backends.
             row.speedup = f64::NAN;
@@ -491,6 +544,7 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     let ref_self: Vec<Final> = ref_finals.clone();
     let reference = compare(
         &reference_setting,
+        &all,
         &all_refs,
         &ref_self,
         packings,
@@ -524,11 +578,11 @@ impl AccuracyReport {
 
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "name,precision,dt_tilde,dphi,k_tol,v_tol,max_relax_steps,escape,confirm_k_tol,starts,wall_s,md_steps_mean,speedup,differ,unstable,failed,phi_j_err_max,phi_j_err_mean,p_n_err,packings\n",
+            "name,precision,dt_tilde,dphi,k_tol,v_tol,max_relax_steps,escape,confirm_k_tol,saddle_retries,starts,wall_s,md_steps_mean,speedup,differ,unstable,failed,phi_j_err_max,phi_j_err_mean,p_n_err,packings\n",
         );
         for r in self.all_rows() {
             s.push_str(&format!(
-                "\"{}\",{},{},{:e},{:e},{:e},{},{:e},{:e},{},{:.3},{:.4e},{:.3},{:.4},{:.4},{:.4},{:e},{:e},{:.4},{}\n",
+                "\"{}\",{},{},{:e},{:e},{:e},{},{:e},{:e},{},{},{:.3},{:.4e},{:.3},{:.4},{:.4},{:.4},{:e},{:e},{:.4},{}\n",
                 r.name,
                 r.precision,
                 r.dt_tilde,
@@ -538,6 +592,7 @@ impl AccuracyReport {
                 r.max_relax_steps,
                 r.escape,
                 r.confirm_k_tol,
+                r.saddle_retries,
                 r.starts,
                 r.wall_s,
                 r.md_steps_mean,
@@ -595,6 +650,17 @@ impl AccuracyReport {
             .map_err(|e| BasinsError::Format(format!("accuracy report: {e}")))?;
         std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
     }
+
+    /// A table written by [`Self::save_json`].
+    pub fn load_json(path: &Path) -> Result<AccuracyReport, BasinsError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BasinsError::io(path, e))?;
+        serde_json::from_str(&text).map_err(|e| {
+            BasinsError::Format(format!(
+                "{}: not an accuracy table written by `basins accuracy`: {e}",
+                path.display()
+            ))
+        })
+    }
 }
 
 /// The error budget of a protocol: the row of the shipped accuracy table
@@ -613,6 +679,7 @@ pub fn error_budget(protocol: &Protocol, precision: Precision) -> String {
             && r.max_relax_steps == protocol.max_relax_steps
             && r.escape == protocol.escape
             && r.confirm_k_tol == protocol.confirm_k_tol
+            && r.saddle_retries == protocol.saddle_retries
     };
     match table
         .all_rows()

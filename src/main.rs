@@ -87,13 +87,19 @@ struct ProtocolArgs {
     #[arg(long)]
     max_relax_steps: Option<u64>,
     /// Saddle-escape kick per relaxation, in units of sigma_s (0 = off, the
-    /// reference; the escape preset uses 1e-9; see docs/accuracy.md).
+    /// reference and every preset; 1e-9 breaks exact symmetries; see
+    /// docs/accuracy.md).
     #[arg(long)]
     escape: Option<f64>,
     /// Jam confirmation: K_tol of one more relaxation before a state counts
     /// as jammed (0 = off, the reference; see docs/accuracy.md).
     #[arg(long)]
     confirm_k_tol: Option<f64>,
+    /// Saddle resolutions: how often a jammed state with an unstable mode is
+    /// displaced along it and compressed again (0 = off, the reference; the
+    /// escape preset uses 4; see docs/accuracy.md).
+    #[arg(long)]
+    saddle_retries: Option<u32>,
 }
 
 impl ProtocolArgs {
@@ -115,6 +121,9 @@ impl ProtocolArgs {
         set(self.confirm_k_tol, &mut protocol.confirm_k_tol);
         if let Some(m) = self.max_relax_steps {
             protocol.max_relax_steps = m;
+        }
+        if let Some(r) = self.saddle_retries {
+            protocol.saddle_retries = r;
         }
         protocol.validate()?;
         Ok(protocol)
@@ -447,8 +456,8 @@ struct BenchArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Ablation of "simulate only what the scene needs": CPU and GPU f64 with and
-    /// without the no-contact shortcut, and the GPU without its work queue, on
-    /// --trajectories pixels of the slice.
+    /// without the no-contact shortcut, the GPU without its work queue and
+    /// with an unspecialised kernel, on --trajectories pixels of the slice.
     #[arg(long)]
     ablation: bool,
     /// GPU slots for --ablation (the no-queue variant runs chunks of this many).
@@ -498,10 +507,36 @@ struct AccuracyArgs {
     /// The Pareto plot (error against time, log-log) as PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Run nothing: print and re-render (--csv, --plot) the table of an
+    /// earlier run's JSON.
+    #[arg(long, conflicts_with_all = ["scene", "census_n", "only", "f32"])]
+    from: Option<PathBuf>,
+}
+
+/// Print the table and write what was asked for besides the JSON.
+fn write_accuracy_outputs(
+    report: &basins::accuracy::AccuracyReport,
+    args: &AccuracyArgs,
+) -> Result<()> {
+    println!("engine: {}", report.engine);
+    print!("{}", report.to_markdown());
+    if let Some(path) = &args.csv {
+        std::fs::write(path, report.to_csv())
+            .with_context(|| format!("writing {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        basins::plots::pareto(report, path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }
 
 fn run_accuracy(args: AccuracyArgs) -> Result<()> {
-    use basins::accuracy::{AccuracyJob, StartsInfo, default_grid, run};
+    use basins::accuracy::{AccuracyJob, AccuracyReport, StartsInfo, default_grid, run};
+    if let Some(from) = &args.from {
+        return write_accuracy_outputs(&AccuracyReport::load_json(from)?, &args);
+    }
     let scene = load_scene(args.scene.as_deref())?;
     let b_tilde = args.b_tilde.unwrap_or(scene.protocol.b_tilde);
     let reference = Protocol {
@@ -578,19 +613,10 @@ fn run_accuracy(args: AccuracyArgs) -> Result<()> {
     for note in &report.notes {
         eprintln!("{note}");
     }
-    println!("engine: {}", report.engine);
-    print!("{}", report.to_markdown());
+    // The JSON first: it is what a long run must not lose.
     report.save_json(&args.output)?;
+    write_accuracy_outputs(&report, &args)?;
     println!("wrote {}", args.output.display());
-    if let Some(path) = &args.csv {
-        std::fs::write(path, report.to_csv())
-            .with_context(|| format!("writing {}", path.display()))?;
-        println!("wrote {}", path.display());
-    }
-    if let Some(path) = &args.plot {
-        basins::plots::pareto(&report, path)?;
-        println!("wrote {}", path.display());
-    }
     Ok(())
 }
 

@@ -406,6 +406,68 @@ fn glyph<'a, DB: DrawingBackend + 'a>(
         + Rectangle::new([(6, -4), (14, 4)], square)
 }
 
+/// The tags of `panel`, each at the first of a few places around its point
+/// that stays inside the plotting area and clear of the tags placed before
+/// it (text width estimated at 8.3 px per character of the 13 px font).
+fn draw_tags<X, Y>(
+    area: &Area<'_>,
+    chart: &ChartContext<'_, BitMapBackend<'_>, Cartesian2d<X, Y>>,
+    panel: &Panel,
+    ok: &dyn Fn(&(f64, f64)) -> bool,
+) -> Result<(), BasinsError>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let (px, py) = chart.plotting_area().get_pixel_range();
+    let base = area.get_base_pixel();
+    let mut placed: Vec<[i32; 4]> = vec![];
+    for (tx, ty, text) in &panel.tags {
+        if !ok(&(*tx, *ty)) {
+            continue;
+        }
+        let (bx, by) = chart.backend_coord(&(*tx, *ty));
+        let lines: Vec<&str> = text.lines().collect();
+        let chars = lines.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+        let (w, h) = ((8.3 * chars as f64) as i32 + 4, 15 * lines.len() as i32);
+        let above = -4 - h;
+        let candidates = [
+            (7, above),
+            (7, 6),
+            (-w - 7, above),
+            (-w - 7, 6),
+            (-w / 2, above - 10),
+            (-w / 2, 14),
+            (7, above - 16),
+            (7, 22),
+        ];
+        let boxed = |(dx, dy): (i32, i32)| [bx + dx, by + dy, bx + dx + w, by + dy + h];
+        let inside =
+            |b: &[i32; 4]| b[0] >= px.start && b[2] <= px.end && b[1] >= py.start && b[3] <= py.end;
+        let clear = |b: &[i32; 4]| {
+            placed
+                .iter()
+                .all(|p| b[2] <= p[0] || b[0] >= p[2] || b[3] <= p[1] || b[1] >= p[3])
+        };
+        let spot = candidates
+            .iter()
+            .map(|&c| boxed(c))
+            .find(|b| inside(b) && clear(b))
+            .or_else(|| candidates.iter().map(|&c| boxed(c)).find(inside))
+            .unwrap_or_else(|| boxed(candidates[0]));
+        for (k, line) in lines.iter().enumerate() {
+            area.draw(&Text::new(
+                line.to_string(),
+                (spot[0] - base.0, spot[1] + 14 * k as i32 - base.1),
+                (FONT, 13).into_font().color(&BLACK),
+            ))
+            .map_err(drawing)?;
+        }
+        placed.push(spot);
+    }
+    Ok(())
+}
+
 fn draw_in<X, Y>(
     area: &Area<'_>,
     panel: &Panel,
@@ -548,16 +610,7 @@ where
                 .legend(move |c| glyph(color, mark, c));
         }
     }
-    for (tx, ty, text) in &panel.tags {
-        if ok(&(*tx, *ty)) {
-            chart
-                .draw_series(std::iter::once(
-                    EmptyElement::at((*tx, *ty))
-                        + Text::new(text.clone(), (7, -16), (FONT, 13).into_font().color(&BLACK)),
-                ))
-                .map_err(drawing)?;
-        }
-    }
+    draw_tags(area, &chart, panel, &ok)?;
     if let Some(note) = &panel.note {
         let (px, py) = chart.plotting_area().get_pixel_range();
         let at = (
@@ -1264,24 +1317,81 @@ pub fn gallery(
     })
 }
 
-/// The Pareto plot of an accuracy table: (a) the fraction of starts whose
-/// final state differs from the reference's, (b) the unstable (saddle)
-/// fraction, each against wall time, log-log, one labelled point per setting.
-/// A zero cannot sit on a log axis: it is drawn at `1 / (2 starts)` (the
-/// dashed line, "none differs"). [`PANELS_SIZE`] pixels.
+/// Pixels of the Pareto plot: three panels side by side under a header line.
+pub const PARETO_SIZE: (u32, u32) = (1950, 600);
+
+/// Settings whose points fall together (within `0.08` decades on both log
+/// axes) share one tag, their names joined and wrapped, so that coinciding
+/// presets stay readable: `(x, y, lines)` per group, at the group's first point.
+fn merged_tags(points: &[(f64, f64, String)]) -> Vec<(f64, f64, String)> {
+    let mut groups: Vec<(f64, f64, Vec<String>)> = vec![];
+    for (x, y, name) in points {
+        let near = |g: &(f64, f64, Vec<String>)| {
+            (g.0.log10() - x.log10()).abs() < 0.08 && (g.1.log10() - y.log10()).abs() < 0.08
+        };
+        match groups.iter_mut().find(|g| near(g)) {
+            Some(g) => g.2.push(name.clone()),
+            None => groups.push((*x, *y, vec![name.clone()])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(x, y, names)| {
+            // Lines of at most ~24 characters: a tag must not cross a panel.
+            let mut lines: Vec<String> = vec![];
+            for name in names {
+                match lines.last_mut() {
+                    Some(l) if l.len() + name.len() < 24 => {
+                        l.push_str(", ");
+                        l.push_str(&name);
+                    }
+                    _ => lines.push(name),
+                }
+            }
+            (x, y, lines.join("\n"))
+        })
+        .collect()
+}
+
+/// The Pareto plot of an accuracy table, each panel against the wall time of
+/// the batch, log-log, one point per setting (red: f32, on its own engine;
+/// black: the reference): (a) the fraction of starts whose final state
+/// differs from the reference's, (b) the largest `|phi_J - phi_J_ref|` over
+/// the starts that agree, (c) the unstable (saddle) fraction. A zero cannot
+/// sit on a log axis: fractions of zero are drawn on the dashed line at
+/// `1 / (2 starts)`, a `phi_J` error of zero on the one at 1e-16 (below f64
+/// resolution of `phi_J ~ 0.6`). [`PARETO_SIZE`] pixels.
 pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(), BasinsError> {
     let rows: Vec<_> = report.all_rows().collect();
     if rows.is_empty() {
         return Err(BasinsError::invalid("the accuracy table has no rows"));
     }
-    let floor = 0.5 / report.starts.count.max(1) as f64;
-    let panel = |title: &str, y_desc: &str, value: &dyn Fn(&crate::accuracy::Row) -> f64| {
+    let fraction_floor = 0.5 / report.starts.count.max(1) as f64;
+    let xs: Vec<f64> = rows
+        .iter()
+        .map(|r| r.wall_s)
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .collect();
+    if xs.is_empty() {
+        return Err(BasinsError::invalid(
+            "the accuracy table has no row with a wall time",
+        ));
+    }
+    let lo = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = xs.iter().copied().fold(0.0, f64::max);
+    let panel = |title: &str,
+                 y_desc: &str,
+                 value: &dyn Fn(&crate::accuracy::Row) -> f64,
+                 floor: f64,
+                 ceiling: Option<f64>| {
         let mut p = Panel::new(title, "wall time of the batch (s)", y_desc, true, true);
+        let mut points = vec![];
         for (k, r) in rows.iter().enumerate() {
-            if !r.wall_s.is_finite() || r.wall_s <= 0.0 {
+            let v = value(r);
+            if !r.wall_s.is_finite() || r.wall_s <= 0.0 || v.is_nan() {
                 continue;
             }
-            let y = value(r).max(floor);
+            let y = v.max(floor);
             let color = if r.precision == crate::gpu::Precision::F32 {
                 RGBColor(214, 39, 40)
             } else if k == 0 {
@@ -1291,50 +1401,75 @@ pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(
             };
             p.series
                 .push(Series::new(None, color, Mark::Circles, vec![(r.wall_s, y)]));
-            p.tags.push((r.wall_s, y, r.name.clone()));
+            points.push((r.wall_s, y, r.name.clone()));
         }
-        let xs: Vec<f64> = rows.iter().map(|r| r.wall_s).collect();
-        let (lo, hi) = (
-            xs.iter()
-                .copied()
-                .filter(|v| *v > 0.0)
-                .fold(f64::INFINITY, f64::min),
-            xs.iter().copied().fold(0.0, f64::max),
-        );
+        p.tags = merged_tags(&points);
         p.series.push(Series::new(
-            Some("0 (none)".into()),
+            None,
             RGBColor(127, 127, 127),
             Mark::Dashed,
             vec![(lo, floor), (hi, floor)],
         ));
-        // The axis always spans "none" to "all", so panels compare by eye.
-        p.series.push(Series::new(
-            Some("1 (all)".into()),
-            RGBColor(200, 200, 200),
-            Mark::Dashed,
-            vec![(lo, 1.0), (hi, 1.0)],
-        ));
-        p.legend = Some(SeriesLabelPosition::LowerRight);
-        p.note = Some(format!(
-            "{}: {} starts ({})",
-            report.title, report.starts.count, report.starts.kind
-        ));
+        if let Some(top) = ceiling {
+            // Fractions span "none" to "all", so the panels compare by eye.
+            p.series.push(Series::new(
+                None,
+                RGBColor(200, 200, 200),
+                Mark::Dashed,
+                vec![(lo, top), (hi, top)],
+            ));
+        }
         p
     };
-    let left = panel(
-        "(a) starts ending elsewhere than the reference",
-        "fraction of starts that differ",
-        &|r| r.differ,
+    let panels = [
+        panel(
+            "(a) starts ending elsewhere than the reference",
+            "fraction of starts that differ",
+            &|r| r.differ,
+            fraction_floor,
+            Some(1.0),
+        ),
+        panel(
+            "(b) phi_J error where the packing agrees",
+            "max |phi_J - phi_J ref|",
+            &|r| r.phi_j_err_max,
+            1e-16,
+            None,
+        ),
+        panel(
+            "(c) starts ending on a saddle (unstable)",
+            "unstable fraction",
+            &|r| r.unstable,
+            fraction_floor,
+            Some(1.0),
+        ),
+    ];
+    let header = format!(
+        "{}: {} starts ({}); f64 rows on {}{}; dashed: none / all, exact phi_J",
+        report.title,
+        report.starts.count,
+        report.starts.kind,
+        report.engine,
+        report
+            .f32_engine
+            .as_ref()
+            .map(|e| format!(", f32 (red) on {e}"))
+            .unwrap_or_default()
     );
-    let right = panel(
-        "(b) starts ending on a saddle (unstable)",
-        "unstable fraction",
-        &|r| r.unstable,
-    );
-    render(path, PANELS_SIZE, |root| {
-        let (a, b) = root.split_horizontally(PANELS_SIZE.0 / 2);
-        draw_panel(&a, &left)?;
-        draw_panel(&b, &right)
+    render(path, PARETO_SIZE, |root| {
+        let (top, rest) = root.split_vertically(34);
+        top.draw(&Text::new(
+            header,
+            (14, 10),
+            (FONT, 16).into_font().color(&RGBColor(60, 60, 60)),
+        ))
+        .map_err(drawing)?;
+        let w = PARETO_SIZE.0 / 3;
+        let (a, bc) = rest.split_horizontally(w);
+        let (b, c) = bc.split_horizontally(w);
+        draw_panel(&a, &panels[0])?;
+        draw_panel(&b, &panels[1])?;
+        draw_panel(&c, &panels[2])
     })
 }
 

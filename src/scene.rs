@@ -146,6 +146,7 @@ struct RawProtocol {
     escape: Option<Spanned<f64>>,
     confirm_k_tol: Option<Spanned<f64>>,
     max_relax_steps: Option<Spanned<i64>>,
+    saddle_retries: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -251,7 +252,7 @@ impl Scene {
                             &name.span(),
                             "protocol.preset",
                             format!(
-                                "unknown preset '{}': expected reference, fast, survey, preview or escape",
+                                "unknown preset '{}': expected reference, fast, escape, quick, survey or preview",
                                 name.get_ref()
                             ),
                         )
@@ -289,20 +290,34 @@ impl Scene {
                     )
                 })?;
         }
+        if let Some(retries) = &p.saddle_retries {
+            protocol.saddle_retries = u32::try_from(*retries.get_ref()).map_err(|_| {
+                src.error(
+                    &retries.span(),
+                    "protocol.saddle_retries",
+                    "must be a non-negative integer",
+                )
+            })?;
+        }
         if let Err(e) = protocol.validate() {
             // Point at the field the message names, else at the section.
+            let real_span = |v: &Option<Spanned<f64>>| v.as_ref().map(|v| v.span());
             let span = [
-                ("b_tilde", &p.b_tilde),
-                ("dt_tilde", &p.dt_tilde),
-                ("dphi", &p.dphi),
-                ("k_tol", &p.k_tol),
-                ("v_tol", &p.v_tol),
-                ("escape", &p.escape),
-                ("confirm_k_tol", &p.confirm_k_tol),
+                ("b_tilde", real_span(&p.b_tilde)),
+                ("dt_tilde", real_span(&p.dt_tilde)),
+                ("dphi", real_span(&p.dphi)),
+                ("k_tol", real_span(&p.k_tol)),
+                ("v_tol", real_span(&p.v_tol)),
+                ("escape", real_span(&p.escape)),
+                ("confirm_k_tol", real_span(&p.confirm_k_tol)),
+                (
+                    "saddle_retries",
+                    p.saddle_retries.as_ref().map(|v| v.span()),
+                ),
             ]
             .into_iter()
             .find(|(name, v)| v.is_some() && e.to_string().contains(name))
-            .and_then(|(_, v)| v.as_ref().map(|v| v.span()))
+            .and_then(|(_, v)| v)
             .unwrap_or(0..0);
             return Err(src.error(&span, "protocol", e));
         }

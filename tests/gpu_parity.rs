@@ -378,6 +378,36 @@ fn without_shortcut_gives_the_same_result() {
     assert_md_steps(&ctx, "no shortcut", &parity);
 }
 
+/// The ablation's unspecialised kernel (N, sizes, protocol, flags read at
+/// run time, private arrays for 16 disks) must reach the same packings as
+/// the specialised one and the CPU, or its timing would not measure
+/// specialisation alone. Not bitwise: with the constants unknown the shader
+/// compiler rounds some expressions differently (on lavapipe the MD-step
+/// counts of the Fig. 2 slice move by ~0.1%), so statuses, compression
+/// steps, phi and positions are compared at the f64 parity tolerances.
+/// N = 4 bidisperse, so both size classes are read at run time.
+#[test]
+fn unspecialised_kernel_reaches_the_same_packings() {
+    let Some(ctx) = context() else { return };
+    let system = System::new(4, Sizes::Bi).unwrap();
+    let protocol = loose();
+    let initial = uniform_starts(4, 3, 7);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    let options = GpuOptions {
+        unspecialised: true,
+        ..GpuOptions::default()
+    };
+    let generic = engine(&ctx, options);
+    assert!(generic.describe().contains("unspecialised"));
+    let gpu = gpu_run(&generic, &batch);
+    assert_parity(&system, "unspecialised", &cpu, &gpu);
+}
+
 #[test]
 fn cancel_stops_early_with_none_for_the_rest() {
     let Some(ctx) = context() else { return };

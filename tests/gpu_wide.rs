@@ -215,47 +215,50 @@ fn wide_matches_cpu_at_n16_with_refills_and_strided_disks() {
     }
 }
 
-/// The wide kernel does not implement the saddle-escape options: asked for
-/// explicitly it refuses them by name, and `auto` runs them on the thread
-/// layout (bitwise the CPU's results) even where N would pick the wide one.
+/// The saddle-escape options (seeded kicks, jam confirmation) in the wide
+/// kernel: the kicks follow the thread layout's stream (same seed, same
+/// coordinate labels), the confirmation flag and the seed cross dispatch
+/// boundaries in `SlotMeta`. Checked against the CPU with one disk per
+/// invocation and with two (workgroups of 4 for 8 disks), at 97 MD steps
+/// per dispatch so that confirmations straddle dispatches. Two N = 8 starts
+/// that jam under this loose protocol (1.5e5 and 2.3e5 MD steps), so the
+/// confirmation runs and decides.
 #[test]
-fn wide_layout_refuses_escape_options_and_auto_falls_back() {
+fn wide_layout_runs_the_escape_options_like_the_cpu() {
     let Some(ctx) = context() else { return };
-    let system = System::new(24, Sizes::Bi).unwrap();
+    let system = System::new(8, Sizes::Bi).unwrap();
     let protocol = Protocol {
         escape: 1e-9,
-        max_relax_steps: 300,
-        dphi: 5e-2,
-        k_tol: 1e-10,
-        v_tol: 1e-7,
+        confirm_k_tol: 1e-16,
+        max_relax_steps: 100_000,
+        dphi: 1e-2,
+        k_tol: 1e-12,
+        v_tol: 1e-8,
         ..Protocol::default()
     };
-    let initial = random_starts(24, 5, 0..1);
+    let initial = random_starts(8, 1, 1..3);
     let batch = Batch {
         system: &system,
         protocol: &protocol,
         initial: &initial,
     };
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    let err = wide(&ctx, GpuOptions::default())
-        .try_run(&batch, &control)
-        .expect_err("the workgroup layout must refuse kicks");
-    assert!(err.to_string().contains("saddle-escape"), "{err}");
-    let auto = GpuEngine::with_context(Arc::clone(&ctx), GpuOptions::default()).unwrap();
-    assert_eq!(auto.layout(24), KernelLayout::Workgroup);
-    assert_eq!(
-        auto.layout_for(24, &protocol).unwrap(),
-        KernelLayout::Thread
-    );
-    let gpu = gpu_run(&auto, &batch);
     let cpu = run_quiet(&CpuEngine::default(), &batch);
-    let (g, c) = (gpu[0].as_ref().unwrap(), cpu[0].as_ref().unwrap());
-    assert_eq!((g.status, g.md_steps), (c.status, c.md_steps));
-    assert_eq!(g.positions, c.positions);
+    for wg in [None, Some(4)] {
+        let engine = wide(
+            &ctx,
+            GpuOptions {
+                wide_workgroup: wg,
+                steps_per_dispatch: Some(97),
+                ..Default::default()
+            },
+        );
+        assert_eq!(
+            engine.layout_for(8, &protocol).unwrap(),
+            KernelLayout::Workgroup
+        );
+        let gpu = gpu_run(&engine, &batch);
+        assert_parity(&format!("escape options, workgroup {wg:?}"), &cpu, &gpu);
+    }
 }
 
 /// A bounded protocol for N = 100: big compression steps, loose tolerances

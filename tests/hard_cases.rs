@@ -131,7 +131,9 @@ fn is_ms(system: &System, r: &RunResult) -> bool {
 /// bottom wall. To compress further the column must buckle sideways, and
 /// only asymmetries of order 1e-16 drive that (MODEL.md, "Saddles"). It must
 /// end in an MS packing or an honest status, never hang: `preview`'s cap
-/// bounds every relaxation at 1e7 steps.
+/// bounds every relaxation at 1e7 steps, and `preview` stops on the column
+/// (`unstable`). `escape` resolves it along its unstable mode
+/// (`saddle_retries`) and must reach an MS packing from every column.
 #[test]
 fn straight_column_along_a_wall_ends_honestly() {
     let system = System::new(3, Sizes::Mono).unwrap();
@@ -156,6 +158,12 @@ fn straight_column_along_a_wall_ends_honestly() {
                 is_ms(&system, r),
                 r.md_steps
             );
+            if preset == Preset::Escape {
+                assert!(
+                    is_ms(&system, r),
+                    "escape left column {k} on a saddle: {r:?}"
+                );
+            }
         }
     }
 }

@@ -121,7 +121,7 @@ fn wrong_partner_count_and_bad_values_are_refused() {
     assert!(e.contains("slice.partners") && e.contains("needs 2"), "{e}");
     let e = error_of(&GOOD.replace("preset = \"fast\"", "dt_tilde = 3.0"));
     assert!(e.contains("line 7") && e.contains("stability"), "{e}");
-    let e = error_of(&GOOD.replace("preset = \"fast\"", "preset = \"quick\""));
+    let e = error_of(&GOOD.replace("preset = \"fast\"", "preset = \"fastest\""));
     assert!(e.contains("line 7") && e.contains("unknown preset"), "{e}");
     let e = error_of(&GOOD.replace("height = 8", "height = 0"));
     assert!(e.contains("slice.height"), "{e}");
@@ -137,4 +137,38 @@ fn a_missing_file_is_named() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("/nonexistent/scene.toml"), "{e}");
+}
+
+#[test]
+fn saddle_retries_parse_and_bad_values_are_named() {
+    let escape = GOOD.replace("preset = \"fast\"", "preset = \"escape\"");
+    let scene = Scene::parse(&escape, Path::new("good.toml")).unwrap();
+    assert_eq!(scene.protocol.saddle_retries, 4);
+    assert_eq!(scene.protocol.preset_name(), Some("escape"));
+    let off = Scene::parse(
+        &escape.replace(
+            "preset = \"escape\"",
+            "preset = \"escape\"\nsaddle_retries = 0",
+        ),
+        Path::new("good.toml"),
+    )
+    .unwrap();
+    assert_eq!(off.protocol.saddle_retries, 0);
+    assert_eq!(off.protocol.preset_name(), None);
+    let e = error_of(&GOOD.replace(
+        "preset = \"fast\"",
+        "preset = \"fast\"\nsaddle_retries = -1",
+    ));
+    assert!(
+        e.contains("line 8") && e.contains("protocol.saddle_retries"),
+        "{e}"
+    );
+    let e = error_of(&GOOD.replace(
+        "preset = \"fast\"",
+        "preset = \"fast\"\nsaddle_retries = 99",
+    ));
+    assert!(
+        e.contains("line 8") && e.contains("saddle_retries = 99"),
+        "{e}"
+    );
 }

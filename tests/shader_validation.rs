@@ -2,7 +2,8 @@
 //! (all capabilities, f64 included). No device needed; every failure is
 //! reported at once, with naga's spans.
 
-use basins::gpu::shader::{FINDER_WGSL, FINDER_WIDE_WGSL, FinderSpec, paint_source};
+use basins::gpu::layout;
+use basins::gpu::shader::{BUFFERS_WGSL, FINDER_WGSL, FINDER_WIDE_WGSL, FinderSpec, paint_source};
 use basins::gpu::{KernelLayout, Precision};
 use basins::model::finder::FinderOptions;
 use basins::model::{Preset, Protocol, Sizes, System};
@@ -49,6 +50,13 @@ fn finder_specs() -> Vec<(String, FinderSpec)> {
                         );
                         let spec = FinderSpec::new(&system, protocol, precision, options)
                             .with_layout(layout);
+                        if layout == KernelLayout::Thread {
+                            let generic = FinderSpec {
+                                specialised: false,
+                                ..spec.clone()
+                            };
+                            specs.push((format!("{name} unspecialised"), generic));
+                        }
                         specs.push((name, spec));
                     }
                 }
@@ -99,42 +107,55 @@ fn a_broken_shader_is_reported_with_its_span() {
     assert!(err.contains("hdt"), "{err}");
 }
 
-/// The `struct` block named `name` of a WGSL source, comments and blank
-/// lines dropped.
-fn struct_block(source: &str, name: &str) -> String {
-    let start = source
-        .find(&format!("struct {name} {{"))
-        .unwrap_or_else(|| panic!("struct {name} missing"));
-    let end = start + source[start..].find("\n}").expect("closing brace");
-    source[start..end]
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with("//"))
-        .collect::<Vec<_>>()
-        .join("\n")
-}
-
 #[test]
-fn both_layouts_declare_the_same_buffer_structs() {
-    // The host code (src/gpu/layout.rs, finder.rs) drives both kernels, so
-    // their copies of the shared structs must not drift apart.
-    for name in ["FinderParams", "FinderControl", "SlotMeta", "OutMeta"] {
-        assert_eq!(
-            struct_block(FINDER_WGSL, name),
-            struct_block(FINDER_WIDE_WGSL, name),
-            "struct {name} differs between finder.wgsl and finder_wide.wgsl"
-        );
+fn the_buffers_are_declared_once_with_the_host_layout() {
+    // Both kernels include shaders/shared/buffers.wgsl, so their copies
+    // cannot drift apart; the host's structs (src/gpu/layout.rs) must have
+    // naga's sizes, member for member.
+    for (kernel, source) in [
+        ("finder.wgsl", FINDER_WGSL),
+        ("finder_wide.wgsl", FINDER_WIDE_WGSL),
+    ] {
+        assert!(!source.contains("@binding("), "{kernel} declares a binding");
+        for name in ["FinderParams", "FinderControl", "SlotMeta", "OutMeta"] {
+            assert!(
+                !source.contains(&format!("struct {name} ")),
+                "{kernel} declares {name} itself"
+            );
+        }
     }
-    for binding in 0..7 {
-        let line = |s: &str| {
-            s.lines()
-                .find(|l| l.starts_with(&format!("@group(0) @binding({binding})")))
-                .map(str::to_string)
-        };
-        assert_eq!(
-            line(FINDER_WGSL),
-            line(FINDER_WIDE_WGSL),
-            "binding {binding}"
-        );
+    assert_eq!(BUFFERS_WGSL.matches("@binding(").count(), 7);
+    let system = System::new(4, Sizes::Bi).unwrap();
+    for layout in [KernelLayout::Thread, KernelLayout::Workgroup] {
+        let spec = FinderSpec::new(
+            &system,
+            &Protocol::default(),
+            Precision::F64,
+            FinderOptions::default(),
+        )
+        .with_layout(layout);
+        let module = naga::front::wgsl::parse_str(&spec.source()).expect("parses");
+        let mut seen = 0;
+        for (_, ty) in module.types.iter() {
+            let (Some(name), naga::TypeInner::Struct { members, span }) = (&ty.name, &ty.inner)
+            else {
+                continue;
+            };
+            let host = match name.as_str() {
+                "FinderParams" => size_of::<layout::FinderParams>(),
+                "FinderControl" => size_of::<layout::FinderControl>(),
+                "SlotMeta" => size_of::<layout::SlotMeta>(),
+                "OutMeta" => size_of::<layout::OutMeta>(),
+                _ => continue,
+            };
+            seen += 1;
+            assert_eq!(*span as usize, host, "{layout}: size of {name}");
+            // u32 fields only: member k at byte 4k, as in the #[repr(C)] struct.
+            for (k, m) in members.iter().enumerate() {
+                assert_eq!(m.offset as usize, 4 * k, "{layout}: {name}.{:?}", m.name);
+            }
+            assert_eq!(4 * members.len(), host, "{layout}: members of {name}");
+        }
+        assert_eq!(seen, 4, "{layout}: buffer structs found");
     }
 }

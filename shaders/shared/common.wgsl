@@ -2,8 +2,8 @@
 // layouts (`shaders/finder.wgsl` with `shaders/shared/forces.wgsl`, and
 // `shaders/finder_wide.wgsl`). Same expressions as `src/model/contact.rs`.
 //
-// Needs from the prelude (src/gpu/shader.rs): `real`, N_SMALL, A_SMALL,
-// A_LARGE, REAL_MAX.
+// Needs from the prelude (src/gpu/shader.rs): `real`, N2, N_SMALL, A_SMALL,
+// A_LARGE, REAL_MAX; from the kernel: `x` and `seed` (the escape helpers).
 
 // Relative diameter `a_i`: small labels first (System::relative_diameters).
 fn relative(i: u32) -> real {
@@ -56,4 +56,23 @@ fn hash32(a: u32) -> u32 {
     h *= 0x846ca68bu;
     h ^= h >> 16u;
     return h;
+}
+
+// `escape_seed` of src/model/finder.rs: a hash of the initial coordinates as
+// 31-bit fixed point. Reads the kernel's `x` (private in finder.wgsl,
+// workgroup memory in finder_wide.wgsl, where every invocation computes the
+// same value).
+fn escape_seed() -> u32 {
+    var h = 0x9e3779b9u;
+    for (var k = 0u; k < N2; k++) {
+        h = hash32(h ^ u32(clamp(x[k], 0.0, 1.0) * 2147483648.0));
+    }
+    return h;
+}
+
+// `escape_unit`: the kick direction of coordinate `k` at compression step
+// `step`, in [-1, 1), exact in f64. Reads the kernel's `seed`.
+fn escape_unit(step: u32, k: u32) -> real {
+    let h = hash32(hash32(step * N2 + k) ^ seed);
+    return real(h) * (2.0 / 4294967296.0) - 1.0;
 }

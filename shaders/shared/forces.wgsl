@@ -12,14 +12,16 @@
 
 // Per-invocation state of one trajectory: positions, velocities, forces and
 // the current diameters (the `x`, `v`, `f`, `sigma` fields of `Finder`).
-var<private> x: array<real, N2>;
-var<private> v: array<real, N2>;
-var<private> f: array<real, N2>;
+// Sized by N2_CAP/N_CAP: N2/N in a specialised kernel, a fixed cap in the
+// unspecialised one of the ablation (FinderSpec::specialised).
+var<private> x: array<real, N2_CAP>;
+var<private> v: array<real, N2_CAP>;
+var<private> f: array<real, N2_CAP>;
 // Kahan compensation of `x` (the f32 kernel only, COMPENSATED): the part of
 // the position updates that `x` could not hold, so that updates below half
 // an ulp still accumulate instead of freezing a disk in place.
-var<private> xc: array<real, N2>;
-var<private> sigma: array<real, N>;
+var<private> xc: array<real, N2_CAP>;
+var<private> sigma: array<real, N_CAP>;
 
 // Add one disk-wall contact of disk `i` (inward normal along `axis` with
 // `sign`) to the forces; returns whether it touches. Same expression as the

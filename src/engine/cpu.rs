@@ -36,8 +36,15 @@ impl CpuEngine {
                     }
                     finder.advance(CANCEL_CHECK_STEPS);
                 }
+                let result = crate::model::saddle::resolve(
+                    batch.system,
+                    batch.protocol,
+                    self.options,
+                    batch.initial_of(k),
+                    finder.result(),
+                );
                 (control.progress)(1);
-                Some(finder.result())
+                Some(result)
             })
             .collect()
     }

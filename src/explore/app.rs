@@ -707,6 +707,8 @@ impl ExplorerApp {
                 for preset in [
                     Preset::Reference,
                     Preset::Fast,
+                    Preset::Escape,
+                    Preset::Quick,
                     Preset::Survey,
                     Preset::Preview,
                 ] {

@@ -241,8 +241,10 @@ pub struct AblationRow {
 /// then the GPU f64 engine as shipped, without the shortcut (`SHORTCUT =
 /// false` in the prelude), and without the work queue (the batch cut into
 /// chunks of `slots` starts, one trajectory per slot, each chunk waiting for
-/// its slowest). Ratios are against the first CPU row. Kernel specialisation
-/// itself has no unspecialised twin to time against (see docs/accuracy.md).
+/// its slowest), and unspecialised (N, sizes, protocol and flags read at run
+/// time, [`crate::gpu::shader::FinderSpec::specialised`]). The GPU rows run
+/// the thread layout, the only one with an unspecialised twin. Ratios are
+/// against the first CPU row.
 pub fn ablation(
     system: &System,
     protocol: &Protocol,
@@ -306,14 +308,17 @@ pub fn ablation(
         }
     };
     let total = initial.len() / w;
-    for (variant, shortcut, queue) in [
-        ("gpu f64", true, true),
-        ("gpu f64, no shortcut", false, true),
-        ("gpu f64, no work queue", true, false),
+    for (variant, shortcut, queue, specialised) in [
+        ("gpu f64", true, true, true),
+        ("gpu f64, no shortcut", false, true, true),
+        ("gpu f64, no work queue", true, false, true),
+        ("gpu f64, unspecialised kernel", true, true, false),
     ] {
         let mut options = GpuOptions {
             precision: Precision::F64,
             slots: Some(slots),
+            layout: KernelLayout::Thread,
+            unspecialised: !specialised,
             ..Default::default()
         };
         options.finder.no_contact_shortcut = shortcut;

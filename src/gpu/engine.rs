@@ -43,6 +43,10 @@ pub struct GpuOptions {
     /// 32 to 128). Smaller values stride several disks over each invocation
     /// (the tests use it to run that path at N <= 100).
     pub wide_workgroup: Option<u32>,
+    /// Run the thread layout's kernel unspecialised (N, sizes, protocol and
+    /// flags as run-time values; see [`FinderSpec::specialised`]). Only for
+    /// measuring what specialisation buys (`basins bench --ablation`).
+    pub unspecialised: bool,
 }
 
 impl Default for GpuOptions {
@@ -54,6 +58,7 @@ impl Default for GpuOptions {
             steps_per_dispatch: None,
             layout: KernelLayout::Auto,
             wide_workgroup: None,
+            unspecialised: false,
         }
     }
 }
@@ -125,25 +130,15 @@ impl GpuEngine {
         self.options.layout.resolve(n)
     }
 
-    /// The layout for `n` disks under `protocol`. The workgroup kernel does
-    /// not implement the saddle-escape options (`escape`, `confirm_k_tol`)
-    /// yet, so `auto` keeps such protocols on the thread layout and an
-    /// explicit `workgroup` is refused rather than run without them.
+    /// The layout for `n` disks under `protocol`: both kernels implement
+    /// every protocol option, so this is [`Self::layout`] (kept for callers
+    /// that ask per protocol).
     pub fn layout_for(
         &self,
         n: usize,
-        protocol: &crate::model::Protocol,
+        _protocol: &crate::model::Protocol,
     ) -> Result<KernelLayout, BasinsError> {
-        let escapes = protocol.escape > 0.0 || protocol.confirm_k_tol > 0.0;
-        match (self.options.layout, self.layout(n)) {
-            (_, KernelLayout::Workgroup) if !escapes => Ok(KernelLayout::Workgroup),
-            (KernelLayout::Auto, _) => Ok(KernelLayout::Thread),
-            (KernelLayout::Workgroup, _) => Err(BasinsError::invalid(
-                "the workgroup kernel layout does not implement the saddle-escape options \
-                 (escape, confirm_k_tol) yet: use --gpu-layout thread or auto",
-            )),
-            (_, layout) => Ok(layout),
-        }
+        Ok(self.layout(n))
     }
 
     /// Invocations per workgroup of the workgroup layout for `n` disks.
@@ -205,6 +200,7 @@ impl GpuEngine {
         if spec.layout == KernelLayout::Workgroup {
             spec.workgroup = self.wide_workgroup(spec.n);
         }
+        spec.specialised = !self.options.unspecialised;
         spec
     }
 
@@ -246,9 +242,25 @@ impl GpuEngine {
         debug_assert_eq!(spec.layout, layout);
         let pipeline = self.pipeline(spec)?;
         let shape = self.shape_in(layout, batch.system.n(), batch.len());
-        let (results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;
+        let (mut results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;
         if let Ok(mut s) = self.last_stats.lock() {
             *s = stats;
+        }
+        if batch.protocol.saddle_retries > 0 && self.options.precision == Precision::F64 {
+            // Saddle resolution is a CPU f64 post-pass (model::saddle), the
+            // same function the CPU engine calls, so f64 results stay equal.
+            use rayon::prelude::*;
+            results.par_iter_mut().enumerate().for_each(|(k, r)| {
+                if let Some(run) = r.take() {
+                    *r = Some(crate::model::saddle::resolve(
+                        batch.system,
+                        batch.protocol,
+                        self.options.finder,
+                        batch.initial_of(k),
+                        run,
+                    ));
+                }
+            });
         }
         Ok(results)
     }
@@ -273,8 +285,13 @@ impl Engine for GpuEngine {
             KernelLayout::Auto => "auto layout".to_string(),
             l => format!("{l} layout"),
         };
+        let unspecialised = if self.options.unspecialised {
+            ", unspecialised"
+        } else {
+            ""
+        };
         format!(
-            "gpu ({}, {}, {layout})",
+            "gpu ({}, {}, {layout}{unspecialised})",
             self.ctx.describe(),
             self.options.precision
         )

@@ -206,6 +206,24 @@ impl Finder {
         }
     }
 
+    /// A run that restarts the compression from `positions` at `phi`, as
+    /// if a relaxation had just left it below the jamming window: the next
+    /// step compresses by `dphi_0` (see [`super::saddle`]). Counters start at
+    /// zero; `seed` keeps the trajectory's kick stream.
+    pub fn resume(
+        system: &System,
+        protocol: &Protocol,
+        options: FinderOptions,
+        positions: &[f64],
+        phi: f64,
+        seed: u32,
+    ) -> Self {
+        let mut finder = Self::with_options(system, protocol, positions, options);
+        finder.phi = phi;
+        finder.seed = seed;
+        finder
+    }
+
     pub fn status(&self) -> Status {
         self.status
     }

@@ -5,6 +5,7 @@ pub mod classify;
 pub mod contact;
 pub mod finder;
 pub mod protocol;
+pub mod saddle;
 pub mod symmetry;
 pub mod system;
 

@@ -52,6 +52,14 @@ pub struct Protocol {
     /// of one tight relaxation per trajectory. See `docs/accuracy.md`.
     #[serde(default)]
     pub confirm_k_tol: f64,
+    /// Saddle resolution: a trajectory that jams in a state that is not
+    /// mechanically stable and has an unstable mode (a straight column that
+    /// must buckle) is displaced along that mode by `1e-6 sigma_s` and
+    /// compressed again, up to this many times ([`super::saddle`]; CPU, f64,
+    /// a post-pass of both engines). Default `0` (off: the reference
+    /// protocol, which stops on such saddles like every `K_tol` does).
+    #[serde(default)]
+    pub saddle_retries: u32,
 }
 
 /// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
@@ -60,6 +68,10 @@ pub const DT_TILDE_MAX: f64 = 0.5;
 /// Largest accepted saddle-escape amplitude (in units of `sigma_s`): larger
 /// kicks would move basin boundaries, not just seed buckling.
 pub const ESCAPE_MAX: f64 = 1e-6;
+/// Saddle resolutions of the `escape` preset, and the most accepted: every
+/// one costs a recompression, and a state still unstable after a few has no
+/// unstable mode a displacement resolves.
+pub const SADDLE_RETRIES: u32 = 4;
 /// The finder fails (`overflow`) past this packing fraction.
 pub const PHI_MAX: f64 = 0.95;
 /// The finder fails (`bisection-stalled`) once `dphi` drops below this.
@@ -76,6 +88,7 @@ impl Default for Protocol {
             max_relax_steps: 1_000_000_000,
             escape: 0.0,
             confirm_k_tol: 0.0,
+            saddle_retries: 0,
         }
     }
 }
@@ -105,10 +118,19 @@ pub enum Preset {
     Preview,
     /// `Fast` with jam confirmation (`confirm_k_tol = 1e-25`, the reference's
     /// `K_tol`): a state is jammed only if it stays in the jamming window
-    /// through one more relaxation at the reference tolerance. Catches the
-    /// creeping states that `fast` declares jammed (docs/accuracy.md has the
-    /// measured price and error).
+    /// through one more relaxation at the reference tolerance; this catches
+    /// the creeping states that `fast` declares jammed. Plus saddle
+    /// resolution (`saddle_retries = 4`): a jammed state with an unstable
+    /// mode (a straight column) is displaced along it and compressed again.
+    /// docs/accuracy.md has the measured price and error.
     Escape,
+    /// `Escape` at `dt_tilde = 0.2` (4x the reference's step): ~4x cheaper
+    /// than `escape`, 92x than the reference on the Fig. 2 slice. There (at
+    /// `b_tilde` 1, 0.1 and 0.01) and on the N = 4 slice (at 1) no more
+    /// starts differ from the reference than with `escape`, `phi_J` within
+    /// the same 1.5e-9 (docs/accuracy.md); the step stays far inside the
+    /// velocity-Verlet limit ([`DT_TILDE_MAX`]).
+    Quick,
 }
 
 impl Preset {
@@ -137,7 +159,12 @@ impl Preset {
                 dphi: 1e-3,
                 k_tol: 1e-20,
                 confirm_k_tol: 1e-25,
+                saddle_retries: SADDLE_RETRIES,
                 ..reference
+            },
+            Preset::Quick => Protocol {
+                dt_tilde: 0.2,
+                ..Preset::Escape.protocol()
             },
         }
     }
@@ -149,6 +176,7 @@ impl Preset {
             Preset::Survey => "survey",
             Preset::Preview => "preview",
             Preset::Escape => "escape",
+            Preset::Quick => "quick",
         }
     }
 }
@@ -199,6 +227,13 @@ impl Protocol {
                 self.confirm_k_tol
             )));
         }
+        if self.saddle_retries > 4 * SADDLE_RETRIES {
+            return Err(BasinsError::invalid(format!(
+                "protocol field saddle_retries = {} is above {}",
+                self.saddle_retries,
+                4 * SADDLE_RETRIES
+            )));
+        }
         if self.max_relax_steps == 0 {
             return Err(BasinsError::invalid(
                 "protocol field max_relax_steps must be at least 1",
@@ -216,6 +251,7 @@ impl Protocol {
             Preset::Survey,
             Preset::Preview,
             Preset::Escape,
+            Preset::Quick,
         ]
         .into_iter()
         .find(|p| {
@@ -238,15 +274,16 @@ impl Protocol {
             self.k_tol,
             self.v_tol,
             self.max_relax_steps as f64,
-            match (self.escape > 0.0, self.confirm_k_tol > 0.0) {
-                (false, false) => String::new(),
-                (true, false) => format!(", escape={:e}", self.escape),
-                (false, true) => format!(", confirm_K_tol={:e}", self.confirm_k_tol),
-                (true, true) => format!(
-                    ", escape={:e}, confirm_K_tol={:e}",
-                    self.escape, self.confirm_k_tol
-                ),
-            }
+            [
+                (self.escape > 0.0).then(|| format!(", escape={:e}", self.escape)),
+                (self.confirm_k_tol > 0.0)
+                    .then(|| format!(", confirm_K_tol={:e}", self.confirm_k_tol)),
+                (self.saddle_retries > 0)
+                    .then(|| format!(", saddle_retries={}", self.saddle_retries)),
+            ]
+            .into_iter()
+            .flatten()
+            .collect::<String>()
         )
     }
 }

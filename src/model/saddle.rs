@@ -1,0 +1,195 @@
+//! Resolving saddles along their unstable mode (`Protocol::saddle_retries`).
+//!
+//! A straight column of disks jams at a saddle: every force balances, but
+//! the dynamical matrix has a negative eigenvalue of the order of the contact
+//! forces (`~1e-8` at `V_tol = 1e-16`), so the buckling it asks for grows by
+//! `e` only every ~1e9 MD steps: no relaxation waits for it, the reference
+//! protocol's included (6 of 64 N = 3 census starts, docs/accuracy.md). Here
+//! a jammed state that is not mechanically stable is displaced along its
+//! lowest mode by [`MODE_STEP`] `sigma_s` (sign from the trajectory's seed:
+//! the two buckling directions are a fair coin, as infinitesimal noise would
+//! make them), and the compression restarts from it with `dphi_0`. The
+//! overshoot loads the column a thousand times more than at jamming, so it
+//! buckles in ~1e5 MD steps, and the bisection finds the packing beyond.
+//! CPU and f64 only, and only for the few jammed-but-unstable results, so
+//! both engines run it as a post-pass.
+
+use nalgebra::DMatrix;
+
+use super::classify::{analyze, diameters};
+use super::contact;
+use super::finder::{Finder, FinderOptions, RunResult, Status, escape_seed, hash32};
+use super::{Protocol, System};
+
+/// Displacement along the unstable mode, in units of `sigma_s`: large enough
+/// that the buckling's kinetic energy exceeds `K_tol = 1e-20` from the first
+/// relaxation on (a growth rate of ~1e-3 per unit time after a `dphi_0 =
+/// 1e-3` overshoot needs an amplitude above ~1e-7), small next to the
+/// distances the buckling then travels (a fraction of a diameter).
+pub const MODE_STEP: f64 = 1e-6;
+
+/// Eigenvalues above `-NEGATIVE_MODE` times the largest count as zero. The
+/// negative curvature of a column at `V_tol = 1e-16` is ~2e-8 of the
+/// largest eigenvalue, too close to `classify::ZERO_MODE` to use that; the
+/// eigensolver's rounding is ~1e-15 of the largest.
+pub const NEGATIVE_MODE: f64 = 1e-12;
+
+/// The unit eigenvector of the lowest eigenvalue of the dynamical matrix of
+/// all disks at `(positions, phi)`, if that eigenvalue is negative beyond
+/// rounding ([`NEGATIVE_MODE`]): the direction a saddle falls along. `None`
+/// for a minimum (or only zero modes: rattlers, floppy backbones without
+/// prestress, which a displacement would not resolve).
+pub fn unstable_mode(system: &System, positions: &[f64], phi: f64) -> Option<Vec<f64>> {
+    let n = system.n();
+    let sigma = diameters(system, phi);
+    let all: Vec<usize> = (0..n).collect();
+    let h = contact::hessian(positions, &sigma, &all);
+    let eigen = DMatrix::from_row_slice(2 * n, 2 * n, &h).symmetric_eigen();
+    let (lowest, value) = eigen
+        .eigenvalues
+        .iter()
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let largest = eigen.eigenvalues.iter().copied().fold(0.0, f64::max);
+    // NaN (a non-finite state) is no saddle either.
+    if value.is_nan() || value >= -NEGATIVE_MODE * largest {
+        return None;
+    }
+    Some(eigen.eigenvectors.column(lowest).iter().copied().collect())
+}
+
+/// `result` (a finished trajectory from `initial`), with up to
+/// `protocol.saddle_retries` resolutions of a jammed state that is not MS.
+/// Returns it unchanged when it is not jammed, is MS, has no unstable mode,
+/// or retries are off. Step counts accumulate over the retries.
+pub fn resolve(
+    system: &System,
+    protocol: &Protocol,
+    options: FinderOptions,
+    initial: &[f64],
+    result: RunResult,
+) -> RunResult {
+    let mut result = result;
+    let seed = escape_seed(initial);
+    for attempt in 0..protocol.saddle_retries {
+        if result.status != Status::Jammed || analyze(system, &result.positions, result.phi).stable
+        {
+            break;
+        }
+        let Some(mode) = unstable_mode(system, &result.positions, result.phi) else {
+            break;
+        };
+        let sign = if hash32(seed ^ attempt.wrapping_mul(0x9e37_79b9)) & 1 == 0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let step = sign * MODE_STEP * diameters(system, result.phi)[0];
+        let mut x = result.positions.clone();
+        for (xi, e) in x.iter_mut().zip(&mode) {
+            // A displaced disk stays inside the box (the finder's contract).
+            *xi = (*xi + step * e).clamp(0.0, 1.0);
+        }
+        let mut finder = Finder::resume(system, protocol, options, &x, result.phi, seed);
+        finder.advance(u64::MAX);
+        let next = finder.result();
+        result = RunResult {
+            compression_steps: result.compression_steps + next.compression_steps,
+            md_steps: result.md_steps + next.md_steps,
+            ..next
+        };
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Preset, Sizes};
+
+    /// Three disks stacked on `x = 0.5`: under `fast` they jam as a straight
+    /// column spanning the box (`phi = pi / 12`), a saddle.
+    fn column() -> (System, Protocol, Vec<f64>) {
+        let system = System::new(3, Sizes::Mono).unwrap();
+        let protocol = Preset::Fast.protocol();
+        (system, protocol, vec![0.5, 0.2, 0.5, 0.5, 0.5, 0.8])
+    }
+
+    #[test]
+    fn the_unstable_mode_of_a_column_has_negative_curvature() {
+        let (system, protocol, start) = column();
+        let jammed = crate::model::find_packing(&system, &protocol, &start);
+        assert_eq!(jammed.status, Status::Jammed);
+        assert!((jammed.phi - std::f64::consts::PI / 12.0).abs() < 1e-6);
+        assert!(!analyze(&system, &jammed.positions, jammed.phi).stable);
+        let mode = unstable_mode(&system, &jammed.positions, jammed.phi).expect("a saddle");
+        let norm: f64 = mode.iter().map(|e| e * e).sum();
+        assert!((norm - 1.0).abs() < 1e-12, "unit mode, |e|^2 = {norm}");
+        // The energy curves down along the mode: a central second difference
+        // (the first-order terms cancel at a force balance).
+        let sigma = diameters(&system, jammed.phi);
+        let energy_at = |t: f64| {
+            let x: Vec<f64> = jammed
+                .positions
+                .iter()
+                .zip(&mode)
+                .map(|(x, e)| x + t * e)
+                .collect();
+            contact::energy(&x, &sigma)
+        };
+        let h = 1e-5;
+        let curvature = (energy_at(h) + energy_at(-h) - 2.0 * energy_at(0.0)) / (h * h);
+        assert!(curvature < 0.0, "curvature along the mode {curvature:e}");
+    }
+
+    #[test]
+    fn an_ms_packing_has_no_unstable_mode() {
+        let system = System::new(3, Sizes::Mono).unwrap();
+        let ms = crate::model::find_packing(
+            &system,
+            &Preset::Fast.protocol(),
+            &[0.7, 0.3, 0.2, 0.6, 0.45, 0.85],
+        );
+        assert!(analyze(&system, &ms.positions, ms.phi).stable);
+        assert_eq!(unstable_mode(&system, &ms.positions, ms.phi), None);
+    }
+
+    #[test]
+    fn resolving_the_column_reaches_the_ms_packing() {
+        let (system, protocol, start) = column();
+        let stuck = crate::model::find_packing(&system, &protocol, &start);
+        let off = resolve(
+            &system,
+            &protocol,
+            FinderOptions::default(),
+            &start,
+            stuck.clone(),
+        );
+        assert_eq!(off, stuck, "saddle_retries = 0 leaves the result alone");
+        let retries = Protocol {
+            saddle_retries: 4,
+            ..protocol
+        };
+        let resolved = resolve(
+            &system,
+            &retries,
+            FinderOptions::default(),
+            &start,
+            stuck.clone(),
+        );
+        assert_eq!(resolved.status, Status::Jammed);
+        assert!(
+            analyze(&system, &resolved.positions, resolved.phi).stable,
+            "{resolved:?}"
+        );
+        // The N = 3 mono MS packing (docs/analysis.md), within fast's error.
+        assert!((resolved.phi - 0.6096448).abs() < 1e-6, "{}", resolved.phi);
+        assert!(resolved.md_steps > stuck.md_steps);
+        // Deterministic per trajectory.
+        assert_eq!(
+            resolve(&system, &retries, FinderOptions::default(), &start, stuck),
+            resolved
+        );
+    }
+}
