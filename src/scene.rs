@@ -316,7 +316,9 @@ impl Scene {
                 ),
             ]
             .into_iter()
-            .find(|(name, v)| v.is_some() && e.to_string().contains(name))
+            // `protocol field NAME = ...`: the whole name, so that an error in
+            // confirm_k_tol does not point at k_tol.
+            .find(|(name, v)| v.is_some() && e.to_string().contains(&format!("field {name} ")))
             .and_then(|(_, v)| v)
             .unwrap_or(0..0);
             return Err(src.error(&span, "protocol", e));

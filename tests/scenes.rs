@@ -172,3 +172,13 @@ fn saddle_retries_parse_and_bad_values_are_named() {
         "{e}"
     );
 }
+
+#[test]
+fn a_protocol_error_points_at_its_own_line() {
+    // confirm_k_tol contains "k_tol": the error must still name its own line.
+    let e = error_of(&GOOD.replace(
+        "preset = \"fast\"",
+        "preset = \"fast\"\nk_tol = 1e-20\nconfirm_k_tol = -1.0",
+    ));
+    assert!(e.contains("line 9") && e.contains("confirm_k_tol"), "{e}");
+}
