@@ -27,6 +27,8 @@ var<private> direction: real;
 var<private> relaxing: bool;
 // The current relaxation is a jam confirmation (Protocol::confirm_k_tol).
 var<private> confirming: bool;
+// Confirmations that restarted the compression (MAX_CONFIRM_RESTARTS).
+var<private> confirm_restarts: u32;
 var<private> relax_steps: vec2<u32>;
 var<private> b: real;
 var<private> dt: real;
@@ -130,7 +132,7 @@ fn finish_relaxation(vpn: real) {
             direction = 1.0;
             dphi *= 0.5;
         }
-    } else if CONFIRM_K_TOL > 0.0 && !confirming {
+    } else if CONFIRM_K_TOL > 0.0 && !confirming && confirm_restarts < MAX_CONFIRM_RESTARTS {
         // Relax once more from rest at this phi; `f` holds the forces of the
         // current positions and diameters.
         confirming = true;
@@ -143,6 +145,7 @@ fn finish_relaxation(vpn: real) {
     }
     if confirming && vpn < V_TOL {
         // The state crept out of the window: compress again from it.
+        confirm_restarts += 1u;
         direction = 1.0;
         dphi = DPHI0;
     }
@@ -262,6 +265,7 @@ fn start_trajectory(idx: u32) {
     direction = 1.0;
     relaxing = false;
     confirming = false;
+    confirm_restarts = 0u;
     relax_steps = vec2<u32>(0u, 0u);
     b = 0.0;
     dt = 0.0;
@@ -290,6 +294,7 @@ fn load_slot(slot: u32, m: SlotMeta) {
     seed = m.seed;
     relaxing = (m.relaxing & 1u) != 0u;
     confirming = (m.relaxing & 2u) != 0u;
+    confirm_restarts = m.relaxing >> 2u;
     relax_steps = vec2<u32>(m.relax_lo, m.relax_hi);
     compression_steps = vec2<u32>(m.compression_lo, m.compression_hi);
     md_steps = vec2<u32>(m.md_lo, m.md_hi);
@@ -317,7 +322,7 @@ fn store_slot(slot: u32, id: u32) {
     slot_real[base + 2u * N2 + 2u] = direction;
     slot_real[base + 2u * N2 + 3u] = v_per_n;
     slot_meta[slot] = SlotMeta(
-        id, status, select(0u, 1u, relaxing) | select(0u, 2u, confirming), seed,
+        id, status, select(0u, 1u, relaxing) | select(0u, 2u, confirming) | (confirm_restarts << 2u), seed,
         relax_steps.x, relax_steps.y,
         compression_steps.x, compression_steps.y,
         md_steps.x, md_steps.y, 0u, 0u,

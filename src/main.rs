@@ -538,7 +538,8 @@ fn run_accuracy(args: AccuracyArgs) -> Result<()> {
         return write_accuracy_outputs(&AccuracyReport::load_json(from)?, &args);
     }
     let scene = load_scene(args.scene.as_deref())?;
-    let b_tilde = args.b_tilde.unwrap_or(scene.protocol.b_tilde);
+    let scene_b_tilde = scene.protocol.b_tilde;
+    let b_tilde = args.b_tilde.unwrap_or(scene_b_tilde);
     let reference = Protocol {
         b_tilde,
         ..Protocol::default()
@@ -579,6 +580,13 @@ fn run_accuracy(args: AccuracyArgs) -> Result<()> {
             let initial = scene.slice.initial_conditions();
             (scene.title.clone(), scene.system.clone(), initial, info)
         }
+    };
+    // A scene's title names its own damping; say when the run overrides it.
+    let title = match args.b_tilde {
+        Some(b) if args.census_n.is_none() && b != scene_b_tilde => {
+            format!("{title}, run at b_tilde = {b}")
+        }
+        _ => title,
     };
     let mut grid = default_grid(&reference, args.f32);
     if !args.only.is_empty() {

@@ -402,3 +402,31 @@ fn several_rattlers_and_perturbed_classification() {
         assert_eq!(catalogue.microstates.len(), 1);
     }
 }
+
+/// Weak damping and jam confirmation: at `b_tilde = 0.1` a loose `K_tol`
+/// can end relaxations at the turning points of an oscillation, and every
+/// confirmation then found the state below the window and restarted the
+/// compression, for minutes per start (the first pixel of a 4 x 4 N = 4
+/// slice). `MAX_CONFIRM_RESTARTS` bounds that: `escape` must end there
+/// honestly within a few million MD steps, on CPU and GPU alike.
+#[test]
+fn confirmation_under_weak_damping_is_bounded() {
+    let mut scene =
+        basins::scene::Scene::load(&basins::scene::shipped_scenes_dir().join("n4-bi.toml"))
+            .unwrap();
+    scene.slice.width = 4;
+    scene.slice.height = 4;
+    let start = scene.slice.initial_conditions()[..8].to_vec();
+    let protocol = Protocol {
+        b_tilde: 0.1,
+        ..Preset::Escape.protocol()
+    };
+    let r = &both(
+        "b_tilde = 0.1 escape",
+        &scene.system,
+        &protocol,
+        &[start],
+        20_000_000,
+    )[0];
+    assert_eq!(r.status, Status::Jammed, "{r:?}");
+}

@@ -40,6 +40,7 @@ struct FinderControl {
 struct SlotMeta {
     id: u32,
     status: u32,
+    // Bit 0: relaxing, bit 1: confirming, bits 2..: confirmation restarts.
     relaxing: u32,
     // The saddle-escape kicks' seed (`Finder::seed`).
     seed: u32,

@@ -51,7 +51,8 @@ pub struct FinderControl {
 pub struct SlotMeta {
     pub id: u32,
     pub status: u32,
-    /// Bit 0: inside a relaxation; bit 1: it is a jam confirmation.
+    /// Bit 0: inside a relaxation; bit 1: it is a jam confirmation; bits 2..:
+    /// confirmations that restarted the compression (`MAX_CONFIRM_RESTARTS`).
     pub relaxing: u32,
     /// The saddle-escape kicks' seed (`Finder::seed`).
     pub seed: u32,

@@ -11,7 +11,7 @@
 use super::layout::EMPTY;
 use super::precision::{F32Protocol, KernelProtocol, Precision};
 use crate::model::contact::COINCIDENT;
-use crate::model::finder::FinderOptions;
+use crate::model::finder::{FinderOptions, MAX_CONFIRM_RESTARTS};
 use crate::model::{Protocol, Status, System};
 
 pub const COMMON_WGSL: &str = include_str!("../../shaders/shared/common.wgsl");
@@ -298,6 +298,9 @@ impl FinderSpec {
             line("fn load_scene() {}".into());
         }
         line(format!("const COINCIDENT: real = {};", lit(COINCIDENT)));
+        line(format!(
+            "const MAX_CONFIRM_RESTARTS: u32 = {MAX_CONFIRM_RESTARTS}u;"
+        ));
         line(format!("const REAL_MAX: real = {};", lit(real_max)));
         // The CPU's `s_free * (1.0 - 1e-9)`, folded in f64 like rustc does.
         line(format!("const FREE_MARGIN: real = {};", lit(1.0 - 1e-9)));

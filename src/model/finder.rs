@@ -119,6 +119,9 @@ pub struct Finder {
     relaxing: bool,
     /// The current relaxation is a jam confirmation ([`Protocol::confirm_k_tol`]).
     confirming: bool,
+    /// Confirmations that sent the compression back to `dphi_0`
+    /// (bounded by [`MAX_CONFIRM_RESTARTS`]).
+    confirm_restarts: u32,
     relax_steps: u64,
     /// Per-relaxation constants: damping, time step.
     b: f64,
@@ -132,6 +135,14 @@ pub struct Finder {
     /// Hash of the initial position: the saddle-escape kicks' stream.
     seed: u32,
 }
+
+/// Jam confirmations that may restart the compression per trajectory. Under
+/// weak damping a loose `K_tol` can end relaxations at the turning points of
+/// an oscillation, so confirmation after confirmation finds the state below
+/// the window and restarts it: unbounded, that cycled for minutes per start
+/// (N = 4 at `b_tilde = 0.1`, docs/accuracy.md). Past the bound the loose
+/// rule decides, as without confirmation.
+pub const MAX_CONFIRM_RESTARTS: u32 = 8;
 
 /// Chris Wellons' `lowbias32` integer hash; `shaders/finder.wgsl` has the
 /// same function (u32 arithmetic wraps in both).
@@ -193,6 +204,7 @@ impl Finder {
             direction: 1.0,
             relaxing: false,
             confirming: false,
+            confirm_restarts: 0,
             relax_steps: 0,
             b: 0.0,
             dt: 0.0,
@@ -430,7 +442,10 @@ impl Finder {
                 self.direction = 1.0;
                 self.dphi *= 0.5;
             }
-        } else if self.protocol.confirm_k_tol > 0.0 && !self.confirming {
+        } else if self.protocol.confirm_k_tol > 0.0
+            && !self.confirming
+            && self.confirm_restarts < MAX_CONFIRM_RESTARTS
+        {
             // Relax once more from rest at this phi; `f` holds the forces of
             // the current positions and diameters.
             self.confirming = true;
@@ -442,6 +457,7 @@ impl Finder {
             return;
         }
         if std::mem::take(&mut self.confirming) && v_per_n < v_tol {
+            self.confirm_restarts += 1;
             // The state crept out of the window: compress again from it.
             self.direction = 1.0;
             self.dphi = self.protocol.dphi;
