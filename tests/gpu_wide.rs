@@ -252,10 +252,7 @@ fn wide_layout_runs_the_escape_options_like_the_cpu() {
                 ..Default::default()
             },
         );
-        assert_eq!(
-            engine.layout_for(8, &protocol).unwrap(),
-            KernelLayout::Workgroup
-        );
+        assert_eq!(engine.layout(8), KernelLayout::Workgroup);
         let gpu = gpu_run(&engine, &batch);
         assert_parity(&format!("escape options, workgroup {wg:?}"), &cpu, &gpu);
     }

@@ -98,7 +98,7 @@ fn both(
         // The thread layout is bitwise the CPU on lavapipe; the workgroup
         // layout (auto from N = 24) sums its reductions in a tree, so its
         // positions agree to rounding (tests/gpu_wide.rs, docs/gpu.md).
-        let layout = engine.layout_for(system.n(), protocol).expect("layout");
+        let layout = engine.layout(system.n());
         let gpu = run_quiet(&engine, &batch);
         for (k, (c, g)) in cpu.iter().zip(&gpu).enumerate() {
             let g = g.as_ref().expect("GPU finished");

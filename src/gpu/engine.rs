@@ -125,20 +125,10 @@ impl GpuEngine {
         &self.options
     }
 
-    /// The layout a batch of `n`-disk trajectories runs with.
+    /// The layout a batch of `n`-disk trajectories runs with (both kernels
+    /// implement every protocol option).
     pub fn layout(&self, n: usize) -> KernelLayout {
         self.options.layout.resolve(n)
-    }
-
-    /// The layout for `n` disks under `protocol`: both kernels implement
-    /// every protocol option, so this is [`Self::layout`] (kept for callers
-    /// that ask per protocol).
-    pub fn layout_for(
-        &self,
-        n: usize,
-        _protocol: &crate::model::Protocol,
-    ) -> Result<KernelLayout, BasinsError> {
-        Ok(self.layout(n))
     }
 
     /// Invocations per workgroup of the workgroup layout for `n` disks.
@@ -193,10 +183,7 @@ impl GpuEngine {
             self.options.precision,
             self.options.finder,
         )
-        .with_layout(
-            self.layout_for(system.n(), protocol)
-                .unwrap_or(KernelLayout::Thread),
-        );
+        .with_layout(self.layout(system.n()));
         if spec.layout == KernelLayout::Workgroup {
             spec.workgroup = self.wide_workgroup(spec.n);
         }
@@ -226,7 +213,6 @@ impl GpuEngine {
         protocol: &crate::model::Protocol,
     ) -> Result<(), BasinsError> {
         protocol.validate()?;
-        self.layout_for(system.n(), protocol)?;
         self.pipeline(self.spec(system, protocol)).map(|_| ())
     }
 
@@ -237,7 +223,7 @@ impl GpuEngine {
         control: &Control,
     ) -> Result<Vec<Option<RunResult>>, BasinsError> {
         batch.protocol.validate()?;
-        let layout = self.layout_for(batch.system.n(), batch.protocol)?;
+        let layout = self.layout(batch.system.n());
         let spec = self.spec(batch.system, batch.protocol);
         debug_assert_eq!(spec.layout, layout);
         let pipeline = self.pipeline(spec)?;

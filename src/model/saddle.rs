@@ -70,6 +70,9 @@ pub fn resolve(
     initial: &[f64],
     result: RunResult,
 ) -> RunResult {
+    if protocol.saddle_retries == 0 {
+        return result;
+    }
     let mut result = result;
     let seed = escape_seed(initial);
     for attempt in 0..protocol.saddle_retries {
