@@ -5,11 +5,11 @@
 
 use std::sync::atomic::AtomicBool;
 
-use basins::bench::sample_pixels;
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Batch, Control, Engine};
 use basins::model::Preset;
 use basins::scene::{Scene, shipped_scenes_dir};
+use basins::study::bench::sample_pixels;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 fn fig2_slice(c: &mut Criterion) {

@@ -1,23 +1,36 @@
 //! `basins`: basins of attraction of mechanically stable packings of
 //! frictionless disks (Ashwin, Blawzdziewicz, O'Hern, Shattuck).
 //!
-//! Layers: [`model`] (physics, CPU reference, classification) knows nothing of
-//! GPUs or windows; [`engine`] runs batches of trajectories on a backend;
-//! [`scene`], [`map`] and [`census`] are the library API the CLI is a shell over.
+//! The modules are layers; each imports only those listed before it:
+//!
+//! 1. [`model`]: the physics and the CPU reference (system, protocol and its
+//!    precisions, finder, saddle resolution, symmetries, classification).
+//! 2. [`engine`]: the [`engine::Engine`] trait and the CPU engine.
+//! 3. [`paint`]: the palette and the CPU painter (twin of `shaders/paint.wgsl`).
+//! 4. [`gpu`]: the wgpu engine and painter (implements the two traits above).
+//! 5. [`scene`]: scene files (system, protocol, slice, view) through serde.
+//! 6. [`backend`]: the one place that names both engines and picks one.
+//! 7. [`study`]: maps, censuses, basin analysis, accuracy, benchmarks:
+//!    they run an engine and return data.
+//! 8. [`render`]: legends and the map figure; [`plots`]: the paper's figures.
+//! 9. `explore` (feature `explorer`): the interactive window.
+//!
+//! The binary (`src/bin/basins`) parses, calls one function of this library
+//! per command, and prints. [`error`] and [`choice`] are used by every layer.
 
-pub mod accuracy;
-pub mod analysis;
-pub mod bench;
-pub mod census;
+pub mod backend;
+pub mod choice;
 pub mod engine;
 pub mod error;
+#[cfg(feature = "explorer")]
 pub mod explore;
-pub mod figure;
 pub mod gpu;
-pub mod map;
 pub mod model;
 pub mod paint;
 pub mod plots;
+pub mod render;
 pub mod scene;
+pub mod study;
 
+pub use choice::Choice;
 pub use error::{BasinsError, Result};

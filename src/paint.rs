@@ -5,10 +5,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::BasinsError;
+
 /// What a pixel's colour shows.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ColorMode {
     /// Fig. 2: hue by polarization (a hue family per distinct packing),
@@ -40,6 +40,28 @@ impl ColorMode {
     }
 }
 
+impl crate::Choice for ColorMode {
+    const ALL: &'static [Self] = &[
+        ColorMode::Microstate,
+        ColorMode::Packing,
+        ColorMode::Phi,
+        ColorMode::Steps,
+        ColorMode::Rattlers,
+    ];
+    fn name(self) -> &'static str {
+        ColorMode::name(self)
+    }
+    fn help(self) -> &'static str {
+        match self {
+            ColorMode::Microstate => "Fig. 2: hue by polarization, saturation by permutation",
+            ColorMode::Packing => "one colour per distinct packing",
+            ColorMode::Phi => "phi_J on a colour ramp",
+            ColorMode::Steps => "MD steps on a logarithmic ramp",
+            ColorMode::Rattlers => "number of rattlers of the final packing",
+        }
+    }
+}
+
 /// Entries of every palette before the categories.
 pub const LABEL_NOT_RUN: u32 = 0;
 pub const LABEL_FAILED: u32 = 1;
@@ -56,6 +78,22 @@ pub const COLOR_NOT_RUN: [u8; 4] = [0, 0, 0, 0];
 pub const COLOR_FAILED: [u8; 4] = [64, 64, 64, 255];
 /// Neutral light grey: jammed on a saddle (unstable state).
 pub const COLOR_UNSTABLE: [u8; 4] = [176, 176, 176, 255];
+
+/// Something that paints a [`PixelField`] into RGBA8 rows (row 0 at the
+/// top): [`CpuPainter`] here, the GPU painter in [`crate::gpu::paint`]. Both
+/// give the same bytes (tested).
+pub trait PixelPainter {
+    fn paint(&self, field: &PixelField, palette: &Palette) -> Result<Vec<u8>, BasinsError>;
+}
+
+/// The CPU twin of `shaders/paint.wgsl` as a [`PixelPainter`].
+pub struct CpuPainter;
+
+impl PixelPainter for CpuPainter {
+    fn paint(&self, field: &PixelField, palette: &Palette) -> Result<Vec<u8>, BasinsError> {
+        Ok(paint_pixels(field, palette))
+    }
+}
 
 /// Per-pixel input of the painter, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]

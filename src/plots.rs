@@ -17,11 +17,11 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
-use crate::analysis::{GammaFit, Method1, Profile};
-use crate::census::{CensusReport, PackingCount};
 use crate::error::BasinsError;
 use crate::model::classify::{Catalogue, analyze, diameters};
 use crate::model::contact::{Contact, Wall};
+use crate::study::analysis::{GammaFit, Method1, Profile};
+use crate::study::census::{CensusReport, PackingCount};
 
 /// Pixel size of [`figfands`] (two panels stacked).
 pub const FIGFANDS_SIZE: (u32, u32) = (800, 1000);
@@ -1361,7 +1361,10 @@ fn merged_tags(points: &[(f64, f64, String)]) -> Vec<(f64, f64, String)> {
 /// sit on a log axis: fractions of zero are drawn on the dashed line at
 /// `1 / (2 starts)`, a `phi_J` error of zero on the one at 1e-16 (below f64
 /// resolution of `phi_J ~ 0.6`). [`PARETO_SIZE`] pixels.
-pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(), BasinsError> {
+pub fn pareto(
+    report: &crate::study::accuracy::AccuracyReport,
+    path: &Path,
+) -> Result<(), BasinsError> {
     let rows: Vec<_> = report.all_rows().collect();
     if rows.is_empty() {
         return Err(BasinsError::invalid("the accuracy table has no rows"));
@@ -1381,7 +1384,7 @@ pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(
     let hi = xs.iter().copied().fold(0.0, f64::max);
     let panel = |title: &str,
                  y_desc: &str,
-                 value: &dyn Fn(&crate::accuracy::Row) -> f64,
+                 value: &dyn Fn(&crate::study::accuracy::Row) -> f64,
                  floor: f64,
                  ceiling: Option<f64>| {
         let mut p = Panel::new(title, "wall time of the batch (s)", y_desc, true, true);
@@ -1392,7 +1395,7 @@ pub fn pareto(report: &crate::accuracy::AccuracyReport, path: &Path) -> Result<(
                 continue;
             }
             let y = v.max(floor);
-            let color = if r.precision == crate::gpu::Precision::F32 {
+            let color = if r.precision == crate::model::Precision::F32 {
                 RGBColor(214, 39, 40)
             } else if k == 0 {
                 RGBColor(0, 0, 0)
@@ -1485,7 +1488,7 @@ mod tests {
             k: 9.0,
             theta: 0.03,
         };
-        let options = crate::analysis::ProfileOptions::default();
+        let options = crate::study::analysis::ProfileOptions::default();
         let mut profile = Profile::method2(&[0.2, 0.3], 100, 4, 8, 1.0, &options);
         let fraction = 0.4;
         for k in 0..profile.s.len() {

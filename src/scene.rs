@@ -247,7 +247,7 @@ impl Scene {
             None => Protocol::default(),
             Some(name) => {
                 let preset =
-                    <Preset as clap::ValueEnum>::from_str(name.get_ref(), true).map_err(|_| {
+                    <Preset as crate::Choice>::from_name(name.get_ref()).ok_or(()).map_err(|_| {
                         src.error(
                             &name.span(),
                             "protocol.preset",
@@ -427,7 +427,7 @@ impl Scene {
 
         let color = match &raw.view.color {
             None => ColorMode::Microstate,
-            Some(c) => <ColorMode as clap::ValueEnum>::from_str(c.get_ref(), true).map_err(|_| {
+            Some(c) => <ColorMode as crate::Choice>::from_name(c.get_ref()).ok_or(()).map_err(|_| {
                 src.error(
                     &c.span(),
                     "view.color",
@@ -586,6 +586,26 @@ pub fn shipped_scenes_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("assets")
         .join("scenes")
+}
+
+/// `assets/scenes/fig2-b1.toml`: the paper's Fig. 2(a) slice, the scene of
+/// every command run without one.
+pub const PAPER_SCENE_TOML: &str = include_str!("../assets/scenes/fig2-b1.toml");
+
+impl Scene {
+    /// The paper's Fig. 2(a) slice ([`PAPER_SCENE_TOML`]).
+    pub fn paper() -> Scene {
+        Scene::parse(PAPER_SCENE_TOML, Path::new("assets/scenes/fig2-b1.toml"))
+            .expect("the shipped paper scene parses (tested)")
+    }
+
+    /// The scene at `path`, or the paper's when `None`.
+    pub fn load_or_paper(path: Option<&Path>) -> Result<Scene, BasinsError> {
+        match path {
+            Some(p) => Scene::load(p),
+            None => Ok(Scene::paper()),
+        }
+    }
 }
 
 #[cfg(test)]

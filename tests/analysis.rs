@@ -5,16 +5,16 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use basins::analysis::{
-    GammaFit, ProfileOptions, core_volume, method1, sphere_area, wilson_interval,
-};
-use basins::census::{
-    CensusReport, CensusSpec, Shard, merge_records, open_records, read_records, report, run_samples,
-};
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::model::classify::Catalogue;
 use basins::model::{Preset, Protocol, Sizes};
+use basins::study::analysis::{
+    GammaFit, ProfileOptions, core_volume, method1, sphere_area, wilson_interval,
+};
+use basins::study::census::{
+    CensusReport, CensusSpec, Shard, merge_records, open_records, read_records, report, run_samples,
+};
 use rand::SeedableRng;
 use rand_distr::Distribution;
 

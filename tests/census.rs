@@ -2,18 +2,18 @@
 
 use std::sync::atomic::AtomicBool;
 
-use basins::census::{random_start, run_census};
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::model::classify::Catalogue;
 use basins::model::{Preset, Sizes, System};
+use basins::study::census::{random_start, run_census};
 
 fn census(
     n: usize,
     sizes: Sizes,
     samples: usize,
     seed: u64,
-) -> (basins::census::CensusReport, Catalogue) {
+) -> (basins::study::census::CensusReport, Catalogue) {
     let system = System::new(n, sizes).unwrap();
     let mut catalogue = Catalogue::new(&system);
     let cancel = AtomicBool::new(false);
@@ -75,7 +75,7 @@ fn n2_bidisperse_has_one_packing_and_4_microstates() {
 #[test]
 fn random_streams_are_per_sample() {
     let a = random_start(4, 9, 17);
-    let b = basins::census::random_starts(4, 9, 10..20);
+    let b = basins::study::census::random_starts(4, 9, 10..20);
     assert_eq!(&b[7 * 8..8 * 8], a.as_slice());
     assert_ne!(random_start(4, 9, 18), a);
     assert!(a.iter().all(|c| (0.0..1.0).contains(c)));
@@ -90,7 +90,7 @@ fn results_do_not_depend_on_thread_count() {
         k_tol: 1e-18,
         ..Preset::Preview.protocol()
     };
-    let initial = basins::census::random_starts(3, 3, 0..12);
+    let initial = basins::study::census::random_starts(3, 3, 0..12);
     let batch = basins::engine::Batch {
         system: &system,
         protocol: &protocol,

@@ -1,6 +1,7 @@
 //! The explorer without a window: the session's refinement against
 //! `basins map`, and the egui app driven headlessly by egui_kittest (a slider
 //! changes the protocol the engine gets; dragging a partner recomputes).
+#![cfg(feature = "explorer")]
 
 use std::path::Path;
 use std::sync::{Arc, Mutex};
@@ -10,9 +11,9 @@ use basins::engine::cpu::CpuEngine;
 use basins::engine::{Control, Engine};
 use basins::explore::session::{RecordedBatch, RecordingEngine, Session};
 use basins::explore::{ExploreOptions, ExplorerApp};
-use basins::map::compute_map;
 use basins::model::classify::Catalogue;
 use basins::scene::{Scene, shipped_scenes_dir};
+use basins::study::map::compute_map;
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -57,12 +58,20 @@ fn a_refined_map_exports_exactly_what_basins_map_writes() {
     ours.write_csv_to(&mut a).unwrap();
     theirs.write_csv_to(&mut b).unwrap();
     assert_eq!(String::from_utf8(a).unwrap(), String::from_utf8(b).unwrap());
-    let png_a = ours
-        .figure(None, None, basins::gpu::Precision::F64)
-        .unwrap();
-    let png_b = theirs
-        .figure(None, None, basins::gpu::Precision::F64)
-        .unwrap();
+    let png_a = basins::render::figure::map_figure(
+        &ours,
+        &basins::paint::CpuPainter,
+        None,
+        basins::model::Precision::F64,
+    )
+    .unwrap();
+    let png_b = basins::render::figure::map_figure(
+        &theirs,
+        &basins::paint::CpuPainter,
+        None,
+        basins::model::Precision::F64,
+    )
+    .unwrap();
     assert_eq!(png_a.dimensions(), png_b.dimensions());
     assert!(png_a == png_b, "explorer PNG differs from basins map's");
 }

@@ -5,6 +5,7 @@
 //!
 //! Without Xvfb or a display the test says why and passes, unless
 //! `BASINS_REQUIRE_GPU=1` (CI), where it fails.
+#![cfg(feature = "explorer")]
 
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};

@@ -2,11 +2,14 @@
 //! run), and the large benchmark of `scripts/gpu-check.sh` (ignored; run with
 //! `--ignored`, sized by environment variables).
 
-use basins::census::random_starts;
-use basins::gpu::bench::{BenchOptions, bench};
-use basins::gpu::testing::{REQUIRE_GPU_ENV, test_context};
-use basins::gpu::{KernelLayout, Precision};
+mod common;
+
+use basins::gpu::KernelLayout;
+use basins::model::Precision;
 use basins::model::{Preset, Protocol, Sizes, System};
+use basins::study::bench::{BenchOptions, bench};
+use basins::study::census::random_starts;
+use common::{REQUIRE_GPU_ENV, test_context};
 
 /// The paper's slice on a `side x side` grid: disk 0 free, disks 1 and 2 at
 /// (0.2, 0.6) and (0.45, 0.85); pixel centres, row 0 at the top.

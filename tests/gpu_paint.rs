@@ -1,13 +1,15 @@
 //! The GPU painter against `crate::paint::paint_pixels`, byte for byte, and
 //! the readback helper's row padding.
 
+mod common;
+
 use basins::gpu::paint::{Painter, read_texture_rgba8};
-use basins::gpu::testing::test_context;
 use basins::gpu::{DeviceRequest, paint_on_gpu};
 use basins::paint::{
     LABEL_FAILED, LABEL_FIRST_CATEGORY, LABEL_NOT_RUN, LABEL_SCALAR, LABEL_UNSTABLE, PixelField,
     microstate_color, paint_pixels, palette_with,
 };
+use common::test_context;
 
 /// A `width x height` field cycling through every label kind and a spread
 /// of scalar values: inside the range, on bin edges, at and beyond both

@@ -8,15 +8,18 @@
 //! Without an adapter these tests print "skipped" and pass, unless
 //! `BASINS_REQUIRE_GPU=1` (CI), where they fail.
 
+mod common;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Batch, Control, Engine};
-use basins::gpu::testing::{run_quiet, test_context};
-use basins::gpu::{DeviceRequest, F32Protocol, GpuContext, GpuEngine, GpuOptions, Precision};
+use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions};
 use basins::model::classify::{Catalogue, Outcome, analyze};
+use basins::model::{F32Protocol, Precision};
 use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+use common::{run_quiet, test_context};
 
 /// f64 final positions of GPU and CPU agree within this.
 const F64_POSITION_TOL: f64 = 1e-9;

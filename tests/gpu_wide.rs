@@ -18,15 +18,18 @@
 //! Without an adapter these tests print "skipped" and pass, unless
 //! `BASINS_REQUIRE_GPU=1` (CI), where they fail.
 
+mod common;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use basins::census::random_starts;
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Batch, Control};
-use basins::gpu::testing::{run_quiet, test_context};
-use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout, Precision};
+use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout};
+use basins::model::Precision;
 use basins::model::{Protocol, RunResult, Sizes, Status, System};
+use basins::study::census::random_starts;
+use common::{run_quiet, test_context};
 
 const POSITION_TOL: f64 = 1e-9;
 const V_PER_N_REL_TOL: f64 = 1e-9;

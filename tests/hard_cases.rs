@@ -7,15 +7,18 @@
 //! with the CPU, f32 on its own floors). Protocols are loose named ones and
 //! budgets small, so the suite fits CI's two cores.
 
+mod common;
+
 use std::sync::Arc;
 
 use basins::engine::Batch;
 use basins::engine::cpu::CpuEngine;
-use basins::gpu::testing::{run_quiet, test_context};
-use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout, Precision};
+use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout};
+use basins::model::Precision;
 use basins::model::classify::{Catalogue, Outcome, analyze};
 use basins::model::finder::Finder;
 use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+use common::{run_quiet, test_context};
 
 fn context() -> Option<Arc<GpuContext>> {
     test_context(DeviceRequest { require_f64: true }).map(Arc::new)
@@ -324,7 +327,7 @@ fn f32_near_jamming() {
 #[test]
 fn n100_bounded_run() {
     let system = System::new(100, Sizes::Bi).unwrap();
-    let start = basins::census::random_start(100, 7, 0);
+    let start = basins::study::census::random_start(100, 7, 0);
     let protocol = Protocol {
         dphi: 1e-2,
         k_tol: 1e-14,

@@ -6,11 +6,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
-use basins::map::{BasinMap, compute_map};
 use basins::model::classify::{Catalogue, Outcome};
 use basins::model::{Preset, Protocol};
 use basins::paint::ColorMode;
 use basins::scene::{Scene, shipped_scenes_dir};
+use basins::study::map::{BasinMap, compute_map};
 
 /// The Fig. 2 slice at `side x side` with a loose protocol (tests only).
 fn small_fig2(side: u32) -> Scene {
@@ -130,7 +130,12 @@ fn interrupted_maps_keep_finished_pixels() {
         String::from_utf8(buf).unwrap().matches("not-run").count(),
         16 - finished
     );
-    let (field, palette, legend) = map.paint_input(ColorMode::Microstate);
+    let (field, palette, legend) = basins::render::paint_input(
+        &map.scene,
+        &map.catalogue,
+        &map.pixels,
+        ColorMode::Microstate,
+    );
     let rgba = basins::paint::paint_pixels(&field, &palette);
     assert_eq!(rgba.len(), 16 * 4);
     assert!(legend.iter().any(|e| e.text.starts_with("not run")));
@@ -203,10 +208,15 @@ pub fn assert_golden(img: &image::RgbaImage, golden: &Path, max_diff: u8, max_ba
 fn fig2_8x8_matches_its_golden_image() {
     let scene = small_fig2(8);
     let map = run(&scene, Catalogue::new(&scene.system));
-    let (field, palette, legend) = map.paint_input(ColorMode::Microstate);
+    let (field, palette, legend) = basins::render::paint_input(
+        &map.scene,
+        &map.catalogue,
+        &map.pixels,
+        ColorMode::Microstate,
+    );
     let rgba = basins::paint::paint_pixels(&field, &palette);
     let marks = [[0.2 * 8.0, 0.4 * 8.0], [0.45 * 8.0, 0.15 * 8.0]];
-    let img = basins::figure::compose(&rgba, 8, 8, 8, &marks, &[], &legend);
+    let img = basins::render::figure::compose(&rgba, 8, 8, 8, &marks, &[], &legend);
     let golden = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/fig2-8x8.png");
     assert_golden(&img, &golden, 2, 0);
 }

@@ -10,14 +10,14 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
 
-use basins::analysis::{Method1, Profile, ProfileOptions, Shell, core_volume};
-use basins::census::{CensusReport, run_census};
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::error::BasinsError;
 use basins::model::classify::{Catalogue, Microstate};
 use basins::model::{Preset, Protocol, Sizes, System};
 use basins::plots;
+use basins::study::analysis::{Method1, Profile, ProfileOptions, Shell, core_volume};
+use basins::study::census::{CensusReport, run_census};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Gamma};

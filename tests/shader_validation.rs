@@ -2,9 +2,10 @@
 //! (all capabilities, f64 included). No device needed; every failure is
 //! reported at once, with naga's spans.
 
+use basins::gpu::KernelLayout;
 use basins::gpu::layout;
 use basins::gpu::shader::{BUFFERS_WGSL, FINDER_WGSL, FINDER_WIDE_WGSL, FinderSpec, paint_source};
-use basins::gpu::{KernelLayout, Precision};
+use basins::model::Precision;
 use basins::model::finder::FinderOptions;
 use basins::model::{Preset, Protocol, Sizes, System};
 

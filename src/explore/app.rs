@@ -16,12 +16,14 @@ use super::view::{self, BoxToScreen};
 use super::{ExploreOptions, choose_engine};
 use crate::engine::Engine;
 use crate::error::BasinsError;
-use crate::gpu::{GpuContext, PaintedTexture, Painter, Precision};
-use crate::map::{self, PixelRecord};
+use crate::gpu::{GpuContext, PaintedTexture, Painter};
+use crate::model::Precision;
 use crate::model::classify::{Analysis, Outcome, analyze};
 use crate::model::{Preset, Sizes, System};
-use crate::paint::{self, ColorMode};
+use crate::paint::{self, ColorMode, CpuPainter};
+use crate::render::{self, LegendKind};
 use crate::scene::Scene;
+use crate::study::map::PixelRecord;
 
 /// Largest number of disks the explorer offers (the model allows more; the
 /// drawings and the catalogue's permutations stay readable up to here).
@@ -340,7 +342,7 @@ impl ExplorerApp {
     /// Export the map as `basins map` would write it (PNG) and its CSV.
     pub fn export_png(&mut self, path: &Path) -> Result<(), BasinsError> {
         let map = self.session.map_for_export();
-        let img = map.figure(None, None, self.options.precision)?;
+        let img = render::figure::map_figure(&map, &CpuPainter, None, self.options.precision)?;
         img.save(path)
             .map_err(|e| BasinsError::invalid(format!("writing {}: {e}", path.display())))
     }
@@ -354,8 +356,8 @@ impl ExplorerApp {
     fn refresh(&mut self, egui_ctx: &egui::Context) {
         let scene = self.session.scene().clone();
         let shown = self.session.display_pixels();
-        let (field, palette, legend) =
-            map::paint_input(&scene, self.session.catalogue(), &shown, scene.view.color);
+        let (field, palette, _) =
+            render::paint_input(&scene, self.session.catalogue(), &shown, scene.view.color);
         let mut painted_on_gpu = false;
         if let (Some(ctx), Some(painter), Some(render)) = (&self.gpu, &self.painter, &self.render) {
             match painter.paint(ctx, &field, &palette) {
@@ -404,98 +406,45 @@ impl ExplorerApp {
                 }
             }
         }
-        self.legend = self.legend_rows(&scene, legend);
+        self.legend = self.legend_rows(&scene);
         self.dirty = false;
         self.last_paint = Some(Instant::now());
     }
 
-    /// Legend rows: per microstate (or packing) a colour, a thumbnail of a
-    /// final state and its share of the finished pixels; then the rest of
-    /// the painter's legend (unstable, failed, not run, ramps).
-    fn legend_rows(&self, scene: &Scene, painted: Vec<map::LegendEntry>) -> Vec<LegendRow> {
-        let catalogue = self.session.catalogue();
-        let finished: Vec<&PixelRecord> = self.session.finished_pixels().collect();
-        let total = finished.len().max(1) as f64;
+    /// Legend rows: the map's own legend over the finished pixels, with a
+    /// thumbnail of a final state beside each microstate or packing.
+    fn legend_rows(&self, scene: &Scene) -> Vec<LegendRow> {
+        let finished: Vec<PixelRecord> = self.session.finished_pixels().cloned().collect();
+        let (_, _, legend) =
+            render::paint_input(scene, self.session.catalogue(), &finished, scene.view.color);
         let system = &scene.system;
-        let thumb = |p: &PixelRecord| {
-            p.run.as_ref().map(|r| {
-                (
-                    r.positions.clone(),
-                    r.phi,
-                    analyze(system, &r.positions, r.phi),
-                )
+        legend
+            .into_iter()
+            .map(|entry| {
+                let (thumb, packing) = match entry.kind {
+                    LegendKind::Microstate { packing, .. } | LegendKind::Packing(packing) => {
+                        let thumb = entry
+                            .example
+                            .and_then(|i| finished[i].run.as_ref())
+                            .map(|r| {
+                                (
+                                    r.positions.clone(),
+                                    r.phi,
+                                    analyze(system, &r.positions, r.phi),
+                                )
+                            });
+                        (thumb, Some(packing))
+                    }
+                    _ => (None, None),
+                };
+                LegendRow {
+                    color: entry.color,
+                    text: entry.text,
+                    thumb,
+                    packing,
+                }
             })
-        };
-        let mut rows = Vec::new();
-        match scene.view.color {
-            ColorMode::Microstate => {
-                for (id, m) in catalogue.microstates.iter().enumerate() {
-                    let hits: Vec<&&PixelRecord> = finished
-                        .iter()
-                        .filter(|p| matches!(p.outcome, Outcome::Stable { id: i, .. } if i == id))
-                        .collect();
-                    if hits.is_empty() {
-                        continue;
-                    }
-                    let r = catalogue.packings[m.packing].n_rattlers;
-                    rows.push(LegendRow {
-                        color: map::microstate_color(catalogue, id, scene.view.mark_rattlers),
-                        text: format!(
-                            "P{} pol {} perm {}{}  {:.1}%",
-                            m.packing,
-                            m.polarization,
-                            m.permutation,
-                            if r > 0 {
-                                format!(" ({r}r)")
-                            } else {
-                                String::new()
-                            },
-                            100.0 * hits.len() as f64 / total
-                        ),
-                        thumb: thumb(hits[0]),
-                        packing: Some(m.packing),
-                    });
-                }
-            }
-            ColorMode::Packing => {
-                for (k, packing) in catalogue.packings.iter().enumerate() {
-                    let hits: Vec<&&PixelRecord> = finished
-                        .iter()
-                        .filter(|p| matches!(p.outcome, Outcome::Stable { microstate, .. } if microstate.packing == k))
-                        .collect();
-                    if hits.is_empty() {
-                        continue;
-                    }
-                    rows.push(LegendRow {
-                        color: paint::packing_color(k),
-                        text: format!(
-                            "packing {k}  phi_J {:.6}  {}r  {:.1}%",
-                            packing.phi_j,
-                            packing.n_rattlers,
-                            100.0 * hits.len() as f64 / total
-                        ),
-                        thumb: thumb(hits[0]),
-                        packing: Some(k),
-                    });
-                }
-            }
-            _ => {}
-        }
-        let categorical = matches!(scene.view.color, ColorMode::Microstate | ColorMode::Packing);
-        for e in painted {
-            let special = e.text.starts_with("unstable")
-                || e.text.starts_with("failed")
-                || e.text.starts_with("not run");
-            if !categorical || special {
-                rows.push(LegendRow {
-                    color: e.color,
-                    text: e.text,
-                    thumb: None,
-                    packing: None,
-                });
-            }
-        }
-        rows
+            .collect()
     }
 
     /// Start replaying pixel `(col, row)`: its trajectory recorded on a thread.

@@ -20,10 +20,11 @@ use std::sync::Arc;
 
 pub use app::ExplorerApp;
 
-use crate::engine::cpu::CpuEngine;
-use crate::engine::{BackendChoice, Engine};
+use crate::backend::{BackendChoice, EngineRequest};
+use crate::engine::Engine;
 use crate::error::BasinsError;
-use crate::gpu::{GpuContext, GpuEngine, GpuOptions, Precision};
+use crate::gpu::GpuContext;
+use crate::model::Precision;
 use crate::scene::Scene;
 
 /// How the explorer runs (the flags of `basins explore`).
@@ -70,73 +71,33 @@ pub fn default_cpu_threads() -> usize {
     cores.saturating_sub(1).max(1)
 }
 
-/// Pick the explorer's engine. `shared` is egui's device when the window
-/// renders with wgpu; the GPU engine then computes on it. `auto` takes the GPU
-/// only when it is a hardware adapter (lavapipe is slower than the CPU engine).
+/// The explorer's engine: [`crate::backend::select`]'s one rule on egui's
+/// device (`shared`, when the window renders with wgpu), with the CPU
+/// engine on all cores but one, and the chunk size that suits the engine.
 pub fn choose_engine(
     backend: BackendChoice,
     threads: Option<usize>,
     precision: Precision,
     shared: Option<&Arc<GpuContext>>,
 ) -> Result<ChosenEngine, BasinsError> {
-    let cpu = |note: Option<String>| -> Result<ChosenEngine, BasinsError> {
-        if precision == Precision::F32 {
-            return Err(BasinsError::invalid(
-                "the CPU engine runs in f64 only: choose the GPU backend for f32",
-            ));
-        }
-        let threads = threads.unwrap_or_else(default_cpu_threads);
-        Ok(ChosenEngine {
-            engine: Box::new(CpuEngine {
-                threads: Some(threads),
-                ..Default::default()
-            }),
-            chunk: cpu_chunk(threads),
-            note,
-        })
+    let threads = threads.unwrap_or_else(default_cpu_threads);
+    let selected = crate::backend::select(&EngineRequest {
+        backend,
+        threads: Some(threads),
+        precision,
+        device: shared.cloned(),
+        ..Default::default()
+    })?;
+    let chunk = match &selected.gpu {
+        None => cpu_chunk(threads),
+        Some(ctx) if ctx.is_cpu() => 256,
+        Some(_) => 16_384,
     };
-    let gpu = || -> Result<ChosenEngine, BasinsError> {
-        let options = GpuOptions {
-            precision,
-            ..Default::default()
-        };
-        let engine = match shared {
-            Some(ctx) => GpuEngine::with_context(Arc::clone(ctx), options)?,
-            None => GpuEngine::new(options)?,
-        };
-        let chunk = if engine.context().is_cpu() {
-            256
-        } else {
-            16_384
-        };
-        Ok(ChosenEngine {
-            engine: Box::new(engine),
-            chunk,
-            note: None,
-        })
-    };
-    match backend {
-        BackendChoice::Cpu => cpu(None),
-        BackendChoice::Gpu => gpu(),
-        BackendChoice::Auto => {
-            let hardware = match shared {
-                Some(ctx) => !ctx.is_cpu() && (precision == Precision::F32 || ctx.has_f64()),
-                None => false,
-            };
-            // f32 exists only on the GPU engine: asking for it picks the GPU.
-            if hardware || precision == Precision::F32 {
-                gpu()
-            } else {
-                cpu(Some(match shared {
-                    Some(ctx) => format!(
-                        "backend auto: the window's adapter {} is a software one or lacks f64; computing on the CPU engine",
-                        ctx.describe()
-                    ),
-                    None => "backend auto: the window does not render with wgpu; computing on the CPU engine".into(),
-                }))
-            }
-        }
-    }
+    Ok(ChosenEngine {
+        engine: selected.engine,
+        chunk,
+        note: selected.note,
+    })
 }
 
 /// The device descriptor the explorer asks eframe for: egui's defaults plus

@@ -14,10 +14,11 @@ use std::time::{Duration, Instant};
 
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::map::{BasinMap, PixelRecord, classify_runs};
+use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Outcome};
 use crate::model::{Protocol, RunResult, System};
 use crate::scene::Scene;
+use crate::study::map::{BasinMap, PixelRecord};
 
 /// Samples per side of the first (coarsest) pass, at least.
 pub const FIRST_PASS_SIDE: u32 = 4;

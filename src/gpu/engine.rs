@@ -7,12 +7,12 @@ use super::device::{DeviceRequest, GpuContext};
 use super::finder::{
     FinderPipeline, RunShape, RunStats, default_steps_per_dispatch, wide_steps_per_dispatch,
 };
-use super::precision::{F32Protocol, Precision};
 use super::shader::{FinderSpec, KernelLayout, wide_workgroup};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::model::RunResult;
 use crate::model::finder::FinderOptions;
+use crate::model::precision::{F32Protocol, Precision};
 
 /// Options of the GPU engine. `GpuOptions::default()` is f64 with automatic sizing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -22,10 +22,10 @@ use std::time::{Duration, Instant};
 
 use super::device::GpuContext;
 use super::layout::{FinderControl, FinderParams, OutMeta, SlotMeta};
-use super::precision::Precision;
 use super::shader::{FinderSpec, KernelLayout};
 use crate::engine::{Batch, Control};
 use crate::error::BasinsError;
+use crate::model::precision::Precision;
 use crate::model::{RunResult, Status};
 
 fn gpu_err(msg: impl Into<String>) -> BasinsError {

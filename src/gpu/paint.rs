@@ -351,3 +351,9 @@ pub fn paint_on_gpu(
     let painted = painter.paint(ctx, field, palette)?;
     read_texture_rgba8(ctx, &painted.texture)
 }
+
+impl crate::paint::PixelPainter for GpuContext {
+    fn paint(&self, field: &PixelField, palette: &Palette) -> Result<Vec<u8>, BasinsError> {
+        paint_on_gpu(self, field, palette)
+    }
+}

@@ -9,9 +9,9 @@
 //! kernel's `real` (exact for f64, rounded to nearest for f32).
 
 use super::layout::EMPTY;
-use super::precision::{F32Protocol, KernelProtocol, Precision};
 use crate::model::contact::COINCIDENT;
 use crate::model::finder::{FinderOptions, MAX_CONFIRM_RESTARTS};
+use crate::model::precision::{F32Protocol, KernelProtocol, Precision};
 use crate::model::{Protocol, Status, System};
 
 pub const COMMON_WGSL: &str = include_str!("../../shaders/shared/common.wgsl");
@@ -37,16 +37,7 @@ pub const WIDE_FROM_N: usize = 24;
 
 /// How the finder maps trajectories onto the device.
 #[derive(
-    Clone,
-    Copy,
-    Debug,
-    PartialEq,
-    Eq,
-    Hash,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
+    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum KernelLayout {
@@ -87,6 +78,24 @@ impl KernelLayout {
             KernelLayout::Auto => "auto",
             KernelLayout::Thread => "thread",
             KernelLayout::Workgroup => "workgroup",
+        }
+    }
+}
+
+impl crate::Choice for KernelLayout {
+    const ALL: &'static [Self] = &[
+        KernelLayout::Auto,
+        KernelLayout::Thread,
+        KernelLayout::Workgroup,
+    ];
+    fn name(self) -> &'static str {
+        KernelLayout::name(self)
+    }
+    fn help(self) -> &'static str {
+        match self {
+            KernelLayout::Auto => "by N: thread for small N, workgroup from there",
+            KernelLayout::Thread => "one invocation per trajectory (small N)",
+            KernelLayout::Workgroup => "one workgroup per trajectory (large N)",
         }
     }
 }

@@ -8,6 +8,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::contact::{self, Contact};
+use super::finder::{RunResult, Status};
 use super::symmetry::Symmetry;
 use super::system::{Sizes, System};
 use crate::error::BasinsError;
@@ -388,4 +389,22 @@ fn new_packing(system: &System, positions: &[f64], analysis: &Analysis, phi: f64
         polarizations,
         permutations: Vec::new(),
     }
+}
+
+/// Classify finished runs in batch order, growing `catalogue`.
+pub fn classify_runs(
+    catalogue: &mut Catalogue,
+    runs: &[Option<RunResult>],
+) -> Vec<(Outcome, Option<usize>)> {
+    let system = catalogue.system();
+    runs.iter()
+        .map(|run| match run {
+            Some(r) if r.status == Status::Jammed => {
+                let analysis = analyze(&system, &r.positions, r.phi);
+                let outcome = catalogue.classify(&system, &r.positions, &analysis, r.phi);
+                (outcome, Some(analysis.n_rattlers()))
+            }
+            _ => (Outcome::NotJammed, None),
+        })
+        .collect()
 }

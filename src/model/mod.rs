@@ -4,11 +4,14 @@
 pub mod classify;
 pub mod contact;
 pub mod finder;
+pub mod precision;
 pub mod protocol;
 pub mod saddle;
+pub mod sampling;
 pub mod symmetry;
 pub mod system;
 
 pub use finder::{FinderOptions, RunResult, Status, find_packing};
+pub use precision::{F32Protocol, Precision};
 pub use protocol::{Preset, Protocol};
 pub use system::{Sizes, System};

@@ -95,7 +95,7 @@ impl Default for Protocol {
 
 /// Named protocols. `Reference` is MODEL.md's default; the others trade
 /// accuracy for time, and their looseness is stated here.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
     /// MODEL.md's reference protocol (~1.9e7 MD steps per N = 3 trajectory).
@@ -177,6 +177,30 @@ impl Preset {
             Preset::Preview => "preview",
             Preset::Escape => "escape",
             Preset::Quick => "quick",
+        }
+    }
+}
+
+impl crate::Choice for Preset {
+    const ALL: &'static [Self] = &[
+        Preset::Reference,
+        Preset::Fast,
+        Preset::Survey,
+        Preset::Preview,
+        Preset::Escape,
+        Preset::Quick,
+    ];
+    fn name(self) -> &'static str {
+        Preset::name(self)
+    }
+    fn help(self) -> &'static str {
+        match self {
+            Preset::Reference => "the reference protocol (docs/model.md's defaults)",
+            Preset::Fast => "dphi 1e-3, K_tol 1e-20: ~14x cheaper, stops on more wall saddles",
+            Preset::Survey => "dphi 1e-2, K_tol 1e-21, cap 1e7: for censuses",
+            Preset::Preview => "fast with a 1e7-step relaxation cap: bounded cost",
+            Preset::Escape => "fast + jam confirmation + saddle resolution",
+            Preset::Quick => "escape at dt_tilde 0.2: the cheapest saddle-free preset",
         }
     }
 }

@@ -18,11 +18,12 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{BackendChoice, Batch, Control, Engine};
+use crate::backend::{BackendChoice, EngineRequest};
+use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::gpu::{F32Protocol, Precision};
 use crate::model::classify::{Analysis, Catalogue, Outcome, POSITION_TOL, analyze};
-use crate::model::{Protocol, RunResult, Status, System};
+use crate::model::{F32Protocol, Precision, Protocol, RunResult, Sizes, Status, System};
+use crate::scene::Scene;
 
 /// One setting of the grid: a protocol at a precision.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -405,6 +406,96 @@ fn compare(
     }
 }
 
+/// Where the starts of an accuracy table come from.
+#[derive(Clone, Debug)]
+pub enum StartsSource {
+    /// Every pixel of a scene's slice.
+    Slice(Scene),
+    /// Uniform random starts of a census.
+    Census {
+        n: usize,
+        sizes: Sizes,
+        samples: u64,
+        seed: u64,
+    },
+}
+
+/// The starts of a table: its title, system, starts (flattened, `2N`
+/// each) and their description.
+pub struct Starts {
+    pub title: String,
+    pub system: System,
+    pub initial: Vec<f64>,
+    pub info: StartsInfo,
+}
+
+impl StartsSource {
+    /// Build the starts. `run_b_tilde` is the damping the table runs at,
+    /// named in a slice's title when it differs from the scene's own.
+    pub fn build(&self, run_b_tilde: f64) -> Result<Starts, BasinsError> {
+        match self {
+            StartsSource::Census {
+                n,
+                sizes,
+                samples,
+                seed,
+            } => Ok(Starts {
+                title: format!("census N = {n} {sizes}"),
+                system: System::new(*n, *sizes)?,
+                initial: crate::study::census::random_starts(*n, *seed, 0..*samples),
+                info: StartsInfo {
+                    kind: format!("census of {samples} starts, seed {seed}"),
+                    n: *n,
+                    sizes: sizes.to_string(),
+                    count: *samples as usize,
+                },
+            }),
+            StartsSource::Slice(scene) => {
+                scene.check()?;
+                // A scene's title names its own damping; say when the run overrides it.
+                let title = if run_b_tilde != scene.protocol.b_tilde {
+                    format!("{}, run at b_tilde = {run_b_tilde}", scene.title)
+                } else {
+                    scene.title.clone()
+                };
+                Ok(Starts {
+                    title,
+                    system: scene.system.clone(),
+                    initial: scene.slice.initial_conditions(),
+                    info: StartsInfo {
+                        kind: format!("slice {}x{}", scene.slice.width, scene.slice.height),
+                        n: scene.system.n(),
+                        sizes: scene.system.sizes().to_string(),
+                        count: scene.slice.pixels(),
+                    },
+                })
+            }
+        }
+    }
+}
+
+/// [`default_grid`] restricted to the settings named in `only` (all when
+/// empty); an unknown name is refused with the grid's names.
+pub fn select_grid(
+    reference: &Protocol,
+    with_f32: bool,
+    only: &[String],
+) -> Result<Vec<Setting>, BasinsError> {
+    let mut grid = default_grid(reference, with_f32);
+    if only.is_empty() {
+        return Ok(grid);
+    }
+    let names: Vec<String> = grid.iter().map(|s| s.name.clone()).collect();
+    if let Some(bad) = only.iter().find(|o| !names.contains(o)) {
+        return Err(BasinsError::invalid(format!(
+            "no accuracy setting named '{bad}' (the grid has: {})",
+            names.join(", ")
+        )));
+    }
+    grid.retain(|s| only.contains(&s.name));
+    Ok(grid)
+}
+
 /// How to run an accuracy table.
 pub struct AccuracyJob<'a> {
     pub title: String,
@@ -429,15 +520,23 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     let w = 2 * system.n();
     let count = job.initial.len() / w;
     let quiet = |_: usize| {};
-    let selected = crate::engine::select(job.backend, job.threads, Precision::F64)?;
+    let selected = crate::backend::select(&EngineRequest {
+        backend: job.backend,
+        threads: job.threads,
+        ..Default::default()
+    })?;
     if let Some(note) = &selected.note {
         (job.log)(note);
     }
     let engine = selected.engine;
     let mut notes = vec![];
     let needs_f32 = job.grid.iter().any(|s| s.precision == Precision::F32);
-    let f32_engine: Option<Box<dyn Engine>> = if needs_f32 {
-        match crate::engine::select(BackendChoice::Gpu, job.threads, Precision::F32) {
+    let f32_engine: Option<Box<dyn Engine + Send>> = if needs_f32 {
+        match crate::backend::select(&EngineRequest {
+            backend: BackendChoice::Gpu,
+            precision: Precision::F32,
+            ..Default::default()
+        }) {
             Ok(s) => Some(s.engine),
             Err(e) => {
                 notes.push(format!("f32 settings skipped: {e}"));
@@ -660,67 +759,5 @@ impl AccuracyReport {
                 path.display()
             ))
         })
-    }
-}
-
-/// The error budget of a protocol: the row of the shipped accuracy table
-/// (`assets/accuracy/fig2.json`, the Fig. 2 slice) measured with the same
-/// accuracy knobs (`b_tilde` may differ), or "not measured".
-pub fn error_budget(protocol: &Protocol, precision: Precision) -> String {
-    let Some(table) = shipped_table() else {
-        return "expected error: not measured (no accuracy table shipped)".into();
-    };
-    let same = |r: &Row| {
-        r.precision == precision
-            && r.dt_tilde == protocol.dt_tilde
-            && r.dphi == protocol.dphi
-            && r.k_tol == protocol.k_tol
-            && r.v_tol == protocol.v_tol
-            && r.max_relax_steps == protocol.max_relax_steps
-            && r.escape == protocol.escape
-            && r.confirm_k_tol == protocol.confirm_k_tol
-            && r.saddle_retries == protocol.saddle_retries
-    };
-    match table
-        .all_rows()
-        .find(|r| same(r) && !r.name.contains("halved"))
-    {
-        Some(r) => format!(
-            "expected error (assets/accuracy/fig2.json, {} starts of {}, N = {}): {:.1}% of starts differ from the reference, {:.1}% unstable, max |phi_J err| {}",
-            r.starts,
-            table.starts.kind,
-            table.starts.n,
-            100.0 * r.differ,
-            100.0 * r.unstable,
-            if r.phi_j_err_max.is_finite() {
-                format!("{:.1e}", r.phi_j_err_max)
-            } else {
-                "-".into()
-            }
-        ),
-        None => "expected error: not measured for these settings (see docs/accuracy.md)".into(),
-    }
-}
-
-/// The shipped accuracy table of the Fig. 2 slice, if it parses.
-pub fn shipped_table() -> Option<AccuracyReport> {
-    serde_json::from_str(SHIPPED_FIG2).ok()
-}
-
-/// `assets/accuracy/fig2.json`, made by `basins accuracy` (docs/accuracy.md).
-pub const SHIPPED_FIG2: &str = include_str!("../assets/accuracy/fig2.json");
-
-#[cfg(test)]
-mod shipped_tests {
-    use super::*;
-
-    /// The shipped table parses (a silent parse failure once made every
-    /// output say "not measured") and gives `fast` in f64 a measured budget.
-    #[test]
-    fn the_shipped_table_parses_and_budgets_fast() {
-        serde_json::from_str::<AccuracyReport>(SHIPPED_FIG2).expect("assets/accuracy/fig2.json");
-        let fast = crate::model::Preset::Fast.protocol();
-        let budget = error_budget(&fast, Precision::F64);
-        assert!(!budget.contains("not measured"), "{budget}");
     }
 }

@@ -1,11 +1,12 @@
-//! Helpers of the GPU test suites (`tests/gpu_*.rs`), public so that every
-//! test binary shares one policy for a missing adapter.
+//! Test support shared by every test binary (`mod common;`): one GPU
+//! context policy, quiet batch runs.
+#![allow(dead_code)] // each test binary uses a part
 
 use std::sync::atomic::AtomicBool;
 
-use super::device::{DeviceRequest, GpuContext};
-use crate::engine::{Batch, Control, Engine};
-use crate::model::RunResult;
+use basins::engine::{Batch, Control, Engine};
+use basins::gpu::{DeviceRequest, GpuContext};
+use basins::model::RunResult;
 
 /// Environment variable that turns "no GPU adapter" into a test failure (CI).
 pub const REQUIRE_GPU_ENV: &str = "BASINS_REQUIRE_GPU";

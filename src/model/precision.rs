@@ -6,9 +6,7 @@ use crate::model::Protocol;
 use crate::model::protocol::{DPHI_MIN, PHI_MAX};
 
 /// Floating-point precision of the GPU finder.
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// MODEL.md's protocol exactly, in f64 (needs `SHADER_F64`); the same
@@ -25,6 +23,19 @@ impl Precision {
         match self {
             Precision::F64 => "f64",
             Precision::F32 => "f32",
+        }
+    }
+}
+
+impl crate::Choice for Precision {
+    const ALL: &'static [Self] = &[Precision::F64, Precision::F32];
+    fn name(self) -> &'static str {
+        Precision::name(self)
+    }
+    fn help(self) -> &'static str {
+        match self {
+            Precision::F64 => "the protocol exactly (the GPU needs SHADER_F64)",
+            Precision::F32 => "the f32 protocol: looser tolerances, GPU only",
         }
     }
 }

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::map::classify_runs;
 use crate::model::Protocol;
+use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Microstate, Outcome, analyze};
 
 /// `|a - b|` in `R^(2N)`, leaving out the disks flagged in `skip`.

@@ -1,24 +1,163 @@
-//! CPU engine vs GPU f64 vs GPU f32, each GPU precision in both kernel
-//! layouts (thread and workgroup per trajectory), on the same initial
-//! conditions, in one run: trajectories/s, MD steps/s, GPU/CPU ratios and
-//! agreement with the CPU. A library function returning data (and a `Display` table) for
-//! `basins bench` and `scripts/gpu-check.sh`.
+//! Throughput of the engines (`basins bench`): the CPU engine alone on a
+//! scene's pixels, or the CPU engine against the GPU engine at each precision
+//! and kernel layout on the same starts, in one run (trajectories/s, MD
+//! steps/s, GPU/CPU ratios, agreement with the CPU), and the ablation of the
+//! GPU engine's optimisations. Data and a `Display` table for `basins bench`
+//! and `scripts/gpu-check.sh`. Speed is measured here and in `benches/`,
+//! never asserted in tests.
 
-use crate::bench::Throughput;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use serde::Serialize;
 
-use super::device::{DeviceRequest, GpuContext};
-use super::engine::{GpuEngine, GpuOptions};
-use super::precision::{F32Protocol, Precision};
-use super::shader::KernelLayout;
-use crate::engine::cpu::CpuEngine;
+use crate::backend::{cpu_engine, cpu_engine_with, gpu_engine};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::model::{Protocol, RunResult, Status, System};
+use crate::gpu::{DeviceRequest, GpuContext, GpuOptions, KernelLayout};
+use crate::model::{F32Protocol, Precision, Protocol, RunResult, Status, System};
+use crate::scene::Scene;
+
+/// One engine's throughput on one batch.
+#[derive(Clone, Debug, Serialize)]
+pub struct Throughput {
+    pub engine: String,
+    pub trajectories: usize,
+    pub md_steps: u64,
+    pub seconds: f64,
+    pub trajectories_per_s: f64,
+    pub md_steps_per_s: f64,
+}
+
+impl Throughput {
+    /// The rates of the finished runs of one batch that took `seconds`.
+    pub fn of_runs(
+        engine: String,
+        runs: &[Option<crate::model::RunResult>],
+        seconds: f64,
+    ) -> Throughput {
+        let seconds = seconds.max(1e-9);
+        let done = runs.iter().flatten().count();
+        let md_steps: u64 = runs.iter().flatten().map(|r| r.md_steps).sum();
+        Throughput {
+            engine,
+            trajectories: done,
+            md_steps,
+            seconds,
+            trajectories_per_s: done as f64 / seconds,
+            md_steps_per_s: md_steps as f64 / seconds,
+        }
+    }
+}
+
+impl std::fmt::Display for Throughput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:<40} {:>6} traj  {:>9.3e} MD steps  {:>8.2} s  {:>9.2} traj/s  {:>9.3e} MD steps/s",
+            self.engine,
+            self.trajectories,
+            self.md_steps as f64,
+            self.seconds,
+            self.trajectories_per_s,
+            self.md_steps_per_s
+        )
+    }
+}
+
+/// `count` pixels spread evenly over the scene's slice, flattened.
+pub fn sample_pixels(scene: &Scene, count: usize) -> Vec<f64> {
+    let total = scene.slice.pixels();
+    let count = count.clamp(1, total);
+    (0..count)
+        .flat_map(|k| {
+            let pixel = k * total / count;
+            let (col, row) = (
+                (pixel % scene.slice.width as usize) as u32,
+                (pixel / scene.slice.width as usize) as u32,
+            );
+            scene
+                .slice
+                .initial_condition(scene.slice.pixel_start(col, row))
+        })
+        .collect()
+}
+
+/// The slice's pixels, repeated until `count` starts (a full GPU batch).
+pub fn tiled_pixels(scene: &Scene, count: usize) -> Vec<f64> {
+    let one = sample_pixels(scene, scene.slice.pixels());
+    one.iter()
+        .copied()
+        .cycle()
+        .take(count * 2 * scene.system.n())
+        .collect()
+}
+
+/// Time `engine` on `initial` (a flattened batch of the scene's system).
+pub fn measure(
+    engine: &dyn Engine,
+    scene: &Scene,
+    initial: &[f64],
+) -> Result<Throughput, BasinsError> {
+    let batch = Batch {
+        system: &scene.system,
+        protocol: &scene.protocol,
+        initial,
+    };
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let start = Instant::now();
+    let runs = engine.run(&batch, &control)?;
+    Ok(Throughput::of_runs(
+        engine.describe(),
+        &runs,
+        start.elapsed().as_secs_f64(),
+    ))
+}
+
+/// The CPU engine on `count` pixels of the scene, plus its per-core rate.
+pub fn cpu_bench(
+    scene: &Scene,
+    count: usize,
+    threads: Option<usize>,
+) -> Result<CpuBench, BasinsError> {
+    let initial = sample_pixels(scene, count);
+    let engine = cpu_engine(threads);
+    let cores = threads.unwrap_or_else(rayon::current_num_threads);
+    let throughput = measure(&engine, scene, &initial)?;
+    Ok(CpuBench {
+        protocol: scene.protocol.describe(),
+        per_core_md_steps_per_s: throughput.md_steps_per_s / cores as f64,
+        throughput,
+        cores,
+    })
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CpuBench {
+    pub protocol: String,
+    pub throughput: Throughput,
+    pub cores: usize,
+    pub per_core_md_steps_per_s: f64,
+}
+
+impl std::fmt::Display for CpuBench {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "protocol: {}", self.protocol)?;
+        writeln!(f, "{}", self.throughput)?;
+        write!(
+            f,
+            "per core: {:.3e} MD steps/s ({} cores), mean {:.3e} MD steps per trajectory",
+            self.per_core_md_steps_per_s,
+            self.cores,
+            self.throughput.md_steps as f64 / self.throughput.trajectories as f64
+        )
+    }
+}
 
 /// What to time.
 #[derive(Clone, Debug, PartialEq)]
@@ -145,10 +284,7 @@ pub fn bench(
     let cpu_count = options.cpu_trajectories.unwrap_or(total).min(total);
     let mut cpu_runs = Vec::new();
     if cpu_count > 0 {
-        let engine = CpuEngine {
-            threads: options.cpu_threads,
-            ..Default::default()
-        };
+        let engine = cpu_engine(options.cpu_threads);
         let batch = Batch {
             system,
             protocol,
@@ -178,8 +314,8 @@ pub fn bench(
     };
     let runs_of = |precision: Precision, layout: KernelLayout| {
         let what = format!("gpu {precision} {layout}");
-        let engine = GpuEngine::with_context(
-            Arc::clone(&ctx),
+        let engine = gpu_engine(
+            Some(&ctx),
             GpuOptions {
                 precision,
                 layout,
@@ -251,7 +387,7 @@ pub fn ablation(
     initial: &[f64],
     cpu_threads: Option<usize>,
     slots: usize,
-) -> Result<(Vec<AblationRow>, Vec<String>), BasinsError> {
+) -> Result<Ablation, BasinsError> {
     protocol.validate()?;
     let w = 2 * system.n();
     if initial.is_empty() || initial.len() % w != 0 {
@@ -285,13 +421,13 @@ pub fn ablation(
         });
     };
     for (variant, shortcut) in [("cpu", true), ("cpu, no shortcut", false)] {
-        let engine = CpuEngine {
-            threads: cpu_threads,
-            options: crate::model::FinderOptions {
+        let engine = cpu_engine_with(
+            crate::model::FinderOptions {
                 no_contact_shortcut: shortcut,
                 ..Default::default()
             },
-        };
+            cpu_threads,
+        );
         let start = Instant::now();
         let runs = engine.run(&batch, &control)?;
         push(
@@ -304,7 +440,7 @@ pub fn ablation(
         Ok(ctx) => Arc::new(ctx),
         Err(e) => {
             notes.push(format!("GPU rows skipped: {e}"));
-            return Ok((rows, notes));
+            return Ok(Ablation::new(protocol, rows, notes));
         }
     };
     let total = initial.len() / w;
@@ -322,7 +458,7 @@ pub fn ablation(
             ..Default::default()
         };
         options.finder.no_contact_shortcut = shortcut;
-        let engine = GpuEngine::with_context(Arc::clone(&ctx), options)?;
+        let engine = gpu_engine(Some(&ctx), options)?;
         engine.prepare(system, protocol)?;
         let start = Instant::now();
         let runs = if queue {
@@ -345,7 +481,7 @@ pub fn ablation(
             &mut rows,
         );
     }
-    Ok((rows, notes))
+    Ok(Ablation::new(protocol, rows, notes))
 }
 
 impl std::fmt::Display for GpuBench {
@@ -452,5 +588,57 @@ mod tests {
                 && s.contains("2/2")
         );
         assert!(s.contains("note: no f32"), "{s}");
+    }
+}
+
+/// The ablation table: each variant's throughput against the first row's.
+#[derive(Clone, Debug, Serialize)]
+pub struct Ablation {
+    pub protocol: String,
+    pub rows: Vec<AblationRow>,
+    /// Variants that could not run, and why.
+    pub notes: Vec<String>,
+}
+
+impl Ablation {
+    fn new(protocol: &Protocol, rows: Vec<AblationRow>, notes: Vec<String>) -> Ablation {
+        Ablation {
+            protocol: protocol.describe(),
+            rows,
+            notes,
+        }
+    }
+}
+
+impl std::fmt::Display for Ablation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "protocol: {}", self.protocol)?;
+        writeln!(
+            f,
+            "{:<24} {:<44} {:>6} {:>9} {:>9} {:>10} {:>9} {:>8}",
+            "variant", "engine", "traj", "MD steps", "seconds", "traj/s", "MD/s", "x first"
+        )?;
+        for r in &self.rows {
+            let t = &r.timing.throughput;
+            writeln!(
+                f,
+                "{:<24} {:<44} {:>6} {:>9.3e} {:>9.2} {:>10.3} {:>9.3e} {:>8}",
+                r.variant,
+                t.engine,
+                t.trajectories,
+                t.md_steps as f64,
+                t.seconds,
+                t.trajectories_per_s,
+                t.md_steps_per_s,
+                r.timing
+                    .vs_cpu_trajectories
+                    .map(|x| format!("{x:.2}"))
+                    .unwrap_or_else(|| "1".into())
+            )?;
+        }
+        for n in &self.notes {
+            writeln!(f, "note: {n}")?;
+        }
+        Ok(())
     }
 }

@@ -12,29 +12,16 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::map::classify_runs;
+use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Outcome, analyze};
-use crate::model::{Protocol, RunResult, Sizes, Status, System};
+use crate::model::{Precision, Protocol, RunResult, Sizes, Status, System};
+use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 
-/// The initial condition of sample `index`: its own ChaCha stream of `seed`, so
-/// a sample never depends on batch size, thread count, shard or backend.
-pub fn random_start(n: usize, seed: u64, index: u64) -> Vec<f64> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(index);
-    (0..2 * n).map(|_| rng.random::<f64>()).collect()
-}
-
-/// Initial conditions of samples `range`, flattened.
-pub fn random_starts(n: usize, seed: u64, range: std::ops::Range<u64>) -> Vec<f64> {
-    range.flat_map(|k| random_start(n, seed, k)).collect()
-}
+pub use crate::model::sampling::{random_start, random_starts};
 
 /// What a census samples: the system, the protocol, how many starts, the seed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -382,6 +369,72 @@ pub struct CensusReport {
     pub expected_error: String,
 }
 
+/// How a census runs: which samples, where its records go, the batch size.
+pub struct CensusRun<'a> {
+    pub spec: &'a CensusSpec,
+    pub shard: Shard,
+    /// Records file to append to and resume from (`None`: memory only).
+    pub records: Option<&'a Path>,
+    /// Samples per engine batch (and per records append).
+    pub batch: usize,
+}
+
+/// Run the samples of `run.shard` that its records file does not hold yet,
+/// appending every finished batch (a kill loses at most one batch); return
+/// every record of the shard, sorted by index. `resumed` is told how many
+/// samples were already on file. An interrupt returns
+/// [`BasinsError::Interrupted`] with the finished batches on file.
+pub fn run_resumable(
+    run: &CensusRun,
+    engine: &dyn Engine,
+    control: &Control,
+    resumed: &mut dyn FnMut(usize),
+) -> Result<Vec<SampleRecord>, BasinsError> {
+    run.spec.validate()?;
+    let (mut writer, mut records) = match run.records {
+        Some(path) => {
+            let (w, existing) = open_records(path, run.spec, run.shard)?;
+            (Some(w), existing)
+        }
+        None => (None, Vec::new()),
+    };
+    resumed(records.len());
+    let done: BTreeSet<u64> = records.iter().map(|r| r.index).collect();
+    let mut sink = |batch: &[SampleRecord]| match writer.as_mut() {
+        Some(w) => w.append(batch),
+        None => Ok(()),
+    };
+    let new = run_samples(
+        run.spec,
+        run.shard.range(run.spec.samples),
+        &done,
+        run.batch,
+        engine,
+        control,
+        &mut sink,
+    )?;
+    records.extend(new);
+    records.sort_by_key(|r| r.index);
+    Ok(records)
+}
+
+/// The report of a whole census, stating the engine, its precision and the
+/// error budget of the protocol (from the shipped accuracy table).
+pub fn finish(
+    spec: &CensusSpec,
+    records: &[SampleRecord],
+    catalogue: &mut Catalogue,
+    profile: &ProfileOptions,
+    backend: String,
+    precision: Precision,
+) -> Result<CensusReport, BasinsError> {
+    let mut report = report(spec, records, catalogue, profile)?;
+    report.backend = backend;
+    report.precision = precision.to_string();
+    report.expected_error = crate::study::budget::error_budget(&report.protocol, precision);
+    Ok(report)
+}
+
 /// Run a whole census in memory (no checkpoint) and report it.
 pub fn run_census(
     system: &System,
@@ -399,21 +452,33 @@ pub fn run_census(
         samples: samples as u64,
         seed,
     };
-    spec.validate()?;
     let started = Instant::now();
-    let records = run_samples(
+    let run = CensusRun {
+        spec: &spec,
+        shard: Shard::WHOLE,
+        records: None,
+        batch: usize::MAX,
+    };
+    let records = run_resumable(&run, engine, control, &mut |_| {})?;
+    let mut report = finish(
         &spec,
-        0..spec.samples,
-        &BTreeSet::new(),
-        usize::MAX,
-        engine,
-        control,
-        &mut |_| Ok(()),
+        &records,
+        catalogue,
+        &ProfileOptions::default(),
+        engine.describe(),
+        Precision::F64,
     )?;
-    let mut report = report(&spec, &records, catalogue, &ProfileOptions::default())?;
-    report.backend = engine.describe();
     report.elapsed_s = started.elapsed().as_secs_f64();
     Ok(report)
+}
+
+impl CensusReport {
+    /// Write the report as pretty JSON.
+    pub fn save_json(&self, path: &Path) -> Result<(), BasinsError> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| BasinsError::Format(format!("{}: {e}", path.display())))?;
+        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
+    }
 }
 
 /// What a census counts for one packing.

@@ -4,7 +4,12 @@
 use font8x8::UnicodeFonts;
 use image::{Rgba, RgbaImage};
 
-use crate::map::LegendEntry;
+use super::legend::{LegendEntry, paint_input, partner_marks};
+use crate::error::BasinsError;
+use crate::model::Precision;
+use crate::paint::PixelPainter;
+use crate::study::budget::error_budget;
+use crate::study::map::BasinMap;
 
 const BACKGROUND: Rgba<u8> = Rgba([255, 255, 255, 255]);
 const INK: Rgba<u8> = Rgba([20, 20, 20, 255]);
@@ -121,4 +126,54 @@ pub fn compose(
         draw_text(&mut img, lx + 18, y + 1, &entry.text, INK);
     }
     img
+}
+
+/// The PNG figure of `basins map`: the map painted in the scene's colour
+/// mode by `painter` (the GPU painter or the CPU twin: the same bytes),
+/// scaled by `scale` (default: fills ~512 px), partners marked, a title and
+/// the legend. The explorer's export calls this too.
+pub fn map_figure(
+    map: &BasinMap,
+    painter: &dyn PixelPainter,
+    scale: Option<u32>,
+    precision: Precision,
+) -> Result<RgbaImage, BasinsError> {
+    let scene = &map.scene;
+    let summary = map.summary();
+    let (field, palette, legend) =
+        paint_input(scene, &map.catalogue, &map.pixels, scene.view.color);
+    let rgba = painter.paint(&field, &palette)?;
+    let scale = scale.unwrap_or_else(|| (512 / scene.slice.width.max(scene.slice.height)).max(1));
+    let title = vec![
+        scene.title.clone(),
+        format!(
+            "N={} {} free={} {}x{} b_tilde={} {} | {}",
+            scene.system.n(),
+            scene.system.sizes(),
+            scene.slice.free,
+            scene.slice.width,
+            scene.slice.height,
+            scene.protocol.b_tilde,
+            scene.protocol.preset_name().unwrap_or("custom"),
+            map.engine
+        ),
+        format!(
+            "colour: {} | {} microstates, {} packings, {} unstable, {} failed",
+            scene.view.color.name(),
+            summary.microstates,
+            summary.packings,
+            summary.unstable,
+            summary.failed
+        ),
+        error_budget(&scene.protocol, precision),
+    ];
+    Ok(compose(
+        &rgba,
+        scene.slice.width,
+        scene.slice.height,
+        scale,
+        &partner_marks(scene),
+        &title,
+        &legend,
+    ))
 }

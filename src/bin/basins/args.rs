@@ -1,0 +1,271 @@
+//! Flags shared by several commands, and their parsers.
+
+use std::path::Path;
+
+use anyhow::{Result, bail};
+use clap::Args;
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+
+use basins::Choice;
+use basins::backend::{BackendChoice, EngineRequest, Selected};
+use basins::gpu::KernelLayout;
+use basins::model::classify::Catalogue;
+use basins::model::{Precision, Preset, Protocol, Sizes, System};
+use basins::scene::Scene;
+
+/// The parser of a library [`Choice`]: its names, each with its help line.
+pub fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(
+        T::ALL
+            .iter()
+            .map(|c| PossibleValue::new(c.name()).help(c.help())),
+    )
+    .map(|name| T::from_name(&name).expect("clap offers only listed names"))
+}
+
+/// Protocol flags shared by every command; each overrides the preset.
+#[derive(Args, Clone)]
+pub struct ProtocolArgs {
+    /// Named protocol: reference (MODEL.md's defaults), fast (dphi 1e-3, K_tol 1e-20,
+    /// ~14x cheaper, stops on wall saddles for N >= 4), survey (dphi 1e-2, K_tol
+    /// 1e-21, for censuses), preview (fast with a 1e7-step relaxation cap).
+    #[arg(long, value_parser = choice::<Preset>())]
+    pub preset: Option<Preset>,
+    /// Damping b_tilde = b sigma_s (0.01 inertial ... 10 overdamped).
+    #[arg(long)]
+    pub b_tilde: Option<f64>,
+    /// Time step in units of the small diameter.
+    #[arg(long)]
+    pub dt_tilde: Option<f64>,
+    /// First compression step in packing fraction.
+    #[arg(long)]
+    pub dphi: Option<f64>,
+    /// Kinetic energy per disk that ends a relaxation.
+    #[arg(long)]
+    pub k_tol: Option<f64>,
+    /// Jamming window V_tol <= V/N <= 2 V_tol.
+    #[arg(long)]
+    pub v_tol: Option<f64>,
+    /// MD steps after which a relaxation fails.
+    #[arg(long)]
+    pub max_relax_steps: Option<u64>,
+    /// Saddle-escape kick per relaxation, in units of sigma_s (0 = off, the
+    /// reference and every preset; 1e-9 breaks exact symmetries; see
+    /// docs/accuracy.md).
+    #[arg(long)]
+    pub escape: Option<f64>,
+    /// Jam confirmation: K_tol of one more relaxation before a state counts
+    /// as jammed (0 = off, the reference; see docs/accuracy.md).
+    #[arg(long)]
+    pub confirm_k_tol: Option<f64>,
+    /// Saddle resolutions: how often a jammed state with an unstable mode is
+    /// displaced along it and compressed again (0 = off, the reference; the
+    /// escape preset uses 4; see docs/accuracy.md).
+    #[arg(long)]
+    pub saddle_retries: Option<u32>,
+}
+
+impl ProtocolArgs {
+    pub fn apply(&self, mut protocol: Protocol) -> Result<Protocol> {
+        if let Some(p) = self.preset {
+            protocol = p.protocol();
+        }
+        let set = |v: Option<f64>, t: &mut f64| {
+            if let Some(v) = v {
+                *t = v;
+            }
+        };
+        set(self.b_tilde, &mut protocol.b_tilde);
+        set(self.dt_tilde, &mut protocol.dt_tilde);
+        set(self.dphi, &mut protocol.dphi);
+        set(self.k_tol, &mut protocol.k_tol);
+        set(self.v_tol, &mut protocol.v_tol);
+        set(self.escape, &mut protocol.escape);
+        set(self.confirm_k_tol, &mut protocol.confirm_k_tol);
+        if let Some(m) = self.max_relax_steps {
+            protocol.max_relax_steps = m;
+        }
+        if let Some(r) = self.saddle_retries {
+            protocol.saddle_retries = r;
+        }
+        protocol.validate()?;
+        Ok(protocol)
+    }
+}
+
+#[derive(Args, Clone)]
+pub struct EngineArgs {
+    /// Engine: auto (GPU if an adapter is found, else CPU), cpu, gpu.
+    #[arg(long, value_parser = choice::<BackendChoice>(), default_value = "auto")]
+    pub backend: BackendChoice,
+    /// CPU threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// GPU kernel precision: f64 (MODEL.md's protocol, the CPU engine's results)
+    /// or f32 (its own looser tolerances, see the README).
+    #[arg(long, value_parser = choice::<Precision>(), default_value = "f64")]
+    pub precision: Precision,
+    /// GPU kernel layout: thread (one invocation per trajectory, small N),
+    /// workgroup (one workgroup per trajectory, one invocation per disk,
+    /// large N) or auto (workgroup from N = 24 on).
+    #[arg(long, value_parser = choice::<KernelLayout>(), default_value = "auto")]
+    pub gpu_layout: KernelLayout,
+}
+
+impl EngineArgs {
+    pub fn request(&self) -> EngineRequest {
+        EngineRequest {
+            backend: self.backend,
+            threads: self.threads,
+            precision: self.precision,
+            layout: self.gpu_layout,
+            device: None,
+        }
+    }
+
+    /// The engine these flags ask for; a note on what `auto` chose goes to stderr.
+    pub fn select(&self) -> Result<Selected> {
+        let selected = basins::backend::select(&self.request())?;
+        if let Some(note) = &selected.note {
+            eprintln!("{note}");
+        }
+        Ok(selected)
+    }
+}
+
+/// Slice flags: build a scene without a file, or override one.
+#[derive(Args, Clone)]
+pub struct SliceArgs {
+    /// Number of disks (2..=100).
+    #[arg(long)]
+    pub n: Option<usize>,
+    /// Size classes: mono, or bi (floor(N/2) large disks of ratio 1.4, labelled last).
+    #[arg(long)]
+    pub sizes: Option<Sizes>,
+    /// Label of the free disk.
+    #[arg(long)]
+    pub free: Option<usize>,
+    /// Start of a fixed disk as X,Y; repeat in label order, skipping the free label.
+    #[arg(long = "partner", value_parser = parse_pair)]
+    pub partners: Vec<[f64; 2]>,
+    /// Pixels across.
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Pixels down.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Part of the box the map spans: X0,X1,Y0,Y1.
+    #[arg(long, value_parser = parse_window)]
+    pub window: Option<[f64; 4]>,
+}
+
+#[derive(Args, Clone)]
+pub struct ProfileFlags {
+    /// Measure the distance l over the backbone only (rattlers blur small l).
+    #[arg(long)]
+    pub exclude_rattlers: bool,
+    /// Logarithmic bins of l for S_n(l) and f_n(l).
+    #[arg(long, default_value_t = 40)]
+    pub bins: usize,
+}
+
+impl ProfileFlags {
+    pub fn options(&self) -> basins::study::analysis::ProfileOptions {
+        basins::study::analysis::ProfileOptions {
+            bins: self.bins,
+            exclude_rattlers: self.exclude_rattlers,
+            ..Default::default()
+        }
+    }
+}
+
+pub fn apply_slice(scene: &mut Scene, args: &SliceArgs) -> Result<()> {
+    let n = args.n.unwrap_or(scene.system.n());
+    let sizes = args.sizes.unwrap_or(scene.system.sizes());
+    let resized = n != scene.system.n() || sizes != scene.system.sizes();
+    scene.system = System::new(n, sizes)?;
+    if let Some(f) = args.free {
+        scene.slice.free = f;
+    }
+    if !args.partners.is_empty() {
+        scene.slice.partners = args.partners.clone();
+    } else if resized && scene.slice.partners.len() != n - 1 {
+        bail!(
+            "N = {n} needs {} --partner X,Y flags (every label but the free one, in label order)",
+            n - 1
+        );
+    }
+    if let Some(w) = args.width {
+        scene.slice.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.slice.height = h;
+    }
+    if let Some(w) = args.window {
+        scene.slice.window = w;
+    }
+    scene.check()?;
+    Ok(())
+}
+
+pub fn load_catalogue(path: Option<&Path>, system: &System) -> Result<Catalogue> {
+    match path {
+        Some(p) if p.exists() => {
+            let c = Catalogue::load(p)?;
+            if c.n != system.n() || c.sizes != system.sizes() {
+                bail!(
+                    "{}: catalogue is for N = {} {}, not N = {} {}",
+                    p.display(),
+                    c.n,
+                    c.sizes,
+                    system.n(),
+                    system.sizes()
+                );
+            }
+            Ok(c)
+        }
+        _ => Ok(Catalogue::new(system)),
+    }
+}
+
+pub fn parse_pair(s: &str) -> Result<[f64; 2], String> {
+    let v = parse_list(s, 2)?;
+    Ok([v[0], v[1]])
+}
+
+pub fn parse_pixel(s: &str) -> Result<[u32; 2], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    match parts.as_slice() {
+        [c, r] => Ok([
+            c.trim()
+                .parse()
+                .map_err(|_| format!("'{c}' is not a column"))?,
+            r.trim()
+                .parse()
+                .map_err(|_| format!("'{r}' is not a row"))?,
+        ]),
+        _ => Err(format!("expected COL,ROW, got '{s}'")),
+    }
+}
+
+pub fn parse_window(s: &str) -> Result<[f64; 4], String> {
+    let v = parse_list(s, 4)?;
+    Ok([v[0], v[1], v[2], v[3]])
+}
+
+pub fn parse_list(s: &str, len: usize) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|e| format!("'{t}': {e}")))
+        .collect::<Result<_, _>>()?;
+    if v.len() != len {
+        return Err(format!(
+            "expected {len} comma-separated numbers, got {}",
+            v.len()
+        ));
+    }
+    if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
+        return Err(format!("{bad} is not a finite number"));
+    }
+    Ok(v)
+}

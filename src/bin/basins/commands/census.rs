@@ -1,0 +1,302 @@
+//! `basins census`, `merge` and `sweep`: Method 2 censuses, resumable and sharded.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use crate::args::*;
+use crate::progress::{interrupt_flag, progress_bar};
+use basins::engine::Control;
+use basins::model::classify::Catalogue;
+use basins::model::{Preset, Protocol, Sizes};
+use basins::study::census::{self, CensusReport, CensusRun, CensusSpec, Shard};
+
+#[derive(Args)]
+pub struct CensusArgs {
+    /// Number of disks (2..=100).
+    #[arg(long)]
+    pub n: usize,
+    /// Size classes: mono or bi.
+    #[arg(long, default_value = "mono")]
+    pub sizes: Sizes,
+    /// Number of uniform random initial conditions (of the whole census, all shards).
+    #[arg(long, default_value_t = 1000)]
+    pub samples: u64,
+    /// Seed of the per-sample random streams.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub protocol: ProtocolArgs,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+    /// Run only part K/COUNT of the samples (0-based K, e.g. $SLURM_ARRAY_TASK_ID);
+    /// needs --records, and `basins merge` joins the parts.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+    /// Append every finished sample to this JSON-lines file; an interrupted run
+    /// started again with the same file resumes where it stopped.
+    #[arg(long)]
+    pub records: Option<PathBuf>,
+    /// Samples per engine batch (and per checkpoint write).
+    #[arg(long, default_value_t = 256)]
+    pub batch: usize,
+    #[command(flatten)]
+    pub profile: ProfileFlags,
+    /// Write the report as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Packing catalogue (JSON) to load if present and save after.
+    #[arg(long)]
+    pub catalogue: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct MergeArgs {
+    /// Records files written by `basins census --records` (one per shard).
+    #[arg(required = true)]
+    pub records: Vec<PathBuf>,
+    #[command(flatten)]
+    pub profile: ProfileFlags,
+    /// Report only samples 0..K: exactly the census of K samples with the same
+    /// seed (every sample has its own stream), e.g. to look at a long run early.
+    #[arg(long)]
+    pub first: Option<u64>,
+    /// Write the report as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Packing catalogue (JSON) to load if present and save after.
+    #[arg(long)]
+    pub catalogue: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// Number of disks (2..=100).
+    #[arg(long)]
+    pub n: usize,
+    #[arg(long, default_value = "bi")]
+    pub sizes: Sizes,
+    /// Damping values, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "0.01,0.03,0.1,0.3,1,3,10"
+    )]
+    pub b_tilde: Vec<f64>,
+    #[arg(long, default_value_t = 500)]
+    pub samples: u64,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Protocol preset (b_tilde comes from --b-tilde).
+    #[arg(long, value_parser = choice::<Preset>(), default_value = "survey")]
+    pub preset: Preset,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+    #[command(flatten)]
+    pub profile: ProfileFlags,
+    /// Folder for one records file and one report per b_tilde, and fig5.png.
+    #[arg(long, default_value = "sweep")]
+    pub out: PathBuf,
+}
+
+pub fn run_census(args: CensusArgs) -> Result<()> {
+    let spec = CensusSpec {
+        n: args.n,
+        sizes: args.sizes,
+        protocol: args.protocol.apply(Protocol::default())?,
+        samples: args.samples,
+        seed: args.seed,
+    };
+    spec.validate()?;
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    if shard != Shard::WHOLE && args.records.is_none() {
+        bail!("--shard needs --records FILE: `basins merge` joins the shards' records");
+    }
+    let engine = args.engine.select()?.engine;
+    eprintln!(
+        "census: N = {} {}, {} samples, seed {} | {}",
+        spec.n,
+        spec.sizes,
+        spec.samples,
+        spec.seed,
+        spec.protocol.describe()
+    );
+    eprintln!("engine: {}", engine.describe());
+    let range = shard.range(spec.samples);
+    let started = std::time::Instant::now();
+    let run = CensusRun {
+        spec: &spec,
+        shard,
+        records: args.records.as_deref(),
+        batch: args.batch,
+    };
+    let records = run_with_progress(&run, engine.as_ref(), "samples")?;
+    if shard != Shard::WHOLE {
+        println!(
+            "shard {}/{}: samples {}..{} done in {:.1} s; join the shards with `basins merge`",
+            shard.index,
+            shard.count,
+            range.start,
+            range.end,
+            started.elapsed().as_secs_f64()
+        );
+        return Ok(());
+    }
+    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &spec.system()?)?;
+    let mut report = census::finish(
+        &spec,
+        &records,
+        &mut catalogue,
+        &args.profile.options(),
+        engine.describe(),
+        args.engine.precision,
+    )?;
+    report.elapsed_s = started.elapsed().as_secs_f64();
+    print_and_save(
+        &report,
+        args.json.as_deref(),
+        args.catalogue.as_deref(),
+        &catalogue,
+    )
+}
+
+/// [`census::run_resumable`] with a progress bar and Ctrl-C; an interrupt
+/// says where the finished samples are and exits 130.
+fn run_with_progress(
+    run: &CensusRun,
+    engine: &dyn basins::engine::Engine,
+    what: &str,
+) -> Result<Vec<census::SampleRecord>> {
+    let cancel = interrupt_flag();
+    let bar = progress_bar(run.shard.range(run.spec.samples).count(), what);
+    let progress = |k: usize| bar.inc(k as u64);
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let mut resumed = |done: usize| {
+        bar.inc(done as u64);
+        if let (Some(path), true) = (run.records, done > 0) {
+            bar.suspend(|| eprintln!("{}: resuming after {done} finished samples", path.display()));
+        }
+    };
+    let result = census::run_resumable(run, engine, &control, &mut resumed);
+    bar.finish_and_clear();
+    match result {
+        Err(basins::BasinsError::Interrupted) => {
+            match run.records {
+                Some(p) => eprintln!(
+                    "interrupted: finished samples are in {}; run the same command to resume",
+                    p.display()
+                ),
+                None => {
+                    eprintln!("interrupted: nothing was saved (use --records FILE to checkpoint)")
+                }
+            }
+            std::process::exit(130);
+        }
+        other => Ok(other?),
+    }
+}
+
+fn print_and_save(
+    report: &CensusReport,
+    json: Option<&Path>,
+    catalogue_path: Option<&Path>,
+    catalogue: &Catalogue,
+) -> Result<()> {
+    println!("{report}");
+    if let Some(path) = json {
+        report.save_json(path)?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = catalogue_path {
+        catalogue.save(path)?;
+    }
+    Ok(())
+}
+
+pub fn run_merge(args: MergeArgs) -> Result<()> {
+    let parts = args
+        .records
+        .iter()
+        .map(|p| census::read_records(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (mut spec, mut records) = census::merge_records(parts)?;
+    if let Some(k) = args.first {
+        if k == 0 || k > spec.samples {
+            bail!("--first {k} must be in 1..={}", spec.samples);
+        }
+        spec.samples = k;
+        records.retain(|r| r.index < k);
+    }
+    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &spec.system()?)?;
+    let mut report = census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
+    report.backend = format!("merged from {} records files", args.records.len());
+    print_and_save(
+        &report,
+        args.json.as_deref(),
+        args.catalogue.as_deref(),
+        &catalogue,
+    )
+}
+
+pub fn run_sweep(args: SweepArgs) -> Result<()> {
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let engine = args.engine.select()?.engine;
+    eprintln!("engine: {}", engine.describe());
+    let mut reports = Vec::new();
+    for &b in &args.b_tilde {
+        let spec = CensusSpec {
+            n: args.n,
+            sizes: args.sizes,
+            protocol: Protocol {
+                b_tilde: b,
+                ..args.preset.protocol()
+            },
+            samples: args.samples,
+            seed: args.seed,
+        };
+        spec.validate()?;
+        let records_path = args.out.join(format!("records-b{b}.jsonl"));
+        let run = CensusRun {
+            spec: &spec,
+            shard: Shard::WHOLE,
+            records: Some(&records_path),
+            batch: 256,
+        };
+        let started = std::time::Instant::now();
+        let records = run_with_progress(&run, engine.as_ref(), &format!("b_tilde {b}"))?;
+        let mut catalogue = Catalogue::new(&spec.system()?);
+        let mut report = census::finish(
+            &spec,
+            &records,
+            &mut catalogue,
+            &args.profile.options(),
+            engine.describe(),
+            args.engine.precision,
+        )?;
+        report.elapsed_s = started.elapsed().as_secs_f64();
+        let path = args.out.join(format!("census-b{b}.json"));
+        report.save_json(&path)?;
+        let g = report.average_profile.gamma;
+        println!(
+            "b_tilde = {b}: {} packings, {} unstable, {} failed, S(l) k = {}, theta = {}  ({})",
+            report.distinct_packings.len(),
+            report.unstable,
+            report.failed,
+            g.map(|g| format!("{:.3}", g.k))
+                .unwrap_or_else(|| "-".into()),
+            g.map(|g| format!("{:.4}", g.theta))
+                .unwrap_or_else(|| "-".into()),
+            path.display()
+        );
+        reports.push(report);
+    }
+    let fig = args.out.join("fig5.png");
+    basins::plots::fig5(&reports, &fig)?;
+    println!("wrote {}", fig.display());
+    Ok(())
+}

@@ -1,0 +1,102 @@
+//! `basins explore`: the interactive window.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use crate::args::*;
+use basins::paint::ColorMode;
+use basins::scene::Scene;
+
+#[derive(Args)]
+pub struct ExploreArgs {
+    /// Scene file (TOML); without one, the paper's Fig. 2 slice.
+    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub slice: SliceArgs,
+    #[command(flatten)]
+    pub protocol: ProtocolArgs,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+    /// Pixels per side of the map (sets --width and --height).
+    #[arg(long)]
+    pub resolution: Option<u32>,
+    /// Colour mode (default: the scene's).
+    #[arg(long, value_parser = choice::<ColorMode>())]
+    pub color: Option<ColorMode>,
+    /// Save a screenshot of the window (PNG) once the map is finished, then quit.
+    #[arg(long)]
+    pub screenshot: Option<PathBuf>,
+    /// Quit after this many seconds (with --screenshot: shoot then, finished or not).
+    #[arg(long)]
+    pub exit_after: Option<f64>,
+    /// Print frame times (median and max, ms) at exit.
+    #[arg(long)]
+    pub frame_stats: bool,
+    /// Start with the pixels whose final state has rattlers dotted.
+    #[arg(long)]
+    pub dot_rattlers: bool,
+    /// Start with the rattler view on: the first packing found with rattlers,
+    /// with the final rattler positions of every pixel that reaches it.
+    #[arg(long)]
+    pub rattler_view: bool,
+    /// Start by replaying the trajectory of pixel COL,ROW (row 0 at the top).
+    #[arg(long, value_name = "COL,ROW", value_parser = parse_pixel)]
+    pub replay: Option<[u32; 2]>,
+}
+
+pub fn run_explore(args: ExploreArgs) -> Result<()> {
+    let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
+    apply_slice(&mut scene, &args.slice)?;
+    if let Some(r) = args.resolution {
+        scene.slice.width = r;
+        scene.slice.height = r;
+    }
+    scene.protocol = args.protocol.apply(scene.protocol)?;
+    if let Some(c) = args.color {
+        scene.view.color = c;
+    }
+    scene.check()?;
+    if let Some([c, r]) = args.replay
+        && (c >= scene.slice.width || r >= scene.slice.height)
+    {
+        bail!(
+            "--replay {c},{r} is outside the {}x{} map",
+            scene.slice.width,
+            scene.slice.height
+        );
+    }
+    if let Some(t) = args.exit_after
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--exit-after must be a positive number of seconds, got {t}");
+    }
+    launch(scene, args)
+}
+
+#[cfg(feature = "explorer")]
+fn launch(scene: Scene, args: ExploreArgs) -> Result<()> {
+    basins::explore::run(
+        scene,
+        basins::explore::ExploreOptions {
+            backend: args.engine.backend,
+            threads: args.engine.threads,
+            precision: args.engine.precision,
+            screenshot: args.screenshot,
+            exit_after: args.exit_after,
+            frame_stats: args.frame_stats,
+            dot_rattlers: args.dot_rattlers,
+            rattler_view: args.rattler_view,
+            replay: args.replay,
+        },
+    )?;
+    Ok(())
+}
+
+#[cfg(not(feature = "explorer"))]
+fn launch(_scene: Scene, _args: ExploreArgs) -> Result<()> {
+    bail!(
+        "this basins was built without the explorer (cargo build --no-default-features); rebuild with the default features for `basins explore`"
+    )
+}

@@ -1,0 +1,10 @@
+//! One file per command: its flags, then one call into the library and the
+//! printing of what came back.
+
+pub mod accuracy;
+pub mod bench;
+pub mod census;
+pub mod explore;
+pub mod figures;
+pub mod map;
+pub mod profile;

@@ -1,0 +1,100 @@
+//! `basins`: the command-line shell over the library. Each command parses
+//! its flags, calls the library, and prints (`commands/`).
+
+mod args;
+mod commands;
+mod progress;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "basins",
+    version,
+    about = "Basins of attraction of mechanically stable packings of frictionless disks",
+    long_about = "Frictionless disks in the unit box are compressed from packing fraction 0 \
+with damped Newtonian relaxations until they jam (docs/model.md's packing finder). Which \
+mechanically stable (MS) packing they reach depends on where they start: the set of starts \
+that reach a packing is its basin of attraction. `basins map` paints a 2-D slice of the \
+basins (all disks fixed but one, Fig. 2 of Ashwin et al.), `basins census` samples uniform \
+random starts (Method 2) and counts distinct packings and microstates."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Paint a microstate basin map: one pixel per start of the free disk.
+    Map(commands::map::MapArgs),
+    /// Count distinct packings and microstates reached from uniform random starts (Method 2),
+    /// with probabilities, basin profiles S_n(l), f_n(l) and Gamma fits.
+    Census(commands::census::CensusArgs),
+    /// Merge the records files of census shards (or resumed parts) into one report.
+    Merge(commands::census::MergeArgs),
+    /// Method 1: f_n(l) on hyperspherical shells around a packing of a catalogue,
+    /// its core size l_c and core volume V_c.
+    Profile(commands::profile::ProfileArgs),
+    /// Draw the paper's figures from census and Method 1 results (PNG).
+    Figure(commands::figures::FigureArgs),
+    /// Draw the distinct packings of a census, most probable first (PNG).
+    Gallery(commands::figures::GalleryArgs),
+    /// Run one census per damping b_tilde (the paper's Fig. 5 series).
+    Sweep(commands::census::SweepArgs),
+    /// Open the interactive explorer: the basin slice refining live in a window
+    /// (drag partners, change damping and protocol, inspect and replay pixels).
+    Explore(commands::explore::ExploreArgs),
+    /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
+    Bench(commands::bench::BenchArgs),
+    /// What accuracy costs in time: the reference and a grid of cheaper settings on
+    /// the same starts (a scene's slice or census starts), as a table and a Pareto plot.
+    Accuracy(commands::accuracy::AccuracyArgs),
+}
+
+/// The Vulkan loader prints an alarming (and harmless) "XDG_RUNTIME_DIR is
+/// invalid" on headless machines; give it a private folder when none is set.
+fn quiet_vulkan_loader() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let dir = std::env::temp_dir().join("basins-runtime");
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // SAFETY: called first thing in main, before any thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
+fn main() {
+    quiet_vulkan_loader();
+    let cli = Cli::parse();
+    use commands::*;
+    let result = match cli.command {
+        Command::Map(a) => map::run_map(a),
+        Command::Census(a) => census::run_census(a),
+        Command::Merge(a) => census::run_merge(a),
+        Command::Profile(a) => profile::run_profile(a),
+        Command::Figure(a) => figures::run_figure(a),
+        Command::Gallery(a) => figures::run_gallery(a),
+        Command::Sweep(a) => census::run_sweep(a),
+        Command::Bench(a) => bench::run_bench(a),
+        Command::Explore(a) => explore::run_explore(a),
+        Command::Accuracy(a) => accuracy::run_accuracy(a),
+    };
+    if let Err(e) = result {
+        if matches!(
+            e.downcast_ref::<basins::BasinsError>(),
+            Some(basins::BasinsError::Interrupted)
+        ) {
+            eprintln!("interrupted");
+            std::process::exit(130);
+        }
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

@@ -1,0 +1,16 @@
+//! Studies: each runs batches on a [`crate::engine::Engine`] and returns data
+//! (tables, reports, records). None draws or prints.
+//!
+//! - [`map`]: microstate basin maps (Fig. 2), CSV.
+//! - [`census`]: random starts, resumable records, Table I reports, sweeps.
+//! - [`analysis`]: basin profiles (Methods 1 and 2), Gamma fits, volumes.
+//! - [`accuracy`]: every protocol knob against the reference; [`budget`]:
+//!   the shipped table as the error budget that maps and censuses state.
+//! - [`bench`]: throughput of the engines side by side.
+
+pub mod accuracy;
+pub mod analysis;
+pub mod bench;
+pub mod budget;
+pub mod census;
+pub mod map;
