@@ -442,7 +442,7 @@ impl StartsSource {
             } => Ok(Starts {
                 title: format!("census N = {n} {sizes}"),
                 system: System::new(*n, *sizes)?,
-                initial: crate::study::census::random_starts(*n, *seed, 0..*samples),
+                initial: crate::model::sampling::random_starts(*n, *seed, 0..*samples),
                 info: StartsInfo {
                     kind: format!("census of {samples} starts, seed {seed}"),
                     n: *n,
