@@ -16,7 +16,8 @@
 //! 9. `explore` (feature `explorer`): the interactive window.
 //!
 //! The binary (`src/bin/basins`) parses, calls one function of this library
-//! per command, and prints. [`error`] and [`choice`] are used by every layer.
+//! per command, and prints. [`error`], [`choice`] and [`output`] (checked,
+//! atomic output files) are used by every layer.
 
 pub mod backend;
 pub mod choice;
@@ -26,6 +27,7 @@ pub mod error;
 pub mod explore;
 pub mod gpu;
 pub mod model;
+pub mod output;
 pub mod paint;
 pub mod plots;
 pub mod render;

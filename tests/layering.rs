@@ -11,9 +11,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 /// The layers, lowest first. A module may use its own layer and those
-/// before it. `error` and `choice` are used by every layer.
+/// before it. `error`, `choice` and `output` are used by every layer.
 const LAYERS: &[&[&str]] = &[
-    &["error", "choice"],
+    &["error", "choice", "output"],
     &["model"],
     &["engine"],
     &["paint"],

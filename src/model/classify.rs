@@ -338,7 +338,7 @@ impl Catalogue {
     pub fn save(&self, path: &Path) -> Result<(), BasinsError> {
         let text =
             serde_json::to_string_pretty(self).map_err(|e| BasinsError::Format(e.to_string()))?;
-        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
+        crate::output::write_bytes_atomic(path, text.as_bytes())
     }
 
     pub fn load(path: &Path) -> Result<Self, BasinsError> {

@@ -747,7 +747,7 @@ impl AccuracyReport {
     pub fn save_json(&self, path: &Path) -> Result<(), BasinsError> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| BasinsError::Format(format!("accuracy report: {e}")))?;
-        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
+        crate::output::write_bytes_atomic(path, text.as_bytes())
     }
 
     /// A table written by [`Self::save_json`].

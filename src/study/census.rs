@@ -8,17 +8,17 @@
 //! order, so it does not depend on how the work was split.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::{BufRead, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::records;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Outcome, analyze};
-use crate::model::{Precision, Protocol, RunResult, Sizes, Status, System};
+use crate::model::{Precision, Protocol, RunResult, Sizes, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 
 pub use crate::model::sampling::{random_start, random_starts};
@@ -80,46 +80,11 @@ impl std::str::FromStr for Shard {
     }
 }
 
-/// The record of one sample: its index and how its run ended.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SampleRecord {
-    pub index: u64,
-    pub status: Status,
-    pub phi: f64,
-    pub v_per_n: f64,
-    pub compression_steps: u64,
-    pub md_steps: u64,
-    /// Final positions.
-    pub positions: Vec<f64>,
-}
-
-impl SampleRecord {
-    fn from_run(index: u64, r: RunResult) -> Self {
-        SampleRecord {
-            index,
-            status: r.status,
-            phi: r.phi,
-            v_per_n: r.v_per_n,
-            compression_steps: r.compression_steps,
-            md_steps: r.md_steps,
-            positions: r.positions,
-        }
-    }
-    pub fn run(&self) -> RunResult {
-        RunResult {
-            status: self.status,
-            positions: self.positions.clone(),
-            phi: self.phi,
-            v_per_n: self.v_per_n,
-            compression_steps: self.compression_steps,
-            md_steps: self.md_steps,
-        }
-    }
-}
+pub use super::records::{RecordsWriter, SampleRecord};
 
 const RECORDS_FORMAT: &str = "basins-census-records/1";
 
-/// First line of a records file.
+/// First line of a census records file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RecordsHeader {
     pub format: String,
@@ -127,59 +92,18 @@ pub struct RecordsHeader {
     pub shard: Shard,
 }
 
-/// A records file being appended to, one JSON object per line.
-pub struct RecordsWriter {
-    path: PathBuf,
-    file: std::fs::File,
-}
-
-impl RecordsWriter {
-    pub fn append(&mut self, records: &[SampleRecord]) -> Result<(), BasinsError> {
-        let mut text = String::new();
-        for r in records {
-            text.push_str(
-                &serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?,
-            );
-            text.push('\n');
-        }
-        // One write per batch, then sync: a kill leaves at most one torn last line.
-        self.file
-            .write_all(text.as_bytes())
-            .and_then(|_| self.file.sync_data())
-            .map_err(|e| BasinsError::io(&self.path, e))
-    }
-}
-
-/// Read a records file; a torn last line (a run killed mid-write) is dropped.
+/// Read a census records file; a torn last line (a run killed mid-write) is
+/// dropped.
 pub fn read_records(path: &Path) -> Result<(RecordsHeader, Vec<SampleRecord>), BasinsError> {
-    let file = std::fs::File::open(path).map_err(|e| BasinsError::io(path, e))?;
-    let mut lines = std::io::BufReader::new(file).lines();
-    let bad = |line: usize, msg: String| BasinsError::Scene {
-        path: path.to_path_buf(),
-        message: format!("line {line}: {msg}"),
-    };
-    let first = lines
-        .next()
-        .ok_or_else(|| bad(1, "empty file, expected a census records header".into()))?
-        .map_err(|e| BasinsError::io(path, e))?;
-    let header: RecordsHeader = serde_json::from_str(&first)
-        .map_err(|e| bad(1, format!("not a census records header: {e}")))?;
+    let (header, records): (RecordsHeader, _) = records::read(path, "census records")?;
     if header.format != RECORDS_FORMAT {
-        return Err(bad(
-            1,
-            format!("format '{}', expected '{RECORDS_FORMAT}'", header.format),
-        ));
-    }
-    let all: Vec<String> = lines
-        .collect::<Result<_, _>>()
-        .map_err(|e| BasinsError::io(path, e))?;
-    let mut records = Vec::with_capacity(all.len());
-    for (k, line) in all.iter().enumerate() {
-        match serde_json::from_str::<SampleRecord>(line) {
-            Ok(r) => records.push(r),
-            Err(_) if k + 1 == all.len() => {} // torn by an interrupt
-            Err(e) => return Err(bad(k + 2, format!("not a sample record: {e}"))),
-        }
+        return Err(BasinsError::Scene {
+            path: path.to_path_buf(),
+            message: format!(
+                "line 1: format '{}', expected '{RECORDS_FORMAT}'",
+                header.format
+            ),
+        });
     }
     Ok((header, records))
 }
@@ -197,46 +121,10 @@ pub fn open_records(
         spec: *spec,
         shard,
     };
-    let existing = if path.exists() {
-        let (found, records) = read_records(path)?;
-        if found.spec != header.spec || found.shard != header.shard {
-            return Err(BasinsError::invalid(format!(
-                "{} holds a different census (spec or shard differ); use another file to start afresh",
-                path.display()
-            )));
-        }
-        // Rewrite without a torn last line before appending.
-        let mut text =
-            serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
-        text.push('\n');
-        for r in &records {
-            text.push_str(
-                &serde_json::to_string(r).map_err(|e| BasinsError::Format(e.to_string()))?,
-            );
-            text.push('\n');
-        }
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, text).map_err(|e| BasinsError::io(&tmp, e))?;
-        std::fs::rename(&tmp, path).map_err(|e| BasinsError::io(path, e))?;
-        records
-    } else {
-        let mut text =
-            serde_json::to_string(&header).map_err(|e| BasinsError::Format(e.to_string()))?;
-        text.push('\n');
-        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))?;
-        Vec::new()
-    };
-    let file = std::fs::OpenOptions::new()
-        .append(true)
-        .open(path)
-        .map_err(|e| BasinsError::io(path, e))?;
-    Ok((
-        RecordsWriter {
-            path: path.to_path_buf(),
-            file,
-        },
-        existing,
-    ))
+    if path.exists() {
+        read_records(path)?;
+    }
+    records::open(path, &header, "census records", "census (spec or shard)")
 }
 
 /// Run the samples of `range` not in `done`, in batches of `batch_size`, handing
@@ -369,6 +257,27 @@ pub struct CensusReport {
     pub expected_error: String,
 }
 
+/// The plan of a census shard: refused when its records would not fit in
+/// memory, else its memory and estimated work (printed before it starts).
+pub fn census_plan(
+    spec: &CensusSpec,
+    shard: Shard,
+    precision: Precision,
+) -> Result<crate::study::budget::Plan, BasinsError> {
+    spec.validate()?;
+    // Per sample: its record (positions) and its run in flight (start and
+    // positions), plus the report's distances.
+    let per_sample = 3 * 16 * spec.n as u64 + 2 * std::mem::size_of::<SampleRecord>() as u64 + 16;
+    crate::study::budget::Plan::new(
+        "samples",
+        shard.range(spec.samples).count(),
+        spec.n,
+        per_sample,
+        &spec.protocol,
+        precision,
+    )
+}
+
 /// How a census runs: which samples, where its records go, the batch size.
 pub struct CensusRun<'a> {
     pub spec: &'a CensusSpec,
@@ -477,7 +386,7 @@ impl CensusReport {
     pub fn save_json(&self, path: &Path) -> Result<(), BasinsError> {
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| BasinsError::Format(format!("{}: {e}", path.display())))?;
-        std::fs::write(path, text).map_err(|e| BasinsError::io(path, e))
+        crate::output::write_bytes_atomic(path, text.as_bytes())
     }
 }
 

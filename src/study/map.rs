@@ -8,8 +8,11 @@ use std::time::{Duration, Instant};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::{Catalogue, Outcome, classify_runs};
-use crate::model::{Precision, RunResult};
-use crate::scene::Scene;
+use serde::{Deserialize, Serialize};
+
+use super::records::{self, SampleRecord};
+use crate::model::{Precision, Protocol, RunResult, Sizes};
+use crate::scene::{Scene, Slice};
 
 /// One pixel of a map.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,8 +42,91 @@ pub struct BasinMap {
 pub fn compute_map(
     scene: &Scene,
     engine: &dyn Engine,
+    catalogue: Catalogue,
+    control: &Control,
+) -> Result<BasinMap, BasinsError> {
+    compute_map_resumable(scene, engine, catalogue, control, &MapRun::default())
+}
+
+/// The plan of a map: refused when the grid would not fit in memory, else
+/// its memory and estimated work (printed before it starts). `scale`: PNG
+/// pixels per map pixel (`None`: the figure's default).
+pub fn map_plan(
+    scene: &Scene,
+    precision: Precision,
+    scale: Option<u32>,
+) -> Result<super::budget::Plan, BasinsError> {
+    let n = scene.system.n() as u64;
+    let side = scene.slice.width.max(scene.slice.height).max(1);
+    let scale = scale.unwrap_or((512 / side).max(1)) as u64;
+    // Per pixel: its start, its run in flight and in the map (positions
+    // each), the record, the painter's label and value, the figure's
+    // scale x scale RGBA pixels.
+    let per_pixel = 3 * 16 * n
+        + std::mem::size_of::<PixelRecord>() as u64
+        + std::mem::size_of::<Option<RunResult>>() as u64
+        + 8
+        + 4 * scale * scale;
+    super::budget::Plan::new(
+        "pixels",
+        scene.slice.pixels(),
+        scene.system.n(),
+        per_pixel,
+        &scene.protocol,
+        precision,
+    )
+}
+
+/// Where a map keeps its records, and how it batches its pixels.
+#[derive(Clone, Copy, Default)]
+pub struct MapRun<'a> {
+    /// Records file to append every finished batch to and to resume from
+    /// (`None`: the whole slice in one batch, nothing on disk).
+    pub records: Option<&'a Path>,
+    /// Pixels per engine batch with records (0: [`DEFAULT_RECORDS_BATCH`]).
+    pub batch: usize,
+    /// Told how many pixels were already on file.
+    pub resumed: Option<&'a dyn Fn(usize)>,
+}
+
+/// Pixels per batch of a map with records: a kill loses at most this many.
+pub const DEFAULT_RECORDS_BATCH: usize = 256;
+
+const MAP_RECORDS_FORMAT: &str = "basins-map-records/1";
+
+/// First line of a map records file: everything that decides the runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MapRecordsHeader {
+    pub format: String,
+    pub n: usize,
+    pub sizes: Sizes,
+    pub protocol: Protocol,
+    pub slice: Slice,
+}
+
+impl MapRecordsHeader {
+    pub fn of(scene: &Scene) -> MapRecordsHeader {
+        MapRecordsHeader {
+            format: MAP_RECORDS_FORMAT.into(),
+            n: scene.system.n(),
+            sizes: scene.system.sizes(),
+            protocol: scene.protocol,
+            slice: scene.slice.clone(),
+        }
+    }
+}
+
+/// [`compute_map`] with records: pixels already in `run.records` are not run
+/// again, every finished batch is appended, and the map is classified in
+/// pixel order at the end, so a map killed and resumed (SIGKILL included)
+/// equals an uninterrupted one byte for byte in its CSV. An interrupt returns
+/// the map with the unfinished pixels as `run: None`.
+pub fn compute_map_resumable(
+    scene: &Scene,
+    engine: &dyn Engine,
     mut catalogue: Catalogue,
     control: &Control,
+    run: &MapRun,
 ) -> Result<BasinMap, BasinsError> {
     scene.check()?;
     if catalogue.n != scene.system.n() || catalogue.sizes != scene.system.sizes() {
@@ -53,13 +139,70 @@ pub fn compute_map(
         )));
     }
     let started = Instant::now();
-    let initial = scene.slice.initial_conditions();
-    let batch = Batch {
-        system: &scene.system,
-        protocol: &scene.protocol,
-        initial: &initial,
+    let pixels = scene.slice.pixels();
+    let mut runs: Vec<Option<RunResult>> = vec![None; pixels];
+    let mut writer = None;
+    if let Some(path) = run.records {
+        let (w, existing) = records::open(
+            path,
+            &MapRecordsHeader::of(scene),
+            "map records",
+            "map (system, protocol or slice)",
+        )?;
+        for r in &existing {
+            match runs.get_mut(r.index as usize) {
+                Some(slot) => *slot = Some(r.run()),
+                None => {
+                    return Err(BasinsError::invalid(format!(
+                        "{}: pixel {} is outside the {pixels}-pixel map",
+                        path.display(),
+                        r.index
+                    )));
+                }
+            }
+        }
+        if let Some(told) = run.resumed {
+            told(existing.len());
+        }
+        writer = Some(w);
+    }
+    let todo: Vec<usize> = (0..pixels).filter(|&k| runs[k].is_none()).collect();
+    let batch_size = match (&writer, run.batch) {
+        (None, _) => todo.len().max(1),
+        (Some(_), 0) => DEFAULT_RECORDS_BATCH,
+        (Some(_), b) => b,
     };
-    let runs = engine.run(&batch, control)?;
+    for chunk in todo.chunks(batch_size) {
+        if control.cancelled() {
+            break;
+        }
+        let initial: Vec<f64> = chunk
+            .iter()
+            .flat_map(|&k| {
+                let (col, row) = (k as u32 % scene.slice.width, k as u32 / scene.slice.width);
+                scene
+                    .slice
+                    .initial_condition(scene.slice.pixel_start(col, row))
+            })
+            .collect();
+        let batch = Batch {
+            system: &scene.system,
+            protocol: &scene.protocol,
+            initial: &initial,
+        };
+        let finished = engine.run(&batch, control)?;
+        if let Some(w) = writer.as_mut() {
+            let done: Vec<SampleRecord> = chunk
+                .iter()
+                .zip(&finished)
+                .filter_map(|(&k, r)| r.clone().map(|r| SampleRecord::from_run(k as u64, r)))
+                .collect();
+            w.append(&done)?;
+        }
+        for (&k, r) in chunk.iter().zip(finished) {
+            runs[k] = r;
+        }
+    }
     let classified = classify_runs(&mut catalogue, &runs);
     let w = scene.slice.width;
     let pixels = runs
@@ -139,10 +282,7 @@ impl BasinMap {
     /// CSV with the columns of the issue: geometry, run record, classification,
     /// then the final position of every label.
     pub fn write_csv(&self, path: &Path) -> Result<(), BasinsError> {
-        let file = std::fs::File::create(path).map_err(|e| BasinsError::io(path, e))?;
-        let mut out = std::io::BufWriter::new(file);
-        self.write_csv_to(&mut out)
-            .map_err(|e| BasinsError::io(path, e))
+        crate::output::write_atomic(path, |mut out| self.write_csv_to(&mut out))
     }
 
     /// The lines that state how this map was made: protocol, precision,
@@ -159,14 +299,12 @@ impl BasinMap {
     /// [`Self::write_csv`] after `# ` comment lines (protocol, precision,
     /// backend, error budget: what `basins map --data` writes).
     pub fn write_csv_with_header(&self, path: &Path, header: &[String]) -> Result<(), BasinsError> {
-        let file = std::fs::File::create(path).map_err(|e| BasinsError::io(path, e))?;
-        let mut out = std::io::BufWriter::new(file);
-        header
-            .iter()
-            .try_for_each(|line| writeln!(out, "# {line}"))
-            .and_then(|()| self.write_csv_to(&mut out))
-            .and_then(|()| out.flush())
-            .map_err(|e| BasinsError::io(path, e))
+        crate::output::write_atomic(path, |mut out| {
+            header
+                .iter()
+                .try_for_each(|line| writeln!(out, "# {line}"))
+                .and_then(|()| self.write_csv_to(&mut out))
+        })
     }
 
     pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {

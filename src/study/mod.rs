@@ -7,6 +7,7 @@
 //! - [`accuracy`]: every protocol knob against the reference; [`budget`]:
 //!   the shipped table as the error budget that maps and censuses state.
 //! - [`bench`]: throughput of the engines side by side.
+//! - [`records`]: the JSON-lines files censuses and maps append to and resume from.
 
 pub mod accuracy;
 pub mod analysis;
@@ -14,3 +15,4 @@ pub mod bench;
 pub mod budget;
 pub mod census;
 pub mod map;
+pub mod records;

@@ -91,8 +91,7 @@ fn main() {
             e.downcast_ref::<basins::BasinsError>(),
             Some(basins::BasinsError::Interrupted)
         ) {
-            eprintln!("interrupted");
-            std::process::exit(130);
+            std::process::exit(progress::interrupted_status());
         }
         eprintln!("error: {e:#}");
         std::process::exit(2);

@@ -65,8 +65,7 @@ pub fn write_accuracy_outputs(
     println!("engine: {}", report.engine);
     print!("{}", report.to_markdown());
     if let Some(path) = &args.csv {
-        std::fs::write(path, report.to_csv())
-            .with_context(|| format!("writing {}", path.display()))?;
+        basins::output::write_bytes_atomic(path, report.to_csv().as_bytes())?;
         println!("wrote {}", path.display());
     }
     if let Some(path) = &args.plot {
@@ -78,6 +77,12 @@ pub fn write_accuracy_outputs(
 
 pub fn run_accuracy(args: AccuracyArgs) -> Result<()> {
     use basins::study::accuracy::{AccuracyJob, AccuracyReport, StartsSource, run, select_grid};
+    let from_saved = args.from.is_some();
+    basins::output::check_all([
+        ((!from_saved).then_some(args.output.as_path()), "-o"),
+        (args.csv.as_deref(), "--csv"),
+        (args.plot.as_deref(), "--plot"),
+    ])?;
     if let Some(from) = &args.from {
         return write_accuracy_outputs(&AccuracyReport::load_json(from)?, &args);
     }

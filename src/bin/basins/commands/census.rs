@@ -10,7 +10,7 @@ use crate::progress::{interrupt_flag, progress_bar};
 use basins::engine::Control;
 use basins::model::classify::Catalogue;
 use basins::model::{Preset, Protocol, Sizes};
-use basins::study::census::{self, CensusReport, CensusRun, CensusSpec, Shard};
+use basins::study::census::{self, CensusReport, CensusRun, CensusSpec, Shard, census_plan};
 
 #[derive(Args)]
 pub struct CensusArgs {
@@ -109,10 +109,16 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
         seed: args.seed,
     };
     spec.validate()?;
+    basins::output::check_all([
+        (args.records.as_deref(), "--records"),
+        (args.json.as_deref(), "--json"),
+        (args.catalogue.as_deref(), "--catalogue"),
+    ])?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     if shard != Shard::WHOLE && args.records.is_none() {
         bail!("--shard needs --records FILE: `basins merge` joins the shards' records");
     }
+    let plan = census_plan(&spec, shard, args.engine.precision)?;
     let engine = args.engine.select()?.engine;
     eprintln!(
         "census: N = {} {}, {} samples, seed {} | {}",
@@ -123,6 +129,7 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
         spec.protocol.describe()
     );
     eprintln!("engine: {}", engine.describe());
+    eprintln!("{plan}");
     let range = shard.range(spec.samples);
     let started = std::time::Instant::now();
     let run = CensusRun {
@@ -194,7 +201,7 @@ fn run_with_progress(
                     eprintln!("interrupted: nothing was saved (use --records FILE to checkpoint)")
                 }
             }
-            std::process::exit(130);
+            Err(basins::BasinsError::Interrupted.into())
         }
         other => Ok(other?),
     }
@@ -218,6 +225,10 @@ fn print_and_save(
 }
 
 pub fn run_merge(args: MergeArgs) -> Result<()> {
+    basins::output::check_all([
+        (args.json.as_deref(), "--json"),
+        (args.catalogue.as_deref(), "--catalogue"),
+    ])?;
     let parts = args
         .records
         .iter()
@@ -247,6 +258,7 @@ pub fn run_sweep(args: SweepArgs) -> Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     let engine = args.engine.select()?.engine;
     eprintln!("engine: {}", engine.describe());
+    basins::output::check_writable(&args.out.join("fig5.png"), "--out")?;
     let mut reports = Vec::new();
     for &b in &args.b_tilde {
         let spec = CensusSpec {
@@ -260,6 +272,10 @@ pub fn run_sweep(args: SweepArgs) -> Result<()> {
             seed: args.seed,
         };
         spec.validate()?;
+        eprintln!(
+            "b_tilde = {b}: {}",
+            census_plan(&spec, Shard::WHOLE, args.engine.precision)?
+        );
         let records_path = args.out.join(format!("records-b{b}.jsonl"));
         let run = CensusRun {
             spec: &spec,

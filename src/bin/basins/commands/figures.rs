@@ -48,6 +48,7 @@ pub struct GalleryArgs {
 }
 
 pub fn run_figure(args: FigureArgs) -> Result<()> {
+    basins::output::check_writable(&args.output, "-o")?;
     let reports = args
         .census
         .iter()
@@ -84,6 +85,7 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
 }
 
 pub fn run_gallery(args: GalleryArgs) -> Result<()> {
+    basins::output::check_writable(&args.output, "-o")?;
     let report = basins::study::census::CensusReport::load(&args.census)?;
     let catalogue = Catalogue::load(&args.catalogue)?;
     basins::plots::gallery(&report, &catalogue, &args.output)?;

@@ -2,17 +2,18 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 
 use crate::args::*;
 use crate::progress::{interrupt_flag, progress_bar};
 use basins::engine::Control;
+use basins::output::{check_all, save_png_atomic};
 use basins::paint::ColorMode;
 use basins::render::figure::map_figure;
 use basins::scene::Scene;
 use basins::study::budget::error_budget;
-use basins::study::map::compute_map;
+use basins::study::map::{MapRun, compute_map_resumable, map_plan};
 
 #[derive(Args)]
 pub struct MapArgs {
@@ -43,6 +44,14 @@ pub struct MapArgs {
     /// PNG pixels per map pixel (default: fills ~512 px).
     #[arg(long)]
     pub scale: Option<u32>,
+    /// Append every finished batch of pixels to this JSON-lines file; the same
+    /// command after a kill (SIGKILL too) or a preemption resumes from it and
+    /// writes the CSV an uninterrupted run would.
+    #[arg(long)]
+    pub records: Option<PathBuf>,
+    /// Pixels per engine batch (and per records append) with --records.
+    #[arg(long, default_value_t = basins::study::map::DEFAULT_RECORDS_BATCH)]
+    pub batch: usize,
 }
 
 pub fn run_map(args: MapArgs) -> Result<()> {
@@ -54,6 +63,15 @@ pub fn run_map(args: MapArgs) -> Result<()> {
     }
     scene.view.mark_rattlers |= args.mark_rattlers;
     scene.check()?;
+    // Every output is checked before the first trajectory: a typo must not
+    // cost a finished map.
+    check_all([
+        (Some(args.output.as_path()), "-o"),
+        (args.data.as_deref(), "--data"),
+        (args.catalogue.as_deref(), "--catalogue"),
+        (args.records.as_deref(), "--records"),
+    ])?;
+    let plan = map_plan(&scene, args.engine.precision, args.scale)?;
     let selected = args.engine.select()?;
     let engine = selected.engine.as_ref();
     let catalogue = load_catalogue(args.catalogue.as_deref(), &scene.system)?;
@@ -68,6 +86,7 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         scene.protocol.describe()
     );
     eprintln!("engine: {}", engine.describe());
+    eprintln!("{plan}");
     let cancel = interrupt_flag();
     let bar = progress_bar(scene.slice.pixels(), "pixels");
     let progress = |k: usize| bar.inc(k as u64);
@@ -75,15 +94,25 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         progress: &progress,
         cancel: &cancel,
     };
-    let map = compute_map(&scene, engine, catalogue, &control)?;
+    let resumed = |done: usize| {
+        bar.inc(done as u64);
+        if done > 0 {
+            bar.suspend(|| eprintln!("resuming after {done} finished pixels"));
+        }
+    };
+    let run = MapRun {
+        records: args.records.as_deref(),
+        batch: args.batch,
+        resumed: Some(&resumed),
+    };
+    let map = compute_map_resumable(&scene, engine, catalogue, &control, &run)?;
     bar.finish_and_clear();
     let summary = map.summary();
     let budget = error_budget(&scene.protocol, args.engine.precision);
     // The GPU engine paints on its device, the CPU engine with the CPU twin:
     // the same bytes.
     let img = map_figure(&map, selected.painter(), args.scale, args.engine.precision)?;
-    img.save(&args.output)
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    save_png_atomic(&img, &args.output)?;
     if let Some(path) = &args.data {
         map.write_csv_with_header(path, &map.provenance(args.engine.precision))?;
     }
@@ -114,11 +143,18 @@ pub fn run_map(args: MapArgs) -> Result<()> {
     }
     if summary.finished < summary.pixels {
         eprintln!(
-            "interrupted: {} of {} pixels are missing (shown as 'not run')",
+            "interrupted: {} of {} pixels are missing (shown as 'not run'){}",
             summary.pixels - summary.finished,
-            summary.pixels
+            summary.pixels,
+            match &args.records {
+                Some(p) => format!(
+                    "; finished pixels are in {}: run the same command to resume",
+                    p.display()
+                ),
+                None => String::new(),
+            }
         );
-        std::process::exit(130);
+        return Err(basins::BasinsError::Interrupted.into());
     }
     Ok(())
 }

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 
 use crate::args::*;
@@ -39,6 +39,10 @@ pub struct ProfileArgs {
 }
 
 pub fn run_profile(args: ProfileArgs) -> Result<()> {
+    basins::output::check_all([
+        (Some(args.catalogue.as_path()), "--catalogue"),
+        (args.json.as_deref(), "--json"),
+    ])?;
     let mut catalogue = Catalogue::load(&args.catalogue)?;
     let protocol = args.protocol.apply(Protocol::default())?;
     let radii = if args.radii.is_empty() {
@@ -105,8 +109,10 @@ pub fn run_profile(args: ProfileArgs) -> Result<()> {
         }
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&results)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        basins::output::write_bytes_atomic(
+            path,
+            serde_json::to_string_pretty(&results)?.as_bytes(),
+        )?;
         println!("wrote {}", path.display());
     }
     catalogue.save(&args.catalogue)?;
