@@ -1,29 +1,46 @@
 //! Scenes: TOML files that describe a system, a protocol, a basin slice and a view.
 //!
 //! ```toml
-//! title = "Fig. 2(a): N = 3 monodisperse, b_tilde = 1"
+//! title = "Fig. 2(a): N = 3 monodisperse, b_tilde = 1"   # optional: the file's path
 //! [system]
-//! n = 3
-//! sizes = "mono"            # mono | bi
-//! [protocol]
-//! preset = "fast"           # reference | fast | survey | preview; fields below override it
-//! b_tilde = 1.0
+//! n = 3                     # 2 <= n <= 100
+//! sizes = "mono"            # mono | bi (or monodisperse | bidisperse)
+//! [protocol]                # optional: the reference protocol
+//! preset = "fast"           # reference | fast | survey | preview | escape | quick; default reference
+//! b_tilde = 1.0             # any `Protocol` field overrides the preset's value: b_tilde,
+//!                           # dt_tilde, dphi, k_tol, v_tol, max_relax_steps, escape,
+//!                           # confirm_k_tol, saddle_retries
 //! [slice]
 //! free = 0                  # label of the disk whose start runs over the grid
 //! partners = [[0.2, 0.6], [0.45, 0.85]]   # other labels' starts, label order
-//! window = [0.0, 1.0, 0.0, 1.0]           # x0, x1, y0, y1 of the box
-//! width = 32
+//! window = [0.0, 1.0, 0.0, 1.0]           # optional: x0, x1, y0, y1 of the box (all of it)
+//! width = 32                # 1..=8192
 //! height = 32
-//! [view]
-//! color = "microstate"      # microstate | packing | phi | steps | rattlers
-//! mark_rattlers = false
+//! [view]                    # optional
+//! color = "microstate"      # microstate | packing | phi | steps | rattlers; default microstate
+//! mark_rattlers = false     # default false
 //! ```
-//! Every error names the file, the line and the field.
+//!
+//! One structure, `SceneFile`, is both what [`Scene::parse`] reads and what
+//! [`Scene::to_toml`] (and so [`Scene::save`], which the explorer calls)
+//! writes; keys it does not know are refused. A saved file names the preset
+//! nearest to its protocol, `b_tilde`, and every field that differs from that
+//! preset; numbers are written in the shortest decimal that reads back to the
+//! same `f64`, so reading a saved scene gives the same [`Scene`], bit for bit.
+//!
+//! Every error names the file, the line and the field: for text that is not
+//! TOML, a value of the wrong type or an unknown key, the line of the TOML
+//! parser's span and the field of serde's path; for a value that parses but
+//! makes no sense (N out of range, a disk outside the box, ...), the line that
+//! the value kept from parsing (`toml::Spanned`) and the field it was read as.
 
+use std::fmt::{Display, Write as _};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
+use clap::ValueEnum;
 use serde::{Deserialize, Serialize};
+use serde_path_to_error::Segment;
 use toml::Spanned;
 
 use crate::error::BasinsError;
@@ -115,55 +132,87 @@ pub struct Scene {
     pub view: View,
 }
 
-#[derive(Deserialize)]
+/// The first lines of a saved scene: what its `[protocol]` table means.
+const SAVED_HEADER: &str = "# A basins scene (src/scene.rs). [protocol]: a preset, then b_tilde and\n# every field whose value differs from the preset's.\n";
+
+/// A scene file as written: the one structure [`Scene::parse`] reads and
+/// [`Scene::to_toml`] writes. Parsed values keep their span so that checks
+/// after parsing name their line; values made for saving have an empty span.
+/// Integers are `i64` (TOML's integers), so that an out-of-range one is
+/// refused with the model's reason rather than serde's. `None` is a key the
+/// file leaves out (TOML has no null: the serializer skips it).
+#[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawScene {
+struct SceneFile {
+    /// Without one, the file's path.
     title: Option<String>,
-    system: RawSystem,
+    system: SystemFile,
+    /// Without one, the reference protocol.
     #[serde(default)]
-    protocol: RawProtocol,
-    slice: RawSlice,
+    protocol: ProtocolFile,
+    slice: SliceFile,
     #[serde(default)]
-    view: RawView,
+    view: ViewFile,
 }
 
-#[derive(Deserialize)]
+#[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawSystem {
+struct SystemFile {
     n: Spanned<i64>,
     sizes: Spanned<String>,
 }
 
-#[derive(Deserialize, Default)]
+/// A preset and the fields that override it; every field of [`Protocol`]
+/// (`ProtocolFile::relative_to` destructures it, so a new one does not
+/// compile until it is here).
+#[derive(Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
-struct RawProtocol {
+struct ProtocolFile {
     preset: Option<Spanned<String>>,
     b_tilde: Option<Spanned<f64>>,
     dt_tilde: Option<Spanned<f64>>,
     dphi: Option<Spanned<f64>>,
     k_tol: Option<Spanned<f64>>,
     v_tol: Option<Spanned<f64>>,
+    max_relax_steps: Option<Spanned<i64>>,
     escape: Option<Spanned<f64>>,
     confirm_k_tol: Option<Spanned<f64>>,
-    max_relax_steps: Option<Spanned<i64>>,
     saddle_retries: Option<Spanned<i64>>,
 }
 
-#[derive(Deserialize)]
+#[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawSlice {
+struct SliceFile {
     free: Spanned<i64>,
+    /// `Vec`s, not `[f64; 2]` and `[f64; 4]`: toml reads an array of three
+    /// into `[f64; 2]` without a word, and a wrong length is refused below.
     partners: Spanned<Vec<Spanned<Vec<f64>>>>,
+    /// Without one, the whole box.
     window: Option<Spanned<Vec<f64>>>,
     width: Spanned<i64>,
     height: Spanned<i64>,
 }
 
-#[derive(Deserialize, Default)]
+#[derive(Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
-struct RawView {
+struct ViewFile {
     color: Option<Spanned<String>>,
     mark_rattlers: Option<bool>,
+}
+
+/// A value made for saving: it has no place in a source.
+fn unspanned<T>(value: T) -> Spanned<T> {
+    Spanned::new(0..0, value)
+}
+
+/// `a, b or c`, for "expected ..." messages.
+fn one_of(names: impl IntoIterator<Item = &'static str>) -> String {
+    let names: Vec<&str> = names.into_iter().collect();
+    match names.split_last() {
+        Some((last, [])) => last.to_string(),
+        Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+        None => String::new(),
+    }
 }
 
 /// Locates byte spans of the source as `line N`.
@@ -174,22 +223,61 @@ struct Source<'a> {
 
 impl Source<'_> {
     fn line(&self, span: &Range<usize>) -> usize {
-        self.text[..span.start.min(self.text.len())]
-            .matches('\n')
-            .count()
-            + 1
+        // Bytes, not `str` slicing: a span is no promise of a char boundary.
+        let before = &self.text.as_bytes()[..span.start.min(self.text.len())];
+        before.iter().filter(|&&b| b == b'\n').count() + 1
     }
-    fn error(
-        &self,
-        span: &Range<usize>,
-        field: &str,
-        message: impl std::fmt::Display,
-    ) -> BasinsError {
+
+    fn scene_error(&self, message: String) -> BasinsError {
         BasinsError::Scene {
             path: self.path.to_path_buf(),
-            message: format!("line {}: field `{field}`: {message}", self.line(span)),
+            message,
         }
     }
+
+    /// A value that parsed but makes no sense, at the span it kept.
+    fn error(&self, span: &Range<usize>, field: &str, message: impl Display) -> BasinsError {
+        self.scene_error(format!(
+            "line {}: field `{field}`: {message}",
+            self.line(span)
+        ))
+    }
+
+    /// An error of the TOML parser or of serde, at the parser's span and
+    /// serde's field path.
+    fn toml_error(&self, error: &toml::de::Error, field: Option<String>) -> BasinsError {
+        let message = error.message();
+        self.scene_error(match (error.span(), field) {
+            (Some(span), Some(field)) => {
+                format!("line {}: field `{field}`: {message}", self.line(&span))
+            }
+            (Some(span), None) => format!("line {}: {message}", self.line(&span)),
+            (None, Some(field)) => format!("field `{field}`: {message}"),
+            (None, None) => message.to_string(),
+        })
+    }
+}
+
+/// serde's path as the file spells it (`slice.partners[1]`), without the
+/// private keys through which `toml::Spanned` reads its value.
+fn field_path(path: &serde_path_to_error::Path) -> Option<String> {
+    let mut out = String::new();
+    for segment in path {
+        match segment {
+            Segment::Map { key } if key.starts_with("$__serde_spanned_private") => {}
+            Segment::Map { key } | Segment::Enum { variant: key } => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(key);
+            }
+            Segment::Seq { index } => {
+                let _ = write!(out, "[{index}]");
+            }
+            Segment::Unknown => {}
+        }
+    }
+    (!out.is_empty()).then_some(out)
 }
 
 fn finite(src: &Source, value: &Spanned<f64>, field: &str) -> Result<f64, BasinsError> {
@@ -198,6 +286,346 @@ fn finite(src: &Source, value: &Spanned<f64>, field: &str) -> Result<f64, Basins
         Ok(v)
     } else {
         Err(src.error(&value.span(), field, format!("{v} is not a finite number")))
+    }
+}
+
+impl SceneFile {
+    fn read(src: &Source) -> Result<SceneFile, BasinsError> {
+        let document = toml::Deserializer::parse(src.text).map_err(|e| src.toml_error(&e, None))?;
+        serde_path_to_error::deserialize(document)
+            .map_err(|e| src.toml_error(e.inner(), field_path(e.path())))
+    }
+
+    fn into_scene(self, src: &Source) -> Result<Scene, BasinsError> {
+        let system = self.system.system(src)?;
+        let scene = Scene {
+            title: self.title.unwrap_or_else(|| src.path.display().to_string()),
+            protocol: self.protocol.protocol(src)?,
+            slice: self.slice.slice(src, &system)?,
+            view: self.view.view(src)?,
+            system,
+        };
+        scene.check().map_err(|e| src.scene_error(e.to_string()))?;
+        Ok(scene)
+    }
+
+    fn of(scene: &Scene) -> SceneFile {
+        // Checked scenes fit; an unchecked one that does not is saved as a
+        // file that is refused on reading, not changed into a valid one.
+        let int = |v: usize| unspanned(i64::try_from(v).unwrap_or(i64::MAX));
+        let s = &scene.slice;
+        SceneFile {
+            title: Some(scene.title.clone()),
+            system: SystemFile {
+                n: int(scene.system.n()),
+                sizes: unspanned(scene.system.sizes().to_string()),
+            },
+            protocol: ProtocolFile::nearest(&scene.protocol),
+            slice: SliceFile {
+                free: int(s.free),
+                partners: unspanned(s.partners.iter().map(|p| unspanned(p.to_vec())).collect()),
+                window: Some(unspanned(s.window.to_vec())),
+                width: unspanned(s.width.into()),
+                height: unspanned(s.height.into()),
+            },
+            view: ViewFile {
+                color: Some(unspanned(scene.view.color.name().to_string())),
+                mark_rattlers: Some(scene.view.mark_rattlers),
+            },
+        }
+    }
+}
+
+impl SystemFile {
+    fn system(&self, src: &Source) -> Result<System, BasinsError> {
+        let n_value = *self.n.get_ref();
+        let sizes: Sizes = self
+            .sizes
+            .get_ref()
+            .parse()
+            .map_err(|e| src.error(&self.sizes.span(), "system.sizes", e))?;
+        usize::try_from(n_value)
+            .map_err(|_| {
+                BasinsError::invalid(format!(
+                    "N = {n_value} is out of range: the model allows {} <= N <= {}",
+                    crate::model::system::N_MIN,
+                    crate::model::system::N_MAX
+                ))
+            })
+            .and_then(|n| System::new(n, sizes))
+            .map_err(|e| src.error(&self.n.span(), "system.n", e))
+    }
+}
+
+impl ProtocolFile {
+    /// Where each field was given (`None`: left to the preset), by its name.
+    fn spans(&self) -> [(&'static str, Option<Range<usize>>); 9] {
+        let real = |v: &Option<Spanned<f64>>| v.as_ref().map(Spanned::span);
+        let int = |v: &Option<Spanned<i64>>| v.as_ref().map(Spanned::span);
+        [
+            ("b_tilde", real(&self.b_tilde)),
+            ("dt_tilde", real(&self.dt_tilde)),
+            ("dphi", real(&self.dphi)),
+            ("k_tol", real(&self.k_tol)),
+            ("v_tol", real(&self.v_tol)),
+            ("max_relax_steps", int(&self.max_relax_steps)),
+            ("escape", real(&self.escape)),
+            ("confirm_k_tol", real(&self.confirm_k_tol)),
+            ("saddle_retries", int(&self.saddle_retries)),
+        ]
+    }
+
+    fn protocol(&self, src: &Source) -> Result<Protocol, BasinsError> {
+        let preset = match &self.preset {
+            None => Preset::Reference,
+            Some(name) => <Preset as ValueEnum>::from_str(name.get_ref(), true).map_err(|_| {
+                src.error(
+                    &name.span(),
+                    "protocol.preset",
+                    format!(
+                        "unknown preset '{}': expected {}",
+                        name.get_ref(),
+                        one_of(Preset::value_variants().iter().map(|p| p.name()))
+                    ),
+                )
+            })?,
+        };
+        let base = preset.protocol();
+        let real = |value: &Option<Spanned<f64>>, field: &str, preset_value: f64| match value {
+            None => Ok(preset_value),
+            Some(value) => finite(src, value, field),
+        };
+        // A struct literal without `..`: a new `Protocol` field must be read here.
+        let protocol = Protocol {
+            b_tilde: real(&self.b_tilde, "protocol.b_tilde", base.b_tilde)?,
+            dt_tilde: real(&self.dt_tilde, "protocol.dt_tilde", base.dt_tilde)?,
+            dphi: real(&self.dphi, "protocol.dphi", base.dphi)?,
+            k_tol: real(&self.k_tol, "protocol.k_tol", base.k_tol)?,
+            v_tol: real(&self.v_tol, "protocol.v_tol", base.v_tol)?,
+            max_relax_steps: match &self.max_relax_steps {
+                None => base.max_relax_steps,
+                Some(steps) => u64::try_from(*steps.get_ref())
+                    .ok()
+                    .filter(|&s| s > 0)
+                    .ok_or_else(|| {
+                        src.error(
+                            &steps.span(),
+                            "protocol.max_relax_steps",
+                            "must be a positive integer",
+                        )
+                    })?,
+            },
+            escape: real(&self.escape, "protocol.escape", base.escape)?,
+            confirm_k_tol: real(
+                &self.confirm_k_tol,
+                "protocol.confirm_k_tol",
+                base.confirm_k_tol,
+            )?,
+            saddle_retries: match &self.saddle_retries {
+                None => base.saddle_retries,
+                Some(retries) => u32::try_from(*retries.get_ref()).map_err(|_| {
+                    src.error(
+                        &retries.span(),
+                        "protocol.saddle_retries",
+                        "must be a non-negative integer",
+                    )
+                })?,
+            },
+        };
+        protocol.validate().map_err(|e| {
+            // `Protocol::validate` names the field in its message as
+            // `protocol field NAME ...`; the whole word, so that an error in
+            // confirm_k_tol does not point at k_tol. A field left to the
+            // preset has no line: then the preset's line, else line 1.
+            let message = e.to_string();
+            let given = self.spans().into_iter().find_map(|(name, span)| {
+                span.filter(|_| message.contains(&format!("field {name} ")))
+                    .map(|span| (name, span))
+            });
+            match given {
+                Some((name, span)) => src.error(&span, &format!("protocol.{name}"), message),
+                None => src.error(
+                    &self.preset.as_ref().map_or(0..0, Spanned::span),
+                    "protocol",
+                    message,
+                ),
+            }
+        })?;
+        Ok(protocol)
+    }
+
+    /// `protocol` as `preset`, `b_tilde` and the fields whose value differs
+    /// from the preset's (bit for bit: `-0.0` is not `0.0`).
+    ///
+    /// Why not every field: a saved scene then reads like a written one
+    /// (`preset = "quick"`, `b_tilde = 0.1`), and editing its preset line
+    /// changes its protocol, which it would not with every field spelled out
+    /// beside it. The price is that a saved scene follows its preset if the
+    /// preset is ever retuned, as the shipped scenes do on purpose; a map's
+    /// CSV header records the whole protocol it ran. `b_tilde` is always
+    /// written: it is the physics studied, not an accuracy knob
+    /// ([`Protocol::preset_name`] ignores it too).
+    fn relative_to(protocol: &Protocol, preset: Preset) -> ProtocolFile {
+        // Destructured without `..`: a new `Protocol` field must be saved here.
+        let Protocol {
+            b_tilde,
+            dt_tilde,
+            dphi,
+            k_tol,
+            v_tol,
+            max_relax_steps,
+            escape,
+            confirm_k_tol,
+            saddle_retries,
+        } = *protocol;
+        let base = preset.protocol();
+        let real = |value: f64, preset_value: f64| {
+            (value.to_bits() != preset_value.to_bits()).then(|| unspanned(value))
+        };
+        // `Scene::check` refuses a cap above i64::MAX; saturating keeps an
+        // unchecked one saveable.
+        let steps = |s: u64| i64::try_from(s).unwrap_or(i64::MAX);
+        ProtocolFile {
+            preset: Some(unspanned(preset.name().to_string())),
+            b_tilde: Some(unspanned(b_tilde)),
+            dt_tilde: real(dt_tilde, base.dt_tilde),
+            dphi: real(dphi, base.dphi),
+            k_tol: real(k_tol, base.k_tol),
+            v_tol: real(v_tol, base.v_tol),
+            max_relax_steps: (max_relax_steps != base.max_relax_steps)
+                .then(|| unspanned(steps(max_relax_steps))),
+            escape: real(escape, base.escape),
+            confirm_k_tol: real(confirm_k_tol, base.confirm_k_tol),
+            saddle_retries: (saddle_retries != base.saddle_retries)
+                .then(|| unspanned(saddle_retries.into())),
+        }
+    }
+
+    /// `protocol` relative to the preset it differs least from (the first
+    /// such in `Preset`'s order): the shortest file.
+    fn nearest(protocol: &Protocol) -> ProtocolFile {
+        Preset::value_variants()
+            .iter()
+            .map(|&preset| Self::relative_to(protocol, preset))
+            .min_by_key(|file| file.spans().iter().filter(|(_, s)| s.is_some()).count())
+            .expect("there are presets")
+    }
+}
+
+impl SliceFile {
+    fn slice(&self, src: &Source, system: &System) -> Result<Slice, BasinsError> {
+        let n = system.n();
+        let free = usize::try_from(*self.free.get_ref())
+            .ok()
+            .filter(|&f| f < n)
+            .ok_or_else(|| {
+                src.error(
+                    &self.free.span(),
+                    "slice.free",
+                    format!(
+                        "label {} does not exist: labels run from 0 to {} (N = {n})",
+                        self.free.get_ref(),
+                        n - 1,
+                    ),
+                )
+            })?;
+        let mut partners: Vec<[f64; 2]> = Vec::new();
+        for (k, entry) in self.partners.get_ref().iter().enumerate() {
+            let field = format!("slice.partners[{k}]");
+            let v = entry.get_ref();
+            let err = |message: String| src.error(&entry.span(), &field, message);
+            let &[x, y] = v.as_slice() else {
+                return Err(err(format!("expected [x, y], got {} numbers", v.len())));
+            };
+            if let Some(c) = [x, y].into_iter().find(|c| !c.is_finite()) {
+                return Err(err(format!("{c} is not a finite number")));
+            }
+            if !(0.0..=1.0).contains(&x) || !(0.0..=1.0).contains(&y) {
+                return Err(err(format!(
+                    "position ({x}, {y}) is outside the box [0, 1] x [0, 1]"
+                )));
+            }
+            if let Some(other) = partners
+                .iter()
+                .position(|q| ((q[0] - x).powi(2) + (q[1] - y).powi(2)).sqrt() < SAME_POSITION)
+            {
+                return Err(err(format!(
+                    "two disks are given one position: partners[{other}] and partners[{k}] are both at ({x}, {y})"
+                )));
+            }
+            partners.push([x, y]);
+        }
+        if partners.len() != n - 1 {
+            return Err(src.error(
+                &self.partners.span(),
+                "slice.partners",
+                format!(
+                    "N = {n} needs {} partner positions (every label but the free one, in label order), got {}",
+                    n - 1,
+                    partners.len()
+                ),
+            ));
+        }
+        let window = match &self.window {
+            None => [0.0, 1.0, 0.0, 1.0],
+            Some(w) => {
+                let &[x0, x1, y0, y1] = w.get_ref().as_slice() else {
+                    return Err(src.error(
+                        &w.span(),
+                        "slice.window",
+                        format!(
+                            "expected [x0, x1, y0, y1], got {} numbers",
+                            w.get_ref().len()
+                        ),
+                    ));
+                };
+                let window = [x0, x1, y0, y1];
+                check_window(window).map_err(|e| src.error(&w.span(), "slice.window", e))?;
+                window
+            }
+        };
+        let side = |value: &Spanned<i64>, field: &str| {
+            u32::try_from(*value.get_ref())
+                .ok()
+                .filter(|v| (1..=MAX_SIDE).contains(v))
+                .ok_or_else(|| {
+                    src.error(
+                        &value.span(),
+                        field,
+                        format!("{} is not a side length in 1..={MAX_SIDE}", value.get_ref()),
+                    )
+                })
+        };
+        Ok(Slice {
+            free,
+            partners,
+            window,
+            width: side(&self.width, "slice.width")?,
+            height: side(&self.height, "slice.height")?,
+        })
+    }
+}
+
+impl ViewFile {
+    fn view(&self, src: &Source) -> Result<View, BasinsError> {
+        let color = match &self.color {
+            None => ColorMode::default(),
+            Some(c) => <ColorMode as ValueEnum>::from_str(c.get_ref(), true).map_err(|_| {
+                src.error(
+                    &c.span(),
+                    "view.color",
+                    format!(
+                        "unknown colour mode '{}': expected {}",
+                        c.get_ref(),
+                        one_of(ColorMode::value_variants().iter().map(|m| m.name()))
+                    ),
+                )
+            })?,
+        };
+        Ok(View {
+            color,
+            mark_rattlers: self.mark_rattlers.unwrap_or(false),
+        })
     }
 }
 
@@ -210,252 +638,8 @@ impl Scene {
 
     /// Parse and check scene text; `path` only names the source in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Scene, BasinsError> {
-        let raw: RawScene = toml::from_str(text).map_err(|e| BasinsError::Scene {
-            path: path.to_path_buf(),
-            message: match e.span() {
-                Some(span) => {
-                    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-                    match field_at_line(text, line) {
-                        Some(field) => format!("line {line}: field `{field}`: {}", e.message()),
-                        None => format!("line {line}: {}", e.message()),
-                    }
-                }
-                None => e.message().to_string(),
-            },
-        })?;
         let src = Source { path, text };
-
-        let n_value = *raw.system.n.get_ref();
-        let sizes: Sizes = raw
-            .system
-            .sizes
-            .get_ref()
-            .parse()
-            .map_err(|e| src.error(&raw.system.sizes.span(), "system.sizes", e))?;
-        let system = usize::try_from(n_value)
-            .map_err(|_| {
-                BasinsError::invalid(format!(
-                    "N = {n_value} is out of range: the model allows {} <= N <= {}",
-                    crate::model::system::N_MIN,
-                    crate::model::system::N_MAX
-                ))
-            })
-            .and_then(|n| System::new(n, sizes))
-            .map_err(|e| src.error(&raw.system.n.span(), "system.n", e))?;
-
-        let mut protocol = match &raw.protocol.preset {
-            None => Protocol::default(),
-            Some(name) => {
-                let preset =
-                    <Preset as clap::ValueEnum>::from_str(name.get_ref(), true).map_err(|_| {
-                        src.error(
-                            &name.span(),
-                            "protocol.preset",
-                            format!(
-                                "unknown preset '{}': expected reference, fast, escape, quick, survey or preview",
-                                name.get_ref()
-                            ),
-                        )
-                    })?;
-                preset.protocol()
-            }
-        };
-        let p = &raw.protocol;
-        for (field, value, target) in [
-            ("protocol.b_tilde", &p.b_tilde, &mut protocol.b_tilde),
-            ("protocol.dt_tilde", &p.dt_tilde, &mut protocol.dt_tilde),
-            ("protocol.dphi", &p.dphi, &mut protocol.dphi),
-            ("protocol.k_tol", &p.k_tol, &mut protocol.k_tol),
-            ("protocol.v_tol", &p.v_tol, &mut protocol.v_tol),
-            ("protocol.escape", &p.escape, &mut protocol.escape),
-            (
-                "protocol.confirm_k_tol",
-                &p.confirm_k_tol,
-                &mut protocol.confirm_k_tol,
-            ),
-        ] {
-            if let Some(value) = value {
-                *target = finite(&src, value, field)?;
-            }
-        }
-        if let Some(steps) = &p.max_relax_steps {
-            protocol.max_relax_steps = u64::try_from(*steps.get_ref())
-                .ok()
-                .filter(|&s| s > 0)
-                .ok_or_else(|| {
-                    src.error(
-                        &steps.span(),
-                        "protocol.max_relax_steps",
-                        "must be a positive integer",
-                    )
-                })?;
-        }
-        if let Some(retries) = &p.saddle_retries {
-            protocol.saddle_retries = u32::try_from(*retries.get_ref()).map_err(|_| {
-                src.error(
-                    &retries.span(),
-                    "protocol.saddle_retries",
-                    "must be a non-negative integer",
-                )
-            })?;
-        }
-        if let Err(e) = protocol.validate() {
-            // Point at the field the message names, else at the section.
-            let real_span = |v: &Option<Spanned<f64>>| v.as_ref().map(|v| v.span());
-            let span = [
-                ("b_tilde", real_span(&p.b_tilde)),
-                ("dt_tilde", real_span(&p.dt_tilde)),
-                ("dphi", real_span(&p.dphi)),
-                ("k_tol", real_span(&p.k_tol)),
-                ("v_tol", real_span(&p.v_tol)),
-                ("escape", real_span(&p.escape)),
-                ("confirm_k_tol", real_span(&p.confirm_k_tol)),
-                (
-                    "saddle_retries",
-                    p.saddle_retries.as_ref().map(|v| v.span()),
-                ),
-            ]
-            .into_iter()
-            // `protocol field NAME = ...`: the whole name, so that an error in
-            // confirm_k_tol does not point at k_tol.
-            .find(|(name, v)| v.is_some() && e.to_string().contains(&format!("field {name} ")))
-            .and_then(|(_, v)| v)
-            .unwrap_or(0..0);
-            return Err(src.error(&span, "protocol", e));
-        }
-
-        let s = &raw.slice;
-        let free = usize::try_from(*s.free.get_ref())
-            .ok()
-            .filter(|&f| f < system.n())
-            .ok_or_else(|| {
-                src.error(
-                    &s.free.span(),
-                    "slice.free",
-                    format!(
-                        "label {} does not exist: labels run from 0 to {} (N = {})",
-                        s.free.get_ref(),
-                        system.n() - 1,
-                        system.n()
-                    ),
-                )
-            })?;
-        let mut partners = Vec::new();
-        for (k, entry) in s.partners.get_ref().iter().enumerate() {
-            let field = format!("slice.partners[{k}]");
-            let v = entry.get_ref();
-            if v.len() != 2 {
-                return Err(src.error(
-                    &entry.span(),
-                    &field,
-                    format!("expected [x, y], got {} numbers", v.len()),
-                ));
-            }
-            for &c in v {
-                if !c.is_finite() {
-                    return Err(src.error(
-                        &entry.span(),
-                        &field,
-                        format!("{c} is not a finite number"),
-                    ));
-                }
-            }
-            if !(0.0..=1.0).contains(&v[0]) || !(0.0..=1.0).contains(&v[1]) {
-                return Err(src.error(
-                    &entry.span(),
-                    &field,
-                    format!(
-                        "position ({}, {}) is outside the box [0, 1] x [0, 1]",
-                        v[0], v[1]
-                    ),
-                ));
-            }
-            for (other, q) in partners.iter().enumerate() {
-                let q: &[f64; 2] = q;
-                if ((q[0] - v[0]).powi(2) + (q[1] - v[1]).powi(2)).sqrt() < SAME_POSITION {
-                    return Err(src.error(
-                        &entry.span(),
-                        &field,
-                        format!("two disks are given one position: partners[{other}] and partners[{k}] are both at ({}, {})", v[0], v[1]),
-                    ));
-                }
-            }
-            partners.push([v[0], v[1]]);
-        }
-        if partners.len() != system.n() - 1 {
-            return Err(src.error(
-                &s.partners.span(),
-                "slice.partners",
-                format!(
-                    "N = {} needs {} partner positions (every label but the free one, in label order), got {}",
-                    system.n(),
-                    system.n() - 1,
-                    partners.len()
-                ),
-            ));
-        }
-        let window = match &s.window {
-            None => [0.0, 1.0, 0.0, 1.0],
-            Some(w) => {
-                let v = w.get_ref();
-                if v.len() != 4 {
-                    return Err(src.error(
-                        &w.span(),
-                        "slice.window",
-                        format!("expected [x0, x1, y0, y1], got {} numbers", v.len()),
-                    ));
-                }
-                let window = [v[0], v[1], v[2], v[3]];
-                check_window(window).map_err(|e| src.error(&w.span(), "slice.window", e))?;
-                window
-            }
-        };
-        let side = |value: &Spanned<i64>, field: &str| {
-            u32::try_from(*value.get_ref())
-                .ok()
-                .filter(|&v| (1..=MAX_SIDE).contains(&v))
-                .ok_or_else(|| {
-                    src.error(
-                        &value.span(),
-                        field,
-                        format!("{} is not a side length in 1..={MAX_SIDE}", value.get_ref()),
-                    )
-                })
-        };
-        let width = side(&s.width, "slice.width")?;
-        let height = side(&s.height, "slice.height")?;
-
-        let color = match &raw.view.color {
-            None => ColorMode::Microstate,
-            Some(c) => <ColorMode as clap::ValueEnum>::from_str(c.get_ref(), true).map_err(|_| {
-                src.error(
-                    &c.span(),
-                    "view.color",
-                    format!("unknown colour mode '{}': expected microstate, packing, phi, steps or rattlers", c.get_ref()),
-                )
-            })?,
-        };
-        let scene = Scene {
-            title: raw.title.unwrap_or_else(|| path.display().to_string()),
-            system,
-            protocol,
-            slice: Slice {
-                free,
-                partners,
-                window,
-                width,
-                height,
-            },
-            view: View {
-                color,
-                mark_rattlers: raw.view.mark_rattlers.unwrap_or(false),
-            },
-        };
-        scene.check().map_err(|e| BasinsError::Scene {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        Ok(scene)
+        SceneFile::read(&src)?.into_scene(&src)
     }
 
     /// Check a scene however it was made (file, flags, the explorer).
@@ -506,66 +690,28 @@ impl Scene {
                 )));
             }
         }
+        if i64::try_from(self.protocol.max_relax_steps).is_err() {
+            return Err(BasinsError::invalid(format!(
+                "protocol field max_relax_steps = {} is above {} (the largest integer a scene file holds)",
+                self.protocol.max_relax_steps,
+                i64::MAX
+            )));
+        }
         Ok(())
     }
 
-    /// The scene as TOML, in the format [`Scene::parse`] reads.
+    /// The scene as TOML, in the format [`Scene::parse`] reads: the same
+    /// `SceneFile` structure, so that reading it gives this scene again.
     pub fn to_toml(&self) -> String {
-        let p = &self.protocol;
-        let partners: Vec<String> = self
-            .slice
-            .partners
-            .iter()
-            .map(|q| format!("[{:?}, {:?}]", q[0], q[1]))
-            .collect();
-        let w = self.slice.window;
-        format!(
-            "title = {title:?}\n\n[system]\nn = {n}\nsizes = \"{sizes}\"\n\n[protocol]\nb_tilde = {b:?}\ndt_tilde = {dt:?}\ndphi = {dphi:e}\nk_tol = {k:e}\nv_tol = {v:e}\nmax_relax_steps = {max}\n\n[slice]\nfree = {free}\npartners = [{partners}]\nwindow = [{:?}, {:?}, {:?}, {:?}]\nwidth = {width}\nheight = {height}\n\n[view]\ncolor = \"{color}\"\nmark_rattlers = {mark}\n",
-            w[0],
-            w[1],
-            w[2],
-            w[3],
-            title = self.title,
-            n = self.system.n(),
-            sizes = self.system.sizes(),
-            b = p.b_tilde,
-            dt = p.dt_tilde,
-            dphi = p.dphi,
-            k = p.k_tol,
-            v = p.v_tol,
-            max = p.max_relax_steps,
-            free = self.slice.free,
-            partners = partners.join(", "),
-            width = self.slice.width,
-            height = self.slice.height,
-            color = self.view.color.name(),
-            mark = self.view.mark_rattlers,
-        )
+        let body = toml::to_string(&SceneFile::of(self))
+            .expect("a scene file holds only tables, strings, booleans, i64 and f64");
+        format!("{SAVED_HEADER}{body}")
     }
 
+    /// Write [`Scene::to_toml`] to `path` (the explorer's "save scene").
     pub fn save(&self, path: &Path) -> Result<(), BasinsError> {
         std::fs::write(path, self.to_toml()).map_err(|e| BasinsError::io(path, e))
     }
-}
-
-/// The dotted name (`table.key`) of the key assigned on 1-based `line`, if any.
-fn field_at_line(text: &str, line: usize) -> Option<String> {
-    let lines: Vec<&str> = text.lines().collect();
-    let here = lines.get(line.checked_sub(1)?)?;
-    let key = here.split_once('=')?.0.trim();
-    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
-        return None;
-    }
-    let table = lines[..line - 1]
-        .iter()
-        .rev()
-        .map(|l| l.trim())
-        .find(|l| l.starts_with('[') && !l.starts_with("[["))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
-    Some(match table {
-        Some(t) => format!("{t}.{key}"),
-        None => key.to_string(),
-    })
 }
 
 fn check_window(w: [f64; 4]) -> Result<(), BasinsError> {
