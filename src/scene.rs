@@ -757,8 +757,9 @@ mod tests {
         let text = "[system]\nn = 3\nsizes = \"mono\"\n[slice]\nfree = 1\npartners = [[0.2, 0.6], [0.45, 0.85]]\nwidth = 8\nheight = 4\n";
         let scene = Scene::parse(text, Path::new("x.toml")).unwrap();
         let again = Scene::parse(&scene.to_toml(), Path::new("y.toml")).unwrap();
-        assert_eq!(scene.slice, again.slice);
-        assert_eq!(scene.protocol, again.protocol);
+        // The title defaulted to the first path and was saved as such.
+        assert_eq!(again.title, "x.toml");
+        assert_eq!(scene, again);
         assert_eq!(
             again.slice.initial_condition([0.1, 0.1]),
             vec![0.2, 0.6, 0.1, 0.1, 0.45, 0.85]
