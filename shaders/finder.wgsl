@@ -1,9 +1,19 @@
-// The packing finder of MODEL.md, one invocation per slot, resumable.
+// The packing finder of MODEL.md, one invocation per slot, resumable: the
+// layout for small N (src/gpu/finder.rs, `KernelLayout::Thread`).
 //
-// GPU twin of `Finder::advance` in `src/model/finder.rs`: the functions below
-// carry the CPU's names and loop shapes (advance, skip_contact_free_steps,
-// begin_relaxation, relax, finish_relaxation, set_scale) and the same
-// expressions in the same order.
+// The state machine is `shaders/shared/state.wgsl`, the GPU twin of
+// `Finder::advance` in `src/model/finder.rs`; this file holds the per-disk
+// loops it calls, over all N disks of the invocation's trajectory, and the
+// `find` entry point.
+//
+// Determinism: an invocation owns its trajectory's whole state (private
+// arrays below, scalars of state.wgsl), sums forces, K and V serially in
+// the CPU's order of additions with the CPU's expressions
+// (`shaders/shared/forces.wgsl`), so on an IEEE device without contraction
+// (lavapipe) the f64 kernel is bitwise the CPU. The dispatch split never
+// shows in a result: a trajectory stops between MD steps and resumes from
+// exactly the state it stored (anything derived, such as diameters and
+// forces, is recomputed bit for bit).
 //
 // One dispatch advances every slot by at most `params.steps_per_dispatch` MD
 // steps (lavapipe ends an invocation after 65,535 loop iterations in total, so
@@ -13,46 +23,41 @@
 // the rest of its budget on it. The host tops up the inbox and drains the
 // out ring between dispatch rounds.
 //
-// Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, WG, PI_SUM_A2,
-// B_TILDE, DT_TILDE, DPHI0, K_TOL, V_TOL, DPHI_MIN, PHI_MAX, MAX_RELAX, ESCAPE,
-// CONFIRM_K_TOL,
-// SHORTCUT, COMPENSATED, `opaque`, SLOT_REALS, OUT_REALS, EMPTY and the STATUS_* codes, plus
-// `shaders/shared/buffers.wgsl` and `shaders/shared/forces.wgsl`.
+// Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, N_CAP, N2_CAP,
+// WG, ESCAPE, COINCIDENT, COMPENSATED, `opaque`, `load_scene`, EMPTY, plus
+// `shaders/shared/common.wgsl`, `buffers.wgsl`, `forces.wgsl` and
+// `state.wgsl`.
 
+// Per-invocation state of one trajectory: positions, velocities, forces and
+// the current diameters (the `x`, `v`, `f`, `sigma` fields of `Finder`).
+// Sized by N2_CAP/N_CAP: N2/N in a specialised kernel, a fixed cap in the
+// unspecialised one of the ablation (FinderSpec::specialised).
+var<private> x: array<real, N2_CAP>;
+var<private> v: array<real, N2_CAP>;
+var<private> f: array<real, N2_CAP>;
+// Kahan compensation of `x` (the f32 kernel only, COMPENSATED): the part of
+// the position updates that `x` could not hold, so that updates below half
+// an ulp still accumulate instead of freezing a disk in place.
+var<private> xc: array<real, N2_CAP>;
+var<private> sigma: array<real, N_CAP>;
 
-// The scalar fields of `Finder`.
-var<private> phi: real;
-var<private> dphi: real;
-var<private> direction: real;
-var<private> relaxing: bool;
-// The current relaxation is a jam confirmation (Protocol::confirm_k_tol).
-var<private> confirming: bool;
-// Confirmations that restarted the compression (MAX_CONFIRM_RESTARTS).
-var<private> confirm_restarts: u32;
-var<private> relax_steps: vec2<u32>;
-var<private> b: real;
-var<private> dt: real;
-var<private> compression_steps: vec2<u32>;
-var<private> md_steps: vec2<u32>;
-var<private> v_per_n: real;
-var<private> status: u32;
-var<private> seed: u32;
-// MD steps spent in this dispatch (the budget is per slot, not per trajectory).
-var<private> used: u32;
-
-fn inc64(a: vec2<u32>) -> vec2<u32> {
-    let lo = a.x + 1u;
-    return vec2<u32>(lo, a.y + select(0u, 1u, lo == 0u));
+fn set_diameters() {
+    for (var i = 0u; i < N; i++) {
+        sigma[i] = scale * relative(i);
+    }
 }
 
-fn ge64(a: vec2<u32>, limit: vec2<u32>) -> bool {
-    return a.y > limit.y || (a.y == limit.y && a.x >= limit.x);
+fn diameter(i: u32) -> real {
+    return sigma[i];
 }
 
-// Every place the CPU does `md_steps += 1`.
-fn count_md_step() {
-    md_steps = inc64(md_steps);
-    used += 1u;
+// One invocation is the whole trajectory: nothing to combine.
+fn slot_any(flag: bool) -> bool {
+    return flag;
+}
+
+fn leader() -> bool {
+    return true;
 }
 
 // `Finder::kick`: seed the buckling of saddles (Protocol::escape). The f32
@@ -70,185 +75,126 @@ fn kick() {
     }
 }
 
-// Diameters, damping and time step at the current `phi`.
-fn set_scale() {
-    let s = sqrt(4.0 * phi / PI_SUM_A2);
+// Forces `F = -grad V` into `f` (overwritten); whether any contact exists.
+// The CPU's `forces_n`: each pair once, row i adds to disk i what rows
+// j < i have left in f[2i], f[2i + 1].
+fn forces() -> bool {
+    for (var k = 0u; k < N2; k++) {
+        f[k] = 0.0;
+    }
+    var touching = false;
     for (var i = 0u; i < N; i++) {
-        sigma[i] = s * relative(i);
+        let xi = x[2u * i];
+        let yi = x[2u * i + 1u];
+        let si = sigma[i];
+        var fi = DiskForce(f[2u * i], f[2u * i + 1u], false);
+        for (var j = i + 1u; j < N; j++) {
+            let dx = xi - x[2u * j];
+            let dy = yi - x[2u * j + 1u];
+            let sij = 0.5 * (si + sigma[j]);
+            let r2 = dx * dx + dy * dy;
+            // Cheap reject before the square root: most pairs are apart.
+            if r2 >= sij * sij {
+                continue;
+            }
+            let r = sqrt(r2);
+            let delta = sij - r;
+            if delta > 0.0 {
+                fi.touching = true;
+                // `pair_normal`: coincident centres get +x on the lower label.
+                var nx: real = 1.0;
+                var ny: real = 0.0;
+                if !(r < COINCIDENT * sij) {
+                    nx = dx / r;
+                    ny = dy / r;
+                }
+                let mag = delta / (sij * sij);
+                fi.fx += mag * nx;
+                fi.fy += mag * ny;
+                f[2u * j] -= mag * nx;
+                f[2u * j + 1u] -= mag * ny;
+            }
+        }
+        fi = add_wall_forces(fi, xi, yi, si);
+        f[2u * i] = fi.fx;
+        f[2u * i + 1u] = fi.fy;
+        touching = touching || fi.touching;
     }
-    b = B_TILDE / s;
-    dt = DT_TILDE * s;
+    return touching;
 }
 
-// Skip compression steps that cannot create a contact (MODEL.md's exact
-// shortcut). Unlike the CPU it stops when the dispatch budget is spent; the
-// next dispatch recomputes the same `s_free` from the same positions and goes
-// on with the same additions, so the result does not depend on the split.
-fn skip_contact_free_steps(budget: u32) {
-    if direction != 1.0 || phi > PHI_MAX {
-        return;
+// Total energy `V = sum (delta/c)^2 / 2`, summed in the CPU's order.
+fn energy() -> real {
+    var e: real = 0.0;
+    for (var i = 0u; i < N; i++) {
+        e = add_energy_row(e, i);
     }
-    let s_free = contact_free_scale();
-    if !(s_free > 0.0) {
-        return;
-    }
-    loop {
-        if used >= budget {
-            return;
-        }
-        let next = phi + dphi;
-        // Same expression as `set_scale`, so the decision matches stepping.
-        let s = sqrt(4.0 * next / PI_SUM_A2);
-        if s >= s_free || next > PHI_MAX {
-            return;
-        }
-        phi = next;
-        compression_steps = inc64(compression_steps);
-        count_md_step();
-    }
+    return e;
 }
 
-// Step 2 and 3 of the finder: bisection on `V/N`, then the failure checks.
-fn finish_relaxation(vpn: real) {
+// `Finder::contact_free_scale`: the largest scale `s` at which the current
+// positions have no contact, minus a margin far above rounding.
+// Starts from REAL_MAX instead of infinity (WGSL has no infinity literal):
+// with N >= 2 a finite pair distance always replaces it, and a NaN-only
+// minimum behaves the same in the skip loop either way.
+fn contact_free_scale() -> real {
+    var s_free: real = REAL_MAX;
+    for (var i = 0u; i < N; i++) {
+        s_free = min_contact_free_row(s_free, i);
+    }
+    return s_free * FREE_MARGIN;
+}
+
+// `finish_relaxation`'s per-disk part.
+fn rest_disks() -> bool {
     for (var k = 0u; k < N2; k++) {
         v[k] = 0.0;
     }
-    v_per_n = vpn;
-    var bad = !is_finite(vpn);
+    var bad = false;
     for (var k = 0u; k < N2; k++) {
         bad = bad || !is_finite(x[k]);
     }
-    if bad {
-        status = STATUS_NON_FINITE;
-        return;
-    }
-    if vpn > 2.0 * V_TOL {
-        if direction == 1.0 {
-            direction = -1.0;
-            dphi *= 0.5;
-        }
-    } else if vpn < V_TOL {
-        if direction == -1.0 {
-            direction = 1.0;
-            dphi *= 0.5;
-        }
-    } else if CONFIRM_K_TOL > 0.0 && !confirming && confirm_restarts < MAX_CONFIRM_RESTARTS {
-        // Relax once more from rest at this phi; `f` holds the forces of the
-        // current positions and diameters.
-        confirming = true;
-        relaxing = true;
-        relax_steps = vec2<u32>(0u, 0u);
-        return;
-    } else {
-        status = STATUS_JAMMED;
-        return;
-    }
-    if confirming && vpn < V_TOL {
-        // The state crept out of the window: compress again from it.
-        confirm_restarts += 1u;
-        direction = 1.0;
-        dphi = DPHI0;
-    }
-    confirming = false;
-    if dphi < DPHI_MIN {
-        status = STATUS_BISECTION_STALLED;
-    } else if phi > PHI_MAX {
-        status = STATUS_OVERFLOW;
-    }
+    return bad;
 }
 
-// Step 1 of the finder: `phi += direction dphi`, rescale, fresh forces.
-fn begin_relaxation() {
-    phi += direction * dphi;
-    compression_steps = inc64(compression_steps);
-    set_scale();
-    let touching = forces();
-    if !touching {
-        // Nothing moves: a one-step relaxation with K = 0 and V = 0, exact.
-        count_md_step();
-        finish_relaxation(0.0);
-        return;
-    }
-    if ESCAPE > 0.0 {
-        kick();
-        forces();
-    }
-    relaxing = true;
-    relax_steps = vec2<u32>(0u, 0u);
-}
-
-// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
-fn relax(budget: u32) {
-    let hdt = 0.5 * dt;
-    let dtl = dt;
-    let bl = b;
-    let inv = 1.0 / (1.0 + bl * hdt);
-    let ktol = select(K_TOL, CONFIRM_K_TOL, confirming);
-    for (var step = 0u; step < budget; step++) {
-        for (var k = 0u; k < N2; k++) {
-            let vh = v[k] + hdt * (f[k] - bl * v[k]);
-            v[k] = vh;
-            if COMPENSATED {
-                // Kahan summation of x += dt vh (f32 only; see F32Protocol).
-                let y = dtl * vh - xc[k];
-                let t = opaque(x[k] + y);
-                xc[k] = (t - x[k]) - y;
-                x[k] = t;
-            } else {
-                x[k] += dtl * vh;
-            }
-        }
-        forces();
-        var sum_v2: real = 0.0;
-        for (var k = 0u; k < N2; k++) {
-            let vk = (v[k] + hdt * f[k]) * inv;
-            v[k] = vk;
-            sum_v2 += vk * vk;
-        }
-        relax_steps = inc64(relax_steps);
-        count_md_step();
-        let k_per_n = 0.5 * sum_v2 / real(N);
-        if !is_finite(k_per_n) {
-            relaxing = false;
-            status = STATUS_NON_FINITE;
-            return;
-        }
-        if k_per_n < ktol {
-            relaxing = false;
-            let e = energy() / real(N);
-            finish_relaxation(e);
-            return;
-        }
-        if ge64(relax_steps, MAX_RELAX) {
-            relaxing = false;
-            status = STATUS_RELAX_FAILED;
-            v_per_n = energy() / real(N);
-            return;
-        }
-    }
-}
-
-// Advance until the dispatch budget is spent or the trajectory ends.
-fn advance(budget: u32) {
-    loop {
-        if status != STATUS_RUNNING || used >= budget {
-            break;
-        }
-        if !relaxing {
-            if SHORTCUT {
-                let before = used;
-                skip_contact_free_steps(budget);
-                if used != before {
-                    // Those steps left V = 0 and the direction at +1.
-                    v_per_n = 0.0;
-                    continue;
-                }
-            }
-            begin_relaxation();
+// One velocity-Verlet step of `relax`: half kick and drift, forces, half
+// kick; the sum of v^2.
+fn verlet_step(hdt: real, dtl: real, bl: real, inv: real) -> real {
+    for (var k = 0u; k < N2; k++) {
+        let vh = v[k] + hdt * (f[k] - bl * v[k]);
+        v[k] = vh;
+        if COMPENSATED {
+            // Kahan summation of x += dt vh (f32 only; see F32Protocol).
+            let y = dtl * vh - xc[k];
+            let t = opaque(x[k] + y);
+            xc[k] = (t - x[k]) - y;
+            x[k] = t;
         } else {
-            relax(budget - used);
+            x[k] += dtl * vh;
         }
     }
+    forces();
+    var sum_v2: real = 0.0;
+    for (var k = 0u; k < N2; k++) {
+        let vk = (v[k] + hdt * f[k]) * inv;
+        v[k] = vk;
+        sum_v2 += vk * vk;
+    }
+    return sum_v2;
+}
+
+fn read_slot_meta(slot: u32) -> SlotMeta {
+    return slot_meta[slot];
+}
+
+// The next batch index of the inbox, or EMPTY when none is left.
+fn claim() -> u32 {
+    let k = atomicAdd(&control.claimed, 1u);
+    let idx = control.claim_base + k;
+    if idx >= control.claim_limit {
+        return EMPTY;
+    }
+    return idx;
 }
 
 // `Finder::new`: a run from the inbox entry of batch index `idx` at phi = 0.
@@ -259,20 +205,7 @@ fn start_trajectory(idx: u32) {
         xc[k] = 0.0;
         v[k] = 0.0;
     }
-    seed = escape_seed();
-    phi = 0.0;
-    dphi = DPHI0;
-    direction = 1.0;
-    relaxing = false;
-    confirming = false;
-    confirm_restarts = 0u;
-    relax_steps = vec2<u32>(0u, 0u);
-    b = 0.0;
-    dt = 0.0;
-    compression_steps = vec2<u32>(0u, 0u);
-    md_steps = vec2<u32>(0u, 0u);
-    v_per_n = 0.0;
-    status = STATUS_RUNNING;
+    start_state();
 }
 
 fn load_slot(slot: u32, m: SlotMeta) {
@@ -286,24 +219,7 @@ fn load_slot(slot: u32, m: SlotMeta) {
             xc[k] = slot_real[base + 2u * N2 + 4u + k];
         }
     }
-    phi = slot_real[base + 2u * N2];
-    dphi = slot_real[base + 2u * N2 + 1u];
-    direction = slot_real[base + 2u * N2 + 2u];
-    v_per_n = slot_real[base + 2u * N2 + 3u];
-    status = m.status;
-    seed = m.seed;
-    relaxing = (m.relaxing & 1u) != 0u;
-    confirming = (m.relaxing & 2u) != 0u;
-    confirm_restarts = m.relaxing >> 2u;
-    relax_steps = vec2<u32>(m.relax_lo, m.relax_hi);
-    compression_steps = vec2<u32>(m.compression_lo, m.compression_hi);
-    md_steps = vec2<u32>(m.md_lo, m.md_hi);
-    if relaxing {
-        // Diameters, b, dt and the forces are functions of (phi, x): the CPU
-        // keeps them, the kernel recomputes them bit for bit.
-        set_scale();
-        forces();
-    }
+    load_state(slot, m);
 }
 
 fn store_slot(slot: u32, id: u32) {
@@ -317,16 +233,7 @@ fn store_slot(slot: u32, id: u32) {
             slot_real[base + 2u * N2 + 4u + k] = xc[k];
         }
     }
-    slot_real[base + 2u * N2] = phi;
-    slot_real[base + 2u * N2 + 1u] = dphi;
-    slot_real[base + 2u * N2 + 2u] = direction;
-    slot_real[base + 2u * N2 + 3u] = v_per_n;
-    slot_meta[slot] = SlotMeta(
-        id, status, select(0u, 1u, relaxing) | select(0u, 2u, confirming) | (confirm_restarts << 2u), seed,
-        relax_steps.x, relax_steps.y,
-        compression_steps.x, compression_steps.y,
-        md_steps.x, md_steps.y, 0u, 0u,
-    );
+    store_state(slot, id);
 }
 
 // `Finder::result` into the out ring.
@@ -337,17 +244,11 @@ fn write_result(id: u32) {
         // the host checks `finished` against the capacity and reports it.
         return;
     }
-    out_meta[o] = OutMeta(
-        id, status,
-        compression_steps.x, compression_steps.y,
-        md_steps.x, md_steps.y, 0u, 0u,
-    );
     let base = o * OUT_REALS;
     for (var k = 0u; k < N2; k++) {
         out_real[base + k] = x[k];
     }
-    out_real[base + N2] = phi;
-    out_real[base + N2 + 1u] = v_per_n;
+    record_state(o, id);
 }
 
 @compute @workgroup_size(WG)
@@ -359,37 +260,5 @@ fn find(@builtin(global_invocation_id) gid: vec3<u32>) {
     // Empty in a specialised kernel; the unspecialised one reads N, the
     // sizes, the protocol and the flags here (FinderSpec::specialised).
     load_scene();
-    let budget = params.steps_per_dispatch;
-    used = 0u;
-    let m = slot_meta[slot];
-    var id = m.id;
-    if id != EMPTY {
-        load_slot(slot, m);
-    }
-    loop {
-        if id == EMPTY {
-            if used >= budget {
-                break;
-            }
-            let k = atomicAdd(&control.claimed, 1u);
-            let idx = control.claim_base + k;
-            if idx >= control.claim_limit {
-                break;
-            }
-            start_trajectory(idx);
-            id = idx;
-        }
-        advance(budget);
-        if status == STATUS_RUNNING {
-            break;
-        }
-        write_result(id);
-        id = EMPTY;
-    }
-    if id != EMPTY {
-        store_slot(slot, id);
-        atomicAdd(&control.live, 1u);
-    } else if m.id != EMPTY {
-        slot_meta[slot].id = EMPTY;
-    }
+    run_slot(slot);
 }

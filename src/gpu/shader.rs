@@ -17,6 +17,7 @@ use crate::model::{Protocol, Status, System};
 pub const COMMON_WGSL: &str = include_str!("../../shaders/shared/common.wgsl");
 pub const FORCES_WGSL: &str = include_str!("../../shaders/shared/forces.wgsl");
 pub const BUFFERS_WGSL: &str = include_str!("../../shaders/shared/buffers.wgsl");
+pub const STATE_WGSL: &str = include_str!("../../shaders/shared/state.wgsl");
 pub const FINDER_WGSL: &str = include_str!("../../shaders/finder.wgsl");
 pub const FINDER_WIDE_WGSL: &str = include_str!("../../shaders/finder_wide.wgsl");
 pub const PAINT_WGSL: &str = include_str!("../../shaders/paint.wgsl");
@@ -328,20 +329,17 @@ impl FinderSpec {
         s
     }
 
-    /// The full finder source: prelude, shared pieces, the layout's kernel.
+    /// The full finder source: prelude, shared pieces (the per-disk
+    /// interaction rows and the scalar state machine), the layout's kernel.
     pub fn source(&self) -> String {
-        match self.layout {
-            KernelLayout::Workgroup => {
-                format!(
-                    "{}\n{COMMON_WGSL}\n{BUFFERS_WGSL}\n{FINDER_WIDE_WGSL}",
-                    self.prelude()
-                )
-            }
-            _ => format!(
-                "{}\n{COMMON_WGSL}\n{BUFFERS_WGSL}\n{FORCES_WGSL}\n{FINDER_WGSL}",
-                self.prelude()
-            ),
-        }
+        let kernel = match self.layout {
+            KernelLayout::Workgroup => FINDER_WIDE_WGSL,
+            _ => FINDER_WGSL,
+        };
+        format!(
+            "{}\n{COMMON_WGSL}\n{BUFFERS_WGSL}\n{FORCES_WGSL}\n{STATE_WGSL}\n{kernel}",
+            self.prelude()
+        )
     }
 }
 
