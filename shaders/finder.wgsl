@@ -89,26 +89,17 @@ fn forces() -> bool {
         let si = sigma[i];
         var fi = DiskForce(f[2u * i], f[2u * i + 1u], false);
         for (var j = i + 1u; j < N; j++) {
-            let dx = xi - x[2u * j];
-            let dy = yi - x[2u * j + 1u];
-            let sij = 0.5 * (si + sigma[j]);
-            let r2 = dx * dx + dy * dy;
-            // Cheap reject before the square root: most pairs are apart.
-            if r2 >= sij * sij {
-                continue;
-            }
-            let r = sqrt(r2);
-            let delta = sij - r;
-            if delta > 0.0 {
+            let p = pair_contact(xi, yi, si, j);
+            if p.delta > 0.0 {
                 fi.touching = true;
                 // `pair_normal`: coincident centres get +x on the lower label.
                 var nx: real = 1.0;
                 var ny: real = 0.0;
-                if !(r < COINCIDENT * sij) {
-                    nx = dx / r;
-                    ny = dy / r;
+                if !(p.r < COINCIDENT * p.sij) {
+                    nx = p.dx / p.r;
+                    ny = p.dy / p.r;
                 }
-                let mag = delta / (sij * sij);
+                let mag = p.delta / (p.sij * p.sij);
                 fi.fx += mag * nx;
                 fi.fy += mag * ny;
                 f[2u * j] -= mag * nx;

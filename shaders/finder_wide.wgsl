@@ -154,24 +154,16 @@ fn force_on(k: u32) -> bool {
         // `f_lo += mag n`, `f_hi -= mag n` both equal `f_i += mag (dx / r)`
         // bit for bit. j is the same in every invocation: the loads of x_j
         // are broadcasts, not gathers.
-        let dx = xi - x[2u * j];
-        let dy = yi - x[2u * j + 1u];
-        let sij = 0.5 * (si + diameter(j));
-        let r2 = dx * dx + dy * dy;
-        if r2 >= sij * sij {
-            continue;
-        }
-        let r = sqrt(r2);
-        let delta = sij - r;
-        if delta > 0.0 {
+        let p = pair_contact(xi, yi, si, j);
+        if p.delta > 0.0 {
             fi.touching = true;
-            let mag = delta / (sij * sij);
-            if r < COINCIDENT * sij {
+            let mag = p.delta / (p.sij * p.sij);
+            if p.r < COINCIDENT * p.sij {
                 // `pair_normal`: +x on the lower label, so -x on the higher.
                 fi.fx += select(-mag, mag, i < j);
             } else {
-                fi.fx += mag * (dx / r);
-                fi.fy += mag * (dy / r);
+                fi.fx += mag * (p.dx / p.r);
+                fi.fy += mag * (p.dy / p.r);
             }
         }
     }

@@ -3,7 +3,9 @@
 //! reported at once, with naga's spans.
 
 use basins::gpu::layout;
-use basins::gpu::shader::{BUFFERS_WGSL, FINDER_WGSL, FINDER_WIDE_WGSL, FinderSpec, paint_source};
+use basins::gpu::shader::{
+    BUFFERS_WGSL, FINDER_WGSL, FINDER_WIDE_WGSL, FORCES_WGSL, FinderSpec, STATE_WGSL, paint_source,
+};
 use basins::gpu::{KernelLayout, Precision};
 use basins::model::finder::FinderOptions;
 use basins::model::{Preset, Protocol, Sizes, System};
@@ -157,5 +159,83 @@ fn the_buffers_are_declared_once_with_the_host_layout() {
             assert_eq!(4 * members.len(), host, "{layout}: members of {name}");
         }
         assert_eq!(seen, 4, "{layout}: buffer structs found");
+    }
+}
+
+#[test]
+fn the_state_machine_and_the_interaction_rows_are_written_once() {
+    // A fix to the bisection, the jam confirmation or the counters goes into
+    // shaders/shared/state.wgsl alone (and the CPU twin), a fix to a contact
+    // expression into shaders/shared/forces.wgsl: neither kernel may carry
+    // its own copy, and both must include the shared one exactly once.
+    let state_fns = [
+        "fn inc64(",
+        "fn count_md_step(",
+        "fn set_scale(",
+        "fn skip_contact_free_steps(",
+        "fn finish_relaxation(",
+        "fn begin_relaxation(",
+        "fn relax(",
+        "fn advance(",
+        "fn start_state(",
+        "fn load_state(",
+        "fn store_state(",
+        "fn record_state(",
+        "fn run_slot(",
+    ];
+    let forces_fns = [
+        "fn pair_contact(",
+        "fn add_wall_force(",
+        "fn add_energy_row(",
+        "fn min_contact_free_row(",
+    ];
+    for (kernel, source) in [
+        ("finder.wgsl", FINDER_WGSL),
+        ("finder_wide.wgsl", FINDER_WIDE_WGSL),
+    ] {
+        for name in state_fns.iter().chain(&forces_fns) {
+            assert!(!source.contains(name), "{kernel} declares {name}");
+        }
+        assert!(
+            !source.contains("var<private> phi"),
+            "{kernel} declares phi"
+        );
+        assert!(
+            !source.contains("delta / (si * si)"),
+            "{kernel} writes a wall force out"
+        );
+    }
+    for name in state_fns {
+        assert_eq!(STATE_WGSL.matches(name).count(), 1, "{name} in state.wgsl");
+    }
+    for name in forces_fns {
+        assert_eq!(
+            FORCES_WGSL.matches(name).count(),
+            1,
+            "{name} in forces.wgsl"
+        );
+    }
+    let system = System::new(4, Sizes::Bi).unwrap();
+    for layout in [KernelLayout::Thread, KernelLayout::Workgroup] {
+        let source = FinderSpec::new(
+            &system,
+            &Protocol::default(),
+            Precision::F64,
+            FinderOptions::default(),
+        )
+        .with_layout(layout)
+        .source();
+        for name in state_fns.iter().chain(&forces_fns) {
+            assert_eq!(source.matches(name).count(), 1, "{layout}: {name}");
+        }
+        // The jam confirmation's condition, the line fixed three times when
+        // each kernel had its own copy.
+        assert_eq!(
+            source
+                .matches("!confirming && confirm_restarts < MAX_CONFIRM_RESTARTS")
+                .count(),
+            1,
+            "{layout}"
+        );
     }
 }

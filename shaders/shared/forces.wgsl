@@ -24,6 +24,30 @@ struct DiskForce {
     touching: bool,
 }
 
+// Disk `j` seen from a disk at `xi`, `yi` of diameter `si`: offsets from j
+// to it, the contact diameter `sij`, and where the two overlap the centre
+// distance `r` and the overlap `delta` (> 0; 0 when apart).
+struct PairContact {
+    dx: real,
+    dy: real,
+    sij: real,
+    r: real,
+    delta: real,
+}
+
+fn pair_contact(xi: real, yi: real, si: real, j: u32) -> PairContact {
+    let dx = xi - x[2u * j];
+    let dy = yi - x[2u * j + 1u];
+    let sij = 0.5 * (si + diameter(j));
+    let r2 = dx * dx + dy * dy;
+    // Cheap reject before the square root: most pairs are apart.
+    if r2 >= sij * sij {
+        return PairContact(dx, dy, sij, 0.0, 0.0);
+    }
+    let r = sqrt(r2);
+    return PairContact(dx, dy, sij, r, sij - r);
+}
+
 // Add the contact of the disk (centre `xi`, `yi`, diameter `si`) with
 // `wall` to `acc`, as the CPU's `add_wall_forces` does for one wall:
 // `f[2i + axis] += sign * delta / (si * si)`, nothing without contact.
@@ -60,16 +84,9 @@ fn add_energy_row(e_in: real, i: u32) -> real {
     let yi = x[2u * i + 1u];
     let si = diameter(i);
     for (var j = i + 1u; j < N; j++) {
-        let dx = xi - x[2u * j];
-        let dy = yi - x[2u * j + 1u];
-        let sij = 0.5 * (si + diameter(j));
-        let r2 = dx * dx + dy * dy;
-        if r2 >= sij * sij {
-            continue;
-        }
-        let delta = sij - sqrt(r2);
-        if delta > 0.0 {
-            let q = delta / sij;
+        let p = pair_contact(xi, yi, si, j);
+        if p.delta > 0.0 {
+            let q = p.delta / p.sij;
             e += 0.5 * q * q;
         }
     }
