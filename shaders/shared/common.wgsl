@@ -1,9 +1,10 @@
 // Pure per-disk helpers of MODEL.md ("Interactions"), shared by both finder
-// layouts (`shaders/finder.wgsl` with `shaders/shared/forces.wgsl`, and
-// `shaders/finder_wide.wgsl`). Same expressions as `src/model/contact.rs`.
+// layouts (`shaders/finder.wgsl`, `shaders/finder_wide.wgsl`) and by
+// `shaders/shared/forces.wgsl`. Same expressions as `src/model/contact.rs`.
 //
 // Needs from the prelude (src/gpu/shader.rs): `real`, N2, N_SMALL, A_SMALL,
-// A_LARGE, REAL_MAX; from the kernel: `x` and `seed` (the escape helpers).
+// A_LARGE, REAL_MAX; from the kernel: `x` (the escape seed); from
+// `shaders/shared/state.wgsl`: `seed` (the escape helpers).
 
 // Relative diameter `a_i`: small labels first (System::relative_diameters).
 fn relative(i: u32) -> real {

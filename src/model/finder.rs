@@ -2,9 +2,10 @@
 //! relaxations and bisection on `V/N`.
 //!
 //! Written as a resumable state machine ([`Finder::advance`] runs at most a
-//! given number of MD steps) because that is the shape of the GPU kernel in
-//! `shaders/finder.wgsl`, which must stop after a bounded amount of work per
-//! dispatch. The CPU engine simply advances without bound.
+//! given number of MD steps) because that is the shape of the GPU kernels'
+//! state machine, `shaders/shared/state.wgsl` (same function names), which
+//! must stop after a bounded amount of work per dispatch. The CPU engine
+//! simply advances without bound.
 
 use serde::{Deserialize, Serialize};
 
@@ -144,7 +145,7 @@ pub struct Finder {
 /// rule decides, as without confirmation.
 pub const MAX_CONFIRM_RESTARTS: u32 = 8;
 
-/// Chris Wellons' `lowbias32` integer hash; `shaders/finder.wgsl` has the
+/// Chris Wellons' `lowbias32` integer hash; `shaders/shared/common.wgsl` has the
 /// same function (u32 arithmetic wraps in both).
 pub fn hash32(mut x: u32) -> u32 {
     x ^= x >> 16;
