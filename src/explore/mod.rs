@@ -3,7 +3,8 @@
 //! - [`session`]: the refinement scheduler, the compute worker and the pixels
 //!   of one scene; knows nothing of egui (unit-tested without a window).
 //! - [`replay`]: one pixel's trajectory recorded on the CPU finder.
-//! - [`app`]: the eframe shell (panels, map, legend, inspector).
+//! - [`app`]: the eframe shell, one file per panel (controls, map, legend,
+//!   inspector, replay window, exports).
 //! - [`view`]: drawing helpers (configurations to scale, axes).
 //!
 //! When egui renders with wgpu the explorer builds a [`GpuContext`] on egui's

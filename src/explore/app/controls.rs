@@ -1,0 +1,314 @@
+//! The side panel of controls (scene, system, protocol, slice, view, files)
+//! and the status bar under the map.
+
+use std::path::PathBuf;
+
+use eframe::egui::{self, Color32};
+
+use super::ExplorerApp;
+use super::map_view::zoom_window;
+use crate::Choice;
+use crate::model::{Precision, Preset, Sizes, System};
+use crate::paint::ColorMode;
+use crate::scene::Scene;
+
+/// Largest number of disks the explorer offers (the model allows more; the
+/// drawings and the catalogue's permutations stay readable up to here).
+pub const N_MAX_EXPLORE: usize = 16;
+/// Resolution range of the side panel.
+pub const RESOLUTION: std::ops::RangeInclusive<u32> = 2..=512;
+
+impl ExplorerApp {
+    pub(super) fn controls(&mut self, ui: &mut egui::Ui) {
+        let mut scene = self.session.scene().clone();
+        ui.heading("Scene");
+        ui.horizontal(|ui| {
+            let label = ui.label("title");
+            ui.text_edit_singleline(&mut scene.title)
+                .labelled_by(label.id);
+        });
+
+        ui.separator();
+        ui.label("System");
+        let mut n = scene.system.n();
+        let mut sizes = scene.system.sizes();
+        ui.add(egui::Slider::new(&mut n, 2..=N_MAX_EXPLORE).text("N disks"));
+        ui.horizontal(|ui| {
+            ui.label("sizes");
+            ui.radio_value(&mut sizes, Sizes::Mono, "mono");
+            ui.radio_value(&mut sizes, Sizes::Bi, "bi (1:1.4)");
+        });
+        if n != scene.system.n() || sizes != scene.system.sizes() {
+            self.resize_system(&mut scene, n, sizes);
+        }
+        let mut free = scene.slice.free;
+        ui.add(egui::Slider::new(&mut free, 0..=scene.system.n() - 1).text("free label"));
+        scene.slice.free = free.min(scene.system.n() - 1);
+
+        ui.separator();
+        ui.label("Protocol");
+        ui.add(
+            egui::Slider::new(&mut scene.protocol.b_tilde, 0.01..=10.0)
+                .logarithmic(true)
+                .text("b_tilde (damping)"),
+        );
+        let current = scene.protocol.preset_name().unwrap_or("custom");
+        egui::ComboBox::from_label("preset")
+            .selected_text(current)
+            .show_ui(ui, |ui| {
+                for preset in [
+                    Preset::Reference,
+                    Preset::Fast,
+                    Preset::Escape,
+                    Preset::Quick,
+                    Preset::Survey,
+                    Preset::Preview,
+                ] {
+                    if ui
+                        .selectable_label(current == preset.name(), preset.name())
+                        .clicked()
+                    {
+                        // b_tilde is the physics under study: a preset keeps it.
+                        let b = scene.protocol.b_tilde;
+                        scene.protocol = preset.protocol();
+                        scene.protocol.b_tilde = b;
+                    }
+                }
+            });
+        let mut precision = self.options.precision;
+        egui::ComboBox::from_label("precision")
+            .selected_text(precision.name())
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut precision, Precision::F64, "f64 (MODEL.md)");
+                ui.selectable_value(&mut precision, Precision::F32, "f32 (GPU only)");
+            });
+        if precision != self.options.precision {
+            self.set_precision(precision);
+        }
+
+        ui.separator();
+        ui.label("Slice");
+        let mut res = scene.slice.width.max(scene.slice.height);
+        ui.add(
+            egui::Slider::new(&mut res, RESOLUTION)
+                .logarithmic(true)
+                .text("resolution"),
+        );
+        if res != scene.slice.width.max(scene.slice.height) {
+            scene.slice.width = res;
+            scene.slice.height = res;
+        }
+        let w = scene.slice.window;
+        ui.label(format!(
+            "window x [{:.4}, {:.4}]  y [{:.4}, {:.4}]",
+            w[0], w[1], w[2], w[3]
+        ));
+        ui.horizontal(|ui| {
+            if ui.button("zoom in").clicked() {
+                scene.slice.window = zoom_window(w, center_of(w), 0.5);
+            }
+            if ui.button("zoom out").clicked() {
+                scene.slice.window = zoom_window(w, center_of(w), 2.0);
+            }
+            if ui.button("whole box").clicked() {
+                scene.slice.window = [0.0, 1.0, 0.0, 1.0];
+            }
+        });
+        egui::CollapsingHeader::new("partner starts")
+            .default_open(false)
+            .show(ui, |ui| {
+                let labels: Vec<usize> = (0..scene.system.n())
+                    .filter(|&l| l != scene.slice.free)
+                    .collect();
+                for (k, p) in scene.slice.partners.iter_mut().enumerate() {
+                    ui.horizontal(|ui| {
+                        ui.label(format!("disk {}", labels[k]));
+                        ui.add(
+                            egui::DragValue::new(&mut p[0])
+                                .range(0.0..=1.0)
+                                .speed(0.002),
+                        );
+                        ui.add(
+                            egui::DragValue::new(&mut p[1])
+                                .range(0.0..=1.0)
+                                .speed(0.002),
+                        );
+                    });
+                }
+            });
+
+        ui.separator();
+        ui.label("View");
+        egui::ComboBox::from_label("colour")
+            .selected_text(color_name(scene.view.color))
+            .show_ui(ui, |ui| {
+                for &mode in ColorMode::ALL {
+                    ui.selectable_value(&mut scene.view.color, mode, color_name(mode));
+                }
+            });
+        ui.checkbox(
+            &mut scene.view.mark_rattlers,
+            "darken packings with rattlers",
+        );
+        ui.checkbox(
+            &mut self.dot_rattlers,
+            "dot pixels whose state has rattlers",
+        );
+        let with_rattlers: Vec<usize> = self
+            .session
+            .catalogue()
+            .packings
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.n_rattlers > 0)
+            .map(|(k, _)| k)
+            .collect();
+        egui::ComboBox::from_label("rattler positions of")
+            .selected_text(match self.rattler_packing {
+                Some(k) => format!("packing {k}"),
+                None => "none".into(),
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut self.rattler_packing, None, "none");
+                for k in with_rattlers {
+                    ui.selectable_value(&mut self.rattler_packing, Some(k), format!("packing {k}"));
+                }
+            });
+
+        ui.separator();
+        ui.label("Files");
+        ui.horizontal(|ui| {
+            let label = ui.label("scene");
+            ui.text_edit_singleline(&mut self.scene_path)
+                .labelled_by(label.id);
+        });
+        let mut open = None;
+        ui.horizontal(|ui| {
+            if ui.button("save scene").clicked() {
+                let path = PathBuf::from(&self.scene_path);
+                match scene.save(&path) {
+                    Ok(()) => self.say(format!("saved {}", path.display()), false),
+                    Err(e) => self.say(e.to_string(), true),
+                }
+            }
+            if ui.button("load scene").clicked() {
+                open = Some(PathBuf::from(&self.scene_path));
+            }
+        });
+        ui.small("or drop a scene file on the window");
+        ui.horizontal(|ui| {
+            let label = ui.label("PNG");
+            ui.text_edit_singleline(&mut self.png_path)
+                .labelled_by(label.id);
+        });
+        ui.horizontal(|ui| {
+            let label = ui.label("CSV");
+            ui.text_edit_singleline(&mut self.csv_path)
+                .labelled_by(label.id);
+        });
+        ui.horizontal(|ui| {
+            if ui.button("export PNG").clicked() {
+                let path = PathBuf::from(&self.png_path);
+                match self.export_png(&path) {
+                    Ok(()) => self.say(format!("wrote {}", path.display()), false),
+                    Err(e) => self.say(e.to_string(), true),
+                }
+            }
+            if ui.button("export CSV").clicked() {
+                let path = PathBuf::from(&self.csv_path);
+                match self.export_csv(&path) {
+                    Ok(()) => self.say(format!("wrote {}", path.display()), false),
+                    Err(e) => self.say(e.to_string(), true),
+                }
+            }
+        });
+        if !self.session.progress().done {
+            ui.small("exports before the map is finished show the rest as 'not run'");
+        }
+        self.apply_scene(scene);
+        if let Some(path) = open {
+            self.open_scene(&path);
+        }
+    }
+
+    /// New N or size classes: keep the partners that still exist, bring back
+    /// or invent the others (spread over the box, away from the others).
+    fn resize_system(&mut self, scene: &mut Scene, n: usize, sizes: Sizes) {
+        let Ok(system) = System::new(n, sizes) else {
+            return;
+        };
+        let partners = &mut scene.slice.partners;
+        while partners.len() > n - 1 {
+            let p = partners.pop().expect("non-empty");
+            self.spare_partners.push(p);
+        }
+        let mut k = 0u32;
+        while partners.len() < n - 1 {
+            let p = self.spare_partners.pop().unwrap_or_else(|| {
+                // A low-discrepancy point (R2 sequence), unlike any partner.
+                k += 1;
+                let i = (partners.len() as u32 + k) as f64;
+                [
+                    0.1 + 0.8 * (0.5 + i * 0.754_877_666).fract(),
+                    0.1 + 0.8 * (0.5 + i * 0.569_840_291).fract(),
+                ]
+            });
+            partners.push(p);
+        }
+        scene.system = system;
+        scene.slice.free = scene.slice.free.min(n - 1);
+    }
+
+    pub(super) fn status_ui(&mut self, ui: &mut egui::Ui) {
+        let p = self.session.progress();
+        ui.horizontal(|ui| {
+            let fraction = p.finished as f32 / p.total.max(1) as f32;
+            let pass = if p.done {
+                match self.session.elapsed() {
+                    Some(t) => format!("done in {:.1} s", t.as_secs_f64()),
+                    None => "done".into(),
+                }
+            } else if p.block > 1 {
+                format!("pass {}x{} px blocks", p.block, p.block)
+            } else {
+                "full resolution".into()
+            };
+            ui.add(
+                egui::ProgressBar::new(fraction)
+                    .desired_width(260.0)
+                    .text(format!("{}/{} pixels, {pass}", p.finished, p.total)),
+            );
+            if p.deferred > 0 && !p.done {
+                ui.label(format!("{} in uniform tiles wait", p.deferred));
+            }
+            ui.label(format!("engine: {}", self.session.engine()));
+            if let Some(e) = self.session.error() {
+                ui.colored_label(Color32::RED, format!("engine error: {e}"));
+            }
+            if let Some((text, error)) = &self.message {
+                let color = if *error {
+                    Color32::RED
+                } else {
+                    ui.visuals().text_color()
+                };
+                ui.colored_label(color, text);
+            }
+        });
+    }
+}
+
+/// The colour modes as the side panel names them (longer than `--color`'s).
+fn color_name(mode: ColorMode) -> &'static str {
+    match mode {
+        ColorMode::Microstate => "microstate (Fig. 2)",
+        ColorMode::Packing => "distinct packing",
+        ColorMode::Phi => "phi_J",
+        ColorMode::Steps => "MD steps (cost)",
+        ColorMode::Rattlers => "number of rattlers",
+    }
+}
+
+/// The middle of window `w`: the fixed point of the zoom buttons.
+fn center_of(w: [f64; 4]) -> [f64; 2] {
+    [0.5 * (w[0] + w[1]), 0.5 * (w[2] + w[3])]
+}
