@@ -1,0 +1,27 @@
+//! Figures of the paper's analysis, as PNG files: the basin profiles `f_n(l)`
+//! and `S_n(l)` (Fig. figfands), core volume against probability (Fig. 4), the
+//! collapse of `S_n` (Fig. 3), the average profile against `N` and against the
+//! damping (Figs. sn and 5), and a gallery of the distinct packings (the
+//! galleries of Figs. 3/4); also the Pareto plot of an accuracy table.
+//!
+//! Figures are drawn with plotters into memory and written in one go, so a
+//! failed drawing leaves no half-written file. Values a log axis cannot show
+//! (zero counts, NaN, negatives) are dropped, never passed to `log`; input
+//! with nothing to draw at all is an error.
+//!
+//! `kit` is the toolkit the figures share (panels, axes, colours, legends);
+//! `paper` holds the paper's figures, `gallery` the packings drawn to
+//! scale and `pareto` the accuracy plot. The plots read what `study`
+//! produces and never run an engine themselves.
+
+mod gallery;
+mod kit;
+mod paper;
+mod pareto;
+
+pub use gallery::{
+    GALLERY_CAPTION, GALLERY_COLUMNS, GALLERY_HEADER, GALLERY_MAX_TILES, GALLERY_TILE, gallery,
+};
+pub use kit::log_points;
+pub use paper::{FIG4_SIZE, FIGFANDS_SIZE, PANELS_SIZE, fig3, fig4, fig5, figfands, sn};
+pub use pareto::{PARETO_SIZE, pareto};

@@ -1,0 +1,555 @@
+//! The paper's figures: the basin profiles `f_n(l)` and `S_n(l)` (Fig.
+//! figfands), core volume against probability (Fig. 4), the collapse of `S_n`
+//! (Fig. 3), and the average profile against `N` and against the damping
+//! (Figs. sn and 5).
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::kit::{
+    BLUE, KEY_GREY, Mark, Panel, RED, Series, Split, draw_panel, log_points, nonempty_census,
+    probability, rank_color, render, render_pair, short, shows,
+};
+use crate::error::BasinsError;
+use crate::study::analysis::{GammaFit, Method1, Profile};
+use crate::study::census::{CensusReport, PackingCount};
+
+/// Pixel size of [`figfands`] (two panels stacked).
+pub const FIGFANDS_SIZE: (u32, u32) = (800, 1000);
+/// Pixel size of [`fig4`].
+pub const FIG4_SIZE: (u32, u32) = (800, 600);
+/// Pixel size of [`fig3`], [`sn`] and [`fig5`] (two panels side by side).
+pub const PANELS_SIZE: (u32, u32) = (1300, 560);
+/// At most this many packings are named in a legend; the rest are counted.
+const LEGEND_MAX: usize = 12;
+
+/// `(l, y)` at the bin centres of `profile` for the bins that hold runs.
+fn profile_points(profile: &Profile, values: &[f64]) -> Vec<(f64, f64)> {
+    (0..values.len().min(profile.edges.len().saturating_sub(1)))
+        .map(|k| {
+            let held = profile.counts.get(k).is_some_and(|&c| c > 0.0);
+            (profile.centre(k), if held { values[k] } else { f64::NAN })
+        })
+        .collect()
+}
+
+/// [`profile_points`] for a linear axis: empty bins between the first and
+/// the last that hold runs are zeros, not gaps (a linear axis shows zero).
+fn linear_profile_points(profile: &Profile, values: &[f64]) -> Vec<(f64, f64)> {
+    let mut points = profile_points(profile, values);
+    let held = |k: usize| profile.counts.get(k).is_some_and(|&c| c > 0.0);
+    if let (Some(first), Some(last)) = (
+        (0..points.len()).find(|&k| held(k)),
+        (0..points.len()).rev().find(|&k| held(k)),
+    ) {
+        for (k, p) in points.iter_mut().enumerate().take(last).skip(first) {
+            if !held(k) {
+                p.1 = 0.0;
+            }
+        }
+    }
+    points
+}
+
+/// `N = 4 bi, b = 1`: the system and damping of a census, for titles.
+fn census_title(census: &CensusReport) -> String {
+    format!(
+        "N = {} {}, b = {}",
+        census.n,
+        census.sizes,
+        short(census.protocol.b_tilde)
+    )
+}
+
+fn packing_label(p: &PackingCount) -> String {
+    format!("packing {} (P={})", p.id, probability(p.fraction))
+}
+
+/// Legend label of packing rank `k` of `total`: every packing up to
+/// [`LEGEND_MAX`]; beyond, where neighbouring colours of the ramp cannot be
+/// told apart, only its two ends.
+fn capped_label(k: usize, total: usize, label: String) -> Option<String> {
+    if total <= LEGEND_MAX {
+        Some(label)
+    } else if k == 0 {
+        Some(format!("{label}, most probable"))
+    } else if k + 1 == total {
+        Some(format!("{label}, least probable"))
+    } else {
+        None
+    }
+}
+
+/// Fig. figfands: (a) the unweighted profile `f_n(l)` of every distinct packing
+/// on log-log axes, Method 2 as lines (bins with runs only) and Method 1 as
+/// circles with binomial error bars, dashed verticals at Method 1's core size
+/// `l_c`; (b) the weighted profile `S_n(l)` of Method 2. One colour per packing
+/// in both panels. [`FIGFANDS_SIZE`] pixels.
+pub fn figfands(
+    census: &CensusReport,
+    method1: &[Method1],
+    path: &Path,
+) -> Result<(), BasinsError> {
+    nonempty_census(census)?;
+    let packings = &census.distinct_packings;
+    // Method 1 runs of packings the census did not see still get a colour.
+    let mut extra: Vec<usize> = method1
+        .iter()
+        .map(|m| m.packing)
+        .filter(|id| !packings.iter().any(|p| p.id == *id))
+        .collect();
+    extra.sort_unstable();
+    extra.dedup();
+    let total = packings.len() + extra.len();
+    let color_of = |id: usize| {
+        let rank = packings
+            .iter()
+            .position(|p| p.id == id)
+            .or_else(|| {
+                extra
+                    .iter()
+                    .position(|e| *e == id)
+                    .map(|k| packings.len() + k)
+            })
+            .unwrap_or(0);
+        rank_color(rank, total)
+    };
+    let title = census_title(census);
+    let mut top = Panel::new(
+        &format!("(a) unweighted basin profile fₙ(l), {title}"),
+        "l (distance from the packing, box units)",
+        "fₙ(l)",
+        true,
+        true,
+    );
+    let mut bottom = Panel::new(
+        "(b) weighted basin profile Sₙ(l), Method 2",
+        "l (distance from the initial state, box units)",
+        "Sₙ(l)",
+        true,
+        true,
+    );
+    for (k, p) in packings.iter().enumerate() {
+        let color = color_of(p.id);
+        top.series.push(Series::new(
+            capped_label(k, packings.len(), packing_label(p)),
+            color,
+            Mark::Line,
+            profile_points(&p.profile, &p.profile.f),
+        ));
+        bottom.series.push(Series::new(
+            None,
+            color,
+            Mark::Line,
+            profile_points(&p.profile, &p.profile.s),
+        ));
+    }
+    for id in &extra {
+        let label = format!("packing {id} (Method 1 only)");
+        top.series
+            .push(Series::legend_only(&label, color_of(*id), Mark::Circles));
+    }
+    for m in method1 {
+        let color = color_of(m.packing);
+        let mut shells: Vec<_> = m.shells.iter().collect();
+        shells.sort_by(|a, b| a.l.total_cmp(&b.l));
+        let mut series = Series::new(
+            None,
+            color,
+            Mark::LineCircles,
+            shells.iter().map(|s| (s.l, s.f)).collect(),
+        );
+        series.errors = shells.iter().map(|s| s.f_err).collect();
+        top.series.push(series);
+        if let Some(lc) = m.l_c {
+            top.vlines.push((lc, color));
+            bottom.vlines.push((lc, color));
+        }
+    }
+    top.series.push(Series::legend_only(
+        "Method 2 (lines)",
+        KEY_GREY,
+        Mark::Line,
+    ));
+    if !method1.is_empty() {
+        top.series.push(Series::legend_only(
+            "Method 1 (circles), l_c dashed",
+            KEY_GREY,
+            Mark::Circles,
+        ));
+    }
+    top.legend = Some(SeriesLabelPosition::LowerLeft);
+    top.note_if_empty("no bin or shell with a positive fₙ");
+    bottom.note_if_empty("no bin with runs");
+    // One l axis for both panels, so that they read against each other.
+    let hold: Vec<f64> = [&top, &bottom]
+        .iter()
+        .flat_map(|p| p.series.iter().flat_map(|s| &s.points))
+        .filter(|&&(x, y)| shows(x, true) && shows(y, true))
+        .map(|p| p.0)
+        .collect();
+    top.x_hold = hold.clone();
+    bottom.x_hold = hold;
+    render_pair(
+        path,
+        FIGFANDS_SIZE,
+        Split::Above(FIGFANDS_SIZE.1 / 2),
+        &top,
+        &bottom,
+    )
+}
+
+/// Least-squares slope of `ln y` on `ln x`; `None` without two distinct `x`.
+fn log_slope(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let pts: Vec<(f64, f64)> = log_points(points.iter().copied())
+        .into_iter()
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    // Relative test: all P_n equal (to rounding) leaves the slope undefined.
+    if sxx.is_nan() || sxx <= 1e-24 * (1.0 + mx * mx) * n {
+        return None;
+    }
+    let slope = sxy / sxx;
+    Some((slope, my - slope * mx))
+}
+
+/// Fig. 4: Method 1's core volume `V_c` of each packing against its census
+/// probability `P_n` on log-log axes, with the least-squares power law
+/// `V_c ~ P_n^lambda` fitted in log space. Returns `lambda`, or `None` with
+/// fewer than two distinct `P_n`. Points need a core (`v_c`) and a census
+/// entry; an error when no packing has both. [`FIG4_SIZE`] pixels.
+pub fn fig4(
+    census: &CensusReport,
+    method1: &[Method1],
+    path: &Path,
+) -> Result<Option<f64>, BasinsError> {
+    let mut points = Vec::new();
+    let mut tags = Vec::new();
+    for m in method1 {
+        let (Some(v), Some(p)) = (
+            m.v_c,
+            census.distinct_packings.iter().find(|p| p.id == m.packing),
+        ) else {
+            continue;
+        };
+        if let [(x, y)] = log_points([(p.fraction, v)])[..] {
+            points.push((x, y));
+            tags.push((x, y, format!("{}", p.id)));
+        }
+    }
+    if points.is_empty() {
+        return Err(BasinsError::Format(format!(
+            "no packing has both a Method 1 core volume and a census probability ({} Method 1 runs, {} census packings): nothing to plot",
+            method1.len(),
+            census.distinct_packings.len()
+        )));
+    }
+    let fit = log_slope(&points);
+    let mut panel = Panel::new(
+        &format!(
+            "core volume against probability, N = {} {}",
+            census.n, census.sizes
+        ),
+        "Pₙ (probability of packing n)",
+        "V_c / V_tot (core volume)",
+        true,
+        true,
+    );
+    if let Some((lambda, c)) = fit {
+        let (lo, hi) = points.iter().fold((f64::INFINITY, 0f64), |(lo, hi), p| {
+            (lo.min(p.0), hi.max(p.0))
+        });
+        let line = (0..=40)
+            .map(|k| lo * (hi / lo).powf(k as f64 / 40.0))
+            .map(|x| (x, (c + lambda * x.ln()).exp()))
+            .collect();
+        panel.series.push(Series::new(
+            Some(format!("fit V_c ~ P^λ, λ = {lambda:.3}")),
+            RED,
+            Mark::Line,
+            line,
+        ));
+    } else {
+        panel.note = Some("fewer than two distinct Pₙ: no power-law fit".into());
+    }
+    panel.series.push(Series::new(
+        Some("packings (Method 1 core, label = id)".into()),
+        BLUE,
+        Mark::Circles,
+        points.clone(),
+    ));
+    if tags.len() <= 30 {
+        panel.tags = tags;
+    }
+    panel.legend = Some(SeriesLabelPosition::UpperLeft);
+    render(path, FIG4_SIZE, |root| draw_panel(root, &panel))?;
+    Ok(fit.map(|f| f.0))
+}
+
+/// The collapsed profile of one packing: `(l / theta, Sbar)` per bin with runs.
+fn collapse(profile: &Profile, fraction: f64, g: &GammaFit) -> Vec<(f64, f64)> {
+    let lg = libm::lgamma(g.k);
+    profile_points(profile, &profile.s)
+        .into_iter()
+        .map(|(l, s)| {
+            // The paper's caption writes exp(-l/theta); a Gamma density collapses
+            // onto slope 1 only with exp(+l/theta), which is what is used here.
+            let ln = ((s / fraction).ln() + g.theta.ln() + lg + l / g.theta) / (g.k - 1.0);
+            (l / g.theta, ln.exp())
+        })
+        .collect()
+}
+
+/// Fig. 3: (a) `S_n(l)` of every packing on log-log axes; (b) the collapse of
+/// the normalised profiles `S = S_n / P_n` of the packings with a Gamma fit of
+/// `k > 1`: `Sbar = [S theta Gamma(k) e^(l/theta)]^(1/(k-1))` against
+/// `lbar = l / theta`, with the line of slope 1. [`PANELS_SIZE`] pixels.
+pub fn fig3(census: &CensusReport, path: &Path) -> Result<(), BasinsError> {
+    nonempty_census(census)?;
+    let packings = &census.distinct_packings;
+    let total = packings.len();
+    let mut left = Panel::new(
+        &format!("(a) Sₙ(l), {}", census_title(census)),
+        "l (box units)",
+        "Sₙ(l)",
+        true,
+        true,
+    );
+    let mut right = Panel::new(
+        "(b) collapse of Sₙ / Pₙ onto a Gamma law",
+        "scaled distance l / θ",
+        "scaled profile [S θ Γ(k) exp(l/θ)]^(1/(k−1))",
+        true,
+        true,
+    );
+    let mut collapsed = 0;
+    for (k, p) in packings.iter().enumerate() {
+        let color = rank_color(k, total);
+        let label = capped_label(k, total, packing_label(p));
+        left.series.push(Series::new(
+            label,
+            color,
+            Mark::Line,
+            profile_points(&p.profile, &p.profile.s),
+        ));
+        if let Some(g) = p
+            .profile
+            .gamma
+            .filter(|g| g.k > 1.0 && g.theta > 0.0 && p.fraction > 0.0)
+        {
+            right.series.push(Series::new(
+                None,
+                color,
+                Mark::Circles,
+                collapse(&p.profile, p.fraction, &g),
+            ));
+            collapsed += 1;
+        }
+    }
+    left.legend = Some(SeriesLabelPosition::LowerLeft);
+    if collapsed > 0 {
+        right.identity = Some("slope 1".into());
+        // The note, if any, sits upper left; the collapse leaves lower right free.
+        right.legend = Some(SeriesLabelPosition::LowerRight);
+        if collapsed < total {
+            right.note = Some(format!(
+                "{} of {total} packings have a Gamma fit with k > 1",
+                collapsed
+            ));
+        }
+    } else {
+        right.note = Some("no packing has a Gamma fit with k > 1".into());
+    }
+    left.note_if_empty("no bin with runs");
+    render_pair(
+        path,
+        PANELS_SIZE,
+        Split::Left(PANELS_SIZE.0 / 2),
+        &left,
+        &right,
+    )
+}
+
+/// Figs. sn and 5: the average profile of each report on linear axes (with its
+/// Gamma fit dashed) and the fit's `k` and `100 theta` against `param`.
+fn profile_family(
+    reports: &[CensusReport],
+    path: &Path,
+    param: impl Fn(&CensusReport) -> f64,
+    label: impl Fn(&CensusReport) -> String,
+    titles: [&str; 2],
+    param_desc: &str,
+) -> Result<(), BasinsError> {
+    if reports.is_empty() {
+        return Err(BasinsError::Format(
+            "no census reports: nothing to plot".into(),
+        ));
+    }
+    let mut order: Vec<&CensusReport> = reports.iter().collect();
+    order.sort_by(|a, b| param(a).total_cmp(&param(b)));
+    let mut left = Panel::new(
+        titles[0],
+        "l (distance from the initial state, box units)",
+        "S(l)",
+        false,
+        false,
+    );
+    let mut right = Panel::new(titles[1], param_desc, "k, 100 θ", true, true);
+    let mut ks = Vec::new();
+    let mut thetas = Vec::new();
+    for (k, r) in order.iter().enumerate() {
+        let color = rank_color(k, order.len());
+        let prof = &r.average_profile;
+        let s = linear_profile_points(prof, &prof.s);
+        let empty = if s.iter().any(|p| p.1.is_finite()) {
+            ""
+        } else {
+            " (no runs)"
+        };
+        left.series.push(Series::new(
+            Some(format!("{}{empty}", label(r))),
+            color,
+            Mark::Line,
+            s,
+        ));
+        if let Some(g) = prof.gamma {
+            let bins = prof.s.len().min(prof.edges.len().saturating_sub(1));
+            // The fit is normalised; S(l) integrates to the weight it holds.
+            let weight: f64 = (0..bins)
+                .map(|j| prof.s[j] * (prof.edges[j + 1] - prof.edges[j]))
+                .filter(|v| v.is_finite())
+                .sum();
+            // A smooth curve over the bins that hold runs, not out to sqrt(2N).
+            let held: Vec<usize> = (0..bins)
+                .filter(|&j| prof.counts.get(j).is_some_and(|&c| c > 0.0))
+                .collect();
+            if let (true, Some(&first), Some(&last)) = (weight > 0.0, held.first(), held.last()) {
+                let (a, b) = (prof.edges[first], prof.edges[last + 1]);
+                let fit = (0..=120)
+                    .map(|j| a + (b - a) * j as f64 / 120.0)
+                    .map(|l| (l, weight * g.density(l)))
+                    .collect();
+                left.series
+                    .push(Series::new(None, color, Mark::Dashed, fit));
+            }
+            ks.push((param(r), g.k));
+            thetas.push((param(r), 100.0 * g.theta));
+        }
+    }
+    left.series.push(Series::legend_only(
+        "Gamma fit (dashed)",
+        KEY_GREY,
+        Mark::Dashed,
+    ));
+    left.legend = Some(SeriesLabelPosition::UpperRight);
+    left.note_if_empty("no bin with runs");
+    right
+        .series
+        .push(Series::new(Some("k".into()), BLUE, Mark::LineCircles, ks));
+    right.series.push(Series::new(
+        Some("100 θ".into()),
+        RED,
+        Mark::LineSquares,
+        thetas,
+    ));
+    right.legend = Some(SeriesLabelPosition::UpperRight);
+    right.note_if_empty("no report has a Gamma fit");
+    render_pair(
+        path,
+        PANELS_SIZE,
+        Split::Left(PANELS_SIZE.0 * 3 / 5),
+        &left,
+        &right,
+    )
+}
+
+/// Fig. sn: the average weighted profile `S(l)` of each report (one per
+/// system size, legend `N = 4 bi`) on linear axes, its Gamma fit dashed, and
+/// the fit's `k` and `100 theta` against `N` on log-log axes. [`PANELS_SIZE`]
+/// pixels; an error when `reports` is empty.
+pub fn sn(reports: &[CensusReport], path: &Path) -> Result<(), BasinsError> {
+    let b: Vec<String> = reports.iter().map(|r| short(r.protocol.b_tilde)).collect();
+    let mut bs = b.clone();
+    bs.dedup();
+    let title = if bs.len() == 1 {
+        format!("(a) average profile S(l), b = {}", bs[0])
+    } else {
+        "(a) average profile S(l)".to_string()
+    };
+    profile_family(
+        reports,
+        path,
+        |r| r.n as f64,
+        |r| format!("N = {} {}", r.n, r.sizes),
+        [&title, "(b) Gamma fit of S(l) against N"],
+        "N (disks)",
+    )
+}
+
+/// Fig. 5: the average weighted profile `S(l)` of each report (one per
+/// damping, legend `b = 0.01`) on linear axes, its Gamma fit dashed, and the
+/// fit's `k` and `100 theta` against `b_tilde` on log-log axes.
+/// [`PANELS_SIZE`] pixels; an error when `reports` is empty.
+pub fn fig5(reports: &[CensusReport], path: &Path) -> Result<(), BasinsError> {
+    let title = match reports.first() {
+        Some(r) if reports.iter().all(|q| q.n == r.n && q.sizes == r.sizes) => {
+            format!("(a) average profile S(l), N = {} {}", r.n, r.sizes)
+        }
+        _ => "(a) average profile S(l)".to_string(),
+    };
+    profile_family(
+        reports,
+        path,
+        |r| r.protocol.b_tilde,
+        |r| format!("b = {}", short(r.protocol.b_tilde)),
+        [&title, "(b) Gamma fit of S(l) against damping"],
+        "b (dimensionless damping)",
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An exact Gamma profile collapses onto `Sbar = lbar` (with `exp(+l/theta)`).
+    #[test]
+    fn an_exact_gamma_profile_collapses_onto_slope_one() {
+        let g = GammaFit {
+            mean: 0.27,
+            k: 9.0,
+            theta: 0.03,
+        };
+        let options = crate::study::analysis::ProfileOptions::default();
+        let mut profile = Profile::method2(&[0.2, 0.3], 100, 4, 8, 1.0, &options);
+        let fraction = 0.4;
+        for k in 0..profile.s.len() {
+            profile.counts[k] = 1.0;
+            profile.s[k] = fraction * g.density(profile.centre(k));
+        }
+        for (lbar, sbar) in collapse(&profile, fraction, &g) {
+            assert!((sbar / lbar - 1.0).abs() < 1e-9, "{lbar} {sbar}");
+        }
+    }
+
+    #[test]
+    fn log_slope_needs_two_distinct_abscissae() {
+        assert_eq!(log_slope(&[(0.1, 1.0)]), None);
+        assert_eq!(log_slope(&[(0.1, 1.0), (0.1, 2.0)]), None);
+        let (s, c) = log_slope(&[
+            (0.1, 2.0 * 0.1f64.powf(1.5)),
+            (0.4, 2.0 * 0.4f64.powf(1.5)),
+            (0.0, 5.0),
+        ])
+        .unwrap();
+        assert!((s - 1.5).abs() < 1e-12 && (c - 2f64.ln()).abs() < 1e-12);
+    }
+}
