@@ -39,7 +39,7 @@ pub(super) fn render<T>(
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&buf, w, h, image::ExtendedColorType::Rgb8)
         .map_err(|e| BasinsError::Format(format!("encoding {}: {e}", path.display())))?;
-    std::fs::write(path, png).map_err(|e| BasinsError::io(path, e))?;
+    crate::output::write_bytes_atomic(path, &png)?;
     Ok(out)
 }
 

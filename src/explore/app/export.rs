@@ -15,8 +15,7 @@ impl ExplorerApp {
     pub fn export_png(&mut self, path: &Path) -> Result<(), BasinsError> {
         let map = self.session.map_for_export();
         let img = render::figure::map_figure(&map, &CpuPainter, None, self.options.precision)?;
-        img.save(path)
-            .map_err(|e| BasinsError::invalid(format!("writing {}: {e}", path.display())))
+        crate::output::save_png_atomic(&img, path)
     }
 
     pub fn export_csv(&mut self, path: &Path) -> Result<(), BasinsError> {
@@ -35,6 +34,5 @@ pub(super) fn save_color_image(image: &egui::ColorImage, path: &Path) -> Result<
         .collect();
     let img = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
         .ok_or_else(|| "screenshot has the wrong size".to_string())?;
-    img.save(path)
-        .map_err(|e| format!("writing {}: {e}", path.display()))
+    crate::output::save_png_atomic(&img, path).map_err(|e| e.to_string())
 }
