@@ -40,6 +40,22 @@ impl std::fmt::Debug for GpuContext {
     }
 }
 
+/// An error with its chain of causes: wgpu's `Display` alone says only
+/// "Validation Error", the cause says what was invalid.
+pub fn with_sources(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let line = c.to_string();
+        if !text.contains(&line) {
+            text.push_str(": ");
+            text.push_str(&line);
+        }
+        cause = c.source();
+    }
+    text
+}
+
 fn gpu_err(msg: impl Into<String>) -> BasinsError {
     BasinsError::Gpu(msg.into())
 }
@@ -151,9 +167,19 @@ impl GpuContext {
         let sink = Arc::clone(&errors);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             if let Ok(mut list) = sink.lock() {
-                list.push(e.to_string());
+                list.push(with_sources(&e));
             }
         }));
+        // A lost device (driver reset, GPU removed, a timeout) becomes an
+        // error of the next check, naming the device, instead of results
+        // read from a dead queue.
+        let sink = Arc::clone(&errors);
+        let name = describe_adapter(&info);
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut list) = sink.lock() {
+                list.insert(0, format!("device lost ({reason:?}) on {name}: {message}"));
+            }
+        });
         GpuContext {
             adapter,
             device,

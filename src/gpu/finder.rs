@@ -210,8 +210,11 @@ impl FinderPipeline {
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(gpu_err(format!(
-                "finder pipeline (N = {}, {}, {} layout): {e}",
-                spec.n, spec.precision, spec.layout
+                "finder pipeline (N = {}, {}, {} layout): {}",
+                spec.n,
+                spec.precision,
+                spec.layout,
+                super::device::with_sources(&e)
             )));
         }
         ctx.check()?;

@@ -135,7 +135,10 @@ impl Painter {
             cache: None,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(gpu_err(format!("paint pipeline: {e}")));
+            return Err(gpu_err(format!(
+                "paint pipeline: {}",
+                super::device::with_sources(&e)
+            )));
         }
         ctx.check()?;
         Ok(Painter { layout, pipeline })
@@ -264,7 +267,10 @@ impl Painter {
         }
         ctx.queue.submit([encoder.finish()]);
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(gpu_err(format!("painting: {e}")));
+            return Err(gpu_err(format!(
+                "painting: {}",
+                super::device::with_sources(&e)
+            )));
         }
         ctx.wait()?;
         Ok(PaintedTexture {
