@@ -1,12 +1,13 @@
 //! Known counts of the paper's Table I, and the census's bookkeeping.
 
-use std::sync::atomic::AtomicBool;
-
-use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::model::classify::Catalogue;
 use basins::model::{Preset, Sizes, System};
-use basins::study::census::{random_start, run_census};
+use basins::study::census::{random_start, random_starts, run_census};
+
+mod common;
+
+use common::{run_quiet, with_quiet_control};
 
 fn census(
     n: usize,
@@ -16,20 +17,17 @@ fn census(
 ) -> (basins::study::census::CensusReport, Catalogue) {
     let system = System::new(n, sizes).unwrap();
     let mut catalogue = Catalogue::new(&system);
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    let report = run_census(
-        &system,
-        &Preset::Preview.protocol(),
-        samples,
-        seed,
-        &CpuEngine::default(),
-        &mut catalogue,
-        &control,
-    )
+    let report = with_quiet_control(|control| {
+        run_census(
+            &system,
+            &Preset::Preview.protocol(),
+            samples,
+            seed,
+            &CpuEngine::default(),
+            &mut catalogue,
+            control,
+        )
+    })
     .unwrap();
     (report, catalogue)
 }
@@ -75,7 +73,7 @@ fn n2_bidisperse_has_one_packing_and_4_microstates() {
 #[test]
 fn random_streams_are_per_sample() {
     let a = random_start(4, 9, 17);
-    let b = basins::study::census::random_starts(4, 9, 10..20);
+    let b = random_starts(4, 9, 10..20);
     assert_eq!(&b[7 * 8..8 * 8], a.as_slice());
     assert_ne!(random_start(4, 9, 18), a);
     assert!(a.iter().all(|c| (0.0..1.0).contains(c)));
@@ -90,30 +88,26 @@ fn results_do_not_depend_on_thread_count() {
         k_tol: 1e-18,
         ..Preset::Preview.protocol()
     };
-    let initial = basins::study::census::random_starts(3, 3, 0..12);
+    let initial = random_starts(3, 3, 0..12);
     let batch = basins::engine::Batch {
         system: &system,
         protocol: &protocol,
         initial: &initial,
     };
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    use basins::engine::Engine;
-    let one = CpuEngine {
-        threads: Some(1),
-        ..Default::default()
-    }
-    .run(&batch, &control)
-    .unwrap();
-    let two = CpuEngine {
-        threads: Some(2),
-        ..Default::default()
-    }
-    .run(&batch, &control)
-    .unwrap();
+    let one = run_quiet(
+        &CpuEngine {
+            threads: Some(1),
+            ..Default::default()
+        },
+        &batch,
+    );
+    let two = run_quiet(
+        &CpuEngine {
+            threads: Some(2),
+            ..Default::default()
+        },
+        &batch,
+    );
     assert_eq!(one, two);
     assert!(one.iter().all(Option::is_some));
 }

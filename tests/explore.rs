@@ -9,25 +9,23 @@ use std::time::{Duration, Instant};
 
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Control, Engine};
-use basins::explore::session::{RecordedBatch, RecordingEngine, Session};
+use basins::explore::session::Session;
 use basins::explore::{ExploreOptions, ExplorerApp};
 use basins::model::classify::Catalogue;
-use basins::scene::{Scene, shipped_scenes_dir};
+use basins::scene::Scene;
 use basins::study::map::compute_map;
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
+mod common;
+
+use common::recording::{RecordedBatch, RecordingEngine};
+use common::slice::paper as fig2;
+
 /// Generous bound on waiting for a few tiny maps (never a timing assertion:
 /// it only turns a hang into a failure).
 const PATIENCE: Duration = Duration::from_secs(300);
-
-fn fig2(side: u32) -> Scene {
-    let mut scene = Scene::load(&shipped_scenes_dir().join("fig2-b1.toml")).unwrap();
-    scene.slice.width = side;
-    scene.slice.height = side;
-    scene
-}
 
 fn cpu() -> Box<dyn Engine + Send> {
     Box::new(CpuEngine::default())

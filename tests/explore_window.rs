@@ -13,13 +13,13 @@ use std::time::{Duration, Instant};
 
 use basins::paint;
 
-fn required() -> bool {
-    std::env::var("BASINS_REQUIRE_GPU").is_ok_and(|v| v == "1")
-}
+mod common;
+
+use common::{REQUIRE_GPU_ENV, gpu_required};
 
 fn skip_or_fail(why: &str) {
-    if required() {
-        panic!("BASINS_REQUIRE_GPU=1 but the explorer window cannot run: {why}");
+    if gpu_required() {
+        panic!("{REQUIRE_GPU_ENV}=1 but the explorer window cannot run: {why}");
     }
     eprintln!("skipping the explorer window test: {why}");
 }

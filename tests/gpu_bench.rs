@@ -6,24 +6,12 @@ mod common;
 
 use basins::gpu::KernelLayout;
 use basins::model::Precision;
+use basins::model::sampling::random_starts;
 use basins::model::{Preset, Protocol, Sizes, System};
 use basins::study::bench::{BenchOptions, bench};
-use basins::study::census::random_starts;
-use common::{REQUIRE_GPU_ENV, test_context};
-
-/// The paper's slice on a `side x side` grid: disk 0 free, disks 1 and 2 at
-/// (0.2, 0.6) and (0.45, 0.85); pixel centres, row 0 at the top.
-fn paper_slice(side: usize) -> Vec<f64> {
-    let mut initial = Vec::with_capacity(6 * side * side);
-    for row in 0..side {
-        for col in 0..side {
-            let x = (col as f64 + 0.5) / side as f64;
-            let y = 1.0 - (row as f64 + 0.5) / side as f64;
-            initial.extend_from_slice(&[x, y, 0.2, 0.6, 0.45, 0.85]);
-        }
-    }
-    initial
-}
+use common::protocols::{bounded, coarse};
+use common::slice::paper_slice;
+use common::{gpu_required, test_context};
 
 #[test]
 fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
@@ -31,13 +19,12 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
         return;
     }
     let system = System::new(3, Sizes::Mono).unwrap();
+    // `coarse` without its relaxation cap (the default's).
     let protocol = Protocol {
-        dphi: 1e-2,
-        k_tol: 1e-16,
-        v_tol: 1e-12,
-        ..Protocol::default()
+        max_relax_steps: Protocol::default().max_relax_steps,
+        ..coarse()
     };
-    let initial = paper_slice(3);
+    let initial = paper_slice(3, 3);
     let thread = BenchOptions {
         layouts: vec![KernelLayout::Thread],
         ..BenchOptions::default()
@@ -98,22 +85,16 @@ fn env_usize(name: &str, default: usize) -> usize {
 #[ignore]
 fn bench_large() {
     if test_context(Default::default()).is_none() {
-        assert_ne!(std::env::var(REQUIRE_GPU_ENV).as_deref(), Ok("1"));
+        assert!(!gpu_required());
         return;
     }
     let side = env_usize("BASINS_BENCH_SIDE", 256);
     let mut protocol = match std::env::var("BASINS_BENCH_PRESET").as_deref() {
         Ok("fast") => Preset::Fast.protocol(),
         Ok("reference") => Preset::Reference.protocol(),
-        // Large-N rates in seconds, not physics: big compression steps, loose
-        // tolerances, a short cap (the N = 100 protocol of tests/gpu_wide.rs).
-        Ok("bounded") => Protocol {
-            dphi: 5e-2,
-            k_tol: 1e-12,
-            v_tol: 1e-8,
-            max_relax_steps: 1_500,
-            ..Protocol::default()
-        },
+        // Large-N rates in seconds, not physics (the N = 100 protocol of
+        // tests/gpu_wide.rs).
+        Ok("bounded") => bounded(),
         _ => Preset::Preview.protocol(),
     };
     let precisions = match std::env::var("BASINS_BENCH_PRECISION").as_deref() {
@@ -134,7 +115,10 @@ fn bench_large() {
             System::new(n, Sizes::Bi).unwrap(),
             random_starts(n, 1, 0..(side * side) as u64),
         ),
-        None => (System::new(3, Sizes::Mono).unwrap(), paper_slice(side)),
+        None => (
+            System::new(3, Sizes::Mono).unwrap(),
+            paper_slice(side as u32, side as u32),
+        ),
     };
     if let Some(cap) = std::env::var("BASINS_BENCH_MAX_RELAX")
         .ok()

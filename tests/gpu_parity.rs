@@ -10,164 +10,31 @@
 
 mod common;
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Batch, Control, Engine};
-use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions};
-use basins::model::classify::{Catalogue, Outcome, analyze};
+use basins::gpu::GpuOptions;
+use basins::model::classify::analyze;
+use basins::model::sampling::random_starts;
 use basins::model::{F32Protocol, Precision};
 use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
-use common::{run_quiet, test_context};
+use common::parity::{self, Parity, Tolerance};
+use common::protocols::{coarse, coarse_capped};
+use common::slice::{paper_slice, paper_start as paper};
+use common::{f64_context as context, gpu_engine as engine, run_quiet};
 
-/// f64 final positions of GPU and CPU agree within this.
-const F64_POSITION_TOL: f64 = 1e-9;
-
-fn context() -> Option<Arc<GpuContext>> {
-    test_context(DeviceRequest { require_f64: true }).map(Arc::new)
-}
-
-fn engine(ctx: &Arc<GpuContext>, options: GpuOptions) -> GpuEngine {
-    GpuEngine::with_context(Arc::clone(ctx), options).expect("engine on the test device")
-}
-
-fn gpu_run(engine: &GpuEngine, batch: &Batch) -> Vec<Option<RunResult>> {
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    engine.try_run(batch, &control).expect("GPU run")
-}
-
-/// The paper's slice: disks 1 and 2 fixed, disk 0 at `(x, y)`.
-fn paper(x: f64, y: f64) -> [f64; 6] {
-    [x, y, 0.2, 0.6, 0.45, 0.85]
-}
-
-/// Deterministic uniform points of the box (a 64-bit LCG).
-fn uniform_starts(n: usize, count: usize, seed: u64) -> Vec<f64> {
-    let mut state = seed;
-    (0..2 * n * count)
-        .map(|_| {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        })
-        .collect()
-}
-
-/// A looser protocol for long batches (the brief's test protocol).
-fn loose() -> Protocol {
-    Protocol {
-        dphi: 1e-2,
-        k_tol: 1e-16,
-        v_tol: 1e-12,
-        max_relax_steps: 1_000_000,
-        ..Protocol::default()
-    }
-}
-
-/// Microstate ids of both result sets, classified in one catalogue.
-fn outcomes(system: &System, sets: [&[Option<RunResult>]; 2]) -> [Vec<Outcome>; 2] {
-    let mut catalogue = Catalogue::new(system);
-    sets.map(|set| {
-        set.iter()
-            .map(|r| {
-                let r = r.as_ref().expect("finished");
-                if r.status != Status::Jammed {
-                    return Outcome::NotJammed;
-                }
-                let a = analyze(system, &r.positions, r.phi);
-                catalogue.classify(system, &r.positions, &a, r.phi)
-            })
-            .collect()
-    })
-}
-
-struct Parity {
-    max_dx: f64,
-    md_differ: usize,
-}
-
-/// Assert status, positions and microstate parity; return the measurements.
+/// The thread layout's parity ([`Tolerance::THREAD_F64`]) and the same
+/// microstates; returns the measurements.
 fn assert_parity(
     system: &System,
     what: &str,
     cpu: &[Option<RunResult>],
     gpu: &[Option<RunResult>],
 ) -> Parity {
-    assert_eq!(cpu.len(), gpu.len());
-    let mut parity = Parity {
-        max_dx: 0.0,
-        md_differ: 0,
-    };
-    for (k, (c, g)) in cpu.iter().zip(gpu).enumerate() {
-        let c = c.as_ref().expect("CPU finished");
-        let g = g
-            .as_ref()
-            .unwrap_or_else(|| panic!("{what}: GPU trajectory {k} missing"));
-        assert_eq!(
-            c.status, g.status,
-            "{what}: trajectory {k} status (cpu md {}, gpu md {})",
-            c.md_steps, g.md_steps
-        );
-        let dx = c
-            .positions
-            .iter()
-            .zip(&g.positions)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(
-            dx <= F64_POSITION_TOL,
-            "{what}: trajectory {k} positions differ by {dx:e}"
-        );
-        assert!(
-            (c.phi - g.phi).abs() <= 1e-12,
-            "{what}: trajectory {k} phi {} vs {}",
-            c.phi,
-            g.phi
-        );
-        assert_eq!(
-            c.compression_steps, g.compression_steps,
-            "{what}: trajectory {k} compression steps"
-        );
-        parity.max_dx = parity.max_dx.max(dx);
-        if c.md_steps != g.md_steps {
-            parity.md_differ += 1;
-            eprintln!(
-                "{what}: trajectory {k}: md_steps cpu {} gpu {}",
-                c.md_steps, g.md_steps
-            );
-        }
-    }
-    let [oc, og] = outcomes(system, [cpu, gpu]);
-    assert_eq!(oc, og, "{what}: microstates differ");
-    eprintln!(
-        "{what}: {} trajectories, max |dx| = {:e}, md_steps differ in {}, {} jammed",
-        cpu.len(),
-        parity.max_dx,
-        parity.md_differ,
-        cpu.iter()
-            .flatten()
-            .filter(|r| r.status == Status::Jammed)
-            .count()
-    );
-    parity
-}
-
-/// On lavapipe (IEEE, no contraction) the kernel is bitwise the CPU; on a
-/// driver that fuses multiply-adds the counts may drift, which is reported
-/// above but only asserted where the device is a CPU adapter.
-fn assert_md_steps(ctx: &GpuContext, what: &str, parity: &Parity) {
-    if ctx.is_cpu() {
-        assert_eq!(
-            parity.md_differ, 0,
-            "{what}: md_steps differ on a CPU adapter"
-        );
-    }
+    let measured = parity::assert_parity(what, cpu, gpu, Tolerance::THREAD_F64);
+    parity::assert_same_microstates(system, what, cpu, gpu);
+    measured
 }
 
 #[test]
@@ -184,7 +51,7 @@ fn f64_matches_cpu_on_hard_starts() {
         // Free disk on the top wall and on the box edge.
         paper(0.5, 1.0),
         // All three disks on one vertical line (a wall-column saddle start).
-        [0.5, 0.2, 0.5, 0.5, 0.5, 0.8],
+        vec![0.5, 0.2, 0.5, 0.5, 0.5, 0.8],
     ];
     let initial: Vec<f64> = starts.concat();
     let batch = Batch {
@@ -194,9 +61,9 @@ fn f64_matches_cpu_on_hard_starts() {
     };
     let cpu = run_quiet(&CpuEngine::default(), &batch);
     let gpu_engine = engine(&ctx, GpuOptions::default());
-    let gpu = gpu_run(&gpu_engine, &batch);
+    let gpu = run_quiet(&gpu_engine, &batch);
     let parity = assert_parity(&system, "hard starts (preview)", &cpu, &gpu);
-    assert_md_steps(&ctx, "hard starts", &parity);
+    parity.assert_md_steps_on_cpu_adapter(&ctx, "hard starts");
     // Every one of them crosses lavapipe's 65,535-iteration cap many times:
     // a truncated invocation would lose steps and break the parity above.
     let steps = gpu_engine.shape(3, initial.len() / 6).steps_per_dispatch as u64;
@@ -223,7 +90,10 @@ fn f64_matches_cpu_at_extreme_damping() {
     let system = System::new(3, Sizes::Mono).unwrap();
     let initial: Vec<f64> = [paper(0.7, 0.3), paper(0.3, 0.2), paper(0.9, 0.9)].concat();
     for b_tilde in [0.01, 10.0] {
-        let protocol = Protocol { b_tilde, ..loose() };
+        let protocol = Protocol {
+            b_tilde,
+            ..coarse()
+        };
         let batch = Batch {
             system: &system,
             protocol: &protocol,
@@ -232,7 +102,7 @@ fn f64_matches_cpu_at_extreme_damping() {
         let cpu = run_quiet(&CpuEngine::default(), &batch);
         // Asking for far more steps per dispatch than lavapipe allows must
         // be capped on a CPU adapter, not silently truncate trajectories.
-        let gpu = gpu_run(
+        let gpu = run_quiet(
             &engine(
                 &ctx,
                 GpuOptions {
@@ -244,17 +114,17 @@ fn f64_matches_cpu_at_extreme_damping() {
         );
         let what = format!("b_tilde = {b_tilde}");
         let parity = assert_parity(&system, &what, &cpu, &gpu);
-        assert_md_steps(&ctx, &what, &parity);
+        parity.assert_md_steps_on_cpu_adapter(&ctx, &what);
     }
 }
 
 #[test]
 fn f64_queue_refills_slots_in_batch_order() {
     let Some(ctx) = context() else { return };
-    let protocol = loose();
+    let protocol = coarse();
     for (n, sizes, count) in [(2, Sizes::Mono, 12), (4, Sizes::Bi, 40), (7, Sizes::Bi, 6)] {
         let system = System::new(n, sizes).unwrap();
-        let initial = uniform_starts(n, count, 17 + n as u64);
+        let initial = random_starts(n, 17 + n as u64, 0..count as u64);
         let batch = Batch {
             system: &system,
             protocol: &protocol,
@@ -286,17 +156,7 @@ fn f64_queue_refills_slots_in_batch_order() {
         );
         let what = format!("N = {n} {sizes}, 5 slots");
         let parity = assert_parity(&system, &what, &cpu, &gpu);
-        assert_md_steps(&ctx, &what, &parity);
-    }
-}
-
-/// [`loose`] with relaxations capped at 2e4 MD steps: a confirmation that
-/// creeps (the case it exists for) ends `relax-failed` at a bounded cost on
-/// lavapipe instead of running to 1e6.
-fn bounded_loose() -> Protocol {
-    Protocol {
-        max_relax_steps: 20_000,
-        ..loose()
+        parity.assert_md_steps_on_cpu_adapter(&ctx, &what);
     }
 }
 
@@ -307,13 +167,13 @@ fn bounded_loose() -> Protocol {
 fn f64_escape_options_match_cpu() {
     let Some(ctx) = context() else { return };
     let system = System::new(4, Sizes::Bi).unwrap();
-    let initial = uniform_starts(4, 2, 29);
+    let initial = random_starts(4, 29, 0..2);
     for (what, protocol) in [
         (
             "jam confirmation",
             Protocol {
                 confirm_k_tol: 1e-17,
-                ..bounded_loose()
+                ..coarse_capped()
             },
         ),
         (
@@ -321,7 +181,7 @@ fn f64_escape_options_match_cpu() {
             Protocol {
                 escape: 1e-9,
                 confirm_k_tol: 1e-17,
-                ..bounded_loose()
+                ..coarse_capped()
             },
         ),
     ] {
@@ -331,7 +191,7 @@ fn f64_escape_options_match_cpu() {
             initial: &initial,
         };
         let cpu = run_quiet(&CpuEngine::default(), &batch);
-        let gpu = gpu_run(
+        let gpu = run_quiet(
             &engine(
                 &ctx,
                 GpuOptions {
@@ -343,13 +203,13 @@ fn f64_escape_options_match_cpu() {
             &batch,
         );
         let parity = assert_parity(&system, what, &cpu, &gpu);
-        assert_md_steps(&ctx, what, &parity);
+        parity.assert_md_steps_on_cpu_adapter(&ctx, what);
         // The options must have changed something, or the test is empty.
         let plain = run_quiet(
             &CpuEngine::default(),
             &Batch {
                 system: &system,
-                protocol: &bounded_loose(),
+                protocol: &coarse_capped(),
                 initial: &initial,
             },
         );
@@ -366,7 +226,7 @@ fn f64_escape_options_match_cpu() {
 fn without_shortcut_gives_the_same_result() {
     let Some(ctx) = context() else { return };
     let system = System::new(3, Sizes::Mono).unwrap();
-    let protocol = loose();
+    let protocol = coarse();
     let initial: Vec<f64> = [paper(0.7, 0.3), paper(0.1, 0.9)].concat();
     let batch = Batch {
         system: &system,
@@ -376,9 +236,9 @@ fn without_shortcut_gives_the_same_result() {
     let cpu = run_quiet(&CpuEngine::default(), &batch);
     let mut options = GpuOptions::default();
     options.finder.no_contact_shortcut = false;
-    let gpu = gpu_run(&engine(&ctx, options), &batch);
+    let gpu = run_quiet(&engine(&ctx, options), &batch);
     let parity = assert_parity(&system, "no shortcut", &cpu, &gpu);
-    assert_md_steps(&ctx, "no shortcut", &parity);
+    parity.assert_md_steps_on_cpu_adapter(&ctx, "no shortcut");
 }
 
 /// The ablation's unspecialised kernel (N, sizes, protocol, flags read at
@@ -393,8 +253,8 @@ fn without_shortcut_gives_the_same_result() {
 fn unspecialised_kernel_reaches_the_same_packings() {
     let Some(ctx) = context() else { return };
     let system = System::new(4, Sizes::Bi).unwrap();
-    let protocol = loose();
-    let initial = uniform_starts(4, 3, 7);
+    let protocol = coarse();
+    let initial = random_starts(4, 7, 0..3);
     let batch = Batch {
         system: &system,
         protocol: &protocol,
@@ -407,7 +267,7 @@ fn unspecialised_kernel_reaches_the_same_packings() {
     };
     let generic = engine(&ctx, options);
     assert!(generic.describe().contains("unspecialised"));
-    let gpu = gpu_run(&generic, &batch);
+    let gpu = run_quiet(&generic, &batch);
     assert_parity(&system, "unspecialised", &cpu, &gpu);
 }
 
@@ -416,7 +276,7 @@ fn cancel_stops_early_with_none_for_the_rest() {
     let Some(ctx) = context() else { return };
     let system = System::new(3, Sizes::Mono).unwrap();
     let protocol = Preset::Preview.protocol();
-    let initial = uniform_starts(3, 64, 5);
+    let initial = random_starts(3, 5, 0..64);
     let batch = Batch {
         system: &system,
         protocol: &protocol,
@@ -451,20 +311,13 @@ fn f32_is_honest_and_mostly_agrees_with_f64() {
     let system = System::new(3, Sizes::Mono).unwrap();
     let protocol = Preset::Preview.protocol();
     let (w, h) = (6, 4);
-    let mut initial = Vec::new();
-    for row in 0..h {
-        for col in 0..w {
-            let x = (col as f64 + 0.5) / w as f64;
-            let y = 1.0 - (row as f64 + 0.5) / h as f64;
-            initial.extend_from_slice(&paper(x, y));
-        }
-    }
+    let initial = paper_slice(w, h);
     let batch = Batch {
         system: &system,
         protocol: &protocol,
         initial: &initial,
     };
-    let f64_results = gpu_run(&engine(&ctx, GpuOptions::default()), &batch);
+    let f64_results = run_quiet(&engine(&ctx, GpuOptions::default()), &batch);
     let f32_engine = engine(
         &ctx,
         GpuOptions {
@@ -472,7 +325,7 @@ fn f32_is_honest_and_mostly_agrees_with_f64() {
             ..Default::default()
         },
     );
-    let f32_results = gpu_run(&f32_engine, &batch);
+    let f32_results = run_quiet(&f32_engine, &batch);
     let kernel = F32Protocol::from_protocol(&protocol).kernel;
     let mut agree = 0;
     let mut stable = 0;

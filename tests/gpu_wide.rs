@@ -25,122 +25,38 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Batch, Control};
-use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout};
+use basins::gpu::{GpuContext, GpuEngine, GpuOptions, KernelLayout};
 use basins::model::Precision;
+use basins::model::sampling::random_starts;
 use basins::model::{Protocol, RunResult, Sizes, Status, System};
-use basins::study::census::random_starts;
-use common::{run_quiet, test_context};
-
-const POSITION_TOL: f64 = 1e-9;
-const V_PER_N_REL_TOL: f64 = 1e-9;
-
-fn context() -> Option<Arc<GpuContext>> {
-    test_context(DeviceRequest { require_f64: true }).map(Arc::new)
-}
+use common::parity::{self, Tolerance};
+use common::protocols::{bounded, bounded_n16, coarse};
+use common::slice::paper_start as paper;
+use common::{f64_context as context, gpu_engine, run_quiet};
 
 fn wide(ctx: &Arc<GpuContext>, options: GpuOptions) -> GpuEngine {
-    GpuEngine::with_context(
-        Arc::clone(ctx),
+    gpu_engine(
+        ctx,
         GpuOptions {
             layout: KernelLayout::Workgroup,
             ..options
         },
     )
-    .expect("engine on the test device")
 }
 
-fn gpu_run(engine: &GpuEngine, batch: &Batch) -> Vec<Option<RunResult>> {
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    engine.try_run(batch, &control).expect("GPU run")
-}
-
-/// The paper's slice: disks 1 and 2 fixed, disk 0 at `(x, y)`.
-fn paper(x: f64, y: f64) -> [f64; 6] {
-    [x, y, 0.2, 0.6, 0.45, 0.85]
-}
-
-/// A looser protocol for long batches (as in tests/gpu_parity.rs).
-fn loose() -> Protocol {
-    Protocol {
-        dphi: 1e-2,
-        k_tol: 1e-16,
-        v_tol: 1e-12,
-        max_relax_steps: 1_000_000,
-        ..Protocol::default()
-    }
-}
-
-/// Assert the parity of the header; returns the largest position difference.
+/// The parity of the header ([`Tolerance::WORKGROUP_F64`]); returns the
+/// largest position difference.
 fn assert_parity(what: &str, cpu: &[Option<RunResult>], gpu: &[Option<RunResult>]) -> f64 {
-    assert_eq!(cpu.len(), gpu.len());
-    let mut max_dx: f64 = 0.0;
-    for (k, (c, g)) in cpu.iter().zip(gpu).enumerate() {
-        let c = c.as_ref().expect("CPU finished");
-        let g = g
-            .as_ref()
-            .unwrap_or_else(|| panic!("{what}: GPU trajectory {k} missing"));
-        assert_eq!(
-            c.status, g.status,
-            "{what}: trajectory {k} status (cpu md {}, gpu md {})",
-            c.md_steps, g.md_steps
-        );
-        assert!(
-            g.positions.iter().all(|x| x.is_finite()) && g.phi.is_finite(),
-            "{what}: trajectory {k} not finite"
-        );
-        let dx = c
-            .positions
-            .iter()
-            .zip(&g.positions)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(
-            dx <= POSITION_TOL,
-            "{what}: trajectory {k} positions differ by {dx:e}"
-        );
-        assert!(
-            (c.phi - g.phi).abs() <= 1e-12,
-            "{what}: trajectory {k} phi {} vs {}",
-            c.phi,
-            g.phi
-        );
-        let dv = (c.v_per_n - g.v_per_n).abs();
-        assert!(
-            dv <= V_PER_N_REL_TOL * c.v_per_n.abs().max(1e-300),
-            "{what}: trajectory {k} V/N {:e} vs {:e}",
-            c.v_per_n,
-            g.v_per_n
-        );
-        assert_eq!(
-            (c.compression_steps, c.md_steps),
-            (g.compression_steps, g.md_steps),
-            "{what}: trajectory {k} compression and MD steps"
-        );
-        max_dx = max_dx.max(dx);
-    }
-    let jammed = cpu
-        .iter()
-        .flatten()
-        .filter(|r| r.status == Status::Jammed)
-        .count();
-    eprintln!(
-        "{what}: {} trajectories, {jammed} jammed, max |dx| = {max_dx:e}",
-        cpu.len()
-    );
-    max_dx
+    parity::assert_parity(what, cpu, gpu, Tolerance::WORKGROUP_F64).max_dx
 }
 
 #[test]
 fn wide_matches_cpu_on_paper_slice_pixels() {
     let Some(ctx) = context() else { return };
     let system = System::new(3, Sizes::Mono).unwrap();
-    // Loose rather than preview: lavapipe runs 32 invocations per N = 3
+    // Coarse rather than preview: lavapipe runs 32 invocations per N = 3
     // trajectory, ~10x slower than the thread layout there.
-    let protocol = loose();
+    let protocol = coarse();
     let starts = [
         paper(0.7, 0.3),
         // Free disk on its partner's centre: the fixed +x normal rule.
@@ -159,8 +75,8 @@ fn wide_matches_cpu_on_paper_slice_pixels() {
     };
     let cpu = run_quiet(&CpuEngine::default(), &batch);
     let engine = wide(&ctx, GpuOptions::default());
-    let gpu = gpu_run(&engine, &batch);
-    assert_parity("N = 3 paper slice (loose), workgroup layout", &cpu, &gpu);
+    let gpu = run_quiet(&engine, &batch);
+    assert_parity("N = 3 paper slice (coarse), workgroup layout", &cpu, &gpu);
     // Runs span many dispatches, so resumption is exercised.
     let stats = engine.last_stats();
     assert!(
@@ -174,14 +90,7 @@ fn wide_matches_cpu_on_paper_slice_pixels() {
 fn wide_matches_cpu_at_n16_with_refills_and_strided_disks() {
     let Some(ctx) = context() else { return };
     let system = System::new(16, Sizes::Bi).unwrap();
-    // Bounded: every start jams in ~1e5 MD steps.
-    let protocol = Protocol {
-        dphi: 2e-2,
-        k_tol: 1e-10,
-        v_tol: 1e-7,
-        max_relax_steps: 100_000,
-        ..Protocol::default()
-    };
+    let protocol = bounded_n16();
     let count = 4;
     let initial = random_starts(16, 11, 0..count as u64);
     let batch = Batch {
@@ -256,21 +165,8 @@ fn wide_layout_runs_the_escape_options_like_the_cpu() {
             },
         );
         assert_eq!(engine.layout(8), KernelLayout::Workgroup);
-        let gpu = gpu_run(&engine, &batch);
+        let gpu = run_quiet(&engine, &batch);
         assert_parity(&format!("escape options, workgroup {wg:?}"), &cpu, &gpu);
-    }
-}
-
-/// A bounded protocol for N = 100: big compression steps, loose tolerances
-/// and a short relaxation cap, so every run ends (most as `relax-failed`)
-/// within a few thousand MD steps.
-fn bounded() -> Protocol {
-    Protocol {
-        dphi: 5e-2,
-        k_tol: 1e-12,
-        v_tol: 1e-8,
-        max_relax_steps: 1_500,
-        ..Protocol::default()
     }
 }
 
@@ -288,7 +184,7 @@ fn wide_matches_cpu_at_n100_on_a_bounded_protocol() {
     let cpu = run_quiet(&CpuEngine::default(), &batch);
     let engine = wide(&ctx, GpuOptions::default());
     assert_eq!(engine.spec(&system, &protocol).workgroup, 128);
-    let gpu = gpu_run(&engine, &batch);
+    let gpu = run_quiet(&engine, &batch);
     assert_parity("N = 100 bi (bounded), workgroup layout", &cpu, &gpu);
     let md: Vec<u64> = cpu.iter().flatten().map(|r| r.md_steps).collect();
     let steps = u64::from(engine.shape(100, 2).steps_per_dispatch);
@@ -302,13 +198,7 @@ fn wide_matches_cpu_at_n100_on_a_bounded_protocol() {
 fn wide_f32_is_honest_at_n16() {
     let Some(ctx) = context() else { return };
     let system = System::new(16, Sizes::Bi).unwrap();
-    let protocol = Protocol {
-        dphi: 2e-2,
-        k_tol: 1e-10,
-        v_tol: 1e-7,
-        max_relax_steps: 100_000,
-        ..Protocol::default()
-    };
+    let protocol = bounded_n16();
     let initial = random_starts(16, 5, 0..3);
     let batch = Batch {
         system: &system,
@@ -322,7 +212,7 @@ fn wide_f32_is_honest_at_n16() {
             ..Default::default()
         },
     );
-    for (k, r) in gpu_run(&engine, &batch).iter().enumerate() {
+    for (k, r) in run_quiet(&engine, &batch).iter().enumerate() {
         let r = r.as_ref().expect("finished");
         assert!(
             r.positions.iter().all(|x| x.is_finite()) && r.phi.is_finite(),

@@ -9,36 +9,18 @@
 
 mod common;
 
-use std::sync::Arc;
-
 use basins::engine::Batch;
 use basins::engine::cpu::CpuEngine;
-use basins::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout};
+use basins::gpu::{GpuOptions, KernelLayout};
 use basins::model::Precision;
 use basins::model::classify::{Catalogue, Outcome, analyze};
 use basins::model::finder::Finder;
+use basins::model::sampling::{random_start, random_starts};
 use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
-use common::{run_quiet, test_context};
-
-fn context() -> Option<Arc<GpuContext>> {
-    test_context(DeviceRequest { require_f64: true }).map(Arc::new)
-}
-
-fn gpu_engine(ctx: &Arc<GpuContext>, precision: Precision) -> GpuEngine {
-    GpuEngine::with_context(
-        Arc::clone(ctx),
-        GpuOptions {
-            precision,
-            ..Default::default()
-        },
-    )
-    .expect("engine on the test device")
-}
-
-/// The paper's slice: disks 1 and 2 fixed, disk 0 at `(x, y)`.
-fn paper(x: f64, y: f64) -> Vec<f64> {
-    vec![x, y, 0.2, 0.6, 0.45, 0.85]
-}
+use basins::scene::shipped_scenes_dir;
+use common::parity::{F64_POSITION_TOL, Positions, Tolerance, assert_parity};
+use common::slice::paper_start as paper;
+use common::{f64_context as context, gpu_engine, run_quiet};
 
 /// The densest three-disk packing of the square (MODEL.md).
 const PHI_N3: f64 = 0.6096448;
@@ -97,31 +79,33 @@ fn both(
         assert_honest(&format!("{what} [cpu {k}]"), r, max_md);
     }
     if let Some(ctx) = context() {
-        let engine = gpu_engine(&ctx, Precision::F64);
+        let engine = gpu_engine(&ctx, GpuOptions::default());
         // The thread layout is bitwise the CPU on lavapipe; the workgroup
         // layout (auto from N = 24) sums its reductions in a tree, so its
         // positions agree to rounding (tests/gpu_wide.rs, docs/gpu.md).
-        let layout = engine.layout(system.n());
+        // Elsewhere only the statuses are compared.
+        let tol = if !ctx.is_cpu() {
+            Tolerance::STATUS
+        } else if engine.layout(system.n()) == KernelLayout::Thread {
+            Tolerance {
+                positions: Positions::Bitwise,
+                md_steps: true,
+                ..Tolerance::STATUS
+            }
+        } else {
+            Tolerance {
+                positions: Positions::Within(F64_POSITION_TOL),
+                md_steps: true,
+                ..Tolerance::STATUS
+            }
+        };
         let gpu = run_quiet(&engine, &batch);
-        for (k, (c, g)) in cpu.iter().zip(&gpu).enumerate() {
+        for (k, g) in gpu.iter().enumerate() {
             let g = g.as_ref().expect("GPU finished");
             assert_honest(&format!("{what} [gpu {k}]"), g, max_md);
-            assert_eq!(c.status, g.status, "{what} [{k}]: status");
-            if ctx.is_cpu() {
-                assert_eq!(c.md_steps, g.md_steps, "{what} [{k}]: MD steps");
-                if layout == KernelLayout::Thread {
-                    assert_eq!(c.positions, g.positions, "{what} [{k}]: positions");
-                } else {
-                    let worst = c
-                        .positions
-                        .iter()
-                        .zip(&g.positions)
-                        .map(|(a, b)| (a - b).abs())
-                        .fold(0.0, f64::max);
-                    assert!(worst < 1e-9, "{what} [{k}]: positions differ by {worst:e}");
-                }
-            }
         }
+        let cpu: Vec<Option<RunResult>> = cpu.iter().cloned().map(Some).collect();
+        assert_parity(what, &cpu, &gpu, tol);
     }
     cpu
 }
@@ -310,7 +294,14 @@ fn f32_near_jamming() {
             protocol: &protocol,
             initial: &initial,
         };
-        let gpu = run_quiet(&gpu_engine(&ctx, Precision::F32), &batch);
+        let f32_engine = gpu_engine(
+            &ctx,
+            GpuOptions {
+                precision: Precision::F32,
+                ..Default::default()
+            },
+        );
+        let gpu = run_quiet(&f32_engine, &batch);
         for (k, r) in gpu.iter().enumerate() {
             let r = r.as_ref().expect("finished");
             let what = format!("f32 {} [{k}]", preset.name());
@@ -327,7 +318,7 @@ fn f32_near_jamming() {
 #[test]
 fn n100_bounded_run() {
     let system = System::new(100, Sizes::Bi).unwrap();
-    let start = basins::study::census::random_start(100, 7, 0);
+    let start = random_start(100, 7, 0);
     let protocol = Protocol {
         dphi: 1e-2,
         k_tol: 1e-14,
@@ -383,17 +374,14 @@ fn several_rattlers_and_perturbed_classification() {
         let first = catalogue.classify(system, &r.positions, &a, r.phi);
         assert!(matches!(first, Outcome::Stable { .. }));
         // Deterministic +-1e-12 perturbations, 16 of them.
-        let mut state = 0x2545f4914f6cdd1du64;
-        for _ in 0..16 {
+        let n = system.n();
+        let uniform = random_starts(n, 1, 0..16);
+        for u in uniform.chunks(2 * n) {
             let x: Vec<f64> = r
                 .positions
                 .iter()
-                .map(|&x| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    x + 1e-12 * ((state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0)
-                })
+                .zip(u)
+                .map(|(&x, &u)| x + 1e-12 * (2.0 * u - 1.0))
                 .collect();
             let b = analyze(system, &x, r.phi);
             assert_eq!(b.backbone, a.backbone);
@@ -414,9 +402,7 @@ fn several_rattlers_and_perturbed_classification() {
 /// honestly within a few million MD steps, on CPU and GPU alike.
 #[test]
 fn confirmation_under_weak_damping_is_bounded() {
-    let mut scene =
-        basins::scene::Scene::load(&basins::scene::shipped_scenes_dir().join("n4-bi.toml"))
-            .unwrap();
+    let mut scene = basins::scene::Scene::load(&shipped_scenes_dir().join("n4-bi.toml")).unwrap();
     scene.slice.width = 4;
     scene.slice.height = 4;
     let start = scene.slice.initial_conditions()[..8].to_vec();

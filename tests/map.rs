@@ -7,30 +7,25 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::model::classify::{Catalogue, Outcome};
-use basins::model::{Preset, Protocol};
 use basins::paint::ColorMode;
-use basins::scene::{Scene, shipped_scenes_dir};
+use basins::scene::Scene;
 use basins::study::map::{BasinMap, compute_map};
+
+mod common;
 
 /// The Fig. 2 slice at `side x side` with a loose protocol (tests only).
 fn small_fig2(side: u32) -> Scene {
-    let mut scene = Scene::load(&shipped_scenes_dir().join("fig2-b1.toml")).unwrap();
-    scene.slice.width = side;
-    scene.slice.height = side;
-    scene.protocol = Protocol {
-        dphi: 2e-3,
-        ..Preset::Preview.protocol()
-    };
-    scene
+    Scene {
+        protocol: common::protocols::preview_coarse(),
+        ..common::slice::paper(side)
+    }
 }
 
 fn run(scene: &Scene, catalogue: Catalogue) -> BasinMap {
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    compute_map(scene, &CpuEngine::default(), catalogue, &control).unwrap()
+    common::with_quiet_control(|control| {
+        compute_map(scene, &CpuEngine::default(), catalogue, control)
+    })
+    .unwrap()
 }
 
 #[test]

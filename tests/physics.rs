@@ -5,18 +5,16 @@
 use basins::model::classify::{Catalogue, Outcome, analyze, diameters};
 use basins::model::contact::{NeighbourList, energy, forces, forces_listed, forces_n, hessian};
 use basins::model::finder::{Finder, FinderOptions};
-use basins::model::symmetry::{Symmetry, relabel};
+use basins::model::sampling::random_start;
+use basins::model::symmetry::Symmetry;
 use basins::model::{Preset, Protocol, Sizes, Status, System, find_packing};
 use proptest::prelude::*;
 
-/// A loose protocol for tests that only need the finder's logic.
-fn loose() -> Protocol {
-    Protocol {
-        dphi: 2e-3,
-        k_tol: 1e-18,
-        ..Preset::Preview.protocol()
-    }
-}
+mod common;
+
+use common::protocols::preview_coarse_loose_k as loose;
+use common::relabel;
+use common::slice::paper_start as paper;
 
 /// Compressed configurations with many overlaps (walls and pairs).
 fn overlapping(n: usize) -> impl Strategy<Value = Vec<f64>> {
@@ -138,9 +136,9 @@ fn no_contact_shortcut_equals_plain_stepping() {
     let system = System::new(3, Sizes::Mono).unwrap();
     let protocol = loose();
     for start in [
-        [0.3, 0.3, 0.2, 0.6, 0.45, 0.85],
-        [0.5, 0.5, 0.52, 0.5, 0.9, 0.1],
-        [0.0, 0.0, 0.2, 0.6, 0.45, 0.85],
+        paper(0.3, 0.3),
+        vec![0.5, 0.5, 0.52, 0.5, 0.9, 0.1],
+        paper(0.0, 0.0),
     ] {
         let run = |shortcut| {
             let mut f = Finder::with_options(
@@ -166,7 +164,7 @@ fn no_contact_shortcut_equals_plain_stepping() {
 fn bounded_advances_equal_one_long_run() {
     let system = System::new(3, Sizes::Mono).unwrap();
     let protocol = loose();
-    let start = [0.7, 0.2, 0.2, 0.6, 0.45, 0.85];
+    let start = paper(0.7, 0.2);
     let whole = find_packing(&system, &protocol, &start);
     let mut f = Finder::new(&system, &protocol, &start);
     let mut calls = 0;
@@ -278,20 +276,20 @@ fn final_states_are_equivariant_under_symmetries_and_relabelings() {
 #[test]
 fn hard_starts_finish_without_nan() {
     let system = System::new(3, Sizes::Mono).unwrap();
-    let cases: Vec<(&str, [f64; 6], Protocol)> = vec![
+    let cases: Vec<(&str, Vec<f64>, Protocol)> = vec![
         (
             "free disk on a partner's centre",
-            [0.2, 0.6, 0.2, 0.6, 0.45, 0.85],
+            paper(0.2, 0.6),
             Preset::Fast.protocol(),
         ),
         (
             "disk at the corner (0, 0)",
-            [0.0, 0.0, 0.2, 0.6, 0.45, 0.85],
+            paper(0.0, 0.0),
             Preset::Fast.protocol(),
         ),
         (
             "b_tilde = 0.01",
-            [0.7, 0.3, 0.2, 0.6, 0.45, 0.85],
+            paper(0.7, 0.3),
             Protocol {
                 b_tilde: 0.01,
                 ..Preset::Fast.protocol()
@@ -301,7 +299,7 @@ fn hard_starts_finish_without_nan() {
         // stops them on a saddle (see `overdamped_loose_tolerance_stops_on_a_saddle`).
         (
             "b_tilde = 10",
-            [0.7, 0.3, 0.2, 0.6, 0.45, 0.85],
+            paper(0.7, 0.3),
             Protocol {
                 b_tilde: 10.0,
                 dphi: 1e-3,
@@ -340,7 +338,7 @@ fn overdamped_loose_tolerance_stops_on_a_saddle() {
         b_tilde: 10.0,
         ..Preset::Fast.protocol()
     };
-    let run = find_packing(&system, &protocol, &[0.7, 0.3, 0.2, 0.6, 0.45, 0.85]);
+    let run = find_packing(&system, &protocol, &paper(0.7, 0.3));
     assert_eq!(run.status, Status::Jammed);
     assert!(run.phi < 0.6, "phi {}", run.phi);
     let a = analyze(&system, &run.positions, run.phi);
@@ -366,9 +364,7 @@ fn neighbour_list_leaves_runs_bitwise_unchanged() {
         max_relax_steps: 20_000,
         ..Protocol::default()
     };
-    let start: Vec<f64> = (0..2 * n)
-        .map(|k| 0.1 + 0.8 * ((k as f64 * 0.618_033_988_75).fract()))
-        .collect();
+    let start = random_start(n, 24, 0);
     let run = |neighbour_list, budget| {
         let mut f = Finder::with_options(
             &system,

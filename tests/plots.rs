@@ -8,19 +8,22 @@
 
 use std::path::PathBuf;
 use std::sync::OnceLock;
-use std::sync::atomic::AtomicBool;
 
-use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::error::BasinsError;
 use basins::model::classify::{Catalogue, Microstate};
-use basins::model::{Preset, Protocol, Sizes, System};
+use basins::model::{Preset, Sizes, System};
 use basins::plots;
 use basins::study::analysis::{Method1, Profile, ProfileOptions, Shell, core_volume};
 use basins::study::census::{CensusReport, run_census};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Gamma};
+
+mod common;
+
+use common::protocols::preview_coarse as loose;
+use common::with_quiet_control;
 
 fn out(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("plots");
@@ -30,33 +33,23 @@ fn out(name: &str) -> PathBuf {
     path
 }
 
-fn loose() -> Protocol {
-    Protocol {
-        dphi: 2e-3,
-        ..Preset::Preview.protocol()
-    }
-}
-
 /// A real (tiny) census and its catalogue: N = 3 monodisperse, six starts.
 fn base() -> &'static (CensusReport, Catalogue) {
     static BASE: OnceLock<(CensusReport, Catalogue)> = OnceLock::new();
     BASE.get_or_init(|| {
         let system = System::new(3, Sizes::Mono).unwrap();
         let mut catalogue = Catalogue::new(&system);
-        let cancel = AtomicBool::new(false);
-        let control = Control {
-            progress: &|_| {},
-            cancel: &cancel,
-        };
-        let report = run_census(
-            &system,
-            &loose(),
-            6,
-            1,
-            &CpuEngine::default(),
-            &mut catalogue,
-            &control,
-        )
+        let report = with_quiet_control(|control| {
+            run_census(
+                &system,
+                &loose(),
+                6,
+                1,
+                &CpuEngine::default(),
+                &mut catalogue,
+                control,
+            )
+        })
         .unwrap();
         assert!(!report.distinct_packings.is_empty(), "{report}");
         (report, catalogue)
@@ -440,20 +433,17 @@ fn empty_or_degenerate_input_is_an_error_or_a_valid_plot() {
 fn gallery_of_n4_bidisperse_for_looking_at() {
     let system = System::new(4, Sizes::Bi).unwrap();
     let mut catalogue = Catalogue::new(&system);
-    let cancel = AtomicBool::new(false);
-    let control = Control {
-        progress: &|_| {},
-        cancel: &cancel,
-    };
-    let report = run_census(
-        &system,
-        &Preset::Preview.protocol(),
-        200,
-        3,
-        &CpuEngine::default(),
-        &mut catalogue,
-        &control,
-    )
+    let report = with_quiet_control(|control| {
+        run_census(
+            &system,
+            &Preset::Preview.protocol(),
+            200,
+            3,
+            &CpuEngine::default(),
+            &mut catalogue,
+            control,
+        )
+    })
     .unwrap();
     println!("{report}");
     let path = out("gallery-n4.png");

@@ -3,7 +3,10 @@
 
 use std::path::Path;
 
+use basins::model::Sizes;
 use basins::scene::{Scene, shipped_scenes_dir};
+
+mod common;
 
 fn error_of(text: &str) -> String {
     match Scene::parse(text, Path::new("bad.toml")) {
@@ -42,6 +45,39 @@ fn shipped_scenes_load() {
     assert_eq!(b1.slice, b01.slice);
     let n4 = Scene::load(&shipped_scenes_dir().join("n4-bi.toml")).unwrap();
     assert_eq!((n4.system.n(), n4.system.n_small()), (4, 2));
+}
+
+/// `Scene::paper()`, behind the tests' paper-slice helpers, is the slice the
+/// tests used to type by hand: N = 3 mono, disk 0 free, partners (0.2, 0.6)
+/// and (0.45, 0.85), pixel centres row 0 at the top.
+#[test]
+fn the_paper_scene_is_the_tests_hand_typed_slice() {
+    let paper = Scene::paper();
+    assert_eq!((paper.system.n(), paper.system.sizes()), (3, Sizes::Mono));
+    assert_eq!(paper.slice.free, 0);
+    assert_eq!(paper.slice.window, [0.0, 1.0, 0.0, 1.0]);
+    assert_eq!(
+        common::slice::paper_start(0.7, 0.3),
+        vec![0.7, 0.3, 0.2, 0.6, 0.45, 0.85]
+    );
+    let (w, h) = (6, 4);
+    let mut by_hand = Vec::new();
+    for row in 0..h {
+        for col in 0..w {
+            let x = (col as f64 + 0.5) / w as f64;
+            let y = 1.0 - (row as f64 + 0.5) / h as f64;
+            by_hand.extend_from_slice(&[x, y, 0.2, 0.6, 0.45, 0.85]);
+        }
+    }
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(
+        bits(&common::slice::paper_slice(w, h)),
+        bits(&by_hand),
+        "pixel starts differ from the hand-typed grid"
+    );
+    let scene = common::slice::paper(5);
+    assert_eq!((scene.slice.width, scene.slice.height), (5, 5));
+    assert_eq!(scene.protocol, paper.protocol);
 }
 
 #[test]

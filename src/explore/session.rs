@@ -9,7 +9,7 @@
 use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use crate::engine::{Batch, Control, Engine};
@@ -644,37 +644,6 @@ impl Session {
 impl Drop for Session {
     fn drop(&mut self) {
         self.cancel.store(true, Ordering::Relaxed);
-    }
-}
-
-/// An engine that records every batch it is given, then runs it on `inner`:
-/// lets tests assert what the explorer asked for.
-pub struct RecordingEngine {
-    pub inner: Box<dyn Engine + Send>,
-    pub log: Arc<Mutex<Vec<RecordedBatch>>>,
-}
-
-/// One batch seen by a [`RecordingEngine`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct RecordedBatch {
-    pub protocol: Protocol,
-    pub n: usize,
-    pub initial: Vec<f64>,
-}
-
-impl Engine for RecordingEngine {
-    fn describe(&self) -> String {
-        self.inner.describe()
-    }
-    fn run(&self, batch: &Batch, control: &Control) -> crate::Result<Vec<Option<RunResult>>> {
-        if let Ok(mut log) = self.log.lock() {
-            log.push(RecordedBatch {
-                protocol: *batch.protocol,
-                n: batch.system.n(),
-                initial: batch.initial.to_vec(),
-            });
-        }
-        self.inner.run(batch, control)
     }
 }
 

@@ -98,13 +98,6 @@ impl Symmetry {
     }
 }
 
-/// Relabel a configuration: disk `i` of the result sits where disk `perm[i]` was.
-pub fn relabel(positions: &[f64], perm: &[usize]) -> Vec<f64> {
-    perm.iter()
-        .flat_map(|&j| [positions[2 * j], positions[2 * j + 1]])
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
