@@ -167,7 +167,26 @@ fn f64_queue_refills_slots_in_batch_order() {
 fn f64_escape_options_match_cpu() {
     let Some(ctx) = context() else { return };
     let system = System::new(4, Sizes::Bi).unwrap();
-    let initial = random_starts(4, 29, 0..2);
+    // Two starts on which the options change the run (the assertion at the
+    // end): the first 16 draws of the 64-bit LCG this test used to carry.
+    let initial = [
+        0.08322361871645578,
+        0.9252505553176928,
+        0.8533693914329494,
+        0.868984621271125,
+        0.32646242300183304,
+        0.810757467705691,
+        0.8490356631652703,
+        0.9297363962067859,
+        0.833837636779891,
+        0.2505878391109724,
+        0.8947320935643187,
+        0.31156163907195056,
+        0.3649037351172205,
+        0.469856730623901,
+        0.4988116471809406,
+        0.21203447702305023,
+    ];
     for (what, protocol) in [
         (
             "jam confirmation",
