@@ -1,7 +1,7 @@
 //! Basin maps end to end on the CPU engine: CSV layout, the shared catalogue,
 //! interruption, a golden image, and the CLI's refusals.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use basins::engine::Control;
@@ -9,8 +9,13 @@ use basins::engine::cpu::CpuEngine;
 use basins::model::classify::{Catalogue, Outcome};
 use basins::model::{Preset, Protocol};
 use basins::paint::ColorMode;
+use basins::render::figure;
 use basins::scene::{Scene, shipped_scenes_dir};
 use basins::study::map::{BasinMap, compute_map};
+
+mod common;
+
+use common::golden;
 
 /// The Fig. 2 slice at `side x side` with a loose protocol (tests only).
 fn small_fig2(side: u32) -> Scene {
@@ -159,54 +164,52 @@ fn rand_suffix() -> u64 {
         .as_nanos() as u64
 }
 
-/// Compare `img` with a committed PNG: at most `max_diff` per channel on at most
-/// `max_bad` pixels. On failure write `-actual.png` and `-diff.png` beside it;
-/// `BASINS_BLESS=1` writes the reference instead.
-pub fn assert_golden(img: &image::RgbaImage, golden: &Path, max_diff: u8, max_bad: usize) {
-    if std::env::var("BASINS_BLESS").as_deref() == Ok("1") {
-        img.save(golden).unwrap();
-        return;
-    }
-    let reference = image::open(golden)
-        .unwrap_or_else(|e| panic!("{}: {e} (bless with BASINS_BLESS=1)", golden.display()))
-        .to_rgba8();
-    assert_eq!(
-        reference.dimensions(),
-        img.dimensions(),
-        "{}",
-        golden.display()
+/// The figure's parts for a computed map, as `basins map` builds them but
+/// with no title (it names the engine, which differs between machines).
+fn figure_of(map: &BasinMap, scale: u32, title: &[String]) -> image::RgbaImage {
+    let (field, palette, legend) = basins::render::paint_input(
+        &map.scene,
+        &map.catalogue,
+        &map.pixels,
+        ColorMode::Microstate,
     );
-    let mut diff = image::RgbaImage::new(img.width(), img.height());
-    let mut bad = 0;
-    for (x, y, p) in img.enumerate_pixels() {
-        let q = reference.get_pixel(x, y);
-        let d =
-            p.0.iter()
-                .zip(q.0)
-                .map(|(a, b)| a.abs_diff(b))
-                .max()
-                .unwrap();
-        if d > max_diff {
-            bad += 1;
-            diff.put_pixel(x, y, image::Rgba([255, 0, 0, 255]));
-        }
-    }
-    if bad > max_bad {
-        let stem = golden.with_extension("");
-        img.save(format!("{}-actual.png", stem.display())).unwrap();
-        diff.save(format!("{}-diff.png", stem.display())).unwrap();
-        panic!(
-            "{}: {bad} pixels differ by more than {max_diff}",
-            golden.display()
-        );
-    }
+    let rgba = basins::paint::paint_pixels(&field, &palette);
+    let phi = figure::partner_phi(map).map(|(phi, _)| phi);
+    let partners = figure::partners(&map.scene, phi);
+    let legend = figure::legend_rows(&map.scene, &map.pixels, legend);
+    figure::compose(&figure::FigureParts {
+        rgba: &rgba,
+        width: map.scene.slice.width,
+        height: map.scene.slice.height,
+        scale,
+        window: map.scene.slice.window,
+        partners: &partners,
+        title,
+        legend: &legend,
+        caption: &[],
+    })
+    .unwrap()
 }
 
-/// The Fig. 2 slice at 8 x 8 looks as it did when blessed (by eye: four
-/// polarization hues in large basins, partners marked with crosses).
+/// The Fig. 2 slice at 8 x 8 looks as it did when blessed (by eye: axes
+/// 0.0 to 1.0 on both sides, four polarization hues in large basins, the two
+/// partners as numbered rings to scale, a legend of seven microstates each
+/// with a thumbnail of three disks, then "unstable" and "failed").
 #[test]
 fn fig2_8x8_matches_its_golden_image() {
     let scene = small_fig2(8);
+    let map = run(&scene, Catalogue::new(&scene.system));
+    let img = figure_of(&map, 8, &[]);
+    // Text is antialiased by the system's font rasterizer: a little slack.
+    golden::assert_golden(&img, &golden::golden_path("fig2-8x8.png"), 24, 40);
+}
+
+/// The map's pixels appear in the figure exactly: every map pixel is a
+/// `scale x scale` block of its painted colour (nearest neighbour, no
+/// smoothing), found at one offset.
+#[test]
+fn the_figure_shows_the_painted_pixels_exactly() {
+    let scene = small_fig2(4);
     let map = run(&scene, Catalogue::new(&scene.system));
     let (field, palette, legend) = basins::render::paint_input(
         &map.scene,
@@ -215,10 +218,64 @@ fn fig2_8x8_matches_its_golden_image() {
         ColorMode::Microstate,
     );
     let rgba = basins::paint::paint_pixels(&field, &palette);
-    let marks = [[0.2 * 8.0, 0.4 * 8.0], [0.45 * 8.0, 0.15 * 8.0]];
-    let img = basins::render::figure::compose(&rgba, 8, 8, 8, &marks, &[], &legend);
-    let golden = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden/fig2-8x8.png");
-    assert_golden(&img, &golden, 2, 0);
+    let scale = 5;
+    let img = figure::compose(&figure::FigureParts {
+        rgba: &rgba,
+        width: 4,
+        height: 4,
+        scale,
+        window: map.scene.slice.window,
+        partners: &[],
+        title: &["a title".to_string()],
+        legend: &figure::legend_rows(&map.scene, &map.pixels, legend),
+        caption: &[],
+    })
+    .unwrap();
+    let matches_at = |ox: u32, oy: u32| {
+        (0..4 * scale).all(|y| {
+            (0..4 * scale).all(|x| {
+                let i = (((y / scale) * 4 + x / scale) * 4) as usize;
+                img.get_pixel(ox + x, oy + y).0[..3] == rgba[i..i + 3]
+            })
+        })
+    };
+    let found: Vec<(u32, u32)> = (0..img.height() - 4 * scale)
+        .flat_map(|oy| (0..img.width() - 4 * scale).map(move |ox| (ox, oy)))
+        .filter(|&(ox, oy)| matches_at(ox, oy))
+        .collect();
+    assert_eq!(found.len(), 1, "{found:?}");
+}
+
+/// Nothing is clipped: with a title far wider than the map, every inked
+/// pixel stays inside the margins, and the title wraps rather than widening
+/// the figure without bound.
+#[test]
+fn long_titles_wrap_and_nothing_touches_the_edges() {
+    let scene = small_fig2(4);
+    let map = run(&scene, Catalogue::new(&scene.system));
+    let long = "a very long title line ".repeat(12);
+    let short = figure_of(&map, 4, &["short".to_string()]);
+    let wrapped = figure_of(&map, 4, &[long.clone(), long]);
+    // Titles wrap to the figure's width, or to 420 px where it is narrower.
+    assert!(
+        wrapped.width() <= short.width().max(420 + 2 * 12),
+        "{} vs {}",
+        wrapped.width(),
+        short.width()
+    );
+    assert!(
+        wrapped.height() > short.height() + 4 * 17,
+        "{}",
+        wrapped.height()
+    );
+    for img in [&short, &wrapped] {
+        let (w, h) = img.dimensions();
+        for (x, y, p) in img.enumerate_pixels() {
+            let inked = p.0[..3].iter().any(|&c| c < 200);
+            let edge = x < 4 || y < 4 || x >= w - 4 || y >= h - 4;
+            assert!(!(inked && edge), "ink at ({x}, {y}) of {w} x {h}");
+        }
+    }
 }
 
 fn basins_cli(args: &[&str]) -> std::process::Output {

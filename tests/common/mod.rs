@@ -2,6 +2,8 @@
 //! context policy, quiet batch runs.
 #![allow(dead_code)] // each test binary uses a part
 
+pub mod golden;
+
 use std::sync::atomic::AtomicBool;
 
 use basins::engine::{Batch, Control, Engine};
