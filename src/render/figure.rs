@@ -25,7 +25,10 @@ pub use thumbnail::Thumbnail;
 
 const FONT: &str = "sans-serif";
 const TITLE_SIZE: f64 = 17.0;
-const TEXT_SIZE: f64 = 13.0;
+/// Text with letters: plotters' ttf path (font-kit) loses most of a "j"
+/// below 14 px with DejaVu Sans, so nothing lettered is set smaller.
+const TEXT_SIZE: f64 = 14.0;
+/// Tick and partner labels: digits only, which render at any size.
 const TICK_SIZE: f64 = 12.0;
 const MARGIN: i32 = 12;
 const TICK_LEN: i32 = 4;
