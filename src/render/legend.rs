@@ -9,23 +9,6 @@ use crate::paint::{self, ColorMode, Palette, PixelField};
 use crate::scene::Scene;
 use crate::study::map::PixelRecord;
 
-/// Partner starts inside the window, in map pixel coordinates (fractional).
-pub fn partner_marks(scene: &Scene) -> Vec<[f64; 2]> {
-    let [x0, x1, y0, y1] = scene.slice.window;
-    scene
-        .slice
-        .partners
-        .iter()
-        .filter(|p| (x0..=x1).contains(&p[0]) && (y0..=y1).contains(&p[1]))
-        .map(|p| {
-            [
-                (p[0] - x0) / (x1 - x0) * scene.slice.width as f64,
-                (y1 - p[1]) / (y1 - y0) * scene.slice.height as f64,
-            ]
-        })
-        .collect()
-}
-
 /// What a legend entry stands for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LegendKind {
