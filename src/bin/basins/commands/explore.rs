@@ -47,6 +47,7 @@ pub struct ExploreArgs {
 }
 
 pub fn run_explore(args: ExploreArgs) -> Result<()> {
+    basins::output::check_all([(args.screenshot.as_deref(), "--screenshot")])?;
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
     apply_slice(&mut scene, &args.slice)?;
     if let Some(r) = args.resolution {
