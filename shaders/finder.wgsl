@@ -1,4 +1,4 @@
-// The packing finder of MODEL.md, one invocation per slot, resumable: the
+// The packing finder of docs/model.md, one invocation per slot, resumable: the
 // layout for small N (src/gpu/finder.rs, `KernelLayout::Thread`).
 //
 // The state machine is `shaders/shared/state.wgsl`, the GPU twin of

@@ -1,4 +1,4 @@
-// The packing finder of MODEL.md, one workgroup per slot, resumable: the
+// The packing finder of docs/model.md, one workgroup per slot, resumable: the
 // layout for large N (src/gpu/finder.rs, `KernelLayout::Workgroup`).
 //
 // The state machine is `shaders/shared/state.wgsl`, the same as the thread

@@ -65,7 +65,7 @@ pub struct Slice {
 }
 
 impl Slice {
-    /// Start of the free disk at pixel `(col, row)`, row 0 at the top (MODEL.md).
+    /// Start of the free disk at pixel `(col, row)`, row 0 at the top (docs/model.md).
     pub fn pixel_start(&self, col: u32, row: u32) -> [f64; 2] {
         let [x0, x1, y0, y1] = self.window;
         let u = (col as f64 + 0.5) / self.width as f64;

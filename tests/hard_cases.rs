@@ -22,7 +22,7 @@ use common::parity::{F64_POSITION_TOL, Positions, Tolerance, assert_parity};
 use common::slice::paper_start as paper;
 use common::{f64_context as context, gpu_engine, run_quiet};
 
-/// The densest three-disk packing of the square (MODEL.md).
+/// The densest three-disk packing of the square (docs/model.md).
 const PHI_N3: f64 = 0.6096448;
 
 /// Finite numbers, an honest status, bounded work.
@@ -116,7 +116,7 @@ fn is_ms(system: &System, r: &RunResult) -> bool {
 
 /// A straight column: three disks on one vertical line, the lower one on the
 /// bottom wall. To compress further the column must buckle sideways, and
-/// only asymmetries of order 1e-16 drive that (MODEL.md, "Saddles"). It must
+/// only asymmetries of order 1e-16 drive that (docs/model.md, "Saddles"). It must
 /// end in an MS packing or an honest status, never hang: `preview`'s cap
 /// bounds every relaxation at 1e7 steps, and `preview` stops on the column
 /// (`unstable`). `escape` resolves it along its unstable mode
@@ -155,7 +155,7 @@ fn straight_column_along_a_wall_ends_honestly() {
     }
 }
 
-/// Coincident centres have no pair normal: MODEL.md fixes it to +x on the
+/// Coincident centres have no pair normal: docs/model.md fixes it to +x on the
 /// lower label, never NaN. Nearly coincident ones (1e-13 apart, below the
 /// 1e-12 sigma threshold, and 1e-9 apart, above it) take the two branches.
 #[test]

@@ -1,4 +1,4 @@
-//! The physics of MODEL.md checked against itself: forces and Hessian against
+//! The physics of docs/model.md checked against itself: forces and Hessian against
 //! finite differences of the energy, the exact no-contact shortcut, and the
 //! symmetries of the box.
 

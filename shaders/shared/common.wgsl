@@ -1,4 +1,4 @@
-// Pure per-disk helpers of MODEL.md ("Interactions"), shared by both finder
+// Pure per-disk helpers of docs/model.md ("Interactions"), shared by both finder
 // layouts (`shaders/finder.wgsl`, `shaders/finder_wide.wgsl`) and by
 // `shaders/shared/forces.wgsl`. Same expressions as `src/model/contact.rs`.
 //

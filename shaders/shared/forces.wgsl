@@ -1,4 +1,4 @@
-// Contacts, forces and energy of MODEL.md ("Interactions"), one disk's row
+// Contacts, forces and energy of docs/model.md ("Interactions"), one disk's row
 // at a time: the pieces both finder layouts share. `shaders/finder.wgsl`
 // runs the rows of all disks in one invocation, `shaders/finder_wide.wgsl`
 // runs the rows of the disks an invocation owns; each keeps its own pair

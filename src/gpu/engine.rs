@@ -17,7 +17,7 @@ use crate::model::precision::{F32Protocol, Precision};
 /// Options of the GPU engine. `GpuOptions::default()` is f64 with automatic sizing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct GpuOptions {
-    /// Kernel precision. Default f64 (MODEL.md's protocol, same results as
+    /// Kernel precision. Default f64 (docs/model.md's protocol, same results as
     /// the CPU engine); f32 runs the [`F32Protocol`].
     pub precision: Precision,
     /// Same meaning as for the CPU engine (the exact contact-free shortcut).

@@ -1,4 +1,4 @@
-//! Classification of final states (MODEL.md, "Classification of a final state"):
+//! Classification of final states (docs/model.md, "Classification of a final state"):
 //! contacts, rattlers, the backbone's dynamical matrix, the MS test, distinct
 //! packings by spectrum, polarizations, permutations and microstates.
 
@@ -88,9 +88,9 @@ pub fn rattlers(n: usize, contacts: &[Contact]) -> Vec<bool> {
 /// The dynamical matrix counts only contacts within the backbone: a rattler
 /// touching the backbone bears no load, and its contact stiffness `1/c^2` (which
 /// does not vanish with the overlap) would otherwise split one packing into
-/// several spectra depending on where its rattlers happened to stop. MODEL.md
-/// says "the Hessian of V with respect to the backbone's coordinates"; this is
-/// that Hessian for the backbone alone, which we take to be the intent.
+/// several spectra depending on where its rattlers happened to stop. docs/model.md
+/// says "the Hessian of V over the backbone's coordinates"; this is that
+/// Hessian for the backbone alone, as its note on the code states.
 pub fn analyze(system: &System, positions: &[f64], phi: f64) -> Analysis {
     let n = system.n();
     let sigma = diameters(system, phi);
@@ -129,7 +129,7 @@ pub fn analyze(system: &System, positions: &[f64], phi: f64) -> Analysis {
 /// One polarization: a distinct image of the packing's reference state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Polarization {
-    /// The first symmetry (MODEL.md's order) producing this image; `None` for an
+    /// The first symmetry (docs/model.md's order) producing this image; `None` for an
     /// image met in a run that no symmetry of the reference explains (its
     /// spectrum matched within tolerance but its positions did not).
     pub symmetry: Option<Symmetry>,

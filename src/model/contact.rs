@@ -1,4 +1,4 @@
-//! Contacts, energy and forces of MODEL.md ("Interactions").
+//! Contacts, energy and forces of docs/model.md ("Interactions").
 //!
 //! CPU twin of `shaders/shared/forces.wgsl`: same contact order (pairs `i < j`
 //! in row order, then the four walls of each disk), same expressions, so the

@@ -1,4 +1,4 @@
-//! The packing finder of MODEL.md: compression from `phi = 0` with damped
+//! The packing finder of docs/model.md: compression from `phi = 0` with damped
 //! relaxations and bisection on `V/N`.
 //!
 //! Written as a resumable state machine ([`Finder::advance`] runs at most a
@@ -68,7 +68,7 @@ impl std::fmt::Display for Status {
     }
 }
 
-/// The record of one finished run (MODEL.md: "Every run records").
+/// The record of one finished run (docs/model.md, "The packing finder").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
     pub status: Status,
@@ -86,7 +86,7 @@ pub struct RunResult {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct FinderOptions {
     /// Skip the contact-free start of the schedule without evaluating forces
-    /// (MODEL.md's exact shortcut). Bitwise the same result either way.
+    /// (the exact shortcut of docs/model.md). Bitwise the same result either way.
     pub no_contact_shortcut: bool,
     /// From [`contact::NEIGHBOUR_LIST_MIN_N`] disks on, evaluate forces through
     /// an exact Verlet list. Bitwise the same result either way.
@@ -285,7 +285,7 @@ impl Finder {
     }
 
     /// Skip compression steps that cannot create a contact: each is one MD step
-    /// of a relaxation in which nothing moves (MODEL.md's exact shortcut).
+    /// of a relaxation in which nothing moves (docs/model.md's exact shortcut).
     fn skip_contact_free_steps(&mut self, limit: u64) {
         if self.direction != 1.0 || self.phi > PHI_MAX {
             return;

@@ -9,7 +9,7 @@ use crate::model::protocol::{DPHI_MIN, PHI_MAX};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
-    /// MODEL.md's protocol exactly, in f64 (needs `SHADER_F64`); the same
+    /// The protocol of docs/model.md exactly, in f64 (needs `SHADER_F64`); the same
     /// expressions as the CPU engine, so the same results.
     #[default]
     F64,
@@ -46,7 +46,7 @@ impl std::fmt::Display for Precision {
     }
 }
 
-/// The constants a finder kernel is specialised with (MODEL.md's protocol in
+/// The constants a finder kernel is specialised with (docs/model.md's protocol in
 /// the kernel's precision).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KernelProtocol {
@@ -67,7 +67,7 @@ pub struct KernelProtocol {
 }
 
 impl KernelProtocol {
-    /// The f64 kernel: the protocol as given, MODEL.md's fixed limits.
+    /// The f64 kernel: the protocol as given, docs/model.md's fixed limits.
     pub fn f64(protocol: &Protocol) -> KernelProtocol {
         KernelProtocol {
             b_tilde: protocol.b_tilde,
@@ -93,7 +93,7 @@ impl KernelProtocol {
 /// `F_residual / b`, which keeps `K/N` above ~1e-12 for ever; the f32 kernel
 /// therefore sums position updates with Kahan compensation (the lost low
 /// part is carried to the next step), which brings the floor down to
-/// ~1e-17. MODEL.md's `V_tol = 1e-16` and `K_tol = 1e-25` stay out of
+/// ~1e-17. The reference's `V_tol = 1e-16` and `K_tol = 1e-25` stay out of
 /// reach, so the f32 protocol raises them to floors that f32 resolves:
 ///
 /// - `V_tol' = max(V_tol, 1e-12)`: jammed states with overlaps of ~1.4e-6
@@ -101,7 +101,7 @@ impl KernelProtocol {
 ///   the paper's N = 3 configuration (Preview): final positions within 4e-7
 ///   of the f64 ones in 23 of 24 runs. Spectra differ by ~1e-6 relative, so
 ///   compare f32 states with f64 ones by backbone positions
-///   ([`F32Protocol::POSITION_TOL`]), not by MODEL.md's spectrum tolerance.
+///   ([`F32Protocol::POSITION_TOL`]), not by docs/model.md's spectrum tolerance.
 /// - `K_tol' = max(K_tol, 1e-16 / b_tilde^2)`: a decade above the measured
 ///   floor (the floor scales as `(F_residual / b)^2`). Relaxations stop
 ///   earlier than the reference's, so saddles are left less reliably than

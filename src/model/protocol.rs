@@ -1,10 +1,10 @@
-//! The packing-finder protocol: every knob of MODEL.md with its reference default.
+//! The packing-finder protocol: every knob of docs/model.md with its reference default.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::BasinsError;
 
-/// Parameters of the packing finder (MODEL.md, "Dynamics" and "Packing finder").
+/// Parameters of the packing finder (docs/model.md, "Dynamics" and "The packing finder").
 ///
 /// `Protocol::default()` is the reference protocol: two independent
 /// implementations with these values reach the same final packing from the same
@@ -93,12 +93,12 @@ impl Default for Protocol {
     }
 }
 
-/// Named protocols. `Reference` is MODEL.md's default; the others trade
+/// Named protocols. `Reference` is docs/model.md's default; the others trade
 /// accuracy for time, and their looseness is stated here.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// MODEL.md's reference protocol (~1.9e7 MD steps per N = 3 trajectory).
+    /// The reference protocol of docs/model.md (~1.9e7 MD steps per N = 3 trajectory).
     Reference,
     /// `dphi = 1e-3`, `K_tol = 1e-20`: ~14x cheaper than the reference. On the
     /// Fig. 2 slice it reaches the reference's packing (within 1e-6) at every
@@ -317,7 +317,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn default_is_model_md_reference() {
+    fn default_is_the_reference_protocol() {
         let p = Protocol::default();
         assert_eq!(p.b_tilde, 1.0);
         assert_eq!(p.dt_tilde, 0.05);

@@ -1,4 +1,4 @@
-//! The 8 symmetries of the square about the box centre, in MODEL.md's order.
+//! The 8 symmetries of the square about the box centre, in docs/model.md's order.
 
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +20,7 @@ pub enum Symmetry {
 }
 
 impl Symmetry {
-    /// MODEL.md's order, which numbers polarizations.
+    /// docs/model.md's order, which numbers polarizations.
     pub const ALL: [Symmetry; 8] = [
         Symmetry::Identity,
         Symmetry::Rot90,

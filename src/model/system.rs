@@ -1,10 +1,10 @@
-//! The system of MODEL.md: `N` disks in the unit box, their size classes and labels.
+//! The system of docs/model.md: `N` disks in the unit box, their size classes and labels.
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::BasinsError;
 
-/// Smallest and largest `N` the model allows (MODEL.md, "System").
+/// Smallest and largest `N` the model allows (docs/model.md, "The system").
 pub const N_MIN: usize = 2;
 pub const N_MAX: usize = 100;
 

@@ -503,7 +503,7 @@ pub struct AccuracyJob<'a> {
     pub system: &'a System,
     /// The starts, `2N` coordinates each, flattened.
     pub initial: &'a [f64],
-    /// The reference (MODEL.md's defaults at the scene's `b_tilde`).
+    /// The reference (docs/model.md's defaults at the scene's `b_tilde`).
     pub reference: Protocol,
     pub grid: Vec<Setting>,
     /// Run the halving check on every `halving_stride`-th start (0: skip it).

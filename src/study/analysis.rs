@@ -1,4 +1,4 @@
-//! Basin profiles and volumes (MODEL.md, "Basin profiles and volumes"):
+//! Basin profiles and volumes (docs/model.md, "Basin profiles and volumes"):
 //! Method 2's weighted profile `S_n(l)` and the unweighted `f_n(l)` derived from
 //! it, Method 1's shells around a packing, core sizes and volumes, Gamma fits,
 //! and binomial confidence intervals.
@@ -61,7 +61,7 @@ pub fn wilson_interval(k: usize, m: usize) -> [f64; 2] {
     [lo, hi]
 }
 
-/// Moments of a normalised profile and its Gamma fit (MODEL.md):
+/// Moments of a normalised profile and its Gamma fit (docs/model.md):
 /// `theta = (<l^2> - <l>^2) / <l>`, `k = <l> / theta`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GammaFit {

@@ -26,9 +26,8 @@ pub fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value 
 /// Protocol flags shared by every command; each overrides the preset.
 #[derive(Args, Clone)]
 pub struct ProtocolArgs {
-    /// Named protocol: reference (MODEL.md's defaults), fast (dphi 1e-3, K_tol 1e-20,
-    /// ~14x cheaper, stops on wall saddles for N >= 4), survey (dphi 1e-2, K_tol
-    /// 1e-21, for censuses), preview (fast with a 1e7-step relaxation cap).
+    /// Named protocol (the reference is docs/model.md's defaults; each preset's
+    /// price and error: docs/accuracy.md).
     #[arg(long, value_parser = choice::<Preset>())]
     pub preset: Option<Preset>,
     /// Damping b_tilde = b sigma_s (0.01 inertial ... 10 overdamped).
@@ -101,7 +100,7 @@ pub struct EngineArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// GPU kernel precision: f64 (MODEL.md's protocol, the CPU engine's results)
+    /// GPU kernel precision: f64 (docs/model.md's protocol, the CPU engine's results)
     /// or f32 (its own looser tolerances, see the README).
     #[arg(long, value_parser = choice::<Precision>(), default_value = "f64")]
     pub precision: Precision,

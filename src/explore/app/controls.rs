@@ -79,7 +79,7 @@ impl ExplorerApp {
         egui::ComboBox::from_label("precision")
             .selected_text(precision.name())
             .show_ui(ui, |ui| {
-                ui.selectable_value(&mut precision, Precision::F64, "f64 (MODEL.md)");
+                ui.selectable_value(&mut precision, Precision::F64, "f64 (docs/model.md)");
                 ui.selectable_value(&mut precision, Precision::F32, "f32 (GPU only)");
             });
         if precision != self.options.precision {
