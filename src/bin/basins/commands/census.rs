@@ -43,12 +43,45 @@ pub struct CensusArgs {
     pub batch: usize,
     #[command(flatten)]
     pub profile: ProfileFlags,
+    #[command(flatten)]
+    pub report: ReportOutputs,
+}
+
+/// Where a census report goes.
+#[derive(Args)]
+pub struct ReportOutputs {
     /// Write the report as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Packing catalogue (JSON) to load if present and save after.
     #[arg(long)]
     pub catalogue: Option<PathBuf>,
+}
+
+impl ReportOutputs {
+    fn paths(&self) -> [(Option<&Path>, &'static str); 2] {
+        [
+            (self.json.as_deref(), "--json"),
+            (self.catalogue.as_deref(), "--catalogue"),
+        ]
+    }
+
+    fn load_catalogue(&self, spec: &CensusSpec) -> Result<Catalogue> {
+        load_catalogue(self.catalogue.as_deref(), &spec.system()?)
+    }
+
+    /// Print the report and write the files asked for.
+    fn finish(&self, report: &CensusReport, catalogue: &Catalogue) -> Result<()> {
+        println!("{report}");
+        if let Some(path) = &self.json {
+            report.save_json(path)?;
+            println!("wrote {}", path.display());
+        }
+        if let Some(path) = &self.catalogue {
+            catalogue.save(path)?;
+        }
+        Ok(())
+    }
 }
 
 #[derive(Args)]
@@ -62,12 +95,8 @@ pub struct MergeArgs {
     /// seed (every sample has its own stream), e.g. to look at a long run early.
     #[arg(long)]
     pub first: Option<u64>,
-    /// Write the report as JSON.
-    #[arg(long)]
-    pub json: Option<PathBuf>,
-    /// Packing catalogue (JSON) to load if present and save after.
-    #[arg(long)]
-    pub catalogue: Option<PathBuf>,
+    #[command(flatten)]
+    pub report: ReportOutputs,
 }
 
 #[derive(Args)]
@@ -109,11 +138,8 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
         seed: args.seed,
     };
     spec.validate()?;
-    basins::output::check_all([
-        (args.records.as_deref(), "--records"),
-        (args.json.as_deref(), "--json"),
-        (args.catalogue.as_deref(), "--catalogue"),
-    ])?;
+    basins::output::check_all([(args.records.as_deref(), "--records")])?;
+    basins::output::check_all(args.report.paths())?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     if shard != Shard::WHOLE && args.records.is_none() {
         bail!("--shard needs --records FILE: `basins merge` joins the shards' records");
@@ -150,7 +176,7 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &spec.system()?)?;
+    let mut catalogue = args.report.load_catalogue(&spec)?;
     let mut report = census::finish(
         &spec,
         &records,
@@ -160,12 +186,7 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
         args.engine.precision,
     )?;
     report.elapsed_s = started.elapsed().as_secs_f64();
-    print_and_save(
-        &report,
-        args.json.as_deref(),
-        args.catalogue.as_deref(),
-        &catalogue,
-    )
+    args.report.finish(&report, &catalogue)
 }
 
 /// [`census::run_resumable`] with a progress bar and Ctrl-C; an interrupt
@@ -207,28 +228,8 @@ fn run_with_progress(
     }
 }
 
-fn print_and_save(
-    report: &CensusReport,
-    json: Option<&Path>,
-    catalogue_path: Option<&Path>,
-    catalogue: &Catalogue,
-) -> Result<()> {
-    println!("{report}");
-    if let Some(path) = json {
-        report.save_json(path)?;
-        println!("wrote {}", path.display());
-    }
-    if let Some(path) = catalogue_path {
-        catalogue.save(path)?;
-    }
-    Ok(())
-}
-
 pub fn run_merge(args: MergeArgs) -> Result<()> {
-    basins::output::check_all([
-        (args.json.as_deref(), "--json"),
-        (args.catalogue.as_deref(), "--catalogue"),
-    ])?;
+    basins::output::check_all(args.report.paths())?;
     let parts = args
         .records
         .iter()
@@ -242,15 +243,10 @@ pub fn run_merge(args: MergeArgs) -> Result<()> {
         spec.samples = k;
         records.retain(|r| r.index < k);
     }
-    let mut catalogue = load_catalogue(args.catalogue.as_deref(), &spec.system()?)?;
+    let mut catalogue = args.report.load_catalogue(&spec)?;
     let mut report = census::report(&spec, &records, &mut catalogue, &args.profile.options())?;
     report.backend = format!("merged from {} records files", args.records.len());
-    print_and_save(
-        &report,
-        args.json.as_deref(),
-        args.catalogue.as_deref(),
-        &catalogue,
-    )
+    args.report.finish(&report, &catalogue)
 }
 
 pub fn run_sweep(args: SweepArgs) -> Result<()> {
