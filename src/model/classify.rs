@@ -347,11 +347,118 @@ impl Catalogue {
             path: path.to_path_buf(),
             message: format!("not a packing catalogue: {e}"),
         })?;
-        System::new(catalogue.n, catalogue.sizes).map_err(|e| BasinsError::Scene {
+        catalogue.check().map_err(|message| BasinsError::Scene {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message,
         })?;
         Ok(catalogue)
+    }
+
+    /// Whether a catalogue read from a file is one that classification can
+    /// use: a valid system, and every label, position list and number in
+    /// range, so that a catalogue edited by hand (or made for another N) is
+    /// refused with the field that is wrong instead of panicking on an index
+    /// while classifying or painting. The message names the field by its
+    /// JSON path (`packings[2].backbone[1]`).
+    pub fn check(&self) -> Result<(), String> {
+        let system = System::new(self.n, self.sizes).map_err(|e| e.to_string())?;
+        let n = self.n;
+        let coordinates = |field: String, v: &[f64]| -> Result<(), String> {
+            if v.len() != 2 * n {
+                return Err(format!(
+                    "{field}: {} coordinates, N = {n} needs {}",
+                    v.len(),
+                    2 * n
+                ));
+            }
+            match v.iter().position(|c| !c.is_finite()) {
+                Some(k) => Err(format!("{field}[{k}]: {} is not a finite number", v[k])),
+                None => Ok(()),
+            }
+        };
+        for (k, p) in self.packings.iter().enumerate() {
+            let at = |field: &str| format!("packings[{k}].{field}");
+            let mut counts = [0usize; 2];
+            for (j, &label) in p.backbone.iter().enumerate() {
+                if label >= n || (j > 0 && label <= p.backbone[j - 1]) {
+                    return Err(format!(
+                        "{}: label {label} is not a label 0..{n} above the one before it",
+                        at(&format!("backbone[{j}]"))
+                    ));
+                }
+                counts[system.class_of(label)] += 1;
+            }
+            if counts != p.backbone_counts {
+                return Err(format!(
+                    "{}: {:?}, but the backbone labels hold {counts:?}",
+                    at("backbone_counts"),
+                    p.backbone_counts
+                ));
+            }
+            if p.n_rattlers != n - p.backbone.len() {
+                return Err(format!(
+                    "{}: {}, but N = {n} with {} backbone disks leaves {}",
+                    at("n_rattlers"),
+                    p.n_rattlers,
+                    p.backbone.len(),
+                    n - p.backbone.len()
+                ));
+            }
+            if p.backbone.is_empty() || p.spectrum.len() != 2 * p.backbone.len() {
+                return Err(format!(
+                    "{}: {} eigenvalues for {} backbone disks (a stable packing has 2 per disk, and at least one disk)",
+                    at("spectrum"),
+                    p.spectrum.len(),
+                    p.backbone.len()
+                ));
+            }
+            if let Some(j) = p.spectrum.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
+                return Err(format!(
+                    "{}: {} is not a positive eigenvalue (the packing is stable)",
+                    at(&format!("spectrum[{j}]")),
+                    p.spectrum[j]
+                ));
+            }
+            if !(p.phi_j > 0.0 && p.phi_j < 1.0) {
+                return Err(format!("{}: {} is not in (0, 1)", at("phi_j"), p.phi_j));
+            }
+            coordinates(at("reference"), &p.reference)?;
+            for (j, pol) in p.polarizations.iter().enumerate() {
+                coordinates(at(&format!("polarizations[{j}].image")), &pol.image)?;
+            }
+            for (j, perm) in p.permutations.iter().enumerate() {
+                let field = at(&format!("permutations[{j}]"));
+                if perm.len() != n {
+                    return Err(format!("{field}: {} labels, N = {n}", perm.len()));
+                }
+                if let Some(&bad) = perm.iter().find(|&&l| l < -1 || l >= n as i32) {
+                    return Err(format!(
+                        "{field}: {bad} is neither a label 0..{n} nor -1 (a rattler)"
+                    ));
+                }
+            }
+        }
+        for (k, m) in self.microstates.iter().enumerate() {
+            let field = format!("microstates[{k}]");
+            let p = self.packings.get(m.packing).ok_or_else(|| {
+                format!(
+                    "{field}: packing {} does not exist ({} packings)",
+                    m.packing,
+                    self.packings.len()
+                )
+            })?;
+            if m.polarization >= p.polarizations.len() || m.permutation >= p.permutations.len() {
+                return Err(format!(
+                    "{field}: polarization {} or permutation {} does not exist (packing {} has {} and {})",
+                    m.polarization,
+                    m.permutation,
+                    m.packing,
+                    p.polarizations.len(),
+                    p.permutations.len()
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

@@ -59,9 +59,17 @@ pub struct Shard {
 impl Shard {
     pub const WHOLE: Shard = Shard { index: 0, count: 1 };
 
+    /// The samples of this shard. `u128`: `index * samples` overflows `u64`
+    /// for a census of more than 2^32 samples; a count of 0 (only in an
+    /// edited records header, which [`read_records`] refuses) is one shard.
     pub fn range(&self, samples: u64) -> std::ops::Range<u64> {
-        let (k, c) = (self.index as u64, self.count as u64);
-        (k * samples / c)..((k + 1) * samples / c)
+        let (k, c, m) = (
+            self.index as u128,
+            self.count.max(1) as u128,
+            samples as u128,
+        );
+        let at = |k: u128| (k.min(c) * m / c) as u64;
+        at(k)..at(k + 1)
     }
 }
 
@@ -92,20 +100,37 @@ pub struct RecordsHeader {
     pub shard: Shard,
 }
 
-/// Read a census records file; a torn last line (a run killed mid-write) is
-/// dropped.
-pub fn read_records(path: &Path) -> Result<(RecordsHeader, Vec<SampleRecord>), BasinsError> {
-    let (header, records): (RecordsHeader, _) = records::read(path, "census records")?;
-    if header.format != RECORDS_FORMAT {
-        return Err(BasinsError::Scene {
-            path: path.to_path_buf(),
-            message: format!(
-                "line 1: format '{}', expected '{RECORDS_FORMAT}'",
-                header.format
-            ),
-        });
+impl records::RecordsLayout for RecordsHeader {
+    fn check(&self) -> Result<(), String> {
+        if self.format != RECORDS_FORMAT {
+            return Err(format!(
+                "format '{}', expected '{RECORDS_FORMAT}'",
+                self.format
+            ));
+        }
+        self.spec.validate().map_err(|e| e.to_string())?;
+        if self.shard.count == 0 || self.shard.index >= self.shard.count {
+            return Err(format!(
+                "shard {}/{} is not K/COUNT with 0 <= K < COUNT",
+                self.shard.index, self.shard.count
+            ));
+        }
+        Ok(())
     }
-    Ok((header, records))
+    fn disks(&self) -> usize {
+        self.spec.n
+    }
+    fn indices(&self) -> std::ops::Range<u64> {
+        self.shard.range(self.spec.samples)
+    }
+}
+
+/// Read a census records file; a torn last line (a run killed mid-write) is
+/// dropped. A header that makes no sense, or a record outside its shard, of
+/// the wrong size, repeated, or jammed with impossible numbers, is an error
+/// naming the file and the line ([`records::read`]).
+pub fn read_records(path: &Path) -> Result<(RecordsHeader, Vec<SampleRecord>), BasinsError> {
+    records::read(path, "census records")
 }
 
 /// Open `path` for a census part: a new file gets a header; an existing one must
@@ -178,25 +203,36 @@ pub fn merge_records(
         .first()
         .map(|p| p.0.spec)
         .ok_or_else(|| BasinsError::invalid("nothing to merge"))?;
+    spec.validate()?;
     let mut by_index = BTreeMap::new();
-    for (header, records) in parts {
+    for (k, (header, records)) in parts.into_iter().enumerate() {
         if header.spec != spec {
-            return Err(BasinsError::invalid(
-                "the parts were made with different census specs",
-            ));
+            return Err(BasinsError::invalid(format!(
+                "the parts were made with different census specs: part {} differs from part 1",
+                k + 1
+            )));
         }
         for r in records {
             if r.index >= spec.samples {
                 return Err(BasinsError::invalid(format!(
-                    "sample {} is outside the census of {}",
-                    r.index, spec.samples
+                    "sample {} of part {} is outside the census of {}",
+                    r.index,
+                    k + 1,
+                    spec.samples
                 )));
             }
-            if by_index.insert(r.index, r).is_some() {
-                return Err(BasinsError::invalid("a sample appears in two parts"));
+            let index = r.index;
+            if let Some((first, _)) = by_index.insert(index, (k, r)) {
+                return Err(BasinsError::invalid(format!(
+                    "sample {index} appears twice: in part {} and in part {}",
+                    first + 1,
+                    k + 1
+                )));
             }
         }
     }
+    let by_index: BTreeMap<u64, SampleRecord> =
+        by_index.into_iter().map(|(i, (_, r))| (i, r)).collect();
     Ok((spec, by_index.into_values().collect()))
 }
 
@@ -407,7 +443,27 @@ pub fn report(
     catalogue: &mut Catalogue,
     options: &ProfileOptions,
 ) -> Result<CensusReport, BasinsError> {
+    spec.validate()?;
     let system = spec.system()?;
+    if catalogue.n != spec.n || catalogue.sizes != spec.sizes {
+        return Err(BasinsError::invalid(format!(
+            "the catalogue is for N = {} {}, the census for N = {} {}",
+            catalogue.n, catalogue.sizes, spec.n, spec.sizes
+        )));
+    }
+    // Records made in memory are held to what `read_records` checks on file:
+    // classification indexes positions by label.
+    let layout = RecordsHeader {
+        format: RECORDS_FORMAT.into(),
+        spec: *spec,
+        shard: Shard::WHOLE,
+    };
+    if let Some((r, e)) = records
+        .iter()
+        .find_map(|r| r.check(&layout).err().map(|e| (r, e)))
+    {
+        return Err(BasinsError::invalid(format!("sample {}: {e}", r.index)));
+    }
     if records.len() as u64 != spec.samples
         || records.iter().enumerate().any(|(k, r)| r.index != k as u64)
     {

@@ -116,6 +116,31 @@ impl MapRecordsHeader {
     }
 }
 
+impl records::RecordsLayout for MapRecordsHeader {
+    fn check(&self) -> Result<(), String> {
+        if self.format != MAP_RECORDS_FORMAT {
+            return Err(format!(
+                "format '{}', expected '{MAP_RECORDS_FORMAT}'",
+                self.format
+            ));
+        }
+        let scene = Scene {
+            title: String::new(),
+            system: crate::model::System::new(self.n, self.sizes).map_err(|e| e.to_string())?,
+            protocol: self.protocol,
+            slice: self.slice.clone(),
+            view: Default::default(),
+        };
+        scene.check().map_err(|e| e.to_string())
+    }
+    fn disks(&self) -> usize {
+        self.n
+    }
+    fn indices(&self) -> std::ops::Range<u64> {
+        0..self.slice.pixels() as u64
+    }
+}
+
 /// [`compute_map`] with records: pixels already in `run.records` are not run
 /// again, every finished batch is appended, and the map is classified in
 /// pixel order at the end, so a map killed and resumed (SIGKILL included)

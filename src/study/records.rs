@@ -15,16 +15,93 @@ use crate::error::BasinsError;
 use crate::model::{RunResult, Status};
 
 /// The record of one start: its index and how its run ended.
+///
+/// A run that ended `non-finite` holds NaN or infinite numbers, which JSON
+/// has no literal for (serde_json would write `null`, which an `f64` does not
+/// read back, so such a record broke every resume): non-finite numbers are
+/// written as the strings `"NaN"`, `"inf"`, `"-inf"`, and read back bit for
+/// bit as far as the CSV shows them (`null`, what older files hold, reads as
+/// NaN).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SampleRecord {
     pub index: u64,
     pub status: Status,
+    #[serde(with = "real")]
     pub phi: f64,
+    #[serde(with = "real")]
     pub v_per_n: f64,
     pub compression_steps: u64,
     pub md_steps: u64,
     /// Final positions.
+    #[serde(with = "reals")]
     pub positions: Vec<f64>,
+}
+
+/// An `f64` in JSON: a number when finite, else `"NaN"`, `"inf"` or `"-inf"`.
+mod real {
+    use serde::de::{self, Visitor};
+    use serde::{Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        match *v {
+            v if v.is_finite() => s.serialize_f64(v),
+            v if v.is_nan() => s.serialize_str("NaN"),
+            v if v > 0.0 => s.serialize_str("inf"),
+            _ => s.serialize_str("-inf"),
+        }
+    }
+
+    struct Real;
+
+    impl Visitor<'_> for Real {
+        type Value = f64;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a number, \"NaN\", \"inf\" or \"-inf\"")
+        }
+        fn visit_f64<E>(self, v: f64) -> Result<f64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E>(self, v: i64) -> Result<f64, E> {
+            Ok(v as f64)
+        }
+        fn visit_u64<E>(self, v: u64) -> Result<f64, E> {
+            Ok(v as f64)
+        }
+        fn visit_unit<E>(self) -> Result<f64, E> {
+            Ok(f64::NAN)
+        }
+        fn visit_str<E: de::Error>(self, v: &str) -> Result<f64, E> {
+            match v {
+                "NaN" => Ok(f64::NAN),
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+            }
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        d.deserialize_any(Real)
+    }
+
+    /// One element of a list, through the functions above.
+    #[derive(serde::Serialize, serde::Deserialize)]
+    pub struct Element(#[serde(with = "super::real")] pub f64);
+}
+
+/// A list of [`real`]s.
+mod reals {
+    use super::real::Element;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|&x| Element(x)))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v: Vec<Element> = Vec::deserialize(d)?;
+        Ok(v.into_iter().map(|e| e.0).collect())
+    }
 }
 
 impl SampleRecord {
@@ -76,35 +153,133 @@ fn to_json(value: &impl Serialize) -> Result<String, BasinsError> {
     serde_json::to_string(value).map_err(|e| BasinsError::Format(e.to_string()))
 }
 
-/// Read a records file of header `H`; a torn last line (a run killed
-/// mid-write) is dropped, any other bad line is an error naming it. `what`
-/// names the kind of file in errors ("census records").
-pub fn read<H: DeserializeOwned>(
+/// What a records header says about the records under it, so that a file
+/// edited by hand, cut, or copied from another run is refused at the line
+/// that is wrong instead of panicking in classification later.
+pub trait RecordsLayout {
+    /// Whether the header itself makes sense (its message names no file or
+    /// line: [`read`] adds them).
+    fn check(&self) -> Result<(), String>;
+    /// Disks per record: every record holds `2 * disks` coordinates.
+    fn disks(&self) -> usize;
+    /// The indices a record under this header may have.
+    fn indices(&self) -> std::ops::Range<u64>;
+}
+
+impl SampleRecord {
+    /// Whether this record can be one of `layout`'s (the message names no
+    /// file or line).
+    ///
+    /// A jammed record is classified, so it must be a state the finder can
+    /// end in: finite numbers, every centre in the box, `0 < phi < 1`.
+    /// Those are refused here, at read time, rather than classified as
+    /// failed: a jammed record with a NaN or a centre at 1e300 is an edited
+    /// or corrupted file, not a run. A record of a failed run keeps what the
+    /// run ended with, NaN included (that is what `non-finite` means); it is
+    /// never classified and counts as failed.
+    pub fn check(&self, layout: &impl RecordsLayout) -> Result<(), String> {
+        let indices = layout.indices();
+        if !indices.contains(&self.index) {
+            return Err(format!(
+                "index {} is outside {}..{} (the indices this file's header holds)",
+                self.index, indices.start, indices.end
+            ));
+        }
+        let coordinates = 2 * layout.disks();
+        if self.positions.len() != coordinates {
+            return Err(format!(
+                "record {} holds {} coordinates, N = {} needs {coordinates}",
+                self.index,
+                self.positions.len(),
+                layout.disks()
+            ));
+        }
+        if self.status == Status::Jammed {
+            if let Some(c) = self.positions.iter().find(|c| !(0.0..=1.0).contains(*c)) {
+                return Err(format!(
+                    "record {} is jammed with a centre coordinate {c} outside the box [0, 1]",
+                    self.index
+                ));
+            }
+            if !(self.phi > 0.0 && self.phi < 1.0) {
+                return Err(format!(
+                    "record {} is jammed at phi = {}, not in (0, 1)",
+                    self.index, self.phi
+                ));
+            }
+            if !self.v_per_n.is_finite() {
+                return Err(format!(
+                    "record {} is jammed with V/N = {}",
+                    self.index, self.v_per_n
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Read a records file of header `H`. A torn last line (a run killed
+/// mid-write: the file ends without a newline) is dropped; blank lines are
+/// skipped; any other line that is not a record, or whose record does not
+/// fit the header ([`SampleRecord::check`]), or repeats an index, is an
+/// error naming the file and the line. `what` names the kind of file in
+/// errors ("census records").
+pub fn read<H: DeserializeOwned + RecordsLayout>(
     path: &Path,
     what: &str,
 ) -> Result<(H, Vec<SampleRecord>), BasinsError> {
     let file = std::fs::File::open(path).map_err(|e| BasinsError::io(path, e))?;
-    let mut lines = std::io::BufReader::new(file).lines();
+    let mut reader = std::io::BufReader::new(file);
     let bad = |line: usize, msg: String| BasinsError::Scene {
         path: path.to_path_buf(),
         message: format!("line {line}: {msg}"),
     };
-    let first = lines
-        .next()
-        .ok_or_else(|| bad(1, format!("empty file, expected a {what} header")))?
-        .map_err(|e| BasinsError::io(path, e))?;
-    let header: H =
-        serde_json::from_str(&first).map_err(|e| bad(1, format!("not a {what} header: {e}")))?;
-    let all: Vec<String> = lines
-        .collect::<Result<_, _>>()
-        .map_err(|e| BasinsError::io(path, e))?;
-    let mut records = Vec::with_capacity(all.len());
-    for (k, line) in all.iter().enumerate() {
-        match serde_json::from_str::<SampleRecord>(line) {
-            Ok(r) => records.push(r),
-            Err(_) if k + 1 == all.len() => {} // torn by an interrupt
-            Err(e) => return Err(bad(k + 2, format!("not a record: {e}"))),
+    // Bytes, not `lines()`: a line that is not UTF-8 is then an error naming
+    // its line (serde_json refuses it), not a bare I/O error.
+    let mut next_line = |buf: &mut Vec<u8>| -> Result<Option<bool>, BasinsError> {
+        buf.clear();
+        let read = reader
+            .read_until(b'\n', buf)
+            .map_err(|e| BasinsError::io(path, e))?;
+        if read == 0 {
+            return Ok(None);
         }
+        let ended = buf.last() == Some(&b'\n');
+        if ended {
+            buf.pop();
+        }
+        Ok(Some(ended))
+    };
+    let mut buf = Vec::new();
+    if next_line(&mut buf)?.is_none() {
+        return Err(bad(1, format!("empty file, expected a {what} header")));
+    }
+    let header: H =
+        serde_json::from_slice(&buf).map_err(|e| bad(1, format!("not a {what} header: {e}")))?;
+    header
+        .check()
+        .map_err(|e| bad(1, format!("a {what} header that makes no sense: {e}")))?;
+    let mut records = Vec::new();
+    let mut first_line = std::collections::HashMap::new();
+    let mut line = 1;
+    while let Some(ended) = next_line(&mut buf)? {
+        line += 1;
+        if buf.iter().all(u8::is_ascii_whitespace) {
+            continue;
+        }
+        let record: SampleRecord = match serde_json::from_slice(&buf) {
+            Ok(r) => r,
+            Err(_) if !ended => break, // torn by an interrupt: the last line
+            Err(e) => return Err(bad(line, format!("not a record: {e}"))),
+        };
+        record.check(&header).map_err(|e| bad(line, e))?;
+        if let Some(first) = first_line.insert(record.index, line) {
+            return Err(bad(
+                line,
+                format!("index {} again (first on line {first})", record.index),
+            ));
+        }
+        records.push(record);
     }
     Ok((header, records))
 }
@@ -114,7 +289,7 @@ pub fn read<H: DeserializeOwned>(
 /// what would differ), and its records are returned so that the run resumes
 /// where it stopped. A torn last line is cut off first (by rewriting the
 /// file atomically) so that appends start on a fresh line.
-pub fn open<H: Serialize + DeserializeOwned + PartialEq>(
+pub fn open<H: Serialize + DeserializeOwned + PartialEq + RecordsLayout>(
     path: &Path,
     header: &H,
     what: &str,
