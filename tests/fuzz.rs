@@ -1451,3 +1451,22 @@ fn a_map_record_of_the_wrong_size_is_refused_at_its_line() {
         "{e}"
     );
 }
+
+/// Bug: a catalogue whose packing had no polarization explained by a
+/// symmetry (an emptied list, symmetries set to null) was loaded; the
+/// census's `f_n(l)` divided by `P_pol_n = 0` and wrote NaN (as `null`) into
+/// the report, which then did not read back.
+#[test]
+fn a_catalogue_packing_without_a_symmetric_polarization_is_refused() {
+    let mut v = catalogue_value();
+    v["packings"][0]["polarizations"] = json!([]);
+    v["microstates"] = json!([]);
+    let e = load_value("nopol.json", &v).unwrap_err();
+    assert!(e.contains("packings[0].polarizations"), "{e}");
+    let mut v = catalogue_value();
+    for pol in v["packings"][0]["polarizations"].as_array_mut().unwrap() {
+        pol["symmetry"] = Value::Null;
+    }
+    let e = load_value("nullsym.json", &v).unwrap_err();
+    assert!(e.contains("packings[0].polarizations"), "{e}");
+}

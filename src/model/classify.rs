@@ -422,6 +422,18 @@ impl Catalogue {
             if !(p.phi_j > 0.0 && p.phi_j < 1.0) {
                 return Err(format!("{}: {} is not in (0, 1)", at("phi_j"), p.phi_j));
             }
+            // The reference's own image comes first (`new_packing`): without
+            // it `P_pol_n` is 0 and the census's `f_n(l)` divides by it.
+            if !p
+                .polarizations
+                .first()
+                .is_some_and(|pol| pol.symmetry.is_some())
+            {
+                return Err(format!(
+                    "{}: the first must be the reference's own image, with its symmetry",
+                    at("polarizations")
+                ));
+            }
             coordinates(at("reference"), &p.reference)?;
             for (j, pol) in p.polarizations.iter().enumerate() {
                 coordinates(at(&format!("polarizations[{j}].image")), &pol.image)?;
