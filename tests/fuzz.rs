@@ -1241,8 +1241,9 @@ fn a_record_with_too_few_positions_is_refused_at_its_line() {
     assert!(e.contains("sample 2") && e.contains("4 coordinates"), "{e}");
 }
 
-/// Bug: a header with a shard count of 0 was read, and `Shard::range`
-/// divided by it.
+/// Bug: a header with a shard count of 0 (or an index past its count) was
+/// read without a word; `Shard::range`, which the read now uses to check the
+/// indices, divides by the count.
 #[test]
 fn a_shard_count_of_zero_is_refused_not_divided_by() {
     let mut lines = census_lines();
@@ -1331,7 +1332,8 @@ fn a_bad_whole_last_line_is_an_error_not_dropped() {
 }
 
 /// Bug: a jammed record with a centre far outside the box (an edited file)
-/// was classified; its distance from the start overflowed to infinity.
+/// was read and classified as if a run had ended there (it counted as a
+/// saddle). A jammed state has every centre in the box: refused at its line.
 #[test]
 fn a_jammed_record_outside_the_box_is_refused() {
     let mut lines = census_lines();

@@ -424,10 +424,9 @@ impl Catalogue {
             }
             // The reference's own image comes first (`new_packing`): without
             // it `P_pol_n` is 0 and the census's `f_n(l)` divides by it.
-            if !p
-                .polarizations
+            if p.polarizations
                 .first()
-                .is_some_and(|pol| pol.symmetry.is_some())
+                .is_none_or(|pol| pol.symmetry.is_none())
             {
                 return Err(format!(
                     "{}: the first must be the reference's own image, with its symmetry",
