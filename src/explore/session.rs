@@ -612,32 +612,13 @@ impl Session {
             .iter()
             .map(|p| p.as_ref().and_then(|p| p.run.clone()))
             .collect();
-        let mut catalogue = Catalogue::new(&self.scene.system);
-        let classified = classify_runs(&mut catalogue, &runs);
-        let w = self.scene.slice.width;
-        let pixels = runs
-            .into_iter()
-            .zip(classified)
-            .enumerate()
-            .map(|(k, (run, (outcome, n_rattlers)))| {
-                let (col, row) = (k as u32 % w, k as u32 / w);
-                PixelRecord {
-                    col,
-                    row,
-                    start: self.scene.slice.pixel_start(col, row),
-                    run,
-                    outcome,
-                    n_rattlers,
-                }
-            })
-            .collect();
-        BasinMap {
-            scene: self.scene.clone(),
-            engine: self.engine().to_string(),
-            pixels,
-            catalogue,
-            elapsed: self.elapsed.unwrap_or_default(),
-        }
+        BasinMap::from_runs(
+            &self.scene,
+            self.engine().to_string(),
+            &runs,
+            Catalogue::new(&self.scene.system),
+            self.elapsed.unwrap_or_default(),
+        )
     }
 }
 

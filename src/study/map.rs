@@ -149,7 +149,7 @@ impl records::RecordsLayout for MapRecordsHeader {
 pub fn compute_map_resumable(
     scene: &Scene,
     engine: &dyn Engine,
-    mut catalogue: Catalogue,
+    catalogue: Catalogue,
     control: &Control,
     run: &MapRun,
 ) -> Result<BasinMap, BasinsError> {
@@ -228,31 +228,52 @@ pub fn compute_map_resumable(
             runs[k] = r;
         }
     }
-    let classified = classify_runs(&mut catalogue, &runs);
-    let w = scene.slice.width;
-    let pixels = runs
-        .into_iter()
-        .zip(classified)
-        .enumerate()
-        .map(|(k, (run, (outcome, n_rattlers)))| {
-            let (col, row) = (k as u32 % w, k as u32 / w);
-            PixelRecord {
-                col,
-                row,
-                start: scene.slice.pixel_start(col, row),
-                run,
-                outcome,
-                n_rattlers,
-            }
-        })
-        .collect();
-    Ok(BasinMap {
-        scene: scene.clone(),
-        engine: engine.describe(),
-        pixels,
+    Ok(BasinMap::from_runs(
+        scene,
+        engine.describe(),
+        &runs,
         catalogue,
-        elapsed: started.elapsed(),
-    })
+        started.elapsed(),
+    ))
+}
+
+impl BasinMap {
+    /// The map of `runs` (one per pixel, row-major from the top row; `None`
+    /// for a pixel not run), classified into `catalogue` in pixel order, so
+    /// that its numbers never depend on how the runs were batched.
+    pub fn from_runs(
+        scene: &Scene,
+        engine: String,
+        runs: &[Option<RunResult>],
+        mut catalogue: Catalogue,
+        elapsed: Duration,
+    ) -> BasinMap {
+        let classified = classify_runs(&mut catalogue, runs);
+        let w = scene.slice.width;
+        let pixels = runs
+            .iter()
+            .zip(classified)
+            .enumerate()
+            .map(|(k, (run, (outcome, n_rattlers)))| {
+                let (col, row) = (k as u32 % w, k as u32 / w);
+                PixelRecord {
+                    col,
+                    row,
+                    start: scene.slice.pixel_start(col, row),
+                    run: run.clone(),
+                    outcome,
+                    n_rattlers,
+                }
+            })
+            .collect();
+        BasinMap {
+            scene: scene.clone(),
+            engine,
+            pixels,
+            catalogue,
+            elapsed,
+        }
+    }
 }
 
 /// Counts of a map's pixels by what they became.
