@@ -29,8 +29,11 @@ use basins::study::census::{
 use basins::study::map::{MapRecordsHeader, MapRun, compute_map_resumable, map_plan};
 use basins::study::records;
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::TestCaseError;
 use serde_json::{Value, json};
+
+mod common;
+use common::fuzz::counted;
 
 // ---------------------------------------------------------------- support
 
@@ -47,36 +50,6 @@ fn scratch() -> &'static Path {
 fn fresh(tag: &str) -> PathBuf {
     static NEXT: AtomicUsize = AtomicUsize::new(0);
     scratch().join(format!("{tag}-{}", NEXT.fetch_add(1, Ordering::Relaxed)))
-}
-
-/// Runs `cases` inputs of `strategy` through `check`; prints and returns how
-/// many ran and how many `check` called accepted.
-fn fuzz<S: Strategy>(
-    name: &str,
-    cases: u32,
-    strategy: S,
-    check: impl Fn(S::Value) -> Result<bool, TestCaseError>,
-) -> (usize, usize) {
-    let ran = AtomicUsize::new(0);
-    let accepted = AtomicUsize::new(0);
-    let mut runner = TestRunner::new(Config {
-        cases,
-        failure_persistence: None,
-        ..Config::default()
-    });
-    runner
-        .run(&strategy, |input| {
-            ran.fetch_add(1, Ordering::Relaxed);
-            if check(input)? {
-                accepted.fetch_add(1, Ordering::Relaxed);
-            }
-            Ok(())
-        })
-        .unwrap();
-    let (ran, accepted) = (ran.into_inner(), accepted.into_inner());
-    eprintln!("fuzz {name}: {ran} cases, {accepted} accepted");
-    assert_eq!(ran, cases as usize, "every case ran once");
-    (ran, accepted)
 }
 
 fn control() -> (AtomicBool, impl Fn(usize) + Sync) {
@@ -537,7 +510,7 @@ fn check_census_file(bytes: &[u8]) -> Result<bool, TestCaseError> {
 
 #[test]
 fn census_records_of_random_bytes_are_refused_at_a_line() {
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "census records: random bytes",
         500,
         prop::collection::vec(any::<u8>(), 0..400),
@@ -546,7 +519,7 @@ fn census_records_of_random_bytes_are_refused_at_a_line() {
     assert_eq!(accepted, 0, "random bytes made a census header");
     // A real header, then random bytes.
     let header = lines(&fixtures().census_text)[0].clone();
-    fuzz(
+    counted(
         "census records: header + random bytes",
         300,
         prop::collection::vec(any::<u8>(), 0..400),
@@ -557,7 +530,7 @@ fn census_records_of_random_bytes_are_refused_at_a_line() {
 #[test]
 fn edited_census_records_never_panic() {
     let text = fixtures().census_text.clone();
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "census records: edited lines",
         800,
         prop::collection::vec(line_edit(), 1..4),
@@ -624,7 +597,7 @@ fn check_map_file(bytes: &[u8], catalogue: Catalogue) -> Result<bool, TestCaseEr
 #[test]
 fn map_records_of_random_bytes_are_refused_at_a_line() {
     let scene = map_scene();
-    fuzz(
+    counted(
         "map records: random bytes",
         300,
         prop::collection::vec(any::<u8>(), 0..400),
@@ -642,7 +615,7 @@ fn edited_map_records_never_panic() {
     let f = fixtures();
     let scene = map_scene();
     // Census lines are foreign here too: same N, indices past the 6 pixels.
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "map records: edited lines",
         400,
         prop::collection::vec(line_edit(), 1..4),
@@ -845,7 +818,7 @@ fn check_catalogue_file(bytes: &[u8]) -> Result<bool, TestCaseError> {
 
 #[test]
 fn catalogues_of_random_bytes_are_refused() {
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "catalogue: random bytes",
         300,
         prop::collection::vec(any::<u8>(), 0..400),
@@ -859,7 +832,7 @@ fn edited_catalogues_never_panic() {
     let text = fixtures().catalogue_text.clone();
     // The catalogue as saved is accepted.
     assert!(check_catalogue_file(text.as_bytes()).unwrap());
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "catalogue: edited JSON",
         800,
         prop::collection::vec(json_edit(), 1..4),
@@ -912,7 +885,7 @@ fn merge_specs() -> [CensusSpec; 4] {
 fn merges_of_any_parts_are_exact_or_refused() {
     let f = fixtures();
     let specs = merge_specs();
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "merge: parts",
         400,
         prop::collection::vec(part(), 0..4),
@@ -1128,7 +1101,7 @@ fn extreme_numbers_in_scenes_are_named_or_valid() {
         .position(|l| l.starts_with("partners"))
         .unwrap()
         + 1;
-    let (_, accepted) = fuzz(
+    let (_, accepted) = counted(
         "scene: extreme numbers",
         1000,
         (0..HOLES.len(), prop::sample::select(EXTREMES)),

@@ -11,7 +11,7 @@ use basins::model::{Preset, Protocol, Sizes, System};
 use basins::paint::ColorMode;
 use basins::scene::{MAX_SIDE, Scene, Slice, View, shipped_scenes_dir};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, TestCaseError, TestRunner};
+use proptest::test_runner::{Config, TestCaseError};
 
 mod common;
 
@@ -618,26 +618,10 @@ fn parse_anything(text: &str) -> Result<bool, TestCaseError> {
 
 /// Runs `cases` inputs through [`parse_anything`]; returns how many parsed.
 fn fuzz<S: Strategy>(cases: u32, strategy: S, text: impl Fn(&S::Value) -> String) -> usize {
-    let ran = AtomicUsize::new(0);
-    let parsed = AtomicUsize::new(0);
-    let mut runner = TestRunner::new(Config {
-        cases,
-        failure_persistence: None,
-        ..Config::default()
-    });
-    runner
-        .run(&strategy, |input| {
-            ran.fetch_add(1, Ordering::Relaxed);
-            if parse_anything(&text(&input))? {
-                parsed.fetch_add(1, Ordering::Relaxed);
-            }
-            Ok(())
-        })
-        .unwrap();
-    let (ran, parsed) = (ran.into_inner(), parsed.into_inner());
-    println!("{ran} inputs, {parsed} parsed");
-    assert_eq!(ran, cases as usize, "every case ran once");
-    parsed
+    common::fuzz::counted("scene text", cases, strategy, |input| {
+        parse_anything(&text(&input))
+    })
+    .1
 }
 
 #[test]

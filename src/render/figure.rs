@@ -379,16 +379,21 @@ pub fn compose(parts: &FigureParts<'_>) -> Result<RgbaImage, BasinsError> {
         let style = |size: f64, h: HPos, v: VPos| {
             TextStyle::from(font(size)).color(&INK).pos(Pos::new(h, v))
         };
-        let mut y = MARGIN;
-        for line in &title {
-            root.draw(&Text::new(
-                line.text.clone(),
-                (MARGIN, y),
-                style(line.size, HPos::Left, VPos::Top),
-            ))
-            .map_err(drawing)?;
-            y += line_height(line.size);
-        }
+        // Lines of text stacked down from `top` at the left margin.
+        let draw_block = |lines: &[Line], top: i32| -> Result<(), BasinsError> {
+            let mut y = top;
+            for line in lines {
+                root.draw(&Text::new(
+                    line.text.clone(),
+                    (MARGIN, y),
+                    style(line.size, HPos::Left, VPos::Top),
+                ))
+                .map_err(drawing)?;
+                y += line_height(line.size);
+            }
+            Ok(())
+        };
+        draw_block(&title, MARGIN)?;
 
         // Frame just outside the map's pixels; ticks outward from it.
         let (left, top) = (map_left - 1, map_top - 1);
@@ -471,16 +476,7 @@ pub fn compose(parts: &FigureParts<'_>) -> Result<RgbaImage, BasinsError> {
             .map_err(drawing)?;
         }
 
-        let mut y = caption_top;
-        for line in &caption {
-            root.draw(&Text::new(
-                line.text.clone(),
-                (MARGIN, y),
-                style(line.size, HPos::Left, VPos::Top),
-            ))
-            .map_err(drawing)?;
-            y += line_height(line.size);
-        }
+        draw_block(&caption, caption_top)?;
         root.present().map_err(drawing)?;
     }
     let rgba = rgb

@@ -4,6 +4,7 @@
 //! used to sit in the library.
 #![allow(dead_code)] // each test binary uses a part
 
+pub mod fuzz;
 pub mod golden;
 pub mod parity;
 pub mod protocols;
