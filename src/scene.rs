@@ -62,7 +62,19 @@ pub struct Slice {
     pub window: [f64; 4],
     pub width: u32,
     pub height: u32,
+    /// Nudged copies run beside every pixel's start (docs/determinacy.md);
+    /// 0: none, and no pixel says whether it is determined.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub nudges: u32,
 }
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
+}
+
+/// Most nudged copies per start: past a few dozen a pixel's determinacy
+/// says nothing new and the map costs that many times more.
+pub const MAX_NUDGES: u32 = 64;
 
 impl Slice {
     /// Start of the free disk at pixel `(col, row)`, row 0 at the top (docs/model.md).
@@ -191,6 +203,8 @@ struct SliceFile {
     window: Option<Spanned<Vec<f64>>>,
     width: Spanned<i64>,
     height: Spanned<i64>,
+    /// Without one, no nudged runs.
+    nudges: Option<Spanned<i64>>,
 }
 
 #[derive(Serialize, Deserialize, Default)]
@@ -327,6 +341,7 @@ impl SceneFile {
                 window: Some(unspanned(s.window.to_vec())),
                 width: unspanned(s.width.into()),
                 height: unspanned(s.height.into()),
+                nudges: (s.nudges > 0).then(|| unspanned(s.nudges.into())),
             },
             view: ViewFile {
                 color: Some(unspanned(scene.view.color.name().to_string())),
@@ -602,6 +617,22 @@ impl SliceFile {
             window,
             width: side(&self.width, "slice.width")?,
             height: side(&self.height, "slice.height")?,
+            nudges: match &self.nudges {
+                None => 0,
+                Some(k) => u32::try_from(*k.get_ref())
+                    .ok()
+                    .filter(|k| *k <= MAX_NUDGES)
+                    .ok_or_else(|| {
+                        src.error(
+                            &k.span(),
+                            "slice.nudges",
+                            format!(
+                                "{} is not a number of nudged runs in 0..={MAX_NUDGES}",
+                                k.get_ref()
+                            ),
+                        )
+                    })?,
+            },
         })
     }
 }
@@ -690,6 +721,12 @@ impl Scene {
                 )));
             }
         }
+        if s.nudges > MAX_NUDGES {
+            return Err(BasinsError::invalid(format!(
+                "{} nudged runs per pixel is above the {MAX_NUDGES} allowed",
+                s.nudges
+            )));
+        }
         if i64::try_from(self.protocol.max_relax_steps).is_err() {
             return Err(BasinsError::invalid(format!(
                 "protocol field max_relax_steps = {} is above {} (the largest integer a scene file holds)",
@@ -766,6 +803,7 @@ mod tests {
             window: [0.0, 1.0, 0.0, 1.0],
             width: 4,
             height: 2,
+            nudges: 0,
         };
         assert_eq!(s.pixel_start(0, 0), [0.125, 0.75]);
         assert_eq!(s.pixel_start(3, 1), [0.875, 0.25]);

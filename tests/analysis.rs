@@ -31,6 +31,7 @@ fn spec(n: usize, sizes: Sizes, samples: u64, seed: u64) -> CensusSpec {
         protocol: cheap(),
         samples,
         seed,
+        nudges: 0,
     }
 }
 

@@ -118,6 +118,7 @@ fn census_spec(seed: u64) -> CensusSpec {
         protocol: Preset::Survey.protocol(),
         samples: SAMPLES,
         seed,
+        nudges: 0,
     }
 }
 
@@ -133,6 +134,7 @@ fn map_scene() -> Scene {
             window: [0.0, 1.0, 0.0, 1.0],
             width: 3,
             height: 2,
+            nudges: 0,
         },
         view: Default::default(),
     }
@@ -1000,6 +1002,7 @@ partners = [
 window = [{w0}, {w1}, {w2}, {w3}]
 width = {width}
 height = {height}
+nudges = {nudges}
 ";
 
 /// Each hole: its value in the valid scene and the field an error must name.
@@ -1025,6 +1028,7 @@ const HOLES: &[(&str, &str, &str)] = &[
     ("w3", "1.0", "slice.window"),
     ("width", "8", "slice.width"),
     ("height", "8", "slice.height"),
+    ("nudges", "4", "slice.nudges"),
 ];
 
 const EXTREMES: &[&str] = &[

@@ -41,7 +41,7 @@ fn csv_has_the_documented_columns_and_one_row_per_pixel() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,fx0,fy0,fx1,fy1,fx2,fy2"
+        "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes,fx0,fy0,fx1,fy1,fx2,fy2"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 16);
@@ -49,7 +49,9 @@ fn csv_has_the_documented_columns_and_one_row_per_pixel() {
     let r = &rows[1];
     assert_eq!((r[0], r[1], r[2], r[3]), ("1", "0", "0.375", "0.875"));
     for r in &rows {
-        assert_eq!(r.len(), 20);
+        assert_eq!(r.len(), 22);
+        // No nudges: no word on determinacy.
+        assert_eq!(&r[14..16], &["", ""]);
         let status = r[4];
         let packing: i64 = r[9].parse().unwrap();
         if status == "jammed" && packing >= 0 {
@@ -171,6 +173,7 @@ fn figure_of(map: &BasinMap, scale: u32, title: &[String]) -> image::RgbaImage {
     let partners = figure::partners(&map.scene, phi);
     let legend = figure::legend_rows(&map.scene, &map.pixels, legend);
     figure::compose(&figure::FigureParts {
+        hatch: &[],
         rgba: &rgba,
         width: map.scene.slice.width,
         height: map.scene.slice.height,
@@ -213,6 +216,7 @@ fn the_figure_shows_the_painted_pixels_exactly() {
     let rgba = basins::paint::paint_pixels(&field, &palette);
     let scale = 5;
     let img = figure::compose(&figure::FigureParts {
+        hatch: &[],
         rgba: &rgba,
         width: 4,
         height: 4,

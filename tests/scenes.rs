@@ -311,6 +311,7 @@ fn fig2_slice(width: u32) -> Slice {
         window: [0.0, 1.0, 0.0, 1.0],
         width,
         height: width,
+        nudges: 0,
     }
 }
 
@@ -353,6 +354,7 @@ fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
                     window: [0.0, 1.0, 0.0, 1.0],
                     width: 16,
                     height: 16,
+                    nudges: 0,
                 },
                 view: View {
                     color: ColorMode::Microstate,
@@ -541,6 +543,7 @@ fn scene() -> impl Strategy<Value = Scene> {
                 window(),
                 side(),
                 side(),
+                prop_oneof![Just(0u32), 0..=basins::scene::MAX_NUDGES],
             );
             let view = (prop::sample::select(ColorMode::ALL), any::<bool>());
             (
@@ -552,7 +555,13 @@ fn scene() -> impl Strategy<Value = Scene> {
             )
         })
         .prop_map(
-            |(system, protocol, (free, partners, window, width, height), (color, mark), title)| {
+            |(
+                system,
+                protocol,
+                (free, partners, window, width, height, nudges),
+                (color, mark),
+                title,
+            )| {
                 Scene {
                     title,
                     system,
@@ -563,6 +572,7 @@ fn scene() -> impl Strategy<Value = Scene> {
                         window,
                         width,
                         height,
+                        nudges,
                     },
                     view: View {
                         color,

@@ -6,7 +6,7 @@ pub mod cpu;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::model::{Protocol, RunResult, System};
+use crate::model::{Precision, Protocol, RunResult, System};
 
 /// A batch of initial conditions, `2N` coordinates each, flattened.
 #[derive(Clone, Debug)]
@@ -47,6 +47,11 @@ impl Control<'_> {
 pub trait Engine {
     /// A name for reports ("cpu (rayon, 2 threads, f64)", the adapter's name).
     fn describe(&self) -> String;
+    /// The precision it computes in: what a round-off nudge and "the same
+    /// final configuration" mean on it ([`crate::model::nudge`]).
+    fn precision(&self) -> Precision {
+        Precision::F64
+    }
     /// Run a batch; `None` marks a trajectory left unfinished by a cancel. An
     /// engine that cannot run (a lost device, a refused pipeline) says so here.
     fn run(&self, batch: &Batch, control: &Control) -> crate::Result<Vec<Option<RunResult>>>;

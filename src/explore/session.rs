@@ -12,12 +12,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::{Duration, Instant};
 
-use crate::engine::{Batch, Control, Engine};
+use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Outcome};
-use crate::model::{Protocol, RunResult, System};
+use crate::model::{Precision, Protocol, RunResult, System};
 use crate::scene::Scene;
+use crate::study::determinacy::{self, NudgedRuns, Nudging};
 use crate::study::map::{BasinMap, PixelRecord};
 
 /// Samples per side of the first (coarsest) pass, at least.
@@ -221,13 +222,14 @@ struct Chunk {
     protocol: Protocol,
     pixels: Vec<u32>,
     initial: Vec<f64>,
+    nudging: Nudging,
 }
 
 /// What the worker sends back for a chunk.
 struct ChunkDone {
     generation: u64,
     pixels: Vec<u32>,
-    results: Result<Vec<Option<RunResult>>, String>,
+    results: Result<Vec<NudgedRuns>, String>,
 }
 
 /// A thread that runs chunks on an engine, one at a time, in order.
@@ -236,6 +238,7 @@ pub struct Worker {
     rx: Receiver<ChunkDone>,
     thread: Option<std::thread::JoinHandle<()>>,
     describe: String,
+    precision: Precision,
 }
 
 impl Worker {
@@ -243,6 +246,7 @@ impl Worker {
     /// passes its repaint request).
     pub fn spawn(engine: Box<dyn Engine + Send>, wake: Arc<dyn Fn() + Send + Sync>) -> Worker {
         let describe = engine.describe();
+        let precision = engine.precision();
         let (tx, job_rx) = channel::<Chunk>();
         let (done_tx, rx) = channel::<ChunkDone>();
         let thread = std::thread::Builder::new()
@@ -252,17 +256,21 @@ impl Worker {
                     let results = if chunk.cancel.load(Ordering::Relaxed) {
                         Ok(vec![None; chunk.pixels.len()])
                     } else {
-                        let batch = Batch {
-                            system: &chunk.system,
-                            protocol: &chunk.protocol,
-                            initial: &chunk.initial,
-                        };
                         let progress = |_: usize| {};
                         let control = Control {
                             progress: &progress,
                             cancel: &chunk.cancel,
                         };
-                        engine.run(&batch, &control).map_err(|e| e.to_string())
+                        chunk
+                            .nudging
+                            .run(
+                                &chunk.system,
+                                &chunk.protocol,
+                                &chunk.initial,
+                                engine.as_ref(),
+                                &control,
+                            )
+                            .map_err(|e| e.to_string())
                     };
                     let done = ChunkDone {
                         generation: chunk.generation,
@@ -281,11 +289,16 @@ impl Worker {
             rx,
             thread: Some(thread),
             describe,
+            precision,
         }
     }
 
     pub fn describe(&self) -> &str {
         &self.describe
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 }
 
@@ -320,6 +333,8 @@ pub struct Session {
     cancel: Arc<AtomicBool>,
     refiner: Refiner,
     pixels: Vec<Option<PixelRecord>>,
+    /// Each finished pixel's nudged runs (empty without nudges).
+    nudged: Vec<Vec<RunResult>>,
     catalogue: Catalogue,
     worker: Worker,
     in_flight: usize,
@@ -345,6 +360,7 @@ impl Session {
         let mut s = Session {
             refiner: Refiner::new(scene.slice.width, scene.slice.height),
             pixels: vec![None; scene.slice.pixels()],
+            nudged: vec![Vec::new(); scene.slice.pixels()],
             catalogue: Catalogue::new(&scene.system),
             scene,
             generation: 0,
@@ -372,6 +388,10 @@ impl Session {
     }
     pub fn engine(&self) -> &str {
         self.worker.describe()
+    }
+    /// The engine's precision (what determinacy compares at).
+    pub fn precision(&self) -> Precision {
+        self.worker.precision()
     }
     pub fn error(&self) -> Option<&str> {
         self.error.as_deref()
@@ -429,6 +449,7 @@ impl Session {
         self.generation += 1;
         self.refiner = Refiner::new(self.scene.slice.width, self.scene.slice.height);
         self.pixels = vec![None; self.scene.slice.pixels()];
+        self.nudged = vec![Vec::new(); self.scene.slice.pixels()];
         // A new system needs a new catalogue; a new protocol or slice of the
         // same system keeps the numbers of what was seen.
         if self.catalogue.n != self.scene.system.n()
@@ -466,6 +487,7 @@ impl Session {
                 protocol: self.scene.protocol,
                 pixels,
                 initial,
+                nudging: Nudging::floor(self.scene.slice.nudges as usize, self.worker.precision()),
             };
             let Some(tx) = &self.worker.tx else { break };
             if tx.send(chunk).is_err() {
@@ -529,25 +551,35 @@ impl Session {
                 return true;
             }
         };
-        if runs.iter().any(|r| r.is_none()) {
+        let Some(runs) = runs.into_iter().collect::<Option<Vec<_>>>() else {
             // Only a cancel leaves pixels unfinished, and a cancel comes with a
             // new generation, so this chunk would have been dropped above.
             self.error = Some("the engine left pixels unfinished".into());
             return true;
-        }
-        let classified = classify_runs(&mut self.catalogue, &runs);
+        };
+        let (own, nudged): (Vec<RunResult>, Vec<Vec<RunResult>>) = runs.into_iter().unzip();
+        let own: Vec<Option<RunResult>> = own.into_iter().map(Some).collect();
+        let classified = classify_runs(&mut self.catalogue, &own);
         let w = self.scene.slice.width;
-        for ((&i, run), (outcome, n_rattlers)) in done.pixels.iter().zip(runs).zip(classified) {
+        let precision = self.worker.precision();
+        for (((&i, run), nudged), (outcome, n_rattlers)) in
+            done.pixels.iter().zip(own).zip(nudged).zip(classified)
+        {
             let (col, row) = (i % w, i / w);
             self.refiner.finish(i, &outcome);
+            let run = run.expect("every run finished");
+            let determinacy = (!nudged.is_empty())
+                .then(|| determinacy::of_runs(&self.scene.system, &run, &nudged, precision));
             self.pixels[i as usize] = Some(PixelRecord {
                 col,
                 row,
                 start: self.scene.slice.pixel_start(col, row),
-                run,
+                run: Some(run),
                 outcome,
                 n_rattlers,
+                determinacy,
             });
+            self.nudged[i as usize] = nudged;
         }
         if self.refiner.is_done() && self.elapsed.is_none() {
             self.elapsed = Some(self.started.elapsed());
@@ -567,6 +599,11 @@ impl Session {
     /// Every finished pixel.
     pub fn finished_pixels(&self) -> impl Iterator<Item = &PixelRecord> {
         self.pixels.iter().flatten()
+    }
+
+    /// Every pixel in row-major order, `None` where not finished.
+    pub fn pixel_slots(&self) -> &[Option<PixelRecord>] {
+        &self.pixels
     }
 
     /// The map as shown: every pixel, those not yet computed standing in for
@@ -594,6 +631,7 @@ impl Session {
                         run: None,
                         outcome: Outcome::NotJammed,
                         n_rattlers: None,
+                        determinacy: None,
                     },
                 });
             }
@@ -616,8 +654,10 @@ impl Session {
             &self.scene,
             self.engine().to_string(),
             &runs,
+            &self.nudged,
             Catalogue::new(&self.scene.system),
             self.elapsed.unwrap_or_default(),
+            self.worker.precision(),
         )
     }
 }

@@ -283,6 +283,10 @@ impl Engine for GpuEngine {
         )
     }
 
+    fn precision(&self) -> Precision {
+        self.options.precision
+    }
+
     fn run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {
         self.try_run(batch, control)
     }

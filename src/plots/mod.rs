@@ -14,11 +14,13 @@
 //! scale and `pareto` the accuracy plot. The plots read what `study`
 //! produces and never run an engine themselves.
 
+mod determinacy;
 mod gallery;
 mod kit;
 mod paper;
 mod pareto;
 
+pub use determinacy::{SWEEP_SIZE, UNCERTAINTY_SIZE, determinacy_sweep, uncertainty};
 pub use gallery::{
     GALLERY_CAPTION, GALLERY_COLUMNS, GALLERY_HEADER, GALLERY_MAX_TILES, GALLERY_TILE, gallery,
 };

@@ -70,6 +70,8 @@ pub struct LegendRow {
 pub struct FigureParts<'a> {
     /// `width x height` RGBA pixels, row 0 at the top (alpha 0: not run).
     pub rgba: &'a [u8],
+    /// Pixels to hatch (undetermined ones), row-major; empty: none.
+    pub hatch: &'a [bool],
     pub width: u32,
     pub height: u32,
     /// PNG pixels per map pixel along each side.
@@ -540,6 +542,11 @@ fn draw_map(
             } else {
                 [c[0], c[1], c[2]]
             };
+            let c = if parts.hatch.get(((y / s) * w + x / s) as usize) == Some(&true) {
+                hatched(c, x, y, s)
+            } else {
+                c
+            };
             let o = ((y * w * s + x) * 3) as usize;
             map[o..o + 3].copy_from_slice(&c);
         }
@@ -571,6 +578,39 @@ fn draw_map(
         canvas.rgb[o..o + row_bytes].copy_from_slice(row);
     }
     Ok(())
+}
+
+/// The colour `c` of PNG pixel `(x, y)` of an undetermined map pixel:
+/// dark diagonal stripes (continuous across neighbours) where a map pixel
+/// is at least 3 PNG pixels wide, else darkened as a whole.
+fn hatched(c: [u8; 3], x: u32, y: u32, scale: u32) -> [u8; 3] {
+    let dark = |c: [u8; 3], k: f32| c.map(|v| (v as f32 * k) as u8);
+    if scale < 3 {
+        dark(c, 0.45)
+    } else if (x + y) % 4 == 0 {
+        [20, 20, 20]
+    } else {
+        c
+    }
+}
+
+/// The legend line of the hatch: the share of undetermined pixels.
+pub fn hatch_legend(summary: &crate::study::map::MapSummary) -> Option<LegendRow> {
+    let share = summary.undetermined?;
+    Some(LegendRow {
+        entry: LegendEntry {
+            color: [20, 20, 20, 255],
+            text: format!(
+                "hatched: undetermined {:.1}% ({} of {})",
+                100.0 * share.fraction,
+                share.count,
+                share.of
+            ),
+            kind: super::LegendKind::Undetermined,
+            example: None,
+        },
+        thumbnail: None,
+    })
 }
 
 /// Each partner's label beside its centre, on a white patch, inside the map.
@@ -651,18 +691,28 @@ pub fn map_figure(
             map.engine
         ),
         format!(
-            "colour: {} | {} microstates, {} packings, {} unstable, {} failed",
+            "colour: {} | {} microstates, {} packings, {} unstable, {} failed{}",
             scene.view.color.name(),
             summary.microstates,
             summary.packings,
             summary.unstable,
-            summary.failed
+            summary.failed,
+            match summary.undetermined {
+                Some(u) => format!(", {} undetermined", u.count),
+                None => String::new(),
+            }
         ),
         error_budget(&scene.protocol, precision),
     ];
     let phi = partner_phi(map);
     let partners = partners(scene, phi.map(|(phi, _)| phi));
-    let legend = legend_rows(scene, &map.pixels, legend);
+    let mut legend = legend_rows(scene, &map.pixels, legend);
+    legend.extend(hatch_legend(&summary));
+    let hatch: Vec<bool> = map
+        .pixels
+        .iter()
+        .map(|p| p.determinacy.is_some_and(|d| !d.determined()))
+        .collect();
     let mut caption = vec![match phi {
         Some((phi, what)) => format!(
             "Axes: the free disk's start (label {}). Rings: the partners' starts (numbered by label), \
@@ -682,13 +732,110 @@ pub fn map_figure(
                 .into(),
         );
     }
+    if let Some(u) = summary.undetermined {
+        caption.push(format!(
+            "Hatched: undetermined pixels, whose {} nudged starts (every coordinate moved by {:e}) \
+             reach more than one final configuration: {u}.",
+            scene.slice.nudges,
+            crate::model::nudge::floor_eps(map.precision)
+        ));
+    }
     compose(&FigureParts {
         rgba: &rgba,
+        hatch: &hatch,
         width: scene.slice.width,
         height: scene.slice.height,
         scale,
         window: scene.slice.window,
         partners: &partners,
+        title: &title,
+        legend: &legend,
+        caption: &caption,
+    })
+}
+
+/// The PNG of a diff: every pixel in its class's colour, in axes spanning
+/// the slice's window (from the pixel starts), the shares in the legend.
+pub fn diff_figure(
+    diff: &crate::study::diff::MapDiff,
+    starts: &[[f64; 2]],
+    scale: Option<u32>,
+) -> Result<RgbaImage, BasinsError> {
+    use crate::study::diff::{DiffClass, MapDiff};
+    let (w, h) = (diff.width, diff.height);
+    let at = |k: usize| starts[k];
+    // Pixel centres are at (col + 0.5) / w of the window.
+    let (first, last) = (at(0), at(starts.len() - 1));
+    let dx = if w > 1 {
+        (last[0] - first[0]) / (w - 1) as f64
+    } else {
+        0.0
+    };
+    let dy = if h > 1 {
+        (first[1] - last[1]) / (h - 1) as f64
+    } else {
+        0.0
+    };
+    let (dx, dy) = (
+        if dx > 0.0 { dx } else { 1.0 / w as f64 },
+        if dy > 0.0 { dy } else { 1.0 / h as f64 },
+    );
+    let window = [
+        first[0] - 0.5 * dx,
+        last[0] + 0.5 * dx,
+        last[1] - 0.5 * dy,
+        first[1] + 0.5 * dy,
+    ];
+    let scale = scale
+        .unwrap_or_else(|| DEFAULT_MAP_PIXELS / w.max(h))
+        .max(1);
+    let classes = [
+        (DiffClass::Unchanged, diff.unchanged),
+        (DiffClass::ChangedDetermined, diff.changed_determined),
+        (DiffClass::ChangedUndetermined, diff.changed_undetermined),
+        (DiffClass::ChangedUnknown, diff.changed_unknown),
+    ];
+    let legend: Vec<LegendRow> = classes
+        .iter()
+        .filter(|(_, share)| share.count > 0)
+        .map(|&(class, share)| LegendRow {
+            entry: LegendEntry {
+                color: MapDiff::color(class),
+                text: format!(
+                    "{}  {:.1}%",
+                    MapDiff::describe(class),
+                    100.0 * share.fraction
+                ),
+                kind: super::LegendKind::Diff(class),
+                example: None,
+            },
+            thumbnail: None,
+        })
+        .collect();
+    let title = vec![
+        "diff of two maps of one slice".to_string(),
+        format!("A: {}", diff.a),
+        format!("B: {}", diff.b),
+        format!(
+            "{} compared: {:.1}% changed, {:.1}% where both are determined",
+            diff.compared,
+            100.0 * diff.changed.fraction,
+            100.0 * diff.changed_determined.fraction
+        ),
+    ];
+    let caption = vec![
+        "Pixels compared by final configuration (backbone positions), not by packing numbers. \
+         Axes: the free disk's start."
+            .to_string(),
+    ];
+    compose(&FigureParts {
+        rgba: &diff.rgba(),
+        hatch: &[],
+        width: w,
+        height: h,
+        scale,
+        window,
+        partners: &[],
         title: &title,
         legend: &legend,
         caption: &caption,

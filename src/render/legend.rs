@@ -26,6 +26,10 @@ pub enum LegendKind {
     Failed,
     /// Not computed (interrupted or still to come).
     NotRun,
+    /// The hatch over undetermined pixels (an overlay, not a colour).
+    Undetermined,
+    /// A class of a diff of two maps.
+    Diff(crate::study::diff::DiffClass),
 }
 
 impl LegendKind {

@@ -21,9 +21,11 @@ use serde::{Deserialize, Serialize};
 use crate::backend::{BackendChoice, EngineRequest};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::model::classify::{Analysis, Catalogue, Outcome, POSITION_TOL, analyze};
+use crate::model::classify::{Analysis, Catalogue, Outcome, analyze};
+use crate::model::nudge::{self, EndState, NudgeScope};
 use crate::model::{F32Protocol, Precision, Protocol, RunResult, Sizes, Status, System};
 use crate::scene::Scene;
+use crate::study::determinacy::{self, Share};
 
 /// One setting of the grid: a protocol at a precision.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -141,8 +143,8 @@ struct Final {
     status: Status,
     phi: f64,
     md_steps: u64,
-    /// `Some` for an MS state: backbone labels and positions.
-    ms: Option<(Vec<usize>, Vec<f64>)>,
+    /// The final configuration, for comparing without labels.
+    end: EndState,
     /// Unstable: jammed but not MS.
     unstable: bool,
     packing: Option<usize>,
@@ -153,7 +155,10 @@ fn reduce(system: &System, catalogue: &mut Catalogue, run: &RunResult) -> Final 
         status: run.status,
         phi: run.phi,
         md_steps: run.md_steps,
-        ms: None,
+        end: EndState {
+            status: run.status,
+            ms: None,
+        },
         unstable: false,
         packing: None,
     };
@@ -162,7 +167,7 @@ fn reduce(system: &System, catalogue: &mut Catalogue, run: &RunResult) -> Final 
         match catalogue.classify(system, &run.positions, &analysis, run.phi) {
             Outcome::Stable { microstate, .. } => {
                 out.packing = Some(microstate.packing);
-                out.ms = Some((analysis.backbone.clone(), run.positions.clone()));
+                out.end.ms = Some((analysis.backbone.clone(), run.positions.clone()));
             }
             _ => out.unstable = true,
         }
@@ -172,17 +177,7 @@ fn reduce(system: &System, catalogue: &mut Catalogue, run: &RunResult) -> Final 
 
 /// Whether `c` ends where the reference `r` ends (see the module docs).
 fn same_final(r: &Final, c: &Final, tol: f64) -> bool {
-    match (&r.ms, &c.ms) {
-        (None, None) => true,
-        (Some((rb, rx)), Some((cb, cx))) => {
-            rb == cb
-                && rb.iter().all(|&i| {
-                    let (dx, dy) = (rx[2 * i] - cx[2 * i], rx[2 * i + 1] - cx[2 * i + 1]);
-                    (dx * dx + dy * dy).sqrt() < tol
-                })
-        }
-        _ => false,
-    }
+    r.end.same_as(&c.end, tol)
 }
 
 /// One row of the accuracy table.
@@ -214,6 +209,10 @@ pub struct Row {
     /// Fraction of the starts whose final state differs from the reference's.
     #[serde(deserialize_with = "nan_if_null")]
     pub differ: f64,
+    /// The same among the starts the reference's nudged runs call
+    /// determined: the error beyond round-off (NaN without nudges).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub differ_determined: f64,
     /// Fraction ending jammed but not MS (saddles): an accuracy figure of its own.
     #[serde(deserialize_with = "nan_if_null")]
     pub unstable: f64,
@@ -238,6 +237,10 @@ pub struct Row {
     /// The starts that did not jam, with their status.
     #[serde(default)]
     pub not_jammed: Vec<(usize, Status)>,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// serde_json writes a NaN (an error not defined for a row, such as the
@@ -272,6 +275,12 @@ pub struct AccuracyReport {
     pub rows: Vec<Row>,
     /// Command-line notes: settings skipped and why.
     pub notes: Vec<String>,
+    /// Nudged copies of every start the reference ran (0: none).
+    #[serde(default)]
+    pub nudges: usize,
+    /// The reference's undetermined starts: the floor under every `differ`.
+    #[serde(default)]
+    pub floor: Option<Share>,
 }
 
 /// A batch run on `engine`, timed.
@@ -325,16 +334,13 @@ fn compare(
     ref_wall: f64,
     wall: f64,
 ) -> Row {
-    let tol = match setting.precision {
-        Precision::F64 => POSITION_TOL,
-        Precision::F32 => F32Protocol::POSITION_TOL,
-    };
+    let tol = nudge::same_position_tol(setting.precision);
     let n = cand.len().max(1) as f64;
     let mut differing = vec![];
     let mut errs = vec![];
     for ((r, c), &k) in reference.iter().zip(cand).zip(index) {
         if same_final(r, c, tol) {
-            if r.ms.is_some() {
+            if r.end.ms.is_some() {
                 errs.push((r.phi - c.phi).abs());
             }
         } else {
@@ -391,6 +397,7 @@ fn compare(
         md_steps_mean: cand.iter().map(|c| c.md_steps as f64).sum::<f64>() / n,
         speedup: ref_wall / wall,
         differ: differing.len() as f64 / n,
+        differ_determined: f64::NAN,
         unstable: cand.iter().filter(|c| c.unstable).count() as f64 / n,
         failed: cand.iter().filter(|c| c.status != Status::Jammed).count() as f64 / n,
         phi_j_err_max: errs.iter().copied().fold(f64::NAN, f64::max),
@@ -410,7 +417,7 @@ fn compare(
 #[derive(Clone, Debug)]
 pub enum StartsSource {
     /// Every pixel of a scene's slice.
-    Slice(Scene),
+    Slice(Box<Scene>),
     /// Uniform random starts of a census.
     Census {
         n: usize,
@@ -512,6 +519,9 @@ pub struct AccuracyJob<'a> {
     pub threads: Option<usize>,
     /// Called with a line per finished setting.
     pub log: &'a dyn Fn(&str),
+    /// Nudged copies of every start run at the reference, to tell the
+    /// starts round-off decides (0: none).
+    pub nudges: usize,
 }
 
 /// Run the reference, the halving check and the grid; build the table.
@@ -569,6 +579,32 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
             ));
         }
     }
+    // The reference's floor: starts whose nudged copies end elsewhere.
+    let determined: Option<Vec<bool>> = if job.nudges > 0 {
+        let eps = nudge::floor_eps(Precision::F64);
+        let nudged: Vec<f64> = job
+            .initial
+            .chunks_exact(w)
+            .flat_map(|s| {
+                (1..=job.nudges)
+                    .flat_map(move |j| nudge::nudge(s, j, job.nudges, eps, NudgeScope::All))
+            })
+            .collect();
+        let (runs, wall) = run_timed(engine.as_ref(), system, &job.reference, &nudged, &quiet)?;
+        let flags: Vec<bool> = ref_runs
+            .iter()
+            .zip(runs.chunks(job.nudges))
+            .map(|(own, n)| determinacy::of_runs(system, own, n, Precision::F64).determined())
+            .collect();
+        (job.log)(&format!(
+            "reference nudged {} times per start in {wall:.1} s: {} undetermined",
+            job.nudges,
+            Share::of(flags.iter().filter(|d| !**d).count(), count)
+        ));
+        Some(flags)
+    } else {
+        None
+    };
     let all_refs: Vec<&Final> = ref_finals.iter().collect();
     let reference_setting = Setting::new("reference", Precision::F64, job.reference);
 
@@ -650,7 +686,32 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
         ref_wall,
         ref_wall,
     );
+    let floor = determined
+        .as_ref()
+        .map(|d| Share::of(d.iter().filter(|x| !**x).count(), count));
+    if let Some(d) = &determined {
+        let beyond = |row: &mut Row, starts: &[usize]| {
+            let judged = starts.iter().filter(|&&k| d[k]).count();
+            let differ = row.differing.iter().filter(|&&k| d[k]).count();
+            row.differ_determined = if judged == 0 {
+                f64::NAN
+            } else {
+                differ as f64 / judged as f64
+            };
+        };
+        for row in &mut rows {
+            beyond(row, &all);
+        }
+        if let Some(h) = halving.as_mut() {
+            let picks: Vec<usize> = (0..count).step_by(job.halving_stride).collect();
+            beyond(h, &picks);
+        }
+    }
+    let mut reference = reference;
+    reference.differ_determined = if floor.is_some() { 0.0 } else { f64::NAN };
     Ok(AccuracyReport {
+        nudges: job.nudges,
+        floor,
         title: job.title.clone(),
         starts: job.starts.clone(),
         engine: engine.describe(),
@@ -677,11 +738,11 @@ impl AccuracyReport {
 
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "name,precision,dt_tilde,dphi,k_tol,v_tol,max_relax_steps,escape,confirm_k_tol,saddle_retries,starts,wall_s,md_steps_mean,speedup,differ,unstable,failed,phi_j_err_max,phi_j_err_mean,p_n_err,packings\n",
+            "name,precision,dt_tilde,dphi,k_tol,v_tol,max_relax_steps,escape,confirm_k_tol,saddle_retries,starts,wall_s,md_steps_mean,speedup,differ,differ_determined,unstable,failed,phi_j_err_max,phi_j_err_mean,p_n_err,packings\n",
         );
         for r in self.all_rows() {
             s.push_str(&format!(
-                "\"{}\",{},{},{:e},{:e},{:e},{},{:e},{:e},{},{},{:.3},{:.4e},{:.3},{:.4},{:.4},{:.4},{:e},{:e},{:.4},{}\n",
+                "\"{}\",{},{},{:e},{:e},{:e},{},{:e},{:e},{},{},{:.3},{:.4e},{:.3},{:.4},{:.4},{:.4},{:.4},{:e},{:e},{:.4},{}\n",
                 r.name,
                 r.precision,
                 r.dt_tilde,
@@ -697,6 +758,7 @@ impl AccuracyReport {
                 r.md_steps_mean,
                 r.speedup,
                 r.differ,
+                r.differ_determined,
                 r.unstable,
                 r.failed,
                 r.phi_j_err_max,
@@ -710,12 +772,32 @@ impl AccuracyReport {
 
     /// A Markdown table for docs and the terminal.
     pub fn to_markdown(&self) -> String {
-        let mut s = String::from(
-            "| setting | precision | MD steps/start | wall s | speed-up | differ | unstable | failed | max abs phi_J err | P_n err | packings |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
-        );
-        for r in self.all_rows() {
+        let judged = self.floor.is_some();
+        let mut s = String::new();
+        if let Some(f) = &self.floor {
             s.push_str(&format!(
-                "| {} | {} | {:.3e} | {:.1} | {} | {:.1}% | {:.1}% | {:.1}% | {} | {} | {} |\n",
+                "Floor: {f} of the starts are undetermined at the reference ({} nudges of 1e-15 each); \
+                 'differ (det.)' counts only the determined ones.\n\n",
+                self.nudges
+            ));
+        }
+        s.push_str(if judged {
+            "| setting | precision | MD steps/start | wall s | speed-up | differ | differ (det.) | unstable | failed | max abs phi_J err | P_n err | packings |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        } else {
+            "| setting | precision | MD steps/start | wall s | speed-up | differ | unstable | failed | max abs phi_J err | P_n err | packings |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+        });
+        for r in self.all_rows() {
+            let det = if judged {
+                if r.differ_determined.is_finite() {
+                    format!(" {:.1}% |", 100.0 * r.differ_determined)
+                } else {
+                    " - |".into()
+                }
+            } else {
+                String::new()
+            };
+            s.push_str(&format!(
+                "| {} | {} | {:.3e} | {:.1} | {} | {:.1}% |{det} {:.1}% | {:.1}% | {} | {} | {} |\n",
                 r.name,
                 r.precision,
                 r.md_steps_mean,

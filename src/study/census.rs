@@ -14,12 +14,13 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::records;
-use crate::engine::{Batch, Control, Engine};
+use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Outcome, analyze};
 use crate::model::{Precision, Protocol, RunResult, Sizes, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
+use crate::study::determinacy::{self, Nudging, Share};
 
 pub use crate::model::sampling::{random_start, random_starts};
 
@@ -31,6 +32,13 @@ pub struct CensusSpec {
     pub protocol: Protocol,
     pub samples: u64,
     pub seed: u64,
+    /// Nudged copies run beside every start (docs/determinacy.md).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub nudges: u32,
+}
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
 }
 
 impl CensusSpec {
@@ -42,6 +50,13 @@ impl CensusSpec {
         self.protocol.validate()?;
         if self.samples == 0 {
             return Err(BasinsError::invalid("a census needs at least one sample"));
+        }
+        if self.nudges > crate::scene::MAX_NUDGES {
+            return Err(BasinsError::invalid(format!(
+                "{} nudged runs per start is above the {} allowed",
+                self.nudges,
+                crate::scene::MAX_NUDGES
+            )));
         }
         Ok(())
     }
@@ -123,6 +138,9 @@ impl records::RecordsLayout for RecordsHeader {
     fn indices(&self) -> std::ops::Range<u64> {
         self.shard.range(self.spec.samples)
     }
+    fn nudges(&self) -> usize {
+        self.spec.nudges as usize
+    }
 }
 
 /// Read a census records file; a torn last line (a run killed mid-write) is
@@ -168,21 +186,17 @@ pub fn run_samples(
     let system = spec.system()?;
     let todo: Vec<u64> = range.filter(|i| !done.contains(i)).collect();
     let mut out = Vec::with_capacity(todo.len());
+    let nudging = Nudging::floor(spec.nudges as usize, engine.precision());
     for chunk in todo.chunks(batch_size.max(1)) {
         let initial: Vec<f64> = chunk
             .iter()
             .flat_map(|&i| random_start(spec.n, spec.seed, i))
             .collect();
-        let batch = Batch {
-            system: &system,
-            protocol: &spec.protocol,
-            initial: &initial,
-        };
-        let runs = engine.run(&batch, control)?;
+        let runs = nudging.run(&system, &spec.protocol, &initial, engine, control)?;
         let finished: Vec<SampleRecord> = chunk
             .iter()
             .zip(runs)
-            .filter_map(|(&i, r)| r.map(|r| SampleRecord::from_run(i, r)))
+            .filter_map(|(&i, r)| r.map(|(own, n)| SampleRecord::with_nudged(i, own, n)))
             .collect();
         sink(&finished)?;
         let complete = finished.len() == chunk.len();
@@ -255,6 +269,10 @@ pub struct PackingCount {
     pub microstates_seen: usize,
     /// `S_n(l)`, `f_n(l)` and the Gamma fit of `S_n / P_n`.
     pub profile: Profile,
+    /// Of `count`, the starts whose nudged runs disagree: the part of `P_n`
+    /// that round-off decides (`None`: a census without nudges).
+    #[serde(default)]
+    pub undetermined: Option<usize>,
 }
 
 /// A census result (serialised as the JSON of `basins census`).
@@ -291,6 +309,12 @@ pub struct CensusReport {
     /// protocol and precision (`accuracy::error_budget`), or "not measured".
     #[serde(default)]
     pub expected_error: String,
+    /// Nudged runs per start, and the starts they leave undetermined (with
+    /// the 95% interval); `None` without nudges.
+    #[serde(default)]
+    pub nudges: u32,
+    #[serde(default)]
+    pub undetermined: Option<Share>,
 }
 
 /// The plan of a census shard: refused when its records would not fit in
@@ -304,9 +328,11 @@ pub fn census_plan(
     // Per sample: its record (positions) and its run in flight (start and
     // positions), plus the report's distances.
     let per_sample = 3 * 16 * spec.n as u64 + 2 * std::mem::size_of::<SampleRecord>() as u64 + 16;
+    // With nudges the plan counts runs, K + 1 per sample.
+    let runs = spec.nudges as usize + 1;
     crate::study::budget::Plan::new(
-        "samples",
-        shard.range(spec.samples).count(),
+        if runs > 1 { "runs" } else { "samples" },
+        shard.range(spec.samples).count() * runs,
         spec.n,
         per_sample,
         &spec.protocol,
@@ -373,7 +399,7 @@ pub fn finish(
     backend: String,
     precision: Precision,
 ) -> Result<CensusReport, BasinsError> {
-    let mut report = report(spec, records, catalogue, profile)?;
+    let mut report = report_at(spec, records, catalogue, profile, precision)?;
     report.backend = backend;
     report.precision = precision.to_string();
     report.expected_error = crate::study::budget::error_budget(&report.protocol, precision);
@@ -396,6 +422,7 @@ pub fn run_census(
         protocol: *protocol,
         samples: samples as u64,
         seed,
+        nudges: 0,
     };
     let started = Instant::now();
     let run = CensusRun {
@@ -434,14 +461,29 @@ struct Tally {
     microstates: BTreeSet<usize>,
     /// `l` of every run that reached the packing.
     distances: Vec<f64>,
+    /// Of `count`, the undetermined starts.
+    undetermined: usize,
 }
 
-/// The report of a complete set of records (every sample of the spec once).
+/// The report of a complete set of records (every sample of the spec once),
+/// computed in f64.
 pub fn report(
     spec: &CensusSpec,
     records: &[SampleRecord],
     catalogue: &mut Catalogue,
     options: &ProfileOptions,
+) -> Result<CensusReport, BasinsError> {
+    report_at(spec, records, catalogue, options, Precision::F64)
+}
+
+/// [`report`] of records computed in `precision` (what "the same final
+/// configuration" of nudged runs means).
+pub fn report_at(
+    spec: &CensusSpec,
+    records: &[SampleRecord],
+    catalogue: &mut Catalogue,
+    options: &ProfileOptions,
+    precision: Precision,
 ) -> Result<CensusReport, BasinsError> {
     spec.validate()?;
     let system = spec.system()?;
@@ -479,12 +521,21 @@ pub fn report(
         .map(|o| o.0)
         .collect();
     let samples = records.len();
+    let nudged = spec.nudges > 0;
+    let undetermined: Vec<bool> = records
+        .iter()
+        .map(|r| {
+            nudged
+                && !determinacy::of_runs(&system, &r.run(), &r.nudged_runs(), precision)
+                    .determined()
+        })
+        .collect();
     let mut per_packing: BTreeMap<usize, Tally> = BTreeMap::new();
     let mut microstates = BTreeSet::new();
     let mut unstable = 0;
     let mut failed_by_status = BTreeMap::new();
     let (mut md, mut comp) = (0f64, 0f64);
-    for (record, outcome) in records.iter().zip(&outcomes) {
+    for ((record, outcome), &undetermined) in records.iter().zip(&outcomes).zip(&undetermined) {
         md += record.md_steps as f64;
         comp += record.compression_steps as f64;
         match *outcome {
@@ -498,6 +549,7 @@ pub fn report(
                 let l = analysis::distance(&start, &record.positions, &rattler);
                 let e = per_packing.entry(microstate.packing).or_default();
                 e.count += 1;
+                e.undetermined += undetermined as usize;
                 e.polarizations.insert(microstate.polarization);
                 e.microstates.insert(id);
                 e.distances.push(l);
@@ -522,6 +574,7 @@ pub fn report(
                     polarizations: pols,
                     microstates: micro,
                     distances,
+                    undetermined: undetermined_here,
                 },
             )| {
                 let p = &catalogue.packings[id];
@@ -549,6 +602,7 @@ pub fn report(
                         pol_total as f64 * perms,
                         options,
                     ),
+                    undetermined: nudged.then_some(undetermined_here),
                 }
             },
         )
@@ -584,6 +638,9 @@ pub fn report(
         mean_md_steps: md / samples as f64,
         mean_compression_steps: comp / samples as f64,
         elapsed_s: 0.0,
+        nudges: spec.nudges,
+        undetermined: nudged
+            .then(|| Share::of(undetermined.iter().filter(|u| **u).count(), samples)),
     })
 }
 
@@ -669,6 +726,24 @@ impl std::fmt::Display for CensusReport {
             self.unstable,
             100.0 * self.unstable as f64 / self.samples as f64
         )?;
+        if let Some(u) = self.undetermined {
+            writeln!(f, "undetermined starts ({} nudges each): {u}", self.nudges)?;
+            let resting: Vec<String> = self
+                .distinct_packings
+                .iter()
+                .filter_map(|p| {
+                    let k = p.undetermined?;
+                    (k > 0).then(|| format!("P{} {:.1}%", p.id, 100.0 * k as f64 / p.count as f64))
+                })
+                .collect();
+            if !resting.is_empty() {
+                writeln!(
+                    f,
+                    "  share of P_n resting on undetermined starts: {}",
+                    resting.join(", ")
+                )?;
+            }
+        }
         write!(f, "failed runs: {}", self.failed)?;
         for (status, k) in &self.failed_by_status {
             write!(f, "  {status}: {k}")?;

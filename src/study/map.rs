@@ -5,11 +5,13 @@ use std::io::Write;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::engine::{Batch, Control, Engine};
+use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::{Catalogue, Outcome, classify_runs};
+use crate::model::nudge::Determinacy;
 use serde::{Deserialize, Serialize};
 
+use super::determinacy::{Nudging, Share};
 use super::records::{self, SampleRecord};
 use crate::model::{Precision, Protocol, RunResult, Sizes};
 use crate::scene::{Scene, Slice};
@@ -26,6 +28,9 @@ pub struct PixelRecord {
     pub outcome: Outcome,
     /// Rattlers of the final state (jammed runs only).
     pub n_rattlers: Option<usize>,
+    /// Whether the pixel's nudged runs agree (`None`: run without nudges,
+    /// or not finished).
+    pub determinacy: Option<Determinacy>,
 }
 
 /// A computed basin map with the catalogue its numbers refer to.
@@ -36,6 +41,9 @@ pub struct BasinMap {
     pub pixels: Vec<PixelRecord>,
     pub catalogue: Catalogue,
     pub elapsed: Duration,
+    /// What the runs were computed in (the round-off nudge and the
+    /// position tolerance of determinacy follow it).
+    pub precision: Precision,
 }
 
 /// Run every pixel of `scene`'s slice on `engine` and classify the results.
@@ -62,16 +70,16 @@ pub fn map_plan(
     // Per pixel: its start, its run in flight and in the map (positions
     // each), the record, the painter's label and value, the figure's
     // scale x scale RGBA pixels.
-    let per_pixel = 3 * 16 * n
-        + std::mem::size_of::<PixelRecord>() as u64
-        + std::mem::size_of::<Option<RunResult>>() as u64
-        + 8
-        + 4 * scale * scale;
+    let runs = scene.slice.nudges as u64 + 1;
+    let per_run = 3 * 16 * n + std::mem::size_of::<Option<RunResult>>() as u64;
+    let per_pixel = std::mem::size_of::<PixelRecord>() as u64 + 8 + 4 * scale * scale;
+    // With nudges the plan counts runs (K + 1 per pixel), each with its
+    // share of the pixel's memory.
     super::budget::Plan::new(
-        "pixels",
-        scene.slice.pixels(),
+        if runs > 1 { "runs" } else { "pixels" },
+        scene.slice.pixels() * runs as usize,
         scene.system.n(),
-        per_pixel,
+        per_run + per_pixel.div_ceil(runs),
         &scene.protocol,
         precision,
     )
@@ -139,6 +147,9 @@ impl records::RecordsLayout for MapRecordsHeader {
     fn indices(&self) -> std::ops::Range<u64> {
         0..self.slice.pixels() as u64
     }
+    fn nudges(&self) -> usize {
+        self.slice.nudges as usize
+    }
 }
 
 /// [`compute_map`] with records: pixels already in `run.records` are not run
@@ -165,7 +176,9 @@ pub fn compute_map_resumable(
     }
     let started = Instant::now();
     let pixels = scene.slice.pixels();
+    let nudges = scene.slice.nudges as usize;
     let mut runs: Vec<Option<RunResult>> = vec![None; pixels];
+    let mut nudged: Vec<Vec<RunResult>> = vec![Vec::new(); pixels];
     let mut writer = None;
     if let Some(path) = run.records {
         let (w, existing) = records::open(
@@ -176,7 +189,10 @@ pub fn compute_map_resumable(
         )?;
         for r in &existing {
             match runs.get_mut(r.index as usize) {
-                Some(slot) => *slot = Some(r.run()),
+                Some(slot) => {
+                    *slot = Some(r.run());
+                    nudged[r.index as usize] = r.nudged_runs();
+                }
                 None => {
                     return Err(BasinsError::invalid(format!(
                         "{}: pixel {} is outside the {pixels}-pixel map",
@@ -197,11 +213,12 @@ pub fn compute_map_resumable(
         (Some(_), 0) => DEFAULT_RECORDS_BATCH,
         (Some(_), b) => b,
     };
+    let nudging = Nudging::floor(nudges, engine.precision());
     for chunk in todo.chunks(batch_size) {
         if control.cancelled() {
             break;
         }
-        let initial: Vec<f64> = chunk
+        let starts: Vec<f64> = chunk
             .iter()
             .flat_map(|&k| {
                 let (col, row) = (k as u32 % scene.slice.width, k as u32 / scene.slice.width);
@@ -210,52 +227,67 @@ pub fn compute_map_resumable(
                     .initial_condition(scene.slice.pixel_start(col, row))
             })
             .collect();
-        let batch = Batch {
-            system: &scene.system,
-            protocol: &scene.protocol,
-            initial: &initial,
-        };
-        let finished = engine.run(&batch, control)?;
+        let finished = nudging.run(&scene.system, &scene.protocol, &starts, engine, control)?;
         if let Some(w) = writer.as_mut() {
             let done: Vec<SampleRecord> = chunk
                 .iter()
                 .zip(&finished)
-                .filter_map(|(&k, r)| r.clone().map(|r| SampleRecord::from_run(k as u64, r)))
+                .filter_map(|(&k, r)| {
+                    r.clone()
+                        .map(|(own, n)| SampleRecord::with_nudged(k as u64, own, n))
+                })
                 .collect();
             w.append(&done)?;
         }
         for (&k, r) in chunk.iter().zip(finished) {
-            runs[k] = r;
+            if let Some((own, n)) = r {
+                runs[k] = Some(own);
+                nudged[k] = n;
+            }
         }
     }
     Ok(BasinMap::from_runs(
         scene,
         engine.describe(),
         &runs,
+        &nudged,
         catalogue,
         started.elapsed(),
+        engine.precision(),
     ))
 }
 
 impl BasinMap {
     /// The map of `runs` (one per pixel, row-major from the top row; `None`
     /// for a pixel not run), classified into `catalogue` in pixel order, so
-    /// that its numbers never depend on how the runs were batched.
+    /// that its numbers never depend on how the runs were batched. `nudged`:
+    /// each pixel's nudged runs (empty for none, or a slice shorter than
+    /// `runs` when the map has no nudges); a pixel whose list holds the
+    /// slice's `nudges` runs gets its determinacy.
     pub fn from_runs(
         scene: &Scene,
         engine: String,
         runs: &[Option<RunResult>],
+        nudged: &[Vec<RunResult>],
         mut catalogue: Catalogue,
         elapsed: Duration,
+        precision: Precision,
     ) -> BasinMap {
         let classified = classify_runs(&mut catalogue, runs);
         let w = scene.slice.width;
+        let nudges = scene.slice.nudges as usize;
         let pixels = runs
             .iter()
             .zip(classified)
             .enumerate()
             .map(|(k, (run, (outcome, n_rattlers)))| {
                 let (col, row) = (k as u32 % w, k as u32 / w);
+                let determinacy = match (run, nudged.get(k)) {
+                    (Some(own), Some(n)) if nudges > 0 && n.len() == nudges => Some(
+                        super::determinacy::of_runs(&scene.system, own, n, precision),
+                    ),
+                    _ => None,
+                };
                 PixelRecord {
                     col,
                     row,
@@ -263,6 +295,7 @@ impl BasinMap {
                     run: run.clone(),
                     outcome,
                     n_rattlers,
+                    determinacy,
                 }
             })
             .collect();
@@ -272,6 +305,7 @@ impl BasinMap {
             pixels,
             catalogue,
             elapsed,
+            precision,
         }
     }
 }
@@ -290,6 +324,8 @@ pub struct MapSummary {
     pub packings: usize,
     pub mean_md_steps: f64,
     pub mean_compression_steps: f64,
+    /// Pixels whose nudged runs disagree, of those judged (`None`: no nudges).
+    pub undetermined: Option<Share>,
 }
 
 impl BasinMap {
@@ -318,6 +354,17 @@ impl BasinMap {
         }
         s.microstates = microstates.len();
         s.packings = packings.len();
+        let judged: Vec<&Determinacy> = self
+            .pixels
+            .iter()
+            .filter_map(|p| p.determinacy.as_ref())
+            .collect();
+        if self.scene.slice.nudges > 0 {
+            s.undetermined = Some(Share::of(
+                judged.iter().filter(|d| !d.determined()).count(),
+                judged.len(),
+            ));
+        }
         if s.finished > 0 {
             s.mean_md_steps = md / s.finished as f64;
             s.mean_compression_steps = comp / s.finished as f64;
@@ -335,6 +382,11 @@ impl BasinMap {
     /// backend and the expected error (the `# ` header of `basins map --data`).
     pub fn provenance(&self, precision: Precision) -> Vec<String> {
         vec![
+            format!(
+                "system: N = {} {}",
+                self.scene.system.n(),
+                self.scene.system.sizes()
+            ),
             format!("protocol: {}", self.scene.protocol.describe()),
             format!("precision: {precision}"),
             format!("backend: {}", self.engine),
@@ -357,7 +409,7 @@ impl BasinMap {
         let n = self.scene.system.n();
         write!(
             out,
-            "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers"
+            "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes"
         )?;
         for i in 0..n {
             write!(out, ",fx{i},fy{i}")?;
@@ -384,6 +436,10 @@ impl BasinMap {
             match p.n_rattlers {
                 Some(k) => write!(out, ",{k}")?,
                 None => write!(out, ",")?,
+            }
+            match p.determinacy {
+                Some(d) => write!(out, ",{},{}", d.determined() as u8, d.outcomes)?,
+                None => write!(out, ",,")?,
             }
             match &p.run {
                 Some(r) => {

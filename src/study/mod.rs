@@ -7,6 +7,9 @@
 //! - [`accuracy`]: every protocol knob against the reference; [`budget`]:
 //!   the shipped table as the error budget that maps and censuses state.
 //! - [`bench`]: throughput of the engines side by side.
+//! - [`determinacy`]: starts run beside their nudged copies; [`measures`]:
+//!   boundary fraction, basin entropies, uncertainty exponent; [`diff`]:
+//!   two maps of one slice compared without labels.
 //! - [`records`]: the JSON-lines files censuses and maps append to and resume from.
 
 pub mod accuracy;
@@ -14,5 +17,8 @@ pub mod analysis;
 pub mod bench;
 pub mod budget;
 pub mod census;
+pub mod determinacy;
+pub mod diff;
 pub mod map;
+pub mod measures;
 pub mod records;

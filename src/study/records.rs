@@ -35,6 +35,10 @@ pub struct SampleRecord {
     /// Final positions.
     #[serde(with = "reals")]
     pub positions: Vec<f64>,
+    /// The runs of the start's nudged copies (docs/determinacy.md), their
+    /// `index` the nudge number `1..=K`; empty without nudges.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nudged: Vec<SampleRecord>,
 }
 
 /// An `f64` in JSON: a number when finite, else `"NaN"`, `"inf"` or `"-inf"`.
@@ -114,7 +118,25 @@ impl SampleRecord {
             compression_steps: r.compression_steps,
             md_steps: r.md_steps,
             positions: r.positions,
+            nudged: Vec::new(),
         }
+    }
+
+    /// The record of a start's own run and its nudged runs, in nudge order.
+    pub fn with_nudged(index: u64, own: RunResult, nudged: Vec<RunResult>) -> Self {
+        SampleRecord {
+            nudged: nudged
+                .into_iter()
+                .enumerate()
+                .map(|(j, r)| SampleRecord::from_run(j as u64 + 1, r))
+                .collect(),
+            ..SampleRecord::from_run(index, own)
+        }
+    }
+
+    /// The nudged runs (in nudge order).
+    pub fn nudged_runs(&self) -> Vec<RunResult> {
+        self.nudged.iter().map(SampleRecord::run).collect()
     }
     pub fn run(&self) -> RunResult {
         RunResult {
@@ -164,6 +186,8 @@ pub trait RecordsLayout {
     fn disks(&self) -> usize;
     /// The indices a record under this header may have.
     fn indices(&self) -> std::ops::Range<u64>;
+    /// Nudged runs every record holds.
+    fn nudges(&self) -> usize;
 }
 
 impl SampleRecord {
@@ -185,33 +209,48 @@ impl SampleRecord {
                 self.index, indices.start, indices.end
             ));
         }
-        let coordinates = 2 * layout.disks();
+        self.check_state(&format!("record {}", self.index), layout.disks())?;
+        if self.nudged.len() != layout.nudges() {
+            return Err(format!(
+                "record {} holds {} nudged runs, the header says {}",
+                self.index,
+                self.nudged.len(),
+                layout.nudges()
+            ));
+        }
+        for (j, n) in self.nudged.iter().enumerate() {
+            let what = format!("nudge {} of record {}", j + 1, self.index);
+            if n.index != j as u64 + 1 || !n.nudged.is_empty() {
+                return Err(format!("{what} is numbered {} or nested", n.index));
+            }
+            n.check_state(&what, layout.disks())?;
+        }
+        Ok(())
+    }
+
+    /// The run's own numbers: `what` names it in the message.
+    fn check_state(&self, what: &str, disks: usize) -> Result<(), String> {
+        let coordinates = 2 * disks;
         if self.positions.len() != coordinates {
             return Err(format!(
-                "record {} holds {} coordinates, N = {} needs {coordinates}",
-                self.index,
+                "{what} holds {} coordinates, N = {disks} needs {coordinates}",
                 self.positions.len(),
-                layout.disks()
             ));
         }
         if self.status == Status::Jammed {
             if let Some(c) = self.positions.iter().find(|c| !(0.0..=1.0).contains(*c)) {
                 return Err(format!(
-                    "record {} is jammed with a centre coordinate {c} outside the box [0, 1]",
-                    self.index
+                    "{what} is jammed with a centre coordinate {c} outside the box [0, 1]"
                 ));
             }
             if !(self.phi > 0.0 && self.phi < 1.0) {
                 return Err(format!(
-                    "record {} is jammed at phi = {}, not in (0, 1)",
-                    self.index, self.phi
+                    "{what} is jammed at phi = {}, not in (0, 1)",
+                    self.phi
                 ));
             }
             if !self.v_per_n.is_finite() {
-                return Err(format!(
-                    "record {} is jammed with V/N = {}",
-                    self.index, self.v_per_n
-                ));
+                return Err(format!("{what} is jammed with V/N = {}", self.v_per_n));
             }
         }
         Ok(())

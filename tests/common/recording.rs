@@ -25,6 +25,9 @@ impl Engine for RecordingEngine {
     fn describe(&self) -> String {
         self.inner.describe()
     }
+    fn precision(&self) -> basins::model::Precision {
+        self.inner.precision()
+    }
     fn run(&self, batch: &Batch, control: &Control) -> basins::Result<Vec<Option<RunResult>>> {
         if let Ok(mut log) = self.log.lock() {
             log.push(RecordedBatch {

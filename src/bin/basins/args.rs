@@ -156,6 +156,11 @@ pub struct SliceArgs {
     /// Part of the box the map spans: X0,X1,Y0,Y1.
     #[arg(long, value_parser = parse_window)]
     pub window: Option<[f64; 4]>,
+    /// Run K nudged copies of every pixel's start (every coordinate moved by
+    /// 1e-15, 1e-6 in f32; docs/determinacy.md): a pixel is determined when
+    /// all K + 1 reach one final configuration. Costs K + 1 times the work.
+    #[arg(long, value_name = "K")]
+    pub nudges: Option<u32>,
 }
 
 #[derive(Args, Clone)]
@@ -202,6 +207,9 @@ pub fn apply_slice(scene: &mut Scene, args: &SliceArgs) -> Result<()> {
     }
     if let Some(w) = args.window {
         scene.slice.window = w;
+    }
+    if let Some(k) = args.nudges {
+        scene.slice.nudges = k;
     }
     scene.check()?;
     Ok(())

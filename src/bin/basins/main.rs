@@ -28,6 +28,12 @@ struct Cli {
 enum Command {
     /// Paint a microstate basin map: one pixel per start of the free disk.
     Map(commands::map::MapArgs),
+    /// Measure a slice's basin boundaries: boundary fraction, basin entropy S_b and
+    /// boundary basin entropy S_bb, the uncertainty exponent alpha; one damping or a sweep.
+    Measure(commands::measure::MeasureArgs),
+    /// Compare two maps of one slice without labels: which pixels changed, split into
+    /// protocol dependence (both determined) and round-off (either undetermined).
+    Diff(commands::diff::DiffArgs),
     /// Count distinct packings and microstates reached from uniform random starts (Method 2),
     /// with probabilities, basin profiles S_n(l), f_n(l) and Gamma fits.
     Census(commands::census::CensusArgs),
@@ -76,6 +82,8 @@ fn main() {
     use commands::*;
     let result = match cli.command {
         Command::Map(a) => map::run_map(a),
+        Command::Measure(a) => measure::run_measure(a),
+        Command::Diff(a) => diff::run_diff(a),
         Command::Census(a) => census::run_census(a),
         Command::Merge(a) => census::run_merge(a),
         Command::Profile(a) => profile::run_profile(a),

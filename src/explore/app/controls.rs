@@ -137,6 +137,8 @@ impl ExplorerApp {
                 }
             });
 
+        self.determinacy_controls(ui, &mut scene);
+
         ui.separator();
         ui.label("View");
         egui::ComboBox::from_label("colour")

@@ -79,6 +79,7 @@ impl ExplorerApp {
                 }
             }
         }
+        self.determinacy_overlay(&painter, &t);
         view::draw_axes(&painter, &t, ui.visuals().text_color());
         self.last_map = Some(BoxToScreen { rect, window });
 

@@ -16,6 +16,7 @@
 //! - `export`: PNG and CSV exports and the screenshot file.
 
 mod controls;
+mod determinacy;
 mod export;
 mod inspector;
 mod legend;
@@ -157,6 +158,7 @@ pub struct ExplorerApp {
     shot: Shot,
     /// Partners of labels beyond the current N, kept for when N grows back.
     spare_partners: Vec<[f64; 2]>,
+    determinacy: determinacy::DeterminacyView,
 }
 
 impl ExplorerApp {
@@ -262,6 +264,7 @@ impl ExplorerApp {
             started: Instant::now(),
             shot,
             spare_partners: Vec::new(),
+            determinacy: Default::default(),
         };
         if let Some([c, r]) = replay {
             app.start_replay(c, r);
@@ -379,6 +382,7 @@ impl ExplorerApp {
             }
         }
         self.legend = self.legend_rows(&scene);
+        self.determinacy_refresh();
         self.dirty = false;
         self.last_paint = Some(Instant::now());
     }
@@ -391,6 +395,7 @@ impl ExplorerApp {
                 self.inspect(c, r);
             }
         }
+        self.determinacy_poll();
         if let Some(job) = &self.replay_job
             && let Some(result) = job.take()
         {
@@ -449,6 +454,8 @@ impl ExplorerApp {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     self.legend_ui(ui);
                     ui.separator();
+                    self.measures_ui(ui);
+                    ui.separator();
                     self.inspector_ui(ui);
                     self.rattler_cloud_ui(ui);
                 });
@@ -461,7 +468,10 @@ impl ExplorerApp {
             // Measuring: repaint continuously, so that the intervals are the
             // cost of a frame rather than the wait for the next event.
             ui.ctx().request_repaint();
-        } else if !self.session.progress().done || self.replay_job.is_some() {
+        } else if !self.session.progress().done
+            || self.replay_job.is_some()
+            || self.determinacy.busy()
+        {
             ui.ctx().request_repaint_after(REPAINT_EVERY);
         }
         self.stats.ui_ms.push(t0.elapsed().as_secs_f32() * 1e3);

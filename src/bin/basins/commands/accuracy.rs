@@ -37,6 +37,12 @@ pub struct AccuracyArgs {
     /// Run the reference with dt_tilde and dphi halved on every K-th start (0: skip).
     #[arg(long, default_value_t = 9)]
     pub halving_stride: usize,
+    /// Run K nudged copies of every start at the reference (every coordinate
+    /// moved by 1e-15): the undetermined share is the floor of every row,
+    /// and `differ (det.)` counts the determined starts only (default: the
+    /// scene's slice.nudges).
+    #[arg(long, value_name = "K")]
+    pub nudges: Option<usize>,
     /// Add the f32 settings (GPU engine; lavapipe here).
     #[arg(long)]
     pub f32: bool,
@@ -87,6 +93,13 @@ pub fn run_accuracy(args: AccuracyArgs) -> Result<()> {
         return write_accuracy_outputs(&AccuracyReport::load_json(from)?, &args);
     }
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
+    let nudges = args.nudges.unwrap_or(scene.slice.nudges as usize);
+    if nudges > basins::scene::MAX_NUDGES as usize {
+        anyhow::bail!(
+            "--nudges {nudges} is above the {} allowed",
+            basins::scene::MAX_NUDGES
+        );
+    }
     let b_tilde = args.b_tilde.unwrap_or(scene.protocol.b_tilde);
     let reference = Protocol {
         b_tilde,
@@ -107,7 +120,7 @@ pub fn run_accuracy(args: AccuracyArgs) -> Result<()> {
             if let Some(h) = args.height {
                 scene.slice.height = h;
             }
-            StartsSource::Slice(scene)
+            StartsSource::Slice(Box::new(scene))
         }
     };
     let starts = source.build(b_tilde)?;
@@ -131,6 +144,7 @@ pub fn run_accuracy(args: AccuracyArgs) -> Result<()> {
         backend: args.engine.backend,
         threads: args.engine.threads,
         log: &log,
+        nudges,
     })?;
     for note in &report.notes {
         eprintln!("{note}");

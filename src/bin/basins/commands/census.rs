@@ -26,6 +26,10 @@ pub struct CensusArgs {
     /// Seed of the per-sample random streams.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Run K nudged copies of every start (every coordinate moved by 1e-15,
+    /// 1e-6 in f32; docs/determinacy.md) and report the undetermined share.
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub nudges: u32,
     #[command(flatten)]
     pub protocol: ProtocolArgs,
     #[command(flatten)]
@@ -117,6 +121,10 @@ pub struct SweepArgs {
     pub samples: u64,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Run K nudged copies of every start (every coordinate moved by 1e-15,
+    /// 1e-6 in f32; docs/determinacy.md) and report the undetermined share.
+    #[arg(long, value_name = "K", default_value_t = 0)]
+    pub nudges: u32,
     /// Protocol preset (b_tilde comes from --b-tilde).
     #[arg(long, value_parser = choice::<Preset>(), default_value = "survey")]
     pub preset: Preset,
@@ -136,6 +144,7 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
         protocol: args.protocol.apply(Protocol::default())?,
         samples: args.samples,
         seed: args.seed,
+        nudges: args.nudges,
     };
     spec.validate()?;
     basins::output::check_all([(args.records.as_deref(), "--records")])?;
@@ -266,6 +275,7 @@ pub fn run_sweep(args: SweepArgs) -> Result<()> {
             },
             samples: args.samples,
             seed: args.seed,
+            nudges: args.nudges,
         };
         spec.validate()?;
         eprintln!(

@@ -88,14 +88,19 @@ pub fn run_map(args: MapArgs) -> Result<()> {
     eprintln!("engine: {}", engine.describe());
     eprintln!("{plan}");
     let cancel = interrupt_flag();
-    let bar = progress_bar(scene.slice.pixels(), "pixels");
+    // With nudges every pixel is K + 1 runs; the bar counts runs.
+    let runs_per_pixel = scene.slice.nudges as u64 + 1;
+    let bar = progress_bar(
+        scene.slice.pixels() * runs_per_pixel as usize,
+        if runs_per_pixel > 1 { "runs" } else { "pixels" },
+    );
     let progress = |k: usize| bar.inc(k as u64);
     let control = Control {
         progress: &progress,
         cancel: &cancel,
     };
     let resumed = |done: usize| {
-        bar.inc(done as u64);
+        bar.inc(done as u64 * runs_per_pixel);
         if done > 0 {
             bar.suspend(|| eprintln!("resuming after {done} finished pixels"));
         }
@@ -136,6 +141,18 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         map.elapsed.as_secs_f64(),
         map.engine
     );
+    let entropy = basins::study::measures::map_entropy(&map, basins::study::measures::DEFAULT_BOX);
+    println!(
+        "boundaries: {:.3} of {} boxes of {} px on a boundary, S_b = {:.4}, S_bb = {:.4}",
+        entropy.boundary_fraction, entropy.boxes, entropy.box_side, entropy.s_b, entropy.s_bb
+    );
+    if let Some(u) = summary.undetermined {
+        println!(
+            "undetermined: {u} of the pixels ({} nudges of {:e} each; docs/determinacy.md)",
+            scene.slice.nudges,
+            basins::model::nudge::floor_eps(map.precision)
+        );
+    }
     println!("{budget}");
     println!("wrote {}", args.output.display());
     if let Some(path) = &args.data {

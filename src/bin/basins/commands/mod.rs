@@ -4,7 +4,9 @@
 pub mod accuracy;
 pub mod bench;
 pub mod census;
+pub mod diff;
 pub mod explore;
 pub mod figures;
 pub mod map;
+pub mod measure;
 pub mod profile;

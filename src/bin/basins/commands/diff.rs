@@ -1,0 +1,46 @@
+//! `basins diff`: two maps of one slice compared without labels.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use basins::output::{check_all, save_png_atomic};
+use basins::render::figure::diff_figure;
+use basins::study::diff::{DiffSide, diff};
+
+#[derive(Args)]
+pub struct DiffArgs {
+    /// The first map's CSV (`basins map --data`).
+    pub a: PathBuf,
+    /// The second map's CSV, of the same slice.
+    pub b: PathBuf,
+    /// The diff as PNG: unchanged grey, changed where both are determined
+    /// red, changed where either is undetermined orange.
+    #[arg(short, long, default_value = "diff.png")]
+    pub output: PathBuf,
+    /// The counts as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// PNG pixels per map pixel (default: fills ~512 px).
+    #[arg(long)]
+    pub scale: Option<u32>,
+}
+
+pub fn run_diff(args: DiffArgs) -> Result<()> {
+    check_all([
+        (Some(args.output.as_path()), "-o"),
+        (args.json.as_deref(), "--json"),
+    ])?;
+    let a = DiffSide::read_csv(&args.a)?;
+    let b = DiffSide::read_csv(&args.b)?;
+    let d = diff(&a, &b)?;
+    print!("{d}");
+    save_png_atomic(&diff_figure(&d, &a.starts, args.scale)?, &args.output)?;
+    println!("wrote {}", args.output.display());
+    if let Some(path) = &args.json {
+        d.save_json(path)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,172 @@
+//! `basins measure`: a slice's basin boundaries measured (boundary fraction,
+//! basin entropies, uncertainty exponent), at one damping or a sweep.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use crate::args::*;
+use crate::progress::{interrupt_flag, progress_bar};
+use basins::engine::Control;
+use basins::scene::Scene;
+use basins::study::measures::{DEFAULT_BOX, UncertaintyReport, default_eps, uncertainty};
+
+#[derive(Args)]
+pub struct MeasureArgs {
+    /// Scene file (TOML); without one, the paper's Fig. 2 slice.
+    pub scene: Option<PathBuf>,
+    #[command(flatten)]
+    pub slice: SliceArgs,
+    #[command(flatten)]
+    pub protocol: ProtocolArgs,
+    #[command(flatten)]
+    pub engine: EngineArgs,
+    /// Perturbation sizes of the free disk, comma-separated (default: 1e-15,
+    /// 1e-12, ..., up to the pixel's side, then the side).
+    #[arg(long, value_delimiter = ',')]
+    pub eps: Vec<f64>,
+    /// Nudges of the free disk per start and perturbation size (directions
+    /// evenly spread on the circle).
+    #[arg(long, default_value_t = 4)]
+    pub directions: usize,
+    /// Box side of the basin entropies, in pixels (Daza et al. use 5).
+    #[arg(long = "box", default_value_t = DEFAULT_BOX)]
+    pub box_side: u32,
+    /// A damping sweep: one study per b_tilde (comma-separated), plotted
+    /// against b_tilde.
+    #[arg(long = "sweep-b-tilde", value_delimiter = ',')]
+    pub sweep: Vec<f64>,
+    /// The report(s) as JSON.
+    #[arg(short, long, default_value = "measure.json")]
+    pub output: PathBuf,
+    /// The uncertain fraction against eps (log-log, with the fit) as PNG;
+    /// with a sweep, the measures against b_tilde.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+pub fn run_measure(args: MeasureArgs) -> Result<()> {
+    let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
+    apply_slice(&mut scene, &args.slice)?;
+    scene.protocol = args.protocol.apply(scene.protocol)?;
+    scene.check()?;
+    basins::output::check_all([
+        (Some(args.output.as_path()), "-o"),
+        (args.plot.as_deref(), "--plot"),
+    ])?;
+    let selected = args.engine.select()?;
+    let engine = selected.engine.as_ref();
+    let dampings = if args.sweep.is_empty() {
+        vec![scene.protocol.b_tilde]
+    } else {
+        args.sweep.clone()
+    };
+    let [x0, x1, y0, y1] = scene.slice.window;
+    let pixel = ((x1 - x0) / scene.slice.width as f64).min((y1 - y0) / scene.slice.height as f64);
+    let eps = if args.eps.is_empty() {
+        default_eps(pixel)
+    } else {
+        args.eps.clone()
+    };
+    eprintln!(
+        "measure: {} | N = {} {} | {}x{} | {} nudges of the start | eps {:?} x {} directions | b_tilde {:?}",
+        scene.title,
+        scene.system.n(),
+        scene.system.sizes(),
+        scene.slice.width,
+        scene.slice.height,
+        scene.slice.nudges,
+        eps,
+        args.directions,
+        dampings
+    );
+    eprintln!("engine: {}", engine.describe());
+    let cancel = interrupt_flag();
+    let mut reports: Vec<(f64, UncertaintyReport)> = Vec::new();
+    for &b in &dampings {
+        let mut at = scene.clone();
+        at.protocol.b_tilde = b;
+        at.protocol.validate()?;
+        let per_pixel = (at.slice.nudges as usize + 1) + eps.len() * args.directions;
+        let bar = progress_bar(at.slice.pixels() * per_pixel, "runs");
+        let progress = |k: usize| bar.inc(k as u64);
+        let control = Control {
+            progress: &progress,
+            cancel: &cancel,
+        };
+        let report = uncertainty(
+            &at,
+            engine,
+            &eps,
+            args.directions,
+            args.box_side,
+            &control,
+            &|_| {},
+        )?;
+        bar.finish_and_clear();
+        println!("b_tilde = {b}: {}", summary(&report));
+        reports.push((b, report));
+        // Written after every damping: an interrupted sweep keeps what finished.
+        save(&args, &reports)?;
+    }
+    if let Some(path) = &args.plot {
+        if reports.len() == 1 {
+            basins::plots::uncertainty(&reports[0].1, path)?;
+        } else {
+            basins::plots::determinacy_sweep(&reports, path)?;
+        }
+        println!("wrote {}", path.display());
+    }
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn save(args: &MeasureArgs, reports: &[(f64, UncertaintyReport)]) -> Result<()> {
+    let json = if args.sweep.is_empty() {
+        serde_json::to_string_pretty(&reports[0].1)?
+    } else {
+        let rows: Vec<serde_json::Value> = reports
+            .iter()
+            .map(|(b, r)| serde_json::json!({"b_tilde": b, "report": r}))
+            .collect();
+        serde_json::to_string_pretty(&rows)?
+    };
+    basins::output::write_bytes_atomic(&args.output, json.as_bytes())?;
+    Ok(())
+}
+
+/// One paragraph of a study's numbers.
+pub fn summary(r: &UncertaintyReport) -> String {
+    let e = &r.entropy;
+    let mut s = format!(
+        "boundary fraction {:.3} of {} boxes ({:.3} of pixels), S_b = {:.4}, S_bb = {:.4}{}",
+        e.boundary_fraction,
+        e.boxes,
+        e.boundary_pixels,
+        e.s_b,
+        e.s_bb,
+        if e.fractal_by_log2() {
+            " (> ln 2: fractal by the log 2 criterion)"
+        } else {
+            ""
+        }
+    );
+    if let Some(u) = r.undetermined {
+        s.push_str(&format!("\n  undetermined (round-off floor): {u}"));
+    }
+    for p in &r.points {
+        s.push_str(&format!("\n  eps {:.1e}: uncertain {}", p.eps, p.uncertain));
+    }
+    match r.fit {
+        Some(f) => s.push_str(&format!(
+            "\n  uncertainty exponent alpha = {:.3} +- {:.3} (fit over {} sizes)",
+            f.alpha, f.alpha_se, f.points_used
+        )),
+        None => s.push_str(
+            "\n  uncertainty exponent: no fit (fewer than two sizes with an uncertain start)",
+        ),
+    }
+    s.push_str(&format!("\n  {:.1} s on {}", r.elapsed_s, r.engine));
+    s
+}
