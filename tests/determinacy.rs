@@ -406,7 +406,9 @@ fn diff_splits_changes_by_determinacy() {
 fn accuracy_floor_is_the_references_undetermined_share() {
     use basins::study::accuracy::{AccuracyJob, Setting, StartsSource, run};
     let scene = weak_damping_column(0);
-    let starts = StartsSource::Slice(Box::new(scene.clone())).build(0.01).unwrap();
+    let starts = StartsSource::Slice(Box::new(scene.clone()))
+        .build(0.01)
+        .unwrap();
     // A cheap stand-in for the reference (the test is of the bookkeeping).
     let reference = scene.protocol;
     let fast = Protocol {
@@ -449,4 +451,111 @@ fn accuracy_floor_is_the_references_undetermined_share() {
         );
     }
     assert!(report.to_markdown().contains("differ (det.)"));
+}
+
+#[test]
+fn the_cli_diffs_and_measures_what_map_wrote() {
+    let bin = env!("CARGO_BIN_EXE_basins");
+    let dir = std::env::temp_dir().join(format!("basins-det-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(bin)
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let grid = [
+        "--preset",
+        "quick",
+        "--width",
+        "3",
+        "--height",
+        "3",
+        "--nudges",
+        "1",
+        "--backend",
+        "cpu",
+    ];
+    for (b, name) in [("1", "a"), ("0.1", "b")] {
+        let mut args = vec!["map", "--b-tilde", b, "-o"];
+        let png = format!("{name}.png");
+        let csv = format!("{name}.csv");
+        args.extend([png.as_str(), "--data", csv.as_str()]);
+        args.extend(grid);
+        let (code, out, err) = run(&args);
+        assert_eq!(code, Some(0), "{out}\n{err}");
+        assert!(out.contains("undetermined: "), "{out}");
+        assert!(out.contains("S_bb"), "{out}");
+    }
+    let (code, out, err) = run(&["diff", "a.csv", "b.csv", "-o", "d.png", "--json", "d.json"]);
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    assert!(out.contains("9 pixels compared"), "{out}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("d.json")).unwrap()).unwrap();
+    let changed = json["changed"]["count"].as_u64().unwrap();
+    let split = json["changed_determined"]["count"].as_u64().unwrap()
+        + json["changed_undetermined"]["count"].as_u64().unwrap();
+    assert_eq!(
+        changed, split,
+        "with nudges on both sides every change is judged"
+    );
+    let img = image::open(dir.join("d.png")).unwrap();
+    assert!(img.width() > 200 && img.height() > 200);
+
+    let (code, out, err) = run(&[
+        "measure",
+        "--preset",
+        "quick",
+        "--width",
+        "2",
+        "--height",
+        "2",
+        "--eps",
+        "1e-12,0.25",
+        "--directions",
+        "2",
+        "--backend",
+        "cpu",
+        "-o",
+        "m.json",
+        "--plot",
+        "m.png",
+    ]);
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("m.json")).unwrap()).unwrap();
+    assert_eq!(m["points"].as_array().unwrap().len(), 2);
+    assert_eq!(m["points"][0]["uncertain"]["of"], 4);
+    assert!(dir.join("m.png").exists());
+
+    // Refusals name what is wrong.
+    std::fs::write(dir.join("bare.csv"), "col,row\n0,0\n").unwrap();
+    let (code, _, err) = run(&["diff", "a.csv", "bare.csv"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("bare.csv") && err.contains("# system"),
+        "{err}"
+    );
+    let (code, _, err) = run(&[
+        "measure",
+        "--width",
+        "2",
+        "--height",
+        "2",
+        "--eps=-1",
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("-1 is not a positive number"), "{err}");
+    let (code, _, err) = run(&["map", "--nudges", "65", "--width", "2", "--height", "2"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("65 nudged runs"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }

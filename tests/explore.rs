@@ -297,3 +297,80 @@ fn a_scene_saved_from_the_app_loads_back() {
     assert_eq!(saved.protocol, harness.state().session.scene().protocol);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn the_nudges_slider_runs_nudged_copies_and_judges_every_pixel() {
+    let (mut harness, log) = harness(fig2(3));
+    harness.step();
+    harness
+        .get_by_role_and_label(egui::Role::Slider, "nudges per pixel")
+        .set_value_accesskit(2.0);
+    harness.step();
+    harness.step();
+    assert_eq!(harness.state().session.scene().slice.nudges, 2);
+    wait_for(&mut harness, "the nudged map", |app| {
+        app.session.progress().done
+    });
+    let app = harness.state();
+    assert!(
+        app.session
+            .finished_pixels()
+            .all(|p| p.determinacy.is_some())
+    );
+    // Every batch of the nudged generation holds 3 runs per pixel.
+    let n = app.session.scene().system.n();
+    let runs: usize = log
+        .lock()
+        .unwrap()
+        .iter()
+        .skip_while(|b| b.initial.len() % (3 * 2 * n) != 0)
+        .map(|b| b.initial.len() / (2 * n))
+        .sum();
+    assert!(runs >= 3 * 9, "{runs} runs for 9 nudged pixels");
+}
+
+#[test]
+fn a_pinned_map_shows_what_a_new_damping_changed() {
+    let scene = fig2(4);
+    let (mut harness, _log) = harness(scene.clone());
+    wait_for(&mut harness, "the first map", |app| {
+        app.session.progress().done
+    });
+    harness.step();
+    harness.get_by_label("pin this map").click();
+    harness.step();
+    harness
+        .get_by_role_and_label(egui::Role::Slider, "b_tilde (damping)")
+        .set_value_accesskit(0.1);
+    harness.step();
+    harness.step();
+    wait_for(&mut harness, "the map at b_tilde 0.1", |app| {
+        app.session.progress().done
+    });
+    harness.step();
+    harness.step();
+    let shown = harness
+        .state()
+        .pinned_diff()
+        .expect("a diff against the pinned map")
+        .clone();
+    // The same as `basins diff` of the two maps computed apart (at the
+    // damping the slider set, to the last bit).
+    let b_now = harness.state().session.scene().protocol.b_tilde;
+    let map_at = |b: f64| {
+        let mut s = scene.clone();
+        s.protocol.b_tilde = b;
+        common::with_quiet_control(|c| {
+            compute_map(&s, &CpuEngine::default(), Catalogue::new(&s.system), c)
+        })
+        .unwrap()
+    };
+    use basins::study::diff::{DiffSide, diff};
+    let expected = diff(
+        &DiffSide::of_map("b1", &map_at(1.0)),
+        &DiffSide::of_map("b0.1", &map_at(b_now)),
+    )
+    .unwrap();
+    assert_eq!(shown.compared, 16);
+    assert_eq!(shown.classes, expected.classes);
+}

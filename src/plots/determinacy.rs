@@ -58,6 +58,34 @@ pub fn uncertainty(report: &UncertaintyReport, path: &Path) -> Result<(), Basins
         })
         .collect();
     panel.series.push(measured);
+    if let (Some(f), Some(u)) = (report.fit_above_floor, report.undetermined) {
+        // f_0 + c eps^alpha: the floor plus the boundary's own law.
+        let lo = report
+            .points
+            .iter()
+            .map(|p| p.eps)
+            .fold(f64::INFINITY, f64::min);
+        let hi = report.points.iter().map(|p| p.eps).fold(0.0, f64::max);
+        let curve = (0..=40)
+            .map(|k| lo * (hi / lo).powf(k as f64 / 40.0))
+            .map(|e| {
+                (
+                    e,
+                    u.fraction + 10f64.powf(f.intercept + f.alpha * e.log10()),
+                )
+            })
+            .collect();
+        panel.series.push(Series::new(
+            Some(format!(
+                "floor {:.1}% + eps^alpha, alpha = {:.2}",
+                100.0 * u.fraction,
+                f.alpha
+            )),
+            KEY_GREY,
+            Mark::Line,
+            curve,
+        ));
+    }
     if let Some(f) = report.fit {
         panel.series.push(Series::new(
             Some(format!("fit: alpha = {:.3} +- {:.3}", f.alpha, f.alpha_se)),
@@ -77,47 +105,48 @@ pub fn uncertainty(report: &UncertaintyReport, path: &Path) -> Result<(), Basins
     render(path, UNCERTAINTY_SIZE, |root| draw_panel(root, &panel))
 }
 
-/// The measures of a damping sweep against `b_tilde`: (a) undetermined
-/// fraction and boundary fraction, (b) `S_bb` and `alpha`.
+/// The measures of a damping sweep against `b_tilde`: (a) the undetermined
+/// share with its 95% interval, (b) the boundary fraction, `S_bb` and
+/// `alpha`. Linear share axes, so that a share of 0 shows.
 pub fn determinacy_sweep(
+    title: &str,
     reports: &[(f64, UncertaintyReport)],
     path: &Path,
 ) -> Result<(), BasinsError> {
     if reports.is_empty() {
         return Err(BasinsError::Format("no reports: nothing to plot".into()));
     }
-    let title = &reports[0].1.title;
     let mut left = Panel::new(
-        &format!("(a) shares against damping: {title}"),
+        &format!("(a) undetermined pixels: {title}"),
         "b_tilde (dimensionless damping)",
-        "fraction of pixels",
+        "undetermined share, % (1e-15 nudges)",
         true,
-        true,
+        false,
     );
-    left.series.push(Series::new(
-        Some("undetermined (1e-15 nudges)".into()),
+    let judged: Vec<(f64, crate::study::determinacy::Share)> = reports
+        .iter()
+        .filter_map(|(b, r)| r.undetermined.map(|u| (*b, u)))
+        .collect();
+    let mut share = Series::new(
+        Some("undetermined (bars: width of the 95% interval)".into()),
         RED,
         Mark::LineCircles,
-        reports
+        judged
             .iter()
-            .filter_map(|(b, r)| r.undetermined.map(|u| (*b, u.fraction)))
+            .map(|(b, u)| (*b, 100.0 * u.fraction))
             .collect(),
-    ));
-    left.series.push(Series::new(
-        Some("boundary boxes".into()),
-        BLUE,
-        Mark::LineSquares,
-        reports
-            .iter()
-            .map(|(b, r)| (*b, r.entropy.boundary_fraction))
-            .collect(),
-    ));
+    );
+    share.errors = judged
+        .iter()
+        .map(|(_, u)| 100.0 * (u.ci95[1] - u.ci95[0]) / 2.0)
+        .collect();
+    left.series.push(share);
     left.legend = Some(SeriesLabelPosition::UpperRight);
-    left.note_if_empty("no shares above zero");
+    left.note_if_empty("no map with nudges");
     let mut right = Panel::new(
-        "(b) S_bb and alpha against damping",
+        "(b) boundaries against damping",
         "b_tilde (dimensionless damping)",
-        "S_bb, alpha",
+        "S_bb, alpha, boundary fraction",
         true,
         false,
     );
@@ -128,7 +157,16 @@ pub fn determinacy_sweep(
         reports.iter().map(|(b, r)| (*b, r.entropy.s_bb)).collect(),
     ));
     right.series.push(Series::new(
-        Some("alpha (uncertainty exponent)".into()),
+        Some("boundary boxes (fraction)".into()),
+        BLUE,
+        Mark::LineCircles,
+        reports
+            .iter()
+            .map(|(b, r)| (*b, r.entropy.boundary_fraction))
+            .collect(),
+    ));
+    right.series.push(Series::new(
+        Some("alpha (all sizes)".into()),
         RED,
         Mark::LineCircles,
         reports
@@ -137,21 +175,24 @@ pub fn determinacy_sweep(
             .collect(),
     ));
     right.series.push(Series::new(
-        Some("ln 2 (fractal above, Daza et al.)".into()),
+        Some("alpha above the round-off floor".into()),
+        KEY_GREY,
+        Mark::Circles,
+        reports
+            .iter()
+            .filter_map(|(b, r)| r.fit_above_floor.map(|f| (*b, f.alpha)))
+            .collect(),
+    ));
+    let (lo, hi) = reports
+        .iter()
+        .fold((f64::INFINITY, 0f64), |(a, z), r| (a.min(r.0), z.max(r.0)));
+    right.series.push(Series::new(
+        Some("ln 2 (Daza et al.'s fractal criterion)".into()),
         KEY_GREY,
         Mark::Dashed,
-        vec![
-            (
-                reports.iter().map(|r| r.0).fold(f64::INFINITY, f64::min),
-                std::f64::consts::LN_2,
-            ),
-            (
-                reports.iter().map(|r| r.0).fold(0.0, f64::max),
-                std::f64::consts::LN_2,
-            ),
-        ],
+        vec![(lo, std::f64::consts::LN_2), (hi, std::f64::consts::LN_2)],
     ));
-    right.legend = Some(SeriesLabelPosition::UpperRight);
+    right.legend = Some(SeriesLabelPosition::LowerRight);
     render_pair(
         path,
         SWEEP_SIZE,

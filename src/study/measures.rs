@@ -213,6 +213,23 @@ pub fn fit_uncertainty(points: &[UncertaintyPoint]) -> Option<UncertaintyFit> {
     })
 }
 
+/// [`fit_uncertainty`] of `f(eps) - floor` (see
+/// [`UncertaintyReport::fit_above_floor`]).
+pub fn fit_above(points: &[UncertaintyPoint], floor: f64) -> Option<UncertaintyFit> {
+    let excess: Vec<UncertaintyPoint> = points
+        .iter()
+        .filter(|p| p.uncertain.fraction > floor)
+        .map(|p| UncertaintyPoint {
+            eps: p.eps,
+            uncertain: Share {
+                fraction: p.uncertain.fraction - floor,
+                ..p.uncertain
+            },
+        })
+        .collect();
+    fit_uncertainty(&excess)
+}
+
 /// Perturbation sizes from `1e-15` up to a pixel: every third decade, then
 /// the pixel's side.
 pub fn default_eps(pixel: f64) -> Vec<f64> {
@@ -232,7 +249,14 @@ pub struct UncertaintyReport {
     pub title: String,
     pub nudges: usize,
     pub points: Vec<UncertaintyPoint>,
+    /// The fit over every size.
     pub fit: Option<UncertaintyFit>,
+    /// The fit of `f(eps) - f_0` over the sizes where it is positive, `f_0`
+    /// the round-off floor (the undetermined share): the boundary's own
+    /// exponent once the starts that round-off decides at every `eps` are
+    /// taken out (`None` without nudges, or with fewer than two such sizes).
+    #[serde(default)]
+    pub fit_above_floor: Option<UncertaintyFit>,
     pub entropy: BasinEntropy,
     /// The map's own round-off floor (every coordinate by a few ulp), when
     /// the scene asks for nudges.
@@ -328,11 +352,14 @@ pub fn uncertainty(
         done(k + 1);
     }
     let fit = fit_uncertainty(&points);
+    let undetermined = map.summary().undetermined;
+    let fit_above_floor = undetermined.and_then(|u| fit_above(&points, u.fraction));
     Ok(UncertaintyReport {
+        fit_above_floor,
         title: scene.title.clone(),
         nudges,
         entropy: map_entropy(&map, box_side),
-        undetermined: map.summary().undetermined,
+        undetermined,
         points,
         fit,
         engine: engine.describe(),
@@ -503,5 +530,19 @@ mod tests {
         assert!((fit.intercept - 0.5f64.log10()).abs() < 1e-12);
         assert!(fit.alpha_se < 1e-9);
         assert!(fit_uncertainty(&points[..1]).is_none());
+        // A floor under the same law: taken out, the exponent comes back.
+        let floored: Vec<UncertaintyPoint> = points
+            .iter()
+            .map(|p| UncertaintyPoint {
+                uncertain: Share {
+                    fraction: p.uncertain.fraction + 1e-7,
+                    ..p.uncertain
+                },
+                ..*p
+            })
+            .collect();
+        let fit = fit_above(&floored, 1e-7).unwrap();
+        assert!((fit.alpha - 0.7).abs() < 1e-6, "{fit:?}");
+        assert!(fit_uncertainty(&floored).unwrap().alpha < 0.6);
     }
 }

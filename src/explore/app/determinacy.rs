@@ -89,6 +89,12 @@ fn diff_color(class: DiffClass) -> Color32 {
 }
 
 impl ExplorerApp {
+    /// The diff of the current map against the pinned one (`None`: nothing
+    /// pinned, or another grid).
+    pub fn pinned_diff(&self) -> Option<&MapDiff> {
+        self.determinacy.diff.as_ref()
+    }
+
     /// The side panel's determinacy section (edits `scene`).
     pub(super) fn determinacy_controls(&mut self, ui: &mut egui::Ui, scene: &mut Scene) {
         ui.separator();

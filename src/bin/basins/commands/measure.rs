@@ -44,11 +44,71 @@ pub struct MeasureArgs {
     /// with a sweep, the measures against b_tilde.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Run nothing: print and re-plot (--plot) the report(s) of an earlier
+    /// run's JSON.
+    #[arg(long, conflicts_with_all = ["scene", "sweep"])]
+    pub from: Option<PathBuf>,
+}
+
+/// A sweep's rows as `-o` writes them.
+#[derive(serde::Deserialize)]
+struct SweepRow {
+    b_tilde: f64,
+    report: UncertaintyReport,
+}
+
+/// A report written before `fit_above_floor` existed gets it (the same
+/// numbers a fresh run computes).
+fn with_floor_fit(mut r: UncertaintyReport) -> UncertaintyReport {
+    if r.fit_above_floor.is_none()
+        && let Some(u) = r.undetermined
+    {
+        r.fit_above_floor = basins::study::measures::fit_above(&r.points, u.fraction);
+    }
+    r
+}
+
+fn replot(from: &std::path::Path, plot: Option<&std::path::Path>) -> Result<()> {
+    let text = std::fs::read_to_string(from)?;
+    let bad = |e: serde_json::Error| {
+        anyhow::anyhow!(
+            "{}: not a report written by `basins measure`: {e}",
+            from.display()
+        )
+    };
+    if text.trim_start().starts_with('[') {
+        let rows: Vec<SweepRow> = serde_json::from_str(&text).map_err(bad)?;
+        let reports: Vec<(f64, UncertaintyReport)> = rows
+            .into_iter()
+            .map(|r| (r.b_tilde, with_floor_fit(r.report)))
+            .collect();
+        for (b, r) in &reports {
+            println!("b_tilde = {b}: {}", summary(r));
+        }
+        if let (Some(path), Some((_, first))) = (plot, reports.first()) {
+            let title = first.title.split(", run at b_tilde").next().unwrap_or("");
+            basins::plots::determinacy_sweep(&format!("{title} (damping swept)"), &reports, path)?;
+            println!("wrote {}", path.display());
+        }
+    } else {
+        let report = with_floor_fit(serde_json::from_str(&text).map_err(bad)?);
+        println!("{}", summary(&report));
+        if let Some(path) = plot {
+            basins::plots::uncertainty(&report, path)?;
+            println!("wrote {}", path.display());
+        }
+    }
+    Ok(())
 }
 
 pub fn run_measure(args: MeasureArgs) -> Result<()> {
+    if let Some(from) = &args.from {
+        basins::output::check_all([(args.plot.as_deref(), "--plot")])?;
+        return replot(from, args.plot.as_deref());
+    }
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
     apply_slice(&mut scene, &args.slice)?;
+    let scene_b_tilde = scene.protocol.b_tilde;
     scene.protocol = args.protocol.apply(scene.protocol)?;
     scene.check()?;
     basins::output::check_all([
@@ -88,6 +148,10 @@ pub fn run_measure(args: MeasureArgs) -> Result<()> {
         let mut at = scene.clone();
         at.protocol.b_tilde = b;
         at.protocol.validate()?;
+        // A scene's title names its own damping: say when the run overrides it.
+        if b != scene_b_tilde {
+            at.title = format!("{}, run at b_tilde = {b}", scene.title);
+        }
         let per_pixel = (at.slice.nudges as usize + 1) + eps.len() * args.directions;
         let bar = progress_bar(at.slice.pixels() * per_pixel, "runs");
         let progress = |k: usize| bar.inc(k as u64);
@@ -114,7 +178,8 @@ pub fn run_measure(args: MeasureArgs) -> Result<()> {
         if reports.len() == 1 {
             basins::plots::uncertainty(&reports[0].1, path)?;
         } else {
-            basins::plots::determinacy_sweep(&reports, path)?;
+            let title = format!("{} (damping swept)", scene.title);
+            basins::plots::determinacy_sweep(&title, &reports, path)?;
         }
         println!("wrote {}", path.display());
     }
@@ -147,7 +212,7 @@ pub fn summary(r: &UncertaintyReport) -> String {
         e.s_b,
         e.s_bb,
         if e.fractal_by_log2() {
-            " (> ln 2: fractal by the log 2 criterion)"
+            " (> ln 2: Daza et al.'s sign of a fractal boundary, unless boxes hold junctions of 3+ basins)"
         } else {
             ""
         }
@@ -166,6 +231,12 @@ pub fn summary(r: &UncertaintyReport) -> String {
         None => s.push_str(
             "\n  uncertainty exponent: no fit (fewer than two sizes with an uncertain start)",
         ),
+    }
+    if let Some(f) = r.fit_above_floor {
+        s.push_str(&format!(
+            "\n  above the round-off floor (f - f_0): alpha = {:.3} +- {:.3} (over {} sizes)",
+            f.alpha, f.alpha_se, f.points_used
+        ));
     }
     s.push_str(&format!("\n  {:.1} s on {}", r.elapsed_s, r.engine));
     s
