@@ -599,13 +599,8 @@ pub fn hatch_legend(summary: &crate::study::map::MapSummary) -> Option<LegendRow
     let share = summary.undetermined?;
     Some(LegendRow {
         entry: LegendEntry {
-            color: [20, 20, 20, 255],
-            text: format!(
-                "hatched: undetermined {:.1}% ({} of {})",
-                100.0 * share.fraction,
-                share.count,
-                share.of
-            ),
+            color: super::legend::HATCH_INK,
+            text: super::legend::hatch_text(share.count, share.of),
             kind: super::LegendKind::Undetermined,
             example: None,
         },

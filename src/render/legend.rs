@@ -53,6 +53,18 @@ pub struct LegendEntry {
     pub example: Option<usize>,
 }
 
+/// The legend line of the hatch over undetermined pixels (`basins map`'s
+/// PNG and the explorer).
+pub fn hatch_text(undetermined: usize, judged: usize) -> String {
+    format!(
+        "hatched: undetermined {:.1}% ({undetermined} of {judged})",
+        100.0 * undetermined as f64 / judged.max(1) as f64
+    )
+}
+
+/// The swatch of the hatch's legend line.
+pub const HATCH_INK: [u8; 4] = [20, 20, 20, 255];
+
 /// Colour of microstate `id` of `catalogue` in Fig. 2's scheme.
 pub fn microstate_color(catalogue: &Catalogue, id: usize, darken_rattlers: bool) -> [u8; 4] {
     let m = catalogue.microstates[id];

@@ -28,6 +28,20 @@ impl ExplorerApp {
         let (_, _, legend) =
             render::paint_input(scene, self.session.catalogue(), &finished, scene.view.color);
         let system = &scene.system;
+        // The hatch is an overlay, not a colour: its line comes last.
+        let judged: Vec<bool> = finished
+            .iter()
+            .filter_map(|p| p.determinacy.map(|d| d.determined()))
+            .collect();
+        let hatch = (scene.slice.nudges > 0).then(|| {
+            let k = judged.iter().filter(|d| !**d).count();
+            LegendRow {
+                color: render::legend::HATCH_INK,
+                text: render::legend::hatch_text(k, judged.len()),
+                thumb: None,
+                packing: None,
+            }
+        });
         legend
             .into_iter()
             .map(|entry| {
@@ -54,6 +68,7 @@ impl ExplorerApp {
                     packing,
                 }
             })
+            .chain(hatch)
             .collect()
     }
 
