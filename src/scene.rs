@@ -115,6 +115,13 @@ impl Slice {
     pub fn pixels(&self) -> usize {
         self.width as usize * self.height as usize
     }
+
+    /// The shorter side of a pixel, in box units (the largest perturbation
+    /// of an uncertainty study).
+    pub fn pixel_side(&self) -> f64 {
+        let [x0, x1, y0, y1] = self.window;
+        ((x1 - x0) / self.width as f64).min((y1 - y0) / self.height as f64)
+    }
 }
 
 /// How a map is shown.

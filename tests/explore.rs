@@ -374,3 +374,33 @@ fn a_pinned_map_shows_what_a_new_damping_changed() {
     assert_eq!(shown.compared, 16);
     assert_eq!(shown.classes, expected.classes);
 }
+
+#[test]
+fn compare_b_tilde_pins_the_first_map_and_moves_to_the_other_damping() {
+    let app = ExplorerApp::with_engine(
+        fig2(3),
+        ExploreOptions {
+            compare_b_tilde: Some(0.1),
+            ..Default::default()
+        },
+        cpu(),
+        8,
+        None,
+        None,
+    )
+    .unwrap();
+    let mut harness = Harness::builder()
+        .with_size(egui::vec2(1280.0, 820.0))
+        .build_ui_state(|ui, app: &mut ExplorerApp| app.show(ui), app);
+    wait_for(&mut harness, "the map at the other damping", |app| {
+        app.session.scene().protocol.b_tilde == 0.1 && app.session.progress().done
+    });
+    harness.step();
+    harness.step();
+    let d = harness
+        .state()
+        .pinned_diff()
+        .expect("the first map is pinned");
+    assert_eq!(d.compared, 9);
+    assert_eq!(d.unchanged.count + d.changed.count, 9);
+}

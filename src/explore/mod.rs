@@ -48,6 +48,10 @@ pub struct ExploreOptions {
     pub rattler_view: bool,
     /// Start by replaying this pixel (column, row).
     pub replay: Option<[u32; 2]>,
+    /// Once the first map is finished, pin it and recompute at this damping:
+    /// the changed pixels show over the new map (a scripted "pin, change
+    /// the damping").
+    pub compare_b_tilde: Option<f64>,
 }
 
 /// An engine for the explorer's worker, the pixels per chunk that suit it,

@@ -116,8 +116,10 @@ pub fn determinacy_sweep(
     if reports.is_empty() {
         return Err(BasinsError::Format("no reports: nothing to plot".into()));
     }
+    // The scene's title goes into the right panel's title: the left one
+    // is narrow and starts at the figure's edge.
     let mut left = Panel::new(
-        &format!("(a) undetermined pixels: {title}"),
+        "(a) undetermined pixels against damping",
         "b_tilde (dimensionless damping)",
         "undetermined share, % (1e-15 nudges)",
         true,
@@ -144,7 +146,7 @@ pub fn determinacy_sweep(
     left.legend = Some(SeriesLabelPosition::UpperRight);
     left.note_if_empty("no map with nudges");
     let mut right = Panel::new(
-        "(b) boundaries against damping",
+        &format!("(b) boundaries: {title}"),
         "b_tilde (dimensionless damping)",
         "S_bb, alpha, boundary fraction",
         true,

@@ -185,6 +185,28 @@ impl ExplorerApp {
         };
     }
 
+    /// Pin the current map (what the "pin this map" button does).
+    pub fn pin(&mut self) {
+        let side = self.current_side();
+        let label = side.name.clone();
+        self.determinacy.pinned = Some((side, label));
+        self.dirty = true;
+    }
+
+    /// `--compare-b-tilde`: once the first map is done, pin it and move to
+    /// the other damping.
+    pub(super) fn compare_pending(&mut self) {
+        if let Some(b) = self.options.compare_b_tilde
+            && self.session.progress().done
+        {
+            self.pin();
+            let mut scene = self.session.scene().clone();
+            scene.protocol.b_tilde = b;
+            self.apply_scene(scene);
+            self.options.compare_b_tilde = None;
+        }
+    }
+
     /// Take in a finished alpha study.
     pub(super) fn determinacy_poll(&mut self) {
         if let Some(job) = &self.determinacy.job
@@ -197,10 +219,7 @@ impl ExplorerApp {
 
     fn start_alpha(&mut self) {
         let scene = self.session.scene().clone();
-        let [x0, x1, y0, y1] = scene.slice.window;
-        let pixel =
-            ((x1 - x0) / scene.slice.width as f64).min((y1 - y0) / scene.slice.height as f64);
-        let eps = default_eps(pixel);
+        let eps = default_eps(scene.slice.pixel_side());
         let total =
             scene.slice.pixels() * (scene.slice.nudges as usize + 1 + eps.len() * ALPHA_DIRECTIONS);
         let cancel = Arc::new(AtomicBool::new(false));
@@ -326,10 +345,7 @@ impl ExplorerApp {
                 .on_hover_text("Keep this map; change damping or preset and see which pixels move.")
                 .clicked()
             {
-                let side = self.current_side();
-                let label = side.name.clone();
-                self.determinacy.pinned = Some((side, label));
-                self.dirty = true;
+                self.pin();
             }
             if self.determinacy.pinned.is_some() && ui.button("unpin").clicked() {
                 self.determinacy.pinned = None;
@@ -419,8 +435,15 @@ impl ExplorerApp {
                 ) {
                     let r = cell(k);
                     let width = (r.width() * 0.18).clamp(1.0, 3.0);
+                    // A dark rim under the colour: red on a red basin still shows.
                     painter.rect_stroke(
-                        r.shrink(width * 0.5),
+                        r,
+                        0.0,
+                        Stroke::new(width + 2.0, Color32::from_black_alpha(220)),
+                        egui::StrokeKind::Inside,
+                    );
+                    painter.rect_stroke(
+                        r.shrink(1.0),
                         0.0,
                         Stroke::new(width, diff_color(class)),
                         egui::StrokeKind::Inside,

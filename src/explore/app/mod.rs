@@ -396,6 +396,7 @@ impl ExplorerApp {
             }
         }
         self.determinacy_poll();
+        self.compare_pending();
         if let Some(job) = &self.replay_job
             && let Some(result) = job.take()
         {
@@ -492,7 +493,9 @@ impl ExplorerApp {
                 // later, so that the texture is on screen), or when time is up.
                 let replaying =
                     self.replay_job.is_some() || self.replay.as_ref().is_some_and(|r| r.2);
-                let ready = self.session.progress().done && !self.dirty && !replaying;
+                // `--compare-b-tilde`: the shot is of the second map.
+                let comparing = self.options.compare_b_tilde.is_some();
+                let ready = self.session.progress().done && !self.dirty && !replaying && !comparing;
                 if (ready && self.stats.intervals_ms.len() > 5) || time_up {
                     let (tx, rx) = channel();
                     let ctx2 = ctx.clone();

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use crate::args::*;
@@ -44,6 +44,12 @@ pub struct ExploreArgs {
     /// Start by replaying the trajectory of pixel COL,ROW (row 0 at the top).
     #[arg(long, value_name = "COL,ROW", value_parser = parse_pixel)]
     pub replay: Option<[u32; 2]>,
+    /// Once the map is finished, pin it and recompute at damping B: the pixels
+    /// whose final configuration changed are outlined over the new map (what
+    /// "pin this map" and the damping slider do by hand). With --screenshot,
+    /// the shot waits for the second map.
+    #[arg(long, value_name = "B")]
+    pub compare_b_tilde: Option<f64>,
 }
 
 pub fn run_explore(args: ExploreArgs) -> Result<()> {
@@ -68,6 +74,14 @@ pub fn run_explore(args: ExploreArgs) -> Result<()> {
             scene.slice.height
         );
     }
+    if let Some(b) = args.compare_b_tilde {
+        basins::model::Protocol {
+            b_tilde: b,
+            ..scene.protocol
+        }
+        .validate()
+        .context("--compare-b-tilde")?;
+    }
     if let Some(t) = args.exit_after
         && !(t.is_finite() && t > 0.0)
     {
@@ -90,6 +104,7 @@ fn launch(scene: Scene, args: ExploreArgs) -> Result<()> {
             dot_rattlers: args.dot_rattlers,
             rattler_view: args.rattler_view,
             replay: args.replay,
+            compare_b_tilde: args.compare_b_tilde,
         },
     )?;
     Ok(())

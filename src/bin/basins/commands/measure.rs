@@ -122,10 +122,8 @@ pub fn run_measure(args: MeasureArgs) -> Result<()> {
     } else {
         args.sweep.clone()
     };
-    let [x0, x1, y0, y1] = scene.slice.window;
-    let pixel = ((x1 - x0) / scene.slice.width as f64).min((y1 - y0) / scene.slice.height as f64);
     let eps = if args.eps.is_empty() {
-        default_eps(pixel)
+        default_eps(scene.slice.pixel_side())
     } else {
         args.eps.clone()
     };
