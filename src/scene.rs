@@ -130,6 +130,9 @@ pub struct View {
     pub color: ColorMode,
     /// Mark pixels whose final packing has rattlers.
     pub mark_rattlers: bool,
+    /// Lighten the pixels boundary refinement filled rather than ran.
+    #[serde(default)]
+    pub show_filled: bool,
 }
 
 impl Default for View {
@@ -137,6 +140,7 @@ impl Default for View {
         View {
             color: ColorMode::Microstate,
             mark_rattlers: false,
+            show_filled: false,
         }
     }
 }
@@ -219,6 +223,7 @@ struct SliceFile {
 struct ViewFile {
     color: Option<Spanned<String>>,
     mark_rattlers: Option<bool>,
+    show_filled: Option<bool>,
 }
 
 /// A value made for saving: it has no place in a source.
@@ -353,6 +358,7 @@ impl SceneFile {
             view: ViewFile {
                 color: Some(unspanned(scene.view.color.name().to_string())),
                 mark_rattlers: Some(scene.view.mark_rattlers),
+                show_filled: scene.view.show_filled.then_some(true),
             },
         }
     }
@@ -663,6 +669,7 @@ impl ViewFile {
         Ok(View {
             color,
             mark_rattlers: self.mark_rattlers.unwrap_or(false),
+            show_filled: self.show_filled.unwrap_or(false),
         })
     }
 }

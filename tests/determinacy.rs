@@ -189,6 +189,7 @@ fn map_records_with_nudges_resume_to_the_same_csv() {
                     records: Some(records),
                     batch: 2,
                     resumed: None,
+                    ..Default::default()
                 },
             )
         })
@@ -223,6 +224,7 @@ fn map_records_with_nudges_resume_to_the_same_csv() {
                 records: Some(&path),
                 batch: 2,
                 resumed: None,
+                ..Default::default()
             },
         )
     })

@@ -196,6 +196,7 @@ fn fixtures() -> &'static Fixtures {
                 records: Some(&map_path),
                 batch: 2,
                 resumed: None,
+                ..Default::default()
             },
         )
         .unwrap();
@@ -575,6 +576,7 @@ fn check_map_file(bytes: &[u8], catalogue: Catalogue) -> Result<bool, TestCaseEr
             records: Some(&path),
             batch: 0,
             resumed: None,
+            ..Default::default()
         },
     );
     let accepted = match map {
@@ -805,6 +807,7 @@ fn check_catalogue_file(bytes: &[u8]) -> Result<bool, TestCaseError> {
             records: Some(&map_path),
             batch: 0,
             resumed: None,
+            ..Default::default()
         },
     );
     let _ = std::fs::remove_file(&map_path);

@@ -174,6 +174,7 @@ fn figure_of(map: &BasinMap, scale: u32, title: &[String]) -> image::RgbaImage {
     let legend = figure::legend_rows(&map.scene, &map.pixels, legend);
     figure::compose(&figure::FigureParts {
         hatch: &[],
+        lighten: &[],
         rgba: &rgba,
         width: map.scene.slice.width,
         height: map.scene.slice.height,
@@ -217,6 +218,7 @@ fn the_figure_shows_the_painted_pixels_exactly() {
     let scale = 5;
     let img = figure::compose(&figure::FigureParts {
         hatch: &[],
+        lighten: &[],
         rgba: &rgba,
         width: 4,
         height: 4,
@@ -350,4 +352,98 @@ fn cli_map_writes_png_and_csv() {
     assert!(comments[0].contains("preview") || comments[0].contains("custom"));
     assert!(comments[3].contains("expected error"), "{}", comments[3]);
     assert_eq!(text.lines().filter(|l| !l.starts_with('#')).count(), 7);
+}
+
+mod boundary_refinement {
+    use super::*;
+    use basins::model::Preset;
+    use basins::study::map::{MapRun, compute_map_resumable};
+    use basins::study::refine::Refine;
+
+    fn quick_fig2(side: u32) -> Scene {
+        let mut s = common::slice::paper(side);
+        s.protocol = Preset::Quick.protocol();
+        s
+    }
+
+    fn refined(scene: &Scene, records: Option<&std::path::Path>) -> BasinMap {
+        common::with_quiet_control(|control| {
+            compute_map_resumable(
+                scene,
+                &CpuEngine::default(),
+                Catalogue::new(&scene.system),
+                control,
+                &MapRun {
+                    records,
+                    batch: 64,
+                    refine: Refine::Boundary,
+                    ..Default::default()
+                },
+            )
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn filled_pixels_are_marked_and_agree_with_the_full_map() {
+        let scene = quick_fig2(24);
+        let full = run(&scene, Catalogue::new(&scene.system));
+        let map = refined(&scene, None);
+        let s = map.summary();
+        assert_eq!(s.finished, 576, "every pixel computed or filled");
+        assert!(s.computed < 576 * 4 / 5, "{} of 576 run", s.computed);
+        assert_eq!(s.computed, map.pixels.iter().filter(|p| !p.filled).count());
+        // Label-free: a filled pixel's final configuration against the full map's.
+        use basins::study::diff::{DiffSide, diff};
+        let d = diff(
+            &DiffSide::of_map("full", &full),
+            &DiffSide::of_map("boundary", &map),
+        )
+        .unwrap();
+        for (k, p) in map.pixels.iter().enumerate() {
+            if !p.filled {
+                // A computed pixel is the full map's run, bit for bit.
+                assert_eq!(p.run, full.pixels[k].run, "pixel {k}");
+            }
+        }
+        assert!(
+            d.changed.count <= 576 / 50,
+            "{} filled pixels differ from the full map",
+            d.changed.count
+        );
+        // The CSV says which pixels ran.
+        let mut buf = Vec::new();
+        map.write_csv_to(&mut buf).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let at = header.iter().position(|c| *c == "computed").unwrap();
+        let ran = text
+            .lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(at) == Some("1"))
+            .count();
+        assert_eq!(ran, s.computed);
+    }
+
+    #[test]
+    fn a_boundary_map_resumes_to_the_same_csv() {
+        let scene = quick_fig2(12);
+        let dir = std::env::temp_dir().join(format!("basins-refine-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("map.jsonl");
+        let _ = std::fs::remove_file(&path);
+        let whole = refined(&scene, None);
+        refined(&scene, Some(&path));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let kept: Vec<&str> = text.lines().take(20).collect();
+        std::fs::write(&path, kept.join("\n") + "\n").unwrap();
+        let resumed = refined(&scene, Some(&path));
+        let csv = |m: &BasinMap| {
+            let mut b = Vec::new();
+            m.write_csv_to(&mut b).unwrap();
+            b
+        };
+        assert_eq!(csv(&resumed), csv(&whole));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

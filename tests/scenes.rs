@@ -359,6 +359,7 @@ fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
                 view: View {
                     color: ColorMode::Microstate,
                     mark_rattlers: true,
+                    show_filled: false,
                 },
             },
         ),
@@ -545,7 +546,11 @@ fn scene() -> impl Strategy<Value = Scene> {
                 side(),
                 prop_oneof![Just(0u32), 0..=basins::scene::MAX_NUDGES],
             );
-            let view = (prop::sample::select(ColorMode::ALL), any::<bool>());
+            let view = (
+                prop::sample::select(ColorMode::ALL),
+                any::<bool>(),
+                any::<bool>(),
+            );
             (
                 Just(System::new(n, sizes).unwrap()),
                 protocol(),
@@ -559,7 +564,7 @@ fn scene() -> impl Strategy<Value = Scene> {
                 system,
                 protocol,
                 (free, partners, window, width, height, nudges),
-                (color, mark),
+                (color, mark, filled),
                 title,
             )| {
                 Scene {
@@ -577,6 +582,7 @@ fn scene() -> impl Strategy<Value = Scene> {
                     view: View {
                         color,
                         mark_rattlers: mark,
+                        show_filled: filled,
                     },
                 }
             },

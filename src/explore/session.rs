@@ -578,6 +578,7 @@ impl Session {
                 outcome,
                 n_rattlers,
                 determinacy,
+                filled: false,
             });
             self.nudged[i as usize] = nudged;
         }
@@ -632,6 +633,7 @@ impl Session {
                         outcome: Outcome::NotJammed,
                         n_rattlers: None,
                         determinacy: None,
+                        filled: false,
                     },
                 });
             }

@@ -72,6 +72,8 @@ pub struct FigureParts<'a> {
     pub rgba: &'a [u8],
     /// Pixels to hatch (undetermined ones), row-major; empty: none.
     pub hatch: &'a [bool],
+    /// Pixels to lighten (filled, not run), row-major; empty: none.
+    pub lighten: &'a [bool],
     pub width: u32,
     pub height: u32,
     /// PNG pixels per map pixel along each side.
@@ -542,8 +544,15 @@ fn draw_map(
             } else {
                 [c[0], c[1], c[2]]
             };
-            let c = if parts.hatch.get(((y / s) * w + x / s) as usize) == Some(&true) {
+            let k = ((y / s) * w + x / s) as usize;
+            let c = if parts.hatch.get(k) == Some(&true) {
                 hatched(c, x, y, s)
+            } else {
+                c
+            };
+            // Filled pixels: halfway to white, so the computed ones stand out.
+            let c = if parts.lighten.get(k) == Some(&true) {
+                c.map(|v| ((v as u16 + 255) / 2) as u8)
             } else {
                 c
             };
@@ -735,9 +744,28 @@ pub fn map_figure(
             crate::model::nudge::floor_eps(map.precision)
         ));
     }
+    let lighten: Vec<bool> = if scene.view.show_filled {
+        map.pixels.iter().map(|p| p.filled).collect()
+    } else {
+        Vec::new()
+    };
+    if summary.computed < summary.finished {
+        caption.push(format!(
+            "Boundary refinement: {} of {} pixels run ({:.1}%), the rest filled from their tile's border{}.",
+            summary.computed,
+            summary.finished,
+            100.0 * summary.computed as f64 / summary.finished.max(1) as f64,
+            if scene.view.show_filled {
+                " (lightened)"
+            } else {
+                ""
+            }
+        ));
+    }
     compose(&FigureParts {
         rgba: &rgba,
         hatch: &hatch,
+        lighten: &lighten,
         width: scene.slice.width,
         height: scene.slice.height,
         scale,
@@ -826,6 +854,7 @@ pub fn diff_figure(
     compose(&FigureParts {
         rgba: &diff.rgba(),
         hatch: &[],
+        lighten: &[],
         width: w,
         height: h,
         scale,

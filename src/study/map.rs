@@ -8,11 +8,12 @@ use std::time::{Duration, Instant};
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::{Catalogue, Outcome, classify_runs};
-use crate::model::nudge::Determinacy;
+use crate::model::nudge::{Determinacy, EndState, same_position_tol};
 use serde::{Deserialize, Serialize};
 
 use super::determinacy::{Nudging, Share};
 use super::records::{self, SampleRecord};
+use super::refine::{FIRST_TILE, Refine, TileRefiner};
 use crate::model::{Precision, Protocol, RunResult, Sizes};
 use crate::scene::{Scene, Slice};
 
@@ -31,6 +32,9 @@ pub struct PixelRecord {
     /// Whether the pixel's nudged runs agree (`None`: run without nudges,
     /// or not finished).
     pub determinacy: Option<Determinacy>,
+    /// Not run: filled from a computed pixel of the same tile border
+    /// (`--refine boundary`); `run` is that pixel's.
+    pub filled: bool,
 }
 
 /// A computed basin map with the catalogue its numbers refer to.
@@ -95,6 +99,8 @@ pub struct MapRun<'a> {
     pub batch: usize,
     /// Told how many pixels were already on file.
     pub resumed: Option<&'a dyn Fn(usize)>,
+    /// Every pixel, or tile borders only ([`super::refine`]).
+    pub refine: Refine,
 }
 
 /// Pixels per batch of a map with records: a kill loses at most this many.
@@ -207,46 +213,85 @@ pub fn compute_map_resumable(
         }
         writer = Some(w);
     }
-    let todo: Vec<usize> = (0..pixels).filter(|&k| runs[k].is_none()).collect();
-    let batch_size = match (&writer, run.batch) {
-        (None, _) => todo.len().max(1),
-        (Some(_), 0) => DEFAULT_RECORDS_BATCH,
-        (Some(_), b) => b,
-    };
     let nudging = Nudging::floor(nudges, engine.precision());
-    for chunk in todo.chunks(batch_size) {
-        if control.cancelled() {
-            break;
-        }
-        let starts: Vec<f64> = chunk
-            .iter()
-            .flat_map(|&k| {
-                let (col, row) = (k as u32 % scene.slice.width, k as u32 / scene.slice.width);
-                scene
-                    .slice
-                    .initial_condition(scene.slice.pixel_start(col, row))
-            })
-            .collect();
-        let finished = nudging.run(&scene.system, &scene.protocol, &starts, engine, control)?;
-        if let Some(w) = writer.as_mut() {
-            let done: Vec<SampleRecord> = chunk
+    let w = scene.slice.width;
+    // Run `todo` in batches, appending each to the records.
+    let mut run_pixels = |todo: &[usize],
+                          runs: &mut Vec<Option<RunResult>>,
+                          nudged: &mut Vec<Vec<RunResult>>|
+     -> Result<(), BasinsError> {
+        let batch_size = match (&writer, run.batch) {
+            (None, _) => todo.len().max(1),
+            (Some(_), 0) => DEFAULT_RECORDS_BATCH,
+            (Some(_), b) => b,
+        };
+        for chunk in todo.chunks(batch_size) {
+            if control.cancelled() {
+                break;
+            }
+            let starts: Vec<f64> = chunk
                 .iter()
-                .zip(&finished)
-                .filter_map(|(&k, r)| {
-                    r.clone()
-                        .map(|(own, n)| SampleRecord::with_nudged(k as u64, own, n))
+                .flat_map(|&k| {
+                    let (col, row) = (k as u32 % w, k as u32 / w);
+                    scene
+                        .slice
+                        .initial_condition(scene.slice.pixel_start(col, row))
                 })
                 .collect();
-            w.append(&done)?;
-        }
-        for (&k, r) in chunk.iter().zip(finished) {
-            if let Some((own, n)) = r {
-                runs[k] = Some(own);
-                nudged[k] = n;
+            let finished = nudging.run(&scene.system, &scene.protocol, &starts, engine, control)?;
+            if let Some(wr) = writer.as_mut() {
+                let done: Vec<SampleRecord> = chunk
+                    .iter()
+                    .zip(&finished)
+                    .filter_map(|(&k, r)| {
+                        r.clone()
+                            .map(|(own, n)| SampleRecord::with_nudged(k as u64, own, n))
+                    })
+                    .collect();
+                wr.append(&done)?;
+            }
+            for (&k, r) in chunk.iter().zip(finished) {
+                if let Some((own, n)) = r {
+                    runs[k] = Some(own);
+                    nudged[k] = n;
+                }
             }
         }
+        Ok(())
+    };
+    let mut filled = vec![None; pixels];
+    match run.refine {
+        Refine::Full => {
+            let todo: Vec<usize> = (0..pixels).filter(|&k| runs[k].is_none()).collect();
+            run_pixels(&todo, &mut runs, &mut nudged)?;
+        }
+        Refine::Boundary => {
+            let mut tiles = TileRefiner::new(w, scene.slice.height, FIRST_TILE);
+            let mut ends: Vec<Option<EndState>> = vec![None; pixels];
+            let tol = same_position_tol(engine.precision());
+            while !tiles.is_done() && !control.cancelled() {
+                let wanted = tiles.wanted();
+                let todo: Vec<usize> = wanted
+                    .iter()
+                    .copied()
+                    .filter(|&k| runs[k].is_none())
+                    .collect();
+                run_pixels(&todo, &mut runs, &mut nudged)?;
+                for &k in &wanted {
+                    if let Some(r) = &runs[k] {
+                        tiles.computed(k);
+                        ends[k].get_or_insert_with(|| EndState::of(&scene.system, r));
+                    }
+                }
+                tiles.settle(|a, b| match (&ends[a], &ends[b]) {
+                    (Some(x), Some(y)) => x.same_as(y, tol),
+                    _ => false,
+                });
+            }
+            filled = tiles.filled();
+        }
     }
-    Ok(BasinMap::from_runs(
+    let mut map = BasinMap::from_runs(
         scene,
         engine.describe(),
         &runs,
@@ -254,10 +299,31 @@ pub fn compute_map_resumable(
         catalogue,
         started.elapsed(),
         engine.precision(),
-    ))
+    );
+    map.fill(&filled);
+    Ok(map)
 }
 
 impl BasinMap {
+    /// Fill the pixels not run from the computed pixel `filled[k]` names
+    /// (boundary refinement): its run and outcome, marked `filled`, with no
+    /// word on determinacy.
+    pub fn fill(&mut self, filled: &[Option<usize>]) {
+        for (k, from) in filled.iter().enumerate() {
+            if let Some(&from) = from.as_ref()
+                && self.pixels[k].run.is_none()
+            {
+                let source = self.pixels[from].clone();
+                let p = &mut self.pixels[k];
+                p.run = source.run;
+                p.outcome = source.outcome;
+                p.n_rattlers = source.n_rattlers;
+                p.determinacy = None;
+                p.filled = true;
+            }
+        }
+    }
+
     /// The map of `runs` (one per pixel, row-major from the top row; `None`
     /// for a pixel not run), classified into `catalogue` in pixel order, so
     /// that its numbers never depend on how the runs were batched. `nudged`:
@@ -296,6 +362,7 @@ impl BasinMap {
                     outcome,
                     n_rattlers,
                     determinacy,
+                    filled: false,
                 }
             })
             .collect();
@@ -326,6 +393,8 @@ pub struct MapSummary {
     pub mean_compression_steps: f64,
     /// Pixels whose nudged runs disagree, of those judged (`None`: no nudges).
     pub undetermined: Option<Share>,
+    /// Pixels run (the rest of `finished` filled by boundary refinement).
+    pub computed: usize,
 }
 
 impl BasinMap {
@@ -340,8 +409,12 @@ impl BasinMap {
         for p in &self.pixels {
             let Some(run) = &p.run else { continue };
             s.finished += 1;
-            md += run.md_steps as f64;
-            comp += run.compression_steps as f64;
+            if !p.filled {
+                // A filled pixel's run is its source's: its cost is not spent.
+                s.computed += 1;
+                md += run.md_steps as f64;
+                comp += run.compression_steps as f64;
+            }
             match p.outcome {
                 Outcome::Stable { microstate, id } => {
                     s.stable += 1;
@@ -365,9 +438,9 @@ impl BasinMap {
                 judged.len(),
             ));
         }
-        if s.finished > 0 {
-            s.mean_md_steps = md / s.finished as f64;
-            s.mean_compression_steps = comp / s.finished as f64;
+        if s.computed > 0 {
+            s.mean_md_steps = md / s.computed as f64;
+            s.mean_compression_steps = comp / s.computed as f64;
         }
         s
     }
@@ -409,7 +482,7 @@ impl BasinMap {
         let n = self.scene.system.n();
         write!(
             out,
-            "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes"
+            "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes,computed"
         )?;
         for i in 0..n {
             write!(out, ",fx{i},fy{i}")?;
@@ -441,6 +514,7 @@ impl BasinMap {
                 Some(d) => write!(out, ",{},{}", d.determined() as u8, d.outcomes)?,
                 None => write!(out, ",,")?,
             }
+            write!(out, ",{}", (p.run.is_some() && !p.filled) as u8)?;
             match &p.run {
                 Some(r) => {
                     for c in &r.positions {

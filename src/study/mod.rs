@@ -22,3 +22,4 @@ pub mod diff;
 pub mod map;
 pub mod measures;
 pub mod records;
+pub mod refine;

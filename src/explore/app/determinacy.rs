@@ -128,6 +128,7 @@ impl ExplorerApp {
                         outcome: crate::model::classify::Outcome::NotJammed,
                         n_rattlers: None,
                         determinacy: None,
+                        filled: false,
                     }
                 })
             })

@@ -31,6 +31,14 @@ pub struct MapArgs {
     /// Darken the colours of packings that have rattlers.
     #[arg(long)]
     pub mark_rattlers: bool,
+    /// full: run every pixel; boundary: run tile borders and fill a tile whose
+    /// border agrees (the CSV's `computed` says which; an island inside a tile
+    /// is missed).
+    #[arg(long, value_parser = choice::<basins::study::refine::Refine>(), default_value = "full")]
+    pub refine: basins::study::refine::Refine,
+    /// Lighten the pixels that boundary refinement filled rather than ran.
+    #[arg(long)]
+    pub show_filled: bool,
     /// Output PNG.
     #[arg(short, long, default_value = "map.png")]
     pub output: PathBuf,
@@ -70,6 +78,7 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         scene.view.color = c;
     }
     scene.view.mark_rattlers |= args.mark_rattlers;
+    scene.view.show_filled |= args.show_filled;
     scene.check()?;
     // Every output is checked before the first trajectory: a typo must not
     // cost a finished map.
@@ -117,6 +126,7 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         records: args.records.as_deref(),
         batch: args.batch,
         resumed: Some(&resumed),
+        refine: args.refine,
     };
     let map = compute_map_resumable(&scene, engine, catalogue, &control, &run)?;
     bar.finish_and_clear();
@@ -142,6 +152,15 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         summary.unstable,
         summary.failed
     );
+    if summary.computed < summary.finished {
+        println!(
+            "boundary refinement: {} of {} pixels run ({:.1}%), {} filled from their tile's border",
+            summary.computed,
+            summary.finished,
+            100.0 * summary.computed as f64 / summary.finished.max(1) as f64,
+            summary.finished - summary.computed
+        );
+    }
     println!(
         "mean {:.3e} MD steps and {:.0} compression steps per trajectory; {:.1} s on {}",
         summary.mean_md_steps,
