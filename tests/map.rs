@@ -41,7 +41,7 @@ fn csv_has_the_documented_columns_and_one_row_per_pixel() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes,fx0,fy0,fx1,fy1,fx2,fy2"
+        "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes,computed,fx0,fy0,fx1,fy1,fx2,fy2"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 16);
@@ -49,9 +49,9 @@ fn csv_has_the_documented_columns_and_one_row_per_pixel() {
     let r = &rows[1];
     assert_eq!((r[0], r[1], r[2], r[3]), ("1", "0", "0.375", "0.875"));
     for r in &rows {
-        assert_eq!(r.len(), 22);
-        // No nudges: no word on determinacy.
-        assert_eq!(&r[14..16], &["", ""]);
+        assert_eq!(r.len(), 23);
+        // No nudges: no word on determinacy; every pixel ran.
+        assert_eq!(&r[14..17], &["", "", "1"]);
         let status = r[4];
         let packing: i64 = r[9].parse().unwrap();
         if status == "jammed" && packing >= 0 {
@@ -62,7 +62,7 @@ fn csv_has_the_documented_columns_and_one_row_per_pixel() {
             assert_eq!(&r[9..13], &["-1", "-1", "-1", "-1"]);
         }
         // Partners 1 and 2 end near where the packing puts disks, inside the box.
-        for c in &r[14..] {
+        for c in &r[17..] {
             let v: f64 = c.parse().unwrap();
             assert!((0.0..=1.0).contains(&v));
         }
@@ -346,11 +346,13 @@ fn cli_map_writes_png_and_csv() {
     let img = image::open(&png).unwrap();
     assert!(img.width() > 3 * 100);
     let text = std::fs::read_to_string(&csv).unwrap();
-    // Four `# ` lines state the protocol, precision, backend and error budget.
+    // Five `# ` lines state the system, protocol, precision, backend and
+    // error budget.
     let comments: Vec<&str> = text.lines().filter(|l| l.starts_with("# ")).collect();
-    assert_eq!(comments.len(), 4, "{text}");
-    assert!(comments[0].contains("preview") || comments[0].contains("custom"));
-    assert!(comments[3].contains("expected error"), "{}", comments[3]);
+    assert_eq!(comments.len(), 5, "{text}");
+    assert!(comments[0].starts_with("# system: N = "), "{}", comments[0]);
+    assert!(comments[1].contains("preview") || comments[1].contains("custom"));
+    assert!(comments[4].contains("expected error"), "{}", comments[4]);
     assert_eq!(text.lines().filter(|l| !l.starts_with('#')).count(), 7);
 }
 
