@@ -356,6 +356,42 @@ fn cli_map_writes_png_and_csv() {
     assert_eq!(text.lines().filter(|l| !l.starts_with('#')).count(), 7);
 }
 
+#[test]
+fn a_preset_keeps_the_scenes_damping() {
+    let dir = std::env::temp_dir().join(format!("basins-preset-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("b01.csv");
+    let scene = basins::scene::shipped_scenes_dir().join("fig2-b0.1.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .arg("map")
+        .arg(&scene)
+        .args([
+            "--preset",
+            "quick",
+            "--width",
+            "2",
+            "--height",
+            "1",
+            "--backend",
+            "cpu",
+        ])
+        .arg("-o")
+        .arg(dir.join("b01.png"))
+        .arg("--data")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let protocol = text.lines().find(|l| l.starts_with("# protocol:")).unwrap();
+    assert!(protocol.contains("quick (b_tilde=0.1,"), "{protocol}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 mod boundary_refinement {
     use super::*;
     use basins::model::Preset;

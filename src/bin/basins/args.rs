@@ -67,7 +67,14 @@ pub struct ProtocolArgs {
 impl ProtocolArgs {
     pub fn apply(&self, mut protocol: Protocol) -> Result<Protocol> {
         if let Some(p) = self.preset {
-            protocol = p.protocol();
+            // b_tilde is the physics under study, not an accuracy knob: a
+            // preset keeps the scene's (as the explorer's preset menu does).
+            // It used to reset it to 1, so `fig2-b0.1.toml --preset
+            // reference` ran at b_tilde = 1.
+            protocol = Protocol {
+                b_tilde: protocol.b_tilde,
+                ..p.protocol()
+            };
         }
         let set = |v: Option<f64>, t: &mut f64| {
             if let Some(v) = v {
