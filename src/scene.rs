@@ -124,6 +124,16 @@ impl Slice {
     }
 }
 
+/// A scene's title for a run at `run_b_tilde`: the title names the scene's
+/// own damping (`scene_b_tilde`), so an override is said.
+pub fn title_at_damping(title: &str, scene_b_tilde: f64, run_b_tilde: f64) -> String {
+    if run_b_tilde == scene_b_tilde {
+        title.to_string()
+    } else {
+        format!("{title}, run at b_tilde = {run_b_tilde}")
+    }
+}
+
 /// How a map is shown.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct View {

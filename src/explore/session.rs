@@ -24,17 +24,6 @@ use crate::study::map::{BasinMap, PixelRecord};
 /// Samples per side of the first (coarsest) pass, at least.
 pub const FIRST_PASS_SIDE: u32 = 4;
 
-/// A category key of a finished pixel: two pixels with one key look the same
-/// in every colour mode that matters for refinement (the microstate, or the
-/// kind of failure).
-fn outcome_key(outcome: &Outcome) -> u64 {
-    match outcome {
-        Outcome::Stable { id, .. } => *id as u64,
-        Outcome::Unstable => u64::MAX - 1,
-        Outcome::NotJammed => u64::MAX,
-    }
-}
-
 /// Coarse-to-fine order of the pixels of a `width x height` grid.
 ///
 /// Pass `k` computes the pixels whose column and row are multiples of the
@@ -121,7 +110,7 @@ impl Refiner {
     pub fn finish(&mut self, index: u32, outcome: &Outcome) {
         let slot = &mut self.keys[index as usize];
         if slot.is_none() {
-            *slot = Some(outcome_key(outcome));
+            *slot = Some(outcome.key());
             self.finished += 1;
             self.pending = self.pending.saturating_sub(1);
         }

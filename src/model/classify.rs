@@ -178,6 +178,16 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// A category key: one per microstate, one for "unstable", one for
+    /// "failed" (refinement and basin entropies compare outcomes by it).
+    pub fn key(&self) -> u64 {
+        match self {
+            Outcome::Stable { id, .. } => *id as u64,
+            Outcome::Unstable => u64::MAX - 1,
+            Outcome::NotJammed => u64::MAX,
+        }
+    }
+
     pub fn microstate(&self) -> Option<(Microstate, usize)> {
         match *self {
             Outcome::Stable { microstate, id } => Some((microstate, id)),

@@ -89,14 +89,21 @@ pub fn nudge(initial: &[f64], j: usize, nudges: usize, eps: f64, scope: NudgeSco
     out
 }
 
+/// The `nudges` nudged copies of every start of `starts` (`w` coordinates
+/// each), flattened, start by start (for runs whose own start is known).
+pub fn copies(starts: &[f64], w: usize, nudges: usize, eps: f64, scope: NudgeScope) -> Vec<f64> {
+    starts
+        .chunks_exact(w)
+        .flat_map(|s| (1..=nudges).flat_map(move |j| nudge(s, j, nudges, eps, scope)))
+        .collect()
+}
+
 /// `initial` (one start) followed by its `nudges` nudged copies, flattened:
 /// `(nudges + 1) * 2N` coordinates, the start's own first.
 pub fn with_nudges(initial: &[f64], nudges: usize, eps: f64, scope: NudgeScope) -> Vec<f64> {
     let mut out = Vec::with_capacity((nudges + 1) * initial.len());
     out.extend_from_slice(initial);
-    for j in 1..=nudges {
-        out.extend(nudge(initial, j, nudges, eps, scope));
-    }
+    out.extend(copies(initial, initial.len(), nudges, eps, scope));
     out
 }
 

@@ -459,12 +459,11 @@ impl StartsSource {
             }),
             StartsSource::Slice(scene) => {
                 scene.check()?;
-                // A scene's title names its own damping; say when the run overrides it.
-                let title = if run_b_tilde != scene.protocol.b_tilde {
-                    format!("{}, run at b_tilde = {run_b_tilde}", scene.title)
-                } else {
-                    scene.title.clone()
-                };
+                let title = crate::scene::title_at_damping(
+                    &scene.title,
+                    scene.protocol.b_tilde,
+                    run_b_tilde,
+                );
                 Ok(Starts {
                     title,
                     system: scene.system.clone(),
@@ -582,14 +581,8 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     // The reference's floor: starts whose nudged copies end elsewhere.
     let determined: Option<Vec<bool>> = if job.nudges > 0 {
         let eps = nudge::floor_eps(Precision::F64);
-        let nudged: Vec<f64> = job
-            .initial
-            .chunks_exact(w)
-            .flat_map(|s| {
-                (1..=job.nudges)
-                    .flat_map(move |j| nudge::nudge(s, j, job.nudges, eps, NudgeScope::All))
-            })
-            .collect();
+        // Apart from the reference's own runs, so its wall time stays its own.
+        let nudged = nudge::copies(job.initial, w, job.nudges, eps, NudgeScope::All);
         let (runs, wall) = run_timed(engine.as_ref(), system, &job.reference, &nudged, &quiet)?;
         let flags: Vec<bool> = ref_runs
             .iter()

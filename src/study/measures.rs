@@ -19,11 +19,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::determinacy::{Nudging, Share};
+use super::determinacy::Share;
 use super::map::BasinMap;
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
-use crate::model::classify::Outcome;
 use crate::model::nudge::{self, EndState, NudgeScope};
 use crate::scene::Scene;
 
@@ -60,13 +59,7 @@ impl BasinEntropy {
 pub fn outcome_labels(map: &BasinMap) -> Vec<Option<u64>> {
     map.pixels
         .iter()
-        .map(|p| {
-            p.run.as_ref().map(|_| match p.outcome {
-                Outcome::Stable { id, .. } => id as u64,
-                Outcome::Unstable => u64::MAX - 1,
-                Outcome::NotJammed => u64::MAX,
-            })
-        })
+        .map(|p| p.run.as_ref().map(|_| p.outcome.key()))
         .collect()
 }
 
@@ -310,33 +303,21 @@ pub fn uncertainty(
     let mut points = Vec::with_capacity(eps.len());
     for (k, &e) in eps.iter().enumerate() {
         // The own run is already known: run the nudged copies only.
-        let nudged: Vec<f64> = starts
-            .chunks_exact(w)
-            .flat_map(|s| {
-                (1..=nudges).flat_map(move |j| {
-                    nudge::nudge(
-                        s,
-                        j,
-                        nudges,
-                        e,
-                        NudgeScope::Free {
-                            free: scene.slice.free,
-                        },
-                    )
-                })
-            })
-            .collect();
-        let runs = Nudging {
-            count: 0,
-            eps: e,
-            scope: NudgeScope::All,
-        }
-        .run(system, &scene.protocol, &nudged, engine, control)?;
+        let free = NudgeScope::Free {
+            free: scene.slice.free,
+        };
+        let nudged = nudge::copies(&starts, w, nudges, e, free);
+        let batch = crate::engine::Batch {
+            system,
+            protocol: &scene.protocol,
+            initial: &nudged,
+        };
+        let runs = engine.run(&batch, control)?;
         let mut uncertain = 0;
         for (p, group) in runs.chunks(nudges).enumerate() {
             let ends: Option<Vec<EndState>> = group
                 .iter()
-                .map(|r| r.as_ref().map(|(run, _)| EndState::of(system, run)))
+                .map(|r| r.as_ref().map(|run| EndState::of(system, run)))
                 .collect();
             let Some(ends) = ends else {
                 return Err(BasinsError::Interrupted);

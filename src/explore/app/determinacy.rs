@@ -149,13 +149,7 @@ impl ExplorerApp {
             .session
             .pixel_slots()
             .iter()
-            .map(|p| {
-                p.as_ref().map(|p| match p.outcome {
-                    crate::model::classify::Outcome::Stable { id, .. } => id as u64,
-                    crate::model::classify::Outcome::Unstable => u64::MAX - 1,
-                    crate::model::classify::Outcome::NotJammed => u64::MAX,
-                })
-            })
+            .map(|p| p.as_ref().map(|p| p.outcome.key()))
             .collect();
         self.determinacy.entropy = Some(basin_entropy(
             &labels,
@@ -170,8 +164,10 @@ impl ExplorerApp {
             .collect();
         self.determinacy.undetermined = (scene.slice.nudges > 0)
             .then(|| Share::of(judged.iter().filter(|d| !**d).count(), judged.len()));
+        // The comparison classifies every pixel's final state: done once the
+        // map is finished, not on every repaint while it refines.
         self.determinacy.diff = match &self.determinacy.pinned {
-            Some((pinned, _)) => {
+            Some((pinned, _)) if self.session.progress().done => {
                 let current = self.current_side();
                 let same_grid =
                     pinned.width == current.width
@@ -182,7 +178,7 @@ impl ExplorerApp {
                         });
                 same_grid.then(|| diff_unchecked(pinned, &current))
             }
-            None => None,
+            _ => None,
         };
     }
 
@@ -359,6 +355,9 @@ impl ExplorerApp {
                 scene_label(self.session.scene())
             ));
             match &self.determinacy.diff {
+                None if !done => {
+                    ui.small("the changed pixels show once the map is finished");
+                }
                 None => {
                     ui.small("another grid: pin again to compare");
                 }

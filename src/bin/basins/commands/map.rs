@@ -67,13 +67,8 @@ pub fn run_map(args: MapArgs) -> Result<()> {
     apply_slice(&mut scene, &args.slice)?;
     let scene_b_tilde = scene.protocol.b_tilde;
     scene.protocol = args.protocol.apply(scene.protocol)?;
-    // A scene's title names its own damping: say when the run overrides it.
-    if scene.protocol.b_tilde != scene_b_tilde {
-        scene.title = format!(
-            "{}, run at b_tilde = {}",
-            scene.title, scene.protocol.b_tilde
-        );
-    }
+    scene.title =
+        basins::scene::title_at_damping(&scene.title, scene_b_tilde, scene.protocol.b_tilde);
     if let Some(c) = args.color {
         scene.view.color = c;
     }

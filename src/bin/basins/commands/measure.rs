@@ -146,10 +146,7 @@ pub fn run_measure(args: MeasureArgs) -> Result<()> {
         let mut at = scene.clone();
         at.protocol.b_tilde = b;
         at.protocol.validate()?;
-        // A scene's title names its own damping: say when the run overrides it.
-        if b != scene_b_tilde {
-            at.title = format!("{}, run at b_tilde = {b}", scene.title);
-        }
+        at.title = basins::scene::title_at_damping(&scene.title, scene_b_tilde, b);
         let per_pixel = (at.slice.nudges as usize + 1) + eps.len() * args.directions;
         let bar = progress_bar(at.slice.pixels() * per_pixel, "runs");
         let progress = |k: usize| bar.inc(k as u64);
