@@ -15,7 +15,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::Engine;
-use crate::engine::cpu::CpuEngine;
+use crate::engine::cpu::{CpuEngine, CpuLanes};
 use crate::error::BasinsError;
 use crate::gpu::{GpuContext, GpuEngine, GpuOptions, KernelLayout};
 use crate::model::Precision;
@@ -61,6 +61,8 @@ pub struct EngineRequest {
     pub backend: BackendChoice,
     /// CPU engine threads; `None`: rayon's global pool (every core).
     pub threads: Option<usize>,
+    /// The CPU engine's SIMD lanes.
+    pub lanes: CpuLanes,
     pub precision: Precision,
     /// The GPU engine's kernel layout (the CPU engine ignores it).
     pub layout: KernelLayout,
@@ -99,7 +101,10 @@ pub fn select(request: &EngineRequest) -> Result<Selected, BasinsError> {
             ));
         }
         Ok(Selected {
-            engine: Box::new(cpu_engine(request.threads)),
+            engine: Box::new(CpuEngine {
+                lanes: request.lanes.resolve()?,
+                ..cpu_engine(request.threads)
+            }),
             note,
             gpu: None,
         })
@@ -166,5 +171,9 @@ pub fn gpu_engine(
 
 /// [`cpu_engine`] with explicit finder options (the ablation's variants).
 pub fn cpu_engine_with(options: crate::model::FinderOptions, threads: Option<usize>) -> CpuEngine {
-    CpuEngine { options, threads }
+    CpuEngine {
+        options,
+        threads,
+        ..Default::default()
+    }
 }

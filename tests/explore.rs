@@ -9,11 +9,13 @@ use std::time::{Duration, Instant};
 
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Control, Engine};
+use basins::explore::app::{pan_window_by_pixels, zoom_window_by_three};
 use basins::explore::session::Session;
 use basins::explore::{ExploreOptions, ExplorerApp};
 use basins::model::classify::Catalogue;
 use basins::scene::Scene;
-use basins::study::map::compute_map;
+use basins::study::map::{MapRun, compute_map, compute_map_resumable};
+use basins::study::refine::Refine;
 use eframe::egui;
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
@@ -72,6 +74,97 @@ fn a_refined_map_exports_exactly_what_basins_map_writes() {
     .unwrap();
     assert_eq!(png_a.dimensions(), png_b.dimensions());
     assert!(png_a == png_b, "explorer PNG differs from basins map's");
+}
+
+/// `basins map --refine boundary` of `scene`, as CSV text.
+fn boundary_map_csv(scene: &Scene) -> String {
+    let progress = |_: usize| {};
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let run = MapRun {
+        refine: Refine::Boundary,
+        ..MapRun::default()
+    };
+    let map = compute_map_resumable(
+        scene,
+        &CpuEngine::default(),
+        Catalogue::new(&scene.system),
+        &control,
+        &run,
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    map.write_csv_to(&mut out).unwrap();
+    String::from_utf8(out).unwrap()
+}
+
+fn csv_of(session: &Session) -> String {
+    let mut out = Vec::new();
+    session.map_for_export().write_csv_to(&mut out).unwrap();
+    String::from_utf8(out).unwrap()
+}
+
+/// The explorer's default, boundary refinement, runs the pixels `basins map
+/// --refine boundary` runs and fills the rest from the same borders: the
+/// two CSVs (with the `computed` column) are the same text.
+#[test]
+fn boundary_refinement_in_the_explorer_is_basins_maps() {
+    let scene = fig2(20);
+    let mut session =
+        Session::with_refine(scene.clone(), cpu(), 8, noop(), Refine::Boundary).unwrap();
+    session.run_to_end(PATIENCE).unwrap();
+    let p = session.progress();
+    assert!(p.done && p.finished == 400, "{p:?}");
+    assert!(p.computed < 400, "nothing was filled: {p:?}");
+    assert_eq!(csv_of(&session), boundary_map_csv(&scene));
+    // The map on screen marks the filled pixels.
+    let shown = session.display_pixels();
+    assert_eq!(shown.iter().filter(|r| r.filled).count(), 400 - p.computed);
+}
+
+/// A pan by whole pixels and a zoom by 3 on the pixel grid keep the pixels
+/// whose start is still a start, and the finished map is the one computed
+/// from scratch on the new window.
+#[test]
+fn a_pan_or_zoom_on_the_grid_reuses_the_pixels_computed() {
+    let mut scene = fig2(9);
+    // Inside the box, with room to pan left.
+    scene.slice.window = [0.3, 0.75, 0.05, 0.5];
+    let mut session = Session::new(scene.clone(), cpu(), 8, noop()).unwrap();
+    session.run_to_end(PATIENCE).unwrap();
+    let w = scene.slice.window;
+    let pitch = (w[1] - w[0]) / 9.0;
+    let mut panned = scene.clone();
+    panned.slice.window = pan_window_by_pixels(w, [2.0 * pitch, 0.0], 9, 9);
+    assert!(session.set_scene(panned.clone()).unwrap());
+    // Content moved two columns right: 7 of 9 columns are still in view.
+    assert_eq!(session.reused(), 7 * 9);
+    session.run_to_end(PATIENCE).unwrap();
+    let fresh = |scene: &Scene| {
+        let mut s = Session::new(scene.clone(), cpu(), 8, noop()).unwrap();
+        s.run_to_end(PATIENCE).unwrap();
+        s
+    };
+    // Numbered as `basins map` numbers them (a fresh catalogue in pixel
+    // order), so that two sessions' labels compare.
+    let keys = |s: &Session| -> Vec<u64> {
+        s.map_for_export()
+            .pixels
+            .iter()
+            .map(|r| r.outcome.key())
+            .collect()
+    };
+    assert_eq!(keys(&session), keys(&fresh(&panned)));
+    let mut zoomed = panned.clone();
+    let at = [0.5 * (panned.slice.window[0] + panned.slice.window[1]), 0.3];
+    zoomed.slice.window = zoom_window_by_three(panned.slice.window, at, 9, 9, true).unwrap();
+    session.set_scene(zoomed.clone()).unwrap();
+    assert_eq!(session.reused(), 3 * 3);
+    session.run_to_end(PATIENCE).unwrap();
+    assert_eq!(keys(&session), keys(&fresh(&zoomed)));
 }
 
 #[test]

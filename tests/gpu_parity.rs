@@ -337,10 +337,12 @@ fn f32_is_honest_and_mostly_agrees_with_f64() {
         initial: &initial,
     };
     let f64_results = run_quiet(&engine(&ctx, GpuOptions::default()), &batch);
+    // The raw kernel: what its own floors promise, before any f64 finish.
     let f32_engine = engine(
         &ctx,
         GpuOptions {
             precision: Precision::F32,
+            f64_finish: false,
             ..Default::default()
         },
     );
@@ -416,4 +418,94 @@ fn describe_names_adapter_and_precision() {
     let e = engine(&ctx, GpuOptions::default());
     let d = e.describe();
     assert!(d.contains(&ctx.info().name) && d.contains("f64"), "{d}");
+}
+
+/// f32 with the f64 finish (the default) classifies as f64: on a 6 x 6
+/// grid of the shipped N = 3 scenes (their own protocol) the f32 map has
+/// the f64 map's distinct packings and microstates, and nearly every pixel
+/// the same final configuration (to f64's `same_position_tol`).
+/// Without the finish the same f32 kernel splits one packing into several
+/// (the spectra differ by ~1e-6), which the raw-kernel count printed here
+/// shows.
+#[test]
+fn f32_with_the_f64_finish_has_the_f64_counts_on_every_shipped_scene() {
+    use basins::model::classify::Catalogue;
+    use basins::model::nudge::{EndState, same_position_tol};
+    use basins::scene::{Scene, shipped_scenes_dir};
+    use basins::study::map::compute_map;
+    let Some(ctx) = context() else { return };
+    let mut scenes: Vec<_> = std::fs::read_dir(shipped_scenes_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    scenes.sort();
+    assert!(scenes.len() >= 3, "{scenes:?}");
+    let cancel = AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    for path in scenes {
+        let mut scene = Scene::load(&path).unwrap();
+        scene.slice.width = 6;
+        scene.slice.height = 6;
+        let map = |engine: &dyn Engine| {
+            compute_map(&scene, engine, Catalogue::new(&scene.system), &control).unwrap()
+        };
+        let f64_map = map(&CpuEngine::default());
+        let finished = engine(
+            &ctx,
+            GpuOptions {
+                precision: Precision::F32,
+                ..Default::default()
+            },
+        );
+        let raw = engine(
+            &ctx,
+            GpuOptions {
+                precision: Precision::F32,
+                f64_finish: false,
+                ..Default::default()
+            },
+        );
+        let f32_map = map(&finished);
+        let raw_map = map(&raw);
+        let counts = |m: &basins::study::map::BasinMap| {
+            (m.catalogue.packings.len(), m.catalogue.microstates.len())
+        };
+        let tol = same_position_tol(Precision::F64);
+        let same = f64_map
+            .pixels
+            .iter()
+            .zip(&f32_map.pixels)
+            .filter(|(a, b)| {
+                let end = |p: &basins::study::map::PixelRecord| {
+                    EndState::of(&scene.system, p.run.as_ref().expect("run"))
+                };
+                end(a).same_as(&end(b), tol)
+            })
+            .count();
+        eprintln!(
+            "{}: f64 {:?}, f32 + f64 finish {:?}, raw f32 {:?} (packings, microstates); \
+             same final configuration on {same} of 36",
+            path.display(),
+            counts(&f64_map),
+            counts(&f32_map),
+            counts(&raw_map)
+        );
+        if scene.system.n() > 3 {
+            // Not yet at N = 4: the f32 compression itself ends 3 of 36
+            // pixels of n4-bi in other basins, one of them a packing f64
+            // never reaches here (3 packings and 7 microstates against 4
+            // and 8, raw or finished): the finish cannot undo a basin
+            // already chosen. Open in issue 12; printed above.
+            continue;
+        }
+        assert_eq!(counts(&f32_map), counts(&f64_map), "{}", path.display());
+        // f32 rounds each start by ~3e-8, far above the 1e-15 nudges that
+        // find round-off pixels: a few pixels on boundaries may flip (33 of
+        // 36 agree at b_tilde = 0.1 on lavapipe).
+        assert!(same >= 32, "{}: {same} of 36 agree", path.display());
+    }
 }

@@ -1,26 +1,142 @@
-//! The CPU reference engine: one [`Finder`] per trajectory, rayon across them.
+//! The CPU reference engine: one [`Finder`] per trajectory, rayon across
+//! them, and by default several trajectories per core in SIMD lanes
+//! ([`super::simd`]), bitwise the same results.
 //!
-//! Deterministic: every trajectory is computed by one thread in a fixed order
-//! of operations, so the results are bit-identical whatever the thread count.
+//! Deterministic: every trajectory is computed in a fixed order of
+//! operations, so the results are bit-identical whatever the thread count,
+//! the lane kind or the order in which lanes take starts.
 
 use rayon::prelude::*;
 
-use super::{Batch, Control, Engine};
+use super::lanes::LaneKind;
+use super::{Batch, Control, Engine, simd};
 use crate::model::RunResult;
 use crate::model::finder::{Finder, FinderOptions};
+
+/// How the CPU engine runs the trajectories of one core.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lanes {
+    /// One trajectory at a time, the scalar finder.
+    Scalar,
+    /// One trajectory per lane of these vectors (systems the lanes do not
+    /// run, [`simd::runs_n`], take the scalar path).
+    Simd(LaneKind),
+}
+
+impl Default for Lanes {
+    /// The widest vectors this CPU has.
+    fn default() -> Self {
+        Lanes::Simd(LaneKind::detect())
+    }
+}
+
+impl Lanes {
+    pub fn name(self) -> &'static str {
+        match self {
+            Lanes::Scalar => "scalar",
+            Lanes::Simd(kind) => kind.name(),
+        }
+    }
+}
+
+/// The lanes a user asks for by name (`--cpu-lanes`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum CpuLanes {
+    /// The widest this CPU has.
+    #[default]
+    Auto,
+    Scalar,
+    Avx,
+    Sse2,
+    Portable,
+}
+
+impl crate::Choice for CpuLanes {
+    const ALL: &'static [Self] = &[
+        CpuLanes::Auto,
+        CpuLanes::Scalar,
+        CpuLanes::Avx,
+        CpuLanes::Sse2,
+        CpuLanes::Portable,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            CpuLanes::Auto => "auto",
+            CpuLanes::Scalar => "scalar",
+            CpuLanes::Avx => "avx",
+            CpuLanes::Sse2 => "sse2",
+            CpuLanes::Portable => "portable",
+        }
+    }
+    fn help(self) -> &'static str {
+        match self {
+            CpuLanes::Auto => "the widest SIMD lanes this CPU has",
+            CpuLanes::Scalar => {
+                "one trajectory per core (the reference the lanes equal bit for bit)"
+            }
+            CpuLanes::Avx => "4 trajectories per core in AVX f64x4 lanes (x86-64 with AVX)",
+            CpuLanes::Sse2 => "2 trajectories per core in SSE2 f64x2 lanes (any x86-64)",
+            CpuLanes::Portable => "4 trajectories per core in plain arrays (any CPU)",
+        }
+    }
+}
+
+impl CpuLanes {
+    /// The lanes to run, or why this CPU cannot.
+    pub fn resolve(self) -> crate::Result<Lanes> {
+        let kind = match self {
+            CpuLanes::Auto => return Ok(Lanes::default()),
+            CpuLanes::Scalar => return Ok(Lanes::Scalar),
+            CpuLanes::Avx => LaneKind::Avx,
+            CpuLanes::Sse2 => LaneKind::Sse2,
+            CpuLanes::Portable => LaneKind::Portable,
+        };
+        if !kind.is_available() {
+            return Err(crate::BasinsError::invalid(format!(
+                "--cpu-lanes {}: this CPU cannot run {} lanes (try auto)",
+                crate::Choice::name(self),
+                kind.name()
+            )));
+        }
+        Ok(Lanes::Simd(kind))
+    }
+}
 
 #[derive(Clone, Debug, Default)]
 pub struct CpuEngine {
     pub options: FinderOptions,
     /// Threads to use; `None` for rayon's global pool.
     pub threads: Option<usize>,
+    pub lanes: Lanes,
 }
 
 /// MD steps between cancellation checks of one trajectory.
 const CANCEL_CHECK_STEPS: u64 = 1 << 22;
 
 impl CpuEngine {
+    /// The scalar finder on every core (the reference the lanes are held to).
+    pub fn scalar(threads: Option<usize>) -> CpuEngine {
+        CpuEngine {
+            threads,
+            lanes: Lanes::Scalar,
+            ..Default::default()
+        }
+    }
+
+    /// The lanes this engine runs `n` disks with.
+    pub fn lanes_for(&self, n: usize) -> Lanes {
+        match self.lanes {
+            Lanes::Simd(kind) if simd::runs_n(n, self.options) && kind.is_available() => {
+                Lanes::Simd(kind)
+            }
+            _ => Lanes::Scalar,
+        }
+    }
+
     fn run_all(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>> {
+        if let Lanes::Simd(kind) = self.lanes_for(batch.system.n()) {
+            return simd::run_batch(kind, self.options, batch, control);
+        }
         (0..batch.len())
             .into_par_iter()
             .map(|k| {
@@ -53,10 +169,18 @@ impl CpuEngine {
 impl Engine for CpuEngine {
     fn describe(&self) -> String {
         let threads = self.threads.unwrap_or_else(rayon::current_num_threads);
-        format!("cpu (rayon, {threads} threads, f64)")
+        format!("cpu (rayon, {threads} threads, f64, {})", self.lanes.name())
     }
 
     fn run(&self, batch: &Batch, control: &Control) -> crate::Result<Vec<Option<RunResult>>> {
+        if let Lanes::Simd(kind) = self.lanes
+            && !kind.is_available()
+        {
+            return Err(crate::BasinsError::invalid(format!(
+                "this CPU cannot run {} lanes",
+                kind.name()
+            )));
+        }
         match self.threads {
             Some(t) => {
                 let pool = rayon::ThreadPoolBuilder::new()

@@ -3,6 +3,8 @@
 //! engine. Choosing between engines is [`crate::backend`]'s job.
 
 pub mod cpu;
+pub mod lanes;
+pub mod simd;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -45,7 +47,7 @@ impl Control<'_> {
 
 /// An engine that runs batches; results come back in batch order.
 pub trait Engine {
-    /// A name for reports ("cpu (rayon, 2 threads, f64)", the adapter's name).
+    /// A name for reports ("cpu (rayon, 2 threads, f64, avx f64x4)", the adapter's name).
     fn describe(&self) -> String;
     /// The precision it computes in: what a round-off nudge and "the same
     /// final configuration" mean on it ([`crate::model::nudge`]).

@@ -27,9 +27,10 @@ use crate::error::BasinsError;
 use crate::gpu::GpuContext;
 use crate::model::Precision;
 use crate::scene::Scene;
+use crate::study::refine::Refine;
 
 /// How the explorer runs (the flags of `basins explore`).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct ExploreOptions {
     pub backend: BackendChoice,
     pub threads: Option<usize>,
@@ -52,6 +53,26 @@ pub struct ExploreOptions {
     /// the changed pixels show over the new map (a scripted "pin, change
     /// the damping").
     pub compare_b_tilde: Option<f64>,
+    /// Full or boundary-only refinement (the explorer's default: boundary).
+    pub refine: Refine,
+}
+
+impl Default for ExploreOptions {
+    fn default() -> Self {
+        ExploreOptions {
+            backend: BackendChoice::default(),
+            threads: None,
+            precision: Precision::default(),
+            screenshot: None,
+            exit_after: None,
+            frame_stats: false,
+            dot_rattlers: false,
+            rattler_view: false,
+            replay: None,
+            compare_b_tilde: None,
+            refine: Refine::Boundary,
+        }
+    }
 }
 
 /// An engine for the explorer's worker, the pixels per chunk that suit it,
@@ -62,23 +83,26 @@ pub struct ChosenEngine {
     pub note: Option<String>,
 }
 
-/// Chunk size of the CPU engine: a few pixels per thread, so that a chunk
-/// ends (and an edit's new work starts) within a second or two.
+/// Chunk size of the CPU engine: four pixels per SIMD lane of each thread
+/// (16 per thread), so that lanes refill within a chunk instead of idling
+/// at its end; an edit cancels a chunk at once, so its size only sets how
+/// often results stream back (~0.1 s per chunk for N = 3 under `quick`).
 fn cpu_chunk(threads: usize) -> usize {
-    4 * threads.max(1)
+    64 * threads.max(1)
 }
 
-/// CPU engine threads when none are asked for: all cores but one, which is
-/// left to the window (egui and, on a software adapter, its rasteriser) so
-/// that it stays responsive while the map refines.
+/// CPU engine threads when none are asked for: every core. The window
+/// stays responsive anyway: the engine's threads run at the OS's normal
+/// priority in chunks of a few pixels per thread, and the UI thread needs
+/// a few ms per frame (frame times with compute on every core:
+/// `basins explore --frame-stats`, README).
 pub fn default_cpu_threads() -> usize {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    cores.saturating_sub(1).max(1)
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// The explorer's engine: [`crate::backend::select`]'s one rule on egui's
 /// device (`shared`, when the window renders with wgpu), with the CPU
-/// engine on all cores but one, and the chunk size that suits the engine.
+/// engine on every core, and the chunk size that suits the engine.
 pub fn choose_engine(
     backend: BackendChoice,
     threads: Option<usize>,

@@ -16,10 +16,12 @@ use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{Catalogue, Outcome};
+use crate::model::nudge::{EndState, same_position_tol};
 use crate::model::{Precision, Protocol, RunResult, System};
 use crate::scene::Scene;
 use crate::study::determinacy::{self, NudgedRuns, Nudging};
 use crate::study::map::{BasinMap, PixelRecord};
+use crate::study::refine::{Refine, TileRefiner, first_tile};
 
 /// Samples per side of the first (coarsest) pass, at least.
 pub const FIRST_PASS_SIDE: u32 = 4;
@@ -106,6 +108,16 @@ impl Refiner {
         self.keys[index as usize].is_some()
     }
 
+    /// Record a pixel known before it was issued (reused from the map
+    /// before an edit): it is never issued.
+    pub fn known(&mut self, index: u32, outcome: &Outcome) {
+        let slot = &mut self.keys[index as usize];
+        if slot.is_none() {
+            *slot = Some(outcome.key());
+            self.finished += 1;
+        }
+    }
+
     /// Record a finished pixel.
     pub fn finish(&mut self, index: u32, outcome: &Outcome) {
         let slot = &mut self.keys[index as usize];
@@ -119,13 +131,26 @@ impl Refiner {
     /// Up to `max` pixels to compute next, in order. Empty while a pass waits
     /// for its last results (the next pass's test needs them) or when done.
     pub fn next(&mut self, max: usize) -> Vec<u32> {
-        if self.queue.is_empty() && self.pending == 0 {
-            self.advance_pass();
+        loop {
+            if self.queue.is_empty() && self.pending == 0 {
+                self.advance_pass();
+            }
+            let mut out = Vec::with_capacity(max.min(self.queue.len()));
+            while out.len() < max {
+                let Some(i) = self.queue.pop_front() else {
+                    break;
+                };
+                if !self.is_known(i) {
+                    out.push(i);
+                }
+            }
+            // Empty with nothing pending and passes left: every pixel of
+            // this pass was known already (reused), so go on to the next.
+            if !out.is_empty() || self.pending > 0 || self.filling {
+                self.pending += out.len();
+                return out;
+            }
         }
-        let k = max.min(self.queue.len());
-        let out: Vec<u32> = self.queue.drain(..k).collect();
-        self.pending += out.len();
-        out
     }
 
     /// Build the next pass's queue once the current one has fully finished.
@@ -200,6 +225,216 @@ impl Refiner {
             s *= 2;
         }
         None
+    }
+}
+
+/// Boundary-only refinement for the session ([`TileRefiner`] in rounds):
+/// each round issues the borders of the pending tiles; once they are all
+/// back the tiles are settled (filled or cut) and the next round begins.
+#[derive(Clone, Debug)]
+pub struct TileSchedule {
+    tiles: TileRefiner,
+    width: u32,
+    first_tile: u32,
+    queue: VecDeque<u32>,
+    pending: usize,
+    ends: Vec<Option<EndState>>,
+    computed: usize,
+    /// "The same final configuration" at the engine's precision.
+    tol: f64,
+}
+
+impl TileSchedule {
+    pub fn new(width: u32, height: u32, precision: Precision) -> TileSchedule {
+        let first_tile = first_tile(width, height);
+        let mut schedule = TileSchedule {
+            tiles: TileRefiner::new(width, height, first_tile),
+            width,
+            first_tile,
+            queue: VecDeque::new(),
+            pending: 0,
+            ends: vec![None; width as usize * height as usize],
+            computed: 0,
+            tol: same_position_tol(precision),
+        };
+        schedule
+            .queue
+            .extend(schedule.tiles.wanted().into_iter().map(|k| k as u32));
+        schedule
+    }
+
+    fn next(&mut self, max: usize) -> Vec<u32> {
+        self.advance();
+        let mut out = Vec::with_capacity(max.min(self.queue.len()));
+        while out.len() < max {
+            let Some(i) = self.queue.pop_front() else {
+                break;
+            };
+            if self.ends[i as usize].is_none() {
+                out.push(i);
+            }
+        }
+        self.pending += out.len();
+        out
+    }
+
+    /// A pixel of this round came back.
+    fn finish(&mut self, index: u32, end: EndState) {
+        if self.record(index, end) {
+            self.pending = self.pending.saturating_sub(1);
+        }
+        self.advance();
+    }
+
+    /// A pixel known before it was issued (reused across an edit).
+    fn known(&mut self, index: u32, end: EndState) {
+        self.record(index, end);
+    }
+
+    fn record(&mut self, index: u32, end: EndState) -> bool {
+        let k = index as usize;
+        if self.ends[k].is_some() {
+            return false;
+        }
+        self.ends[k] = Some(end);
+        self.tiles.computed(k);
+        self.computed += 1;
+        true
+    }
+
+    /// Settle the tiles once a round is back, until there is work or none is left.
+    fn advance(&mut self) {
+        while self.queue.is_empty() && self.pending == 0 && !self.tiles.is_done() {
+            let (ends, tol) = (&self.ends, self.tol);
+            self.tiles.settle(|a, b| match (&ends[a], &ends[b]) {
+                (Some(x), Some(y)) => x.same_as(y, tol),
+                _ => false,
+            });
+            let wanted = self.tiles.wanted();
+            self.queue.extend(
+                wanted
+                    .into_iter()
+                    .filter(|&k| self.ends[k].is_none())
+                    .map(|k| k as u32),
+            );
+        }
+    }
+
+    fn is_done(&self) -> bool {
+        self.tiles.is_done() && self.pending == 0
+    }
+
+    /// The computed pixel that stands for `(col, row)`: itself, the pixel
+    /// it is filled from, else the corner of its first tile.
+    fn representative(&self, col: u32, row: u32) -> Option<u32> {
+        let k = (row * self.width + col) as usize;
+        if let Some(source) = self.tiles.source_of(k) {
+            return Some(source as u32);
+        }
+        let t = self.first_tile;
+        let corner = (row / t * t * self.width + col / t * t) as usize;
+        self.ends[corner].is_some().then_some(corner as u32)
+    }
+
+    /// Per pixel: the computed pixel it is filled from.
+    fn filled(&self) -> Vec<Option<usize>> {
+        self.tiles.filled()
+    }
+}
+
+/// Which pixels a session runs, and in what order.
+#[derive(Clone, Debug)]
+enum Schedule {
+    /// Every pixel, coarse to fine ([`Refine::Full`]).
+    Passes(Refiner),
+    /// Tile borders, filled where they agree ([`Refine::Boundary`]).
+    Tiles(Box<TileSchedule>),
+}
+
+impl Schedule {
+    fn new(refine: Refine, width: u32, height: u32, precision: Precision) -> Schedule {
+        match refine {
+            Refine::Full => Schedule::Passes(Refiner::new(width, height)),
+            Refine::Boundary => {
+                Schedule::Tiles(Box::new(TileSchedule::new(width, height, precision)))
+            }
+        }
+    }
+
+    fn next(&mut self, max: usize) -> Vec<u32> {
+        match self {
+            Schedule::Passes(r) => r.next(max),
+            Schedule::Tiles(t) => t.next(max),
+        }
+    }
+
+    fn finish(&mut self, index: u32, outcome: &Outcome, end: impl FnOnce() -> EndState) {
+        match self {
+            Schedule::Passes(r) => r.finish(index, outcome),
+            Schedule::Tiles(t) => t.finish(index, end()),
+        }
+    }
+
+    fn known(&mut self, index: u32, outcome: &Outcome, end: impl FnOnce() -> EndState) {
+        match self {
+            Schedule::Passes(r) => r.known(index, outcome),
+            Schedule::Tiles(t) => t.known(index, end()),
+        }
+    }
+
+    fn is_done(&self) -> bool {
+        match self {
+            Schedule::Passes(r) => r.is_done(),
+            Schedule::Tiles(t) => t.is_done(),
+        }
+    }
+
+    fn representative(&self, col: u32, row: u32) -> Option<u32> {
+        match self {
+            Schedule::Passes(r) => r.representative(col, row),
+            Schedule::Tiles(t) => t.representative(col, row),
+        }
+    }
+
+    /// Whether pixel `k`, shown as `source`, is filled (not computed).
+    fn is_filled(&self, k: u32, source: Option<u32>) -> bool {
+        match self {
+            Schedule::Passes(_) => false,
+            Schedule::Tiles(t) => {
+                source.is_some_and(|s| s != k) && t.tiles.source_of(k as usize).is_some()
+            }
+        }
+    }
+
+    fn filled(&self, pixels: usize) -> Vec<Option<usize>> {
+        match self {
+            Schedule::Passes(_) => vec![None; pixels],
+            Schedule::Tiles(t) => t.filled(),
+        }
+    }
+
+    fn progress(&self) -> Progress {
+        match self {
+            Schedule::Passes(r) => Progress {
+                finished: r.finished(),
+                computed: r.finished(),
+                total: r.total(),
+                block: r.block(),
+                deferred: r.deferred(),
+                done: r.is_done(),
+            },
+            Schedule::Tiles(t) => {
+                let filled = t.tiles.filled().iter().filter(|f| f.is_some()).count();
+                Progress {
+                    finished: t.computed + filled,
+                    computed: t.computed,
+                    total: t.ends.len(),
+                    block: 1,
+                    deferred: 0,
+                    done: t.is_done(),
+                }
+            }
+        }
     }
 }
 
@@ -303,7 +538,10 @@ impl Drop for Worker {
 /// Where a session stands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Progress {
+    /// Pixels known: computed, or filled from a tile's border.
     pub finished: usize,
+    /// Pixels computed (all of them under full refinement).
+    pub computed: usize,
     pub total: usize,
     /// Block size of the pass now running; 1 in the last passes.
     pub block: u32,
@@ -315,12 +553,20 @@ pub struct Progress {
 /// idles between chunks and an edit leaves little stale work.
 const CHUNKS_IN_FLIGHT: usize = 2;
 
+/// The slice, pixels and nudged runs of a map before an edit.
+type OldMap = (
+    crate::scene::Slice,
+    Vec<Option<PixelRecord>>,
+    Vec<Vec<RunResult>>,
+);
+
 /// One scene being refined: its pixels, its catalogue, its worker.
 pub struct Session {
     scene: Scene,
     generation: u64,
     cancel: Arc<AtomicBool>,
-    refiner: Refiner,
+    refine: Refine,
+    schedule: Schedule,
     pixels: Vec<Option<PixelRecord>>,
     /// Each finished pixel's nudged runs (empty without nudges).
     nudged: Vec<Vec<RunResult>>,
@@ -333,21 +579,43 @@ pub struct Session {
     elapsed: Option<Duration>,
     /// Chunks sent by this session, all generations (for tests and the status line).
     chunks_sent: u64,
+    /// Pixels of this generation reused from the previous one.
+    reused: usize,
 }
 
 impl Session {
-    /// A session on `scene` computing with `engine`; pixels go to the worker
-    /// in chunks of `chunk` (a few per CPU core; thousands on a GPU).
+    /// A session on `scene` computing every pixel with `engine`; pixels go
+    /// to the worker in chunks of `chunk` (a few per CPU core; thousands on
+    /// a GPU).
     pub fn new(
         scene: Scene,
         engine: Box<dyn Engine + Send>,
         chunk: usize,
         wake: Arc<dyn Fn() + Send + Sync>,
     ) -> Result<Session, BasinsError> {
+        Self::with_refine(scene, engine, chunk, wake, Refine::Full)
+    }
+
+    /// [`Session::new`] with a choice of refinement (the explorer's default
+    /// is [`Refine::Boundary`]).
+    pub fn with_refine(
+        scene: Scene,
+        engine: Box<dyn Engine + Send>,
+        chunk: usize,
+        wake: Arc<dyn Fn() + Send + Sync>,
+        refine: Refine,
+    ) -> Result<Session, BasinsError> {
         scene.check()?;
         let worker = Worker::spawn(engine, wake);
+        let schedule = Schedule::new(
+            refine,
+            scene.slice.width,
+            scene.slice.height,
+            worker.precision(),
+        );
         let mut s = Session {
-            refiner: Refiner::new(scene.slice.width, scene.slice.height),
+            refine,
+            schedule,
             pixels: vec![None; scene.slice.pixels()],
             nudged: vec![Vec::new(); scene.slice.pixels()],
             catalogue: Catalogue::new(&scene.system),
@@ -361,9 +629,28 @@ impl Session {
             started: Instant::now(),
             elapsed: None,
             chunks_sent: 0,
+            reused: 0,
         };
         s.feed();
         Ok(s)
+    }
+
+    pub fn refine(&self) -> Refine {
+        self.refine
+    }
+
+    /// Switch between full and boundary refinement (starts over).
+    pub fn set_refine(&mut self, refine: Refine) {
+        if refine != self.refine {
+            self.refine = refine;
+            self.restart();
+        }
+    }
+
+    /// Pixels of the current map taken from the map before the last edit
+    /// (same start, so the same run) instead of being computed again.
+    pub fn reused(&self) -> usize {
+        self.reused
     }
 
     pub fn scene(&self) -> &Scene {
@@ -394,13 +681,7 @@ impl Session {
     }
 
     pub fn progress(&self) -> Progress {
-        Progress {
-            finished: self.refiner.finished(),
-            total: self.refiner.total(),
-            block: self.refiner.block(),
-            deferred: self.refiner.deferred(),
-            done: self.refiner.is_done(),
-        }
+        self.schedule.progress()
     }
 
     /// Replace the engine (a new backend or precision) and start over.
@@ -424,27 +705,56 @@ impl Session {
         let recompute = scene.system != self.scene.system
             || scene.protocol != self.scene.protocol
             || scene.slice != self.scene.slice;
+        // A pan or zoom (or a new resolution) of the same slice keeps
+        // every pixel whose start is a start of the old grid.
+        let same_runs = scene.system == self.scene.system
+            && scene.protocol == self.scene.protocol
+            && scene.slice.free == self.scene.slice.free
+            && scene.slice.partners == self.scene.slice.partners
+            && scene.slice.nudges == self.scene.slice.nudges;
+        let old = (recompute && same_runs).then(|| {
+            (
+                self.scene.slice.clone(),
+                std::mem::take(&mut self.pixels),
+                std::mem::take(&mut self.nudged),
+            )
+        });
         self.scene = scene;
         if recompute {
-            self.restart();
+            self.restart_reusing(old);
         }
         Ok(recompute)
     }
 
     /// Drop every pixel and start again (new generation).
     pub fn restart(&mut self) {
+        self.restart_reusing(None);
+    }
+
+    /// Start a new generation; with the old slice and its pixels, keep
+    /// those whose start is a start of the new grid.
+    fn restart_reusing(&mut self, old: Option<OldMap>) {
         self.cancel.store(true, Ordering::Relaxed);
         self.cancel = Arc::new(AtomicBool::new(false));
         self.generation += 1;
-        self.refiner = Refiner::new(self.scene.slice.width, self.scene.slice.height);
+        self.schedule = Schedule::new(
+            self.refine,
+            self.scene.slice.width,
+            self.scene.slice.height,
+            self.worker.precision(),
+        );
         self.pixels = vec![None; self.scene.slice.pixels()];
         self.nudged = vec![Vec::new(); self.scene.slice.pixels()];
+        self.reused = 0;
         // A new system needs a new catalogue; a new protocol or slice of the
         // same system keeps the numbers of what was seen.
         if self.catalogue.n != self.scene.system.n()
             || self.catalogue.sizes != self.scene.system.sizes()
         {
             self.catalogue = Catalogue::new(&self.scene.system);
+        }
+        if let Some((slice, pixels, nudged)) = old {
+            self.reuse(&slice, pixels, nudged);
         }
         self.in_flight = 0;
         self.error = None;
@@ -453,13 +763,64 @@ impl Session {
         self.feed();
     }
 
+    /// Take over the computed pixels of `slice` (same system, protocol and
+    /// partners) whose start is the start of a pixel of the current grid:
+    /// to within 1e-9 of a pixel pitch, far below any pixel's extent (an
+    /// exact pan computes the shifted window's starts with an ulp of
+    /// rounding). A reused record keeps the start it was run from.
+    fn reuse(
+        &mut self,
+        slice: &crate::scene::Slice,
+        pixels: Vec<Option<PixelRecord>>,
+        nudged: Vec<Vec<RunResult>>,
+    ) {
+        let new = self.scene.slice.clone();
+        let (ow, oh) = (slice.width, slice.height);
+        let pitch = [
+            (slice.window[1] - slice.window[0]) / f64::from(ow),
+            (slice.window[3] - slice.window[2]) / f64::from(oh),
+        ];
+        let tol = 1e-9 * pitch[0].min(pitch[1]);
+        let mut pixels = pixels;
+        let mut nudged = nudged;
+        for row in 0..new.height {
+            for col in 0..new.width {
+                let start = new.pixel_start(col, row);
+                // The old pixel whose cell holds this start (row 0 at the top).
+                let oc = ((start[0] - slice.window[0]) / pitch[0]).floor();
+                let or = ((slice.window[3] - start[1]) / pitch[1]).floor();
+                if !(oc >= 0.0 && or >= 0.0 && oc < f64::from(ow) && or < f64::from(oh)) {
+                    continue;
+                }
+                let k_old = or as usize * ow as usize + oc as usize;
+                let Some(record) = pixels[k_old].take() else {
+                    continue;
+                };
+                let near = (record.start[0] - start[0]).abs() <= tol
+                    && (record.start[1] - start[1]).abs() <= tol;
+                if !near || record.run.is_none() || record.filled {
+                    pixels[k_old] = Some(record);
+                    continue;
+                }
+                let k = (row * new.width + col) as usize;
+                let system = &self.scene.system;
+                let run = record.run.as_ref().expect("checked above");
+                self.schedule
+                    .known(k as u32, &record.outcome, || EndState::of(system, run));
+                self.pixels[k] = Some(PixelRecord { col, row, ..record });
+                self.nudged[k] = std::mem::take(&mut nudged[k_old]);
+                self.reused += 1;
+            }
+        }
+    }
+
     /// Keep the worker busy with the next pixels of the refinement.
     fn feed(&mut self) {
         if self.error.is_some() {
             return;
         }
         while self.in_flight < CHUNKS_IN_FLIGHT {
-            let pixels = self.refiner.next(self.chunk);
+            let pixels = self.schedule.next(self.chunk);
             if pixels.is_empty() {
                 break;
             }
@@ -555,8 +916,10 @@ impl Session {
             done.pixels.iter().zip(own).zip(nudged).zip(classified)
         {
             let (col, row) = (i % w, i / w);
-            self.refiner.finish(i, &outcome);
             let run = run.expect("every run finished");
+            let system = &self.scene.system;
+            self.schedule
+                .finish(i, &outcome, || EndState::of(system, &run));
             let determinacy = (!nudged.is_empty())
                 .then(|| determinacy::of_runs(&self.scene.system, &run, &nudged, precision));
             self.pixels[i as usize] = Some(PixelRecord {
@@ -571,7 +934,7 @@ impl Session {
             });
             self.nudged[i as usize] = nudged;
         }
-        if self.refiner.is_done() && self.elapsed.is_none() {
+        if self.schedule.is_done() && self.elapsed.is_none() {
             self.elapsed = Some(self.started.elapsed());
         }
         true
@@ -584,6 +947,24 @@ impl Session {
             return None;
         }
         self.pixels[(row * w + col) as usize].as_ref()
+    }
+
+    /// The computed pixel that `(col, row)` is filled from, when boundary
+    /// refinement filled it without computing it.
+    pub fn filled_from(&self, col: u32, row: u32) -> Option<(u32, u32)> {
+        let w = self.scene.slice.width;
+        if col >= w || row >= self.scene.slice.height {
+            return None;
+        }
+        let k = row * w + col;
+        match &self.schedule {
+            Schedule::Tiles(t) => t
+                .tiles
+                .source_of(k as usize)
+                .filter(|&s| s != k as usize)
+                .map(|s| (s as u32 % w, s as u32 / w)),
+            Schedule::Passes(_) => None,
+        }
     }
 
     /// Every finished pixel.
@@ -603,15 +984,16 @@ impl Session {
         let mut out = Vec::with_capacity(self.pixels.len());
         for row in 0..h {
             for col in 0..w {
-                let rec = self
-                    .refiner
-                    .representative(col, row)
-                    .and_then(|i| self.pixels[i as usize].as_ref());
+                let source = self.schedule.representative(col, row);
+                let rec = source.and_then(|i| self.pixels[i as usize].as_ref());
+                let filled = self.refine == Refine::Boundary
+                    && self.schedule.is_filled(row * w + col, source);
                 out.push(match rec {
                     Some(r) => PixelRecord {
                         col,
                         row,
                         start: self.scene.slice.pixel_start(col, row),
+                        filled,
                         ..r.clone()
                     },
                     None => PixelRecord {
@@ -641,7 +1023,7 @@ impl Session {
             .iter()
             .map(|p| p.as_ref().and_then(|p| p.run.clone()))
             .collect();
-        BasinMap::from_runs(
+        let mut map = BasinMap::from_runs(
             &self.scene,
             self.engine().to_string(),
             &runs,
@@ -649,7 +1031,9 @@ impl Session {
             Catalogue::new(&self.scene.system),
             self.elapsed.unwrap_or_default(),
             self.worker.precision(),
-        )
+        );
+        map.fill(&self.schedule.filled(self.pixels.len()));
+        map
     }
 }
 

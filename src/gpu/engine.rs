@@ -47,6 +47,11 @@ pub struct GpuOptions {
     /// flags as run-time values; see [`FinderSpec::specialised`]). Only for
     /// measuring what specialisation buys (`basins bench --ablation`).
     pub unspecialised: bool,
+    /// f32 only: finish every f32 end state in f64 on the CPU
+    /// ([`crate::model::finish`]) and resolve saddles as f64 does, so that
+    /// f32 maps classify as f64 ones (default). Off: the raw f32 kernel's
+    /// results, for measuring what the finish buys.
+    pub f64_finish: bool,
 }
 
 impl Default for GpuOptions {
@@ -59,6 +64,7 @@ impl Default for GpuOptions {
             layout: KernelLayout::Auto,
             wide_workgroup: None,
             unspecialised: false,
+            f64_finish: true,
         }
     }
 }
@@ -232,23 +238,45 @@ impl GpuEngine {
         if let Ok(mut s) = self.last_stats.lock() {
             *s = stats;
         }
-        if batch.protocol.saddle_retries > 0 && self.options.precision == Precision::F64 {
-            // Saddle resolution is a CPU f64 post-pass (model::saddle), the
+        let finish = self.finishes_in_f64();
+        if finish || (batch.protocol.saddle_retries > 0 && self.options.precision == Precision::F64)
+        {
+            // CPU f64 post-passes: the f32 end states' finish
+            // (model::finish), then saddle resolution (model::saddle), the
             // same function the CPU engine calls, so f64 results stay equal.
             use rayon::prelude::*;
             results.par_iter_mut().enumerate().for_each(|(k, r)| {
-                if let Some(run) = r.take() {
+                if control.cancelled() {
+                    return;
+                }
+                if let Some(mut run) = r.take() {
+                    let initial = batch.initial_of(k);
+                    let options = self.options.finder;
+                    if finish {
+                        run = crate::model::finish::f64_finish(
+                            batch.system,
+                            batch.protocol,
+                            options,
+                            initial,
+                            run,
+                        );
+                    }
                     *r = Some(crate::model::saddle::resolve(
                         batch.system,
                         batch.protocol,
-                        self.options.finder,
-                        batch.initial_of(k),
+                        options,
+                        initial,
                         run,
                     ));
                 }
             });
         }
         Ok(results)
+    }
+
+    /// Whether f32 end states are finished in f64 ([`GpuOptions::f64_finish`]).
+    pub fn finishes_in_f64(&self) -> bool {
+        self.options.precision == Precision::F32 && self.options.f64_finish
     }
 
     /// Dispatch counts and wall time of the last successful run.
@@ -276,10 +304,14 @@ impl Engine for GpuEngine {
         } else {
             ""
         };
+        let precision = if self.finishes_in_f64() {
+            "f32 + f64 finish".to_string()
+        } else {
+            self.options.precision.to_string()
+        };
         format!(
-            "gpu ({}, {}, {layout}{unspecialised})",
+            "gpu ({}, {precision}, {layout}{unspecialised})",
             self.ctx.describe(),
-            self.options.precision
         )
     }
 

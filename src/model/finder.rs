@@ -102,6 +102,33 @@ impl Default for FinderOptions {
     }
 }
 
+/// Per-relaxation constants of the velocity-Verlet step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct RelaxConstants {
+    /// Half the time step.
+    pub hdt: f64,
+    pub dt: f64,
+    /// Damping coefficient.
+    pub b: f64,
+    /// `1 / (1 + b dt / 2)`, the implicit damping's factor.
+    pub inv: f64,
+    /// The kinetic-energy tolerance of this relaxation (`K_tol` or the
+    /// confirmation's).
+    pub k_tol: f64,
+}
+
+/// A relaxation under way, lent to a caller that runs its MD steps: after
+/// them it reports with [`Finder::relaxed`].
+pub(crate) struct Relaxation<'a> {
+    pub constants: RelaxConstants,
+    /// MD steps before the relaxation fails (`max_relax_steps` minus those done).
+    pub steps_left: u64,
+    pub sigma: &'a [f64],
+    pub x: &'a mut [f64],
+    pub v: &'a mut [f64],
+    pub f: &'a mut [f64],
+}
+
 /// One trajectory of the packing finder, resumable between MD steps.
 #[derive(Clone, Debug)]
 pub struct Finder {
@@ -313,22 +340,57 @@ impl Finder {
         let start = self.md_steps;
         while self.status == Status::Running && self.md_steps - start < budget {
             if !self.relaxing {
-                if self.options.no_contact_shortcut {
-                    let before = self.md_steps;
-                    self.skip_contact_free_steps(budget - (self.md_steps - start));
-                    if self.md_steps != before {
-                        // Those steps left V = 0 and the direction at +1.
-                        self.v_per_n = 0.0;
-                        continue;
-                    }
-                }
-                self.begin_relaxation();
+                self.between_relaxations(budget - (self.md_steps - start));
             } else {
                 let left = budget - (self.md_steps - start);
                 self.relax(left);
             }
         }
         self.md_steps - start
+    }
+
+    /// The scalar part of the state machine: skip contact-free steps (at
+    /// most `limit`) or begin the next relaxation.
+    fn between_relaxations(&mut self, limit: u64) {
+        if self.options.no_contact_shortcut {
+            let before = self.md_steps;
+            self.skip_contact_free_steps(limit);
+            if self.md_steps != before {
+                // Those steps left V = 0 and the direction at +1.
+                self.v_per_n = 0.0;
+                return;
+            }
+        }
+        self.begin_relaxation();
+    }
+
+    /// Run the state machine until a relaxation with contacts is under way
+    /// (its MD steps are the caller's: [`Finder::relaxation`]) or the run
+    /// ends. The SIMD engine's lanes call this between relaxations; it does
+    /// exactly what [`Finder::advance`] does there.
+    pub(crate) fn advance_to_relaxation(&mut self) {
+        while self.status == Status::Running && !self.relaxing {
+            self.between_relaxations(u64::MAX);
+        }
+    }
+
+    /// Whether a relaxation is under way (its MD steps are next).
+    pub(crate) fn is_relaxing(&self) -> bool {
+        self.status == Status::Running && self.relaxing
+    }
+
+    /// The constants and state of the relaxation under way, for a caller
+    /// that runs its MD steps itself (the SIMD engine).
+    pub(crate) fn relaxation(&mut self) -> Relaxation<'_> {
+        let n = self.n();
+        Relaxation {
+            constants: self.relax_constants(),
+            steps_left: self.protocol.max_relax_steps - self.relax_steps,
+            sigma: &self.sigma[..n],
+            x: &mut self.x[..2 * n],
+            v: &mut self.v[..2 * n],
+            f: &mut self.f[..2 * n],
+        }
     }
 
     /// Step 1 of the finder: `phi += direction dphi`, rescale, fresh forces.
@@ -367,18 +429,31 @@ impl Finder {
         }
     }
 
+    fn relax_constants(&self) -> RelaxConstants {
+        let hdt = 0.5 * self.dt;
+        RelaxConstants {
+            hdt,
+            dt: self.dt,
+            b: self.b,
+            inv: 1.0 / (1.0 + self.b * hdt),
+            k_tol: if self.confirming {
+                self.protocol.confirm_k_tol
+            } else {
+                self.protocol.k_tol
+            },
+        }
+    }
+
     /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
     fn relax(&mut self, budget: u64) {
         let n = self.n();
-        let hdt = 0.5 * self.dt;
-        let dt = self.dt;
-        let b = self.b;
-        let inv = 1.0 / (1.0 + b * hdt);
-        let k_tol = if self.confirming {
-            self.protocol.confirm_k_tol
-        } else {
-            self.protocol.k_tol
-        };
+        let RelaxConstants {
+            hdt,
+            dt,
+            b,
+            inv,
+            k_tol,
+        } = self.relax_constants();
         let max = self.protocol.max_relax_steps;
         let sigma = &self.sigma[..n];
         let (x, v, f) = (
@@ -408,6 +483,24 @@ impl Finder {
                 break;
             }
         }
+        self.relaxed(steps, k_per_n);
+    }
+
+    /// Count `steps` MD steps run by a caller in the relaxation under way,
+    /// which goes on (the SIMD engine handing a trajectory back to the
+    /// scalar finder mid-relaxation).
+    pub(crate) fn count_relax_steps(&mut self, steps: u64) {
+        self.relax_steps += steps;
+        self.md_steps += steps;
+    }
+
+    /// After `steps` MD steps of the relaxation under way, the last of
+    /// which left `k_per_n`: end it if `K_tol`, a non-finite number or the
+    /// step limit says so. Shared by [`Finder::relax`] and the SIMD lanes.
+    pub(crate) fn relaxed(&mut self, steps: u64, k_per_n: f64) {
+        let n = self.n();
+        let k_tol = self.relax_constants().k_tol;
+        let max = self.protocol.max_relax_steps;
         self.relax_steps += steps;
         self.md_steps += steps;
         if !k_per_n.is_finite() {

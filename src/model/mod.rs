@@ -4,6 +4,7 @@
 pub mod classify;
 pub mod contact;
 pub mod finder;
+pub mod finish;
 pub mod nudge;
 pub mod precision;
 pub mod protocol;

@@ -70,40 +70,90 @@ pub fn resolve(
     initial: &[f64],
     result: RunResult,
 ) -> RunResult {
-    if protocol.saddle_retries == 0 {
-        return result;
-    }
+    let mut resolution = Resolution::new(initial);
     let mut result = result;
-    let seed = escape_seed(initial);
-    for attempt in 0..protocol.saddle_retries {
-        if result.status != Status::Jammed || analyze(system, &result.positions, result.phi).stable
+    loop {
+        match resolution.next(system, protocol, options, result) {
+            Next::Done(done) => return done,
+            Next::Retry(mut finder) => {
+                finder.advance(u64::MAX);
+                result = finder.result();
+            }
+        }
+    }
+}
+
+/// [`resolve`] as a state machine, for an engine that runs the resumed
+/// trajectories itself (the SIMD engine's lanes, so that a saddle's retry
+/// holds one lane and not the core).
+#[derive(Clone, Debug)]
+pub struct Resolution {
+    seed: u32,
+    attempt: u32,
+    /// Steps of the runs before the one under way.
+    compression_steps: u64,
+    md_steps: u64,
+}
+
+/// What to do with a finished run.
+pub enum Next {
+    /// The trajectory's final result.
+    Done(RunResult),
+    /// Run this resumed trajectory to its end and pass its result back.
+    Retry(Box<Finder>),
+}
+
+impl Resolution {
+    pub fn new(initial: &[f64]) -> Self {
+        Resolution {
+            seed: escape_seed(initial),
+            attempt: 0,
+            compression_steps: 0,
+            md_steps: 0,
+        }
+    }
+
+    /// The next step after `result`, the end of the first run or of the
+    /// last retry.
+    pub fn next(
+        &mut self,
+        system: &System,
+        protocol: &Protocol,
+        options: FinderOptions,
+        result: RunResult,
+    ) -> Next {
+        let result = RunResult {
+            compression_steps: self.compression_steps + result.compression_steps,
+            md_steps: self.md_steps + result.md_steps,
+            ..result
+        };
+        if self.attempt >= protocol.saddle_retries
+            || result.status != Status::Jammed
+            || analyze(system, &result.positions, result.phi).stable
         {
-            break;
+            return Next::Done(result);
         }
         let Some(mode) = unstable_mode(system, &result.positions, result.phi) else {
-            break;
+            return Next::Done(result);
         };
-        let sign = if hash32(seed ^ attempt.wrapping_mul(0x9e37_79b9)) & 1 == 0 {
+        let sign = if hash32(self.seed ^ self.attempt.wrapping_mul(0x9e37_79b9)) & 1 == 0 {
             1.0
         } else {
             -1.0
         };
+        self.attempt += 1;
+        self.compression_steps = result.compression_steps;
+        self.md_steps = result.md_steps;
         let step = sign * MODE_STEP * diameters(system, result.phi)[0];
-        let mut x = result.positions.clone();
+        let mut x = result.positions;
         for (xi, e) in x.iter_mut().zip(&mode) {
             // A displaced disk stays inside the box (the finder's contract).
             *xi = (*xi + step * e).clamp(0.0, 1.0);
         }
-        let mut finder = Finder::resume(system, protocol, options, &x, result.phi, seed);
-        finder.advance(u64::MAX);
-        let next = finder.result();
-        result = RunResult {
-            compression_steps: result.compression_steps + next.compression_steps,
-            md_steps: result.md_steps + next.md_steps,
-            ..next
-        };
+        Next::Retry(Box::new(Finder::resume(
+            system, protocol, options, &x, result.phi, self.seed,
+        )))
     }
-    result
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
-//! Throughput of the engines (`basins bench`): the CPU engine alone on a
-//! scene's pixels, or the CPU engine against the GPU engine at each precision
-//! and kernel layout on the same starts, in one run (trajectories/s, MD
-//! steps/s, GPU/CPU ratios, agreement with the CPU), and the ablation of the
+//! Throughput of the engines (`basins bench`): the scalar CPU engine, its
+//! SIMD lanes and (when asked) the GPU engine at each precision and kernel
+//! layout on the same starts, in one run (trajectories/s, MD steps/s and per
+//! core, ratios to the scalar engine, agreement with it), and the ablation of the
 //! GPU engine's optimisations. Data and a `Display` table for `basins bench`
 //! and `scripts/gpu-check.sh`. Speed is measured here and in `benches/`,
 //! never asserted in tests.
@@ -12,7 +12,9 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::backend::{cpu_engine, cpu_engine_with, gpu_engine};
+use crate::backend::{cpu_engine_with, gpu_engine};
+use crate::engine::cpu::{CpuEngine, Lanes};
+use crate::engine::lanes::LaneKind;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::gpu::{DeviceRequest, GpuContext, GpuOptions, KernelLayout};
@@ -119,46 +121,6 @@ pub fn measure(
     ))
 }
 
-/// The CPU engine on `count` pixels of the scene, plus its per-core rate.
-pub fn cpu_bench(
-    scene: &Scene,
-    count: usize,
-    threads: Option<usize>,
-) -> Result<CpuBench, BasinsError> {
-    let initial = sample_pixels(scene, count);
-    let engine = cpu_engine(threads);
-    let cores = threads.unwrap_or_else(rayon::current_num_threads);
-    let throughput = measure(&engine, scene, &initial)?;
-    Ok(CpuBench {
-        protocol: scene.protocol.describe(),
-        per_core_md_steps_per_s: throughput.md_steps_per_s / cores as f64,
-        throughput,
-        cores,
-    })
-}
-
-#[derive(Clone, Debug, Serialize)]
-pub struct CpuBench {
-    pub protocol: String,
-    pub throughput: Throughput,
-    pub cores: usize,
-    pub per_core_md_steps_per_s: f64,
-}
-
-impl std::fmt::Display for CpuBench {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "protocol: {}", self.protocol)?;
-        writeln!(f, "{}", self.throughput)?;
-        write!(
-            f,
-            "per core: {:.3e} MD steps/s ({} cores), mean {:.3e} MD steps per trajectory",
-            self.per_core_md_steps_per_s,
-            self.cores,
-            self.throughput.md_steps as f64 / self.throughput.trajectories as f64
-        )
-    }
-}
-
 /// What to time.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BenchOptions {
@@ -166,7 +128,10 @@ pub struct BenchOptions {
     /// often 100x slower); `None`: all of them, `Some(0)`: skip the CPU.
     pub cpu_trajectories: Option<usize>,
     pub cpu_threads: Option<usize>,
-    /// GPU precisions to time, in this order.
+    /// SIMD lane kinds to time beside the scalar engine (on the same
+    /// trajectories; kinds this CPU lacks are skipped with a note).
+    pub lanes: Vec<LaneKind>,
+    /// GPU precisions to time, in this order (empty: no GPU rows).
     pub precisions: Vec<Precision>,
     /// Kernel layouts to time for each precision, in this order.
     pub layouts: Vec<KernelLayout>,
@@ -180,6 +145,7 @@ impl Default for BenchOptions {
         BenchOptions {
             cpu_trajectories: None,
             cpu_threads: None,
+            lanes: LaneKind::available(),
             precisions: vec![Precision::F64, Precision::F32],
             layouts: vec![KernelLayout::Thread, KernelLayout::Workgroup],
             gpu: GpuOptions::default(),
@@ -193,7 +159,9 @@ pub struct EngineTiming {
     #[serde(flatten)]
     pub throughput: Throughput,
     pub jammed: usize,
-    /// Trajectories/s over the CPU's (GPU rows with a CPU row only).
+    /// CPU rows: MD steps/s per core (threads used).
+    pub md_steps_per_s_per_core: Option<f64>,
+    /// Trajectories/s over the scalar CPU engine's (rows beside a scalar row).
     pub vs_cpu_trajectories: Option<f64>,
     /// MD steps/s over the CPU's.
     pub vs_cpu_md_steps: Option<f64>,
@@ -208,7 +176,12 @@ pub struct GpuBench {
     pub system: String,
     pub protocol: String,
     pub adapter: Option<String>,
+    /// CPU threads of the CPU rows.
+    pub cores: usize,
+    /// The scalar CPU engine: the reference every ratio is taken against.
     pub cpu: Option<EngineTiming>,
+    /// The CPU engine in SIMD lanes, on the scalar row's trajectories.
+    pub simd: Vec<EngineTiming>,
     pub gpu: Vec<EngineTiming>,
     /// Engines that could not run, and why.
     pub notes: Vec<String>,
@@ -222,12 +195,25 @@ fn timing(engine: String, runs: &[Option<RunResult>], seconds: f64) -> EngineTim
             .flatten()
             .filter(|r| r.status == Status::Jammed)
             .count(),
+        md_steps_per_s_per_core: None,
         vs_cpu_trajectories: None,
         vs_cpu_md_steps: None,
         agree_with_cpu: None,
     }
 }
 
+impl EngineTiming {
+    /// Fill the ratios against `reference` (the scalar CPU row).
+    fn ratios_against(&mut self, reference: &EngineTiming) {
+        let r = &reference.throughput;
+        self.vs_cpu_trajectories =
+            Some(self.throughput.trajectories_per_s / r.trajectories_per_s.max(1e-300));
+        self.vs_cpu_md_steps = Some(self.throughput.md_steps_per_s / r.md_steps_per_s.max(1e-300));
+    }
+}
+
+/// On the trajectories both ran: (same status and final positions within
+/// `tol`, compared); `tol = 0` asks for bitwise equality, step counts included.
 fn agreement(cpu: &[Option<RunResult>], gpu: &[Option<RunResult>], tol: f64) -> (usize, usize) {
     let mut same = 0;
     let mut compared = 0;
@@ -240,7 +226,8 @@ fn agreement(cpu: &[Option<RunResult>], gpu: &[Option<RunResult>], tol: f64) -> 
                 .zip(&g.positions)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            if c.status == g.status && dx <= tol {
+            let steps_too = tol > 0.0 || c.md_steps == g.md_steps;
+            if c.status == g.status && dx <= tol && steps_too {
                 same += 1;
             }
         }
@@ -276,27 +263,59 @@ pub fn bench(
         system: format!("N = {} {}", system.n(), system.sizes()),
         protocol: protocol.describe(),
         adapter: None,
+        cores: 1,
         cpu: None,
+        simd: Vec::new(),
         gpu: Vec::new(),
         notes: Vec::new(),
     };
 
     let cpu_count = options.cpu_trajectories.unwrap_or(total).min(total);
+    let cores = options
+        .cpu_threads
+        .unwrap_or_else(rayon::current_num_threads);
+    report.cores = cores;
     let mut cpu_runs = Vec::new();
     if cpu_count > 0 {
-        let engine = cpu_engine(options.cpu_threads);
         let batch = Batch {
             system,
             protocol,
             initial: &initial[..cpu_count * w],
         };
-        let start = Instant::now();
-        cpu_runs = engine.run(&batch, &control)?;
-        report.cpu = Some(timing(
-            engine.describe(),
-            &cpu_runs,
-            start.elapsed().as_secs_f64(),
-        ));
+        let timed = |engine: &CpuEngine| -> Result<_, BasinsError> {
+            let start = Instant::now();
+            let runs = engine.run(&batch, &control)?;
+            let mut t = timing(engine.describe(), &runs, start.elapsed().as_secs_f64());
+            t.md_steps_per_s_per_core = Some(t.throughput.md_steps_per_s / cores as f64);
+            Ok((t, runs))
+        };
+        let (scalar, runs) = timed(&CpuEngine::scalar(options.cpu_threads))?;
+        report.cpu = Some(scalar);
+        cpu_runs = runs;
+        for &kind in &options.lanes {
+            let engine = CpuEngine {
+                lanes: Lanes::Simd(kind),
+                ..CpuEngine::scalar(options.cpu_threads)
+            };
+            if engine.lanes_for(system.n()) != Lanes::Simd(kind) {
+                report.notes.push(format!(
+                    "cpu {}: not run (this CPU lacks it, or N = {} takes the scalar path)",
+                    kind.name(),
+                    system.n()
+                ));
+                continue;
+            }
+            let (mut t, runs) = timed(&engine)?;
+            t.agree_with_cpu = Some(agreement(&cpu_runs, &runs, 0.0));
+            report.simd.push(t);
+        }
+        let scalar = report.cpu.clone().unwrap();
+        for t in &mut report.simd {
+            t.ratios_against(&scalar);
+        }
+    }
+    if options.precisions.is_empty() {
+        return Ok(report);
     }
 
     let ctx = match GpuContext::new(DeviceRequest { require_f64: false }) {
@@ -346,11 +365,7 @@ pub fn bench(
         };
         let mut t = timing(describe, &runs, seconds);
         if let Some(cpu) = &report.cpu {
-            t.vs_cpu_trajectories = Some(
-                t.throughput.trajectories_per_s / cpu.throughput.trajectories_per_s.max(1e-300),
-            );
-            t.vs_cpu_md_steps =
-                Some(t.throughput.md_steps_per_s / cpu.throughput.md_steps_per_s.max(1e-300));
+            t.ratios_against(cpu);
             // f64: both layouts sum each force in the CPU's order (the
             // workgroup layout's K and V differ in the last bits only).
             let tol = match precision {
@@ -489,48 +504,61 @@ impl std::fmt::Display for GpuBench {
         writeln!(f, "system:   {}", self.system)?;
         writeln!(f, "protocol: {}", self.protocol)?;
         writeln!(f, "adapter:  {}", self.adapter.as_deref().unwrap_or("none"))?;
-        writeln!(
-            f,
-            "{:<58} {:>8} {:>8} {:>10} {:>11} {:>9} {:>9} {:>7} {:>12}",
+        let header = [
             "engine",
             "traj",
             "jammed",
             "seconds",
             "traj/s",
             "MD/s",
-            "x CPU",
-            "x CPU",
-            "same as CPU"
-        )?;
-        writeln!(
-            f,
-            "{:<58} {:>8} {:>8} {:>10} {:>11} {:>9} {:>9} {:>7} {:>12}",
-            "", "", "", "", "", "", "(traj/s)", "(MD/s)", ""
-        )?;
+            "MD/s/core",
+            "x scalar",
+            "x scalar",
+            "same as scalar",
+        ];
+        let under = ["", "", "", "", "", "", "", "(traj/s)", "(MD/s)", ""];
+        for cells in [header, under] {
+            writeln!(
+                f,
+                "{:<58} {:>6} {:>6} {:>8} {:>9} {:>9} {:>9} {:>8} {:>8} {:>14}",
+                cells[0],
+                cells[1],
+                cells[2],
+                cells[3],
+                cells[4],
+                cells[5],
+                cells[6],
+                cells[7],
+                cells[8],
+                cells[9]
+            )?;
+        }
         let row = |f: &mut std::fmt::Formatter<'_>, t: &EngineTiming| {
             let ratio = |r: Option<f64>| r.map(|r| format!("{r:.2}")).unwrap_or_else(|| "-".into());
             let agree = t
                 .agree_with_cpu
                 .map(|(a, n)| format!("{a}/{n}"))
                 .unwrap_or_else(|| "-".into());
+            let per_core = t
+                .md_steps_per_s_per_core
+                .map(|r| format!("{r:.3e}"))
+                .unwrap_or_else(|| "-".into());
             writeln!(
                 f,
-                "{:<58} {:>8} {:>8} {:>10.3} {:>11.2} {:>9.3e} {:>9} {:>7} {:>12}",
+                "{:<58} {:>6} {:>6} {:>8.3} {:>9.2} {:>9.3e} {:>9} {:>8} {:>8} {:>14}",
                 t.throughput.engine,
                 t.throughput.trajectories,
                 t.jammed,
                 t.throughput.seconds,
                 t.throughput.trajectories_per_s,
                 t.throughput.md_steps_per_s,
+                per_core,
                 ratio(t.vs_cpu_trajectories),
                 ratio(t.vs_cpu_md_steps),
                 agree
             )
         };
-        if let Some(cpu) = &self.cpu {
-            row(f, cpu)?;
-        }
-        for t in &self.gpu {
+        for t in self.cpu.iter().chain(&self.simd).chain(&self.gpu) {
             row(f, t)?;
         }
         if let (Some(cpu), Some(g)) = (&self.cpu, self.gpu.first())
@@ -538,8 +566,14 @@ impl std::fmt::Display for GpuBench {
         {
             writeln!(
                 f,
-                "(the CPU ran the first {} of the {} trajectories; ratios compare rates)",
+                "(the CPU rows ran the first {} of the {} trajectories; ratios compare rates)",
                 cpu.throughput.trajectories, g.throughput.trajectories
+            )?;
+        }
+        if !self.simd.is_empty() {
+            writeln!(
+                f,
+                "(\"same as scalar\": SIMD rows bit for bit, steps included; GPU rows within the precision's tolerance)"
             )?;
         }
         for note in &self.notes {
@@ -568,7 +602,9 @@ mod tests {
             system: "N = 3 mono".into(),
             protocol: "p".into(),
             adapter: None,
+            cores: 2,
             cpu: Some(t.clone()),
+            simd: vec![],
             gpu: vec![EngineTiming {
                 throughput: Throughput {
                     engine: "gpu (y, f64)".into(),

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::determinacy::{Nudging, Share};
 use super::records::{self, SampleRecord};
-use super::refine::{FIRST_TILE, Refine, TileRefiner};
+use super::refine::{Refine, TileRefiner, first_tile};
 use crate::model::{Precision, Protocol, RunResult, Sizes};
 use crate::scene::{Scene, Slice};
 
@@ -266,7 +266,8 @@ pub fn compute_map_resumable(
             run_pixels(&todo, &mut runs, &mut nudged)?;
         }
         Refine::Boundary => {
-            let mut tiles = TileRefiner::new(w, scene.slice.height, FIRST_TILE);
+            let mut tiles =
+                TileRefiner::new(w, scene.slice.height, first_tile(w, scene.slice.height));
             let mut ends: Vec<Option<EndState>> = vec![None; pixels];
             let tol = same_position_tol(engine.precision());
             while !tiles.is_done() && !control.cancelled() {

@@ -38,8 +38,15 @@ impl crate::Choice for Refine {
     }
 }
 
-/// Side of the first tiles, in pixels.
-pub const FIRST_TILE: u32 = 16;
+/// Side of the first tiles, in pixels, for a `width x height` map: a
+/// quarter of the longer side, between 8 and 64. The first borders cost
+/// about `2 max(w, h)^2 / tile` pixels, so a tile that grows with the grid
+/// keeps their share falling as the resolution rises (16 at 64 x 64: 30%
+/// of the map was first borders at 128 x 128 with 16); a coarse grid keeps
+/// small tiles, as an island must cross a border to be seen.
+pub fn first_tile(width: u32, height: u32) -> u32 {
+    (width.max(height) / 4).clamp(8, 64)
+}
 
 /// Inclusive pixel ranges of a tile.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -174,6 +181,12 @@ impl TileRefiner {
         self.pending.is_empty()
     }
 
+    /// The computed pixel that pixel `k` is (itself) or is filled from, if
+    /// either is known yet.
+    pub fn source_of(&self, k: usize) -> Option<usize> {
+        self.source[k]
+    }
+
     /// Per pixel: the computed pixel it is filled from (`None` for a computed
     /// pixel or one not reached).
     pub fn filled(&self) -> Vec<Option<usize>> {
@@ -192,7 +205,7 @@ mod tests {
     /// Drive a refiner to the end on `truth(col, row)`; returns it and the
     /// pixels it ran.
     fn drive(w: u32, h: u32, truth: impl Fn(u32, u32) -> u32) -> (TileRefiner, usize) {
-        let mut r = TileRefiner::new(w, h, FIRST_TILE);
+        let mut r = TileRefiner::new(w, h, first_tile(w, h));
         let mut ran = 0;
         while !r.is_done() {
             let want = r.wanted();
@@ -234,7 +247,9 @@ mod tests {
     #[test]
     fn a_uniform_map_runs_only_the_first_tile_borders() {
         let (r, ran) = drive(64, 64, |_, _| 0);
-        // 16-pixel tiles: 5 lines of 64 each way, shared crossings once.
+        // 16-pixel tiles at 64 x 64: 5 lines of 64 each way, shared
+        // crossings once.
+        assert_eq!(first_tile(64, 64), 16);
         assert_eq!(ran, 5 * 64 + 5 * 64 - 25);
         assert!(r.is_done());
         // A boundary costs about its length times the log of the tile side.
@@ -244,12 +259,13 @@ mod tests {
 
     #[test]
     fn an_island_inside_a_tile_is_missed_and_one_on_a_border_is_found() {
-        // Pixel (5, 5) differs: inside the first 16-pixel tile, off every
-        // border, so it is filled over (the known failure).
+        // Pixel (5, 5) differs: inside the first 8-pixel tile (32 x 32),
+        // off every border, so it is filled over (the known failure).
         let (r, _) = drive(32, 32, |c, row| (c == 5 && row == 5) as u32);
         assert!(r.filled()[5 * 32 + 5].is_some());
         // On the border (column 0 of the tile at 16): found, and the
         // tiles around it are cut until it is isolated.
+        assert_eq!(first_tile(32, 32), 8);
         let (r, _) = drive(32, 32, |c, row| (c == 16 && row == 5) as u32);
         assert!(r.filled()[5 * 32 + 16].is_none());
     }

@@ -8,6 +8,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 
 use basins::Choice;
 use basins::backend::{BackendChoice, EngineRequest, Selected};
+use basins::engine::cpu::CpuLanes;
 use basins::gpu::KernelLayout;
 use basins::model::classify::Catalogue;
 use basins::model::{Precision, Preset, Protocol, Sizes, System};
@@ -107,6 +108,10 @@ pub struct EngineArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// CPU engine lanes: auto (the widest SIMD this CPU has), scalar, avx,
+    /// sse2, portable. Every kind gives the scalar finder's results bit for bit.
+    #[arg(long, value_parser = choice::<CpuLanes>(), default_value = "auto")]
+    pub cpu_lanes: CpuLanes,
     /// GPU kernel precision: f64 (docs/model.md's protocol, the CPU engine's results)
     /// or f32 (its own looser tolerances, see the README).
     #[arg(long, value_parser = choice::<Precision>(), default_value = "f64")]
@@ -123,6 +128,7 @@ impl EngineArgs {
         EngineRequest {
             backend: self.backend,
             threads: self.threads,
+            lanes: self.cpu_lanes,
             precision: self.precision,
             layout: self.gpu_layout,
             device: None,

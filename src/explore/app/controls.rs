@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use eframe::egui::{self, Color32};
 
 use super::ExplorerApp;
-use super::map_view::zoom_window;
+use super::map_view::{zoom_window, zoom_window_by_three};
 use crate::Choice;
 use crate::model::{Precision, Preset, Sizes, System};
 use crate::paint::ColorMode;
 use crate::scene::Scene;
+use crate::study::refine::Refine;
 
 /// Largest number of disks the explorer offers (the model allows more; the
 /// drawings and the catalogue's permutations stay readable up to here).
@@ -85,6 +86,23 @@ impl ExplorerApp {
         if precision != self.options.precision {
             self.set_precision(precision);
         }
+        let mut boundary = self.session.refine() == Refine::Boundary;
+        if ui
+            .checkbox(&mut boundary, "boundary refinement")
+            .on_hover_text(
+                "compute tile borders and fill a tile whose border reaches one final \
+                 configuration (an island inside a tile is missed); off: every pixel",
+            )
+            .changed()
+        {
+            let refine = if boundary {
+                Refine::Boundary
+            } else {
+                Refine::Full
+            };
+            self.options.refine = refine;
+            self.session.set_refine(refine);
+        }
 
         ui.separator();
         ui.label("Slice");
@@ -104,11 +122,16 @@ impl ExplorerApp {
             w[0], w[1], w[2], w[3]
         ));
         ui.horizontal(|ui| {
-            if ui.button("zoom in").clicked() {
-                scene.slice.window = zoom_window(w, center_of(w), 0.5);
+            // By 3 on the pixel grid, so that a third of each side's pixels
+            // are reused; past the box, the plain zoom.
+            let (cols, rows) = (scene.slice.width, scene.slice.height);
+            if ui.button("zoom in x3").clicked() {
+                scene.slice.window = zoom_window_by_three(w, center_of(w), cols, rows, true)
+                    .unwrap_or_else(|| zoom_window(w, center_of(w), 1.0 / 3.0));
             }
-            if ui.button("zoom out").clicked() {
-                scene.slice.window = zoom_window(w, center_of(w), 2.0);
+            if ui.button("zoom out x3").clicked() {
+                scene.slice.window = zoom_window_by_three(w, center_of(w), cols, rows, false)
+                    .unwrap_or_else(|| zoom_window(w, center_of(w), 3.0));
             }
             if ui.button("whole box").clicked() {
                 scene.slice.window = [0.0, 1.0, 0.0, 1.0];
@@ -280,6 +303,18 @@ impl ExplorerApp {
                     .desired_width(260.0)
                     .text(format!("{}/{} pixels, {pass}", p.finished, p.total)),
             );
+            if p.computed < p.finished {
+                ui.label(format!(
+                    "{} computed ({:.0}%), {} filled from tile borders",
+                    p.computed,
+                    100.0 * p.computed as f64 / p.total.max(1) as f64,
+                    p.finished - p.computed
+                ));
+            }
+            let reused = self.session.reused();
+            if reused > 0 {
+                ui.label(format!("{reused} reused after the pan or zoom"));
+            }
             if p.deferred > 0 && !p.done {
                 ui.label(format!("{} in uniform tiles wait", p.deferred));
             }

@@ -46,9 +46,15 @@ impl ExplorerApp {
         ui.heading("Pixel");
         let Some(ins) = &self.inspected else {
             match self.pending_pixel {
-                Some((c, r)) => ui.label(format!(
-                    "pixel ({c}, {r}) is not computed yet (its colour comes from a coarser pass)"
-                )),
+                Some((c, r)) => match self.session.filled_from(c, r) {
+                    Some((sc, sr)) => ui.label(format!(
+                        "pixel ({c}, {r}) is filled from pixel ({sc}, {sr}), not computed: \
+                         every border pixel of its tile reached one final configuration"
+                    )),
+                    None => ui.label(format!(
+                        "pixel ({c}, {r}) is not computed yet (its colour comes from a coarser pass)"
+                    )),
+                },
                 None => {
                     ui.small("hover the map to inspect a pixel; click to replay its trajectory")
                 }

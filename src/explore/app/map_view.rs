@@ -123,7 +123,8 @@ impl ExplorerApp {
                 edited.slice.partners[k] = p;
             }
             if self.pan.take().is_some() {
-                window = pan_window(window, self.pan_offset);
+                // Whole pixels, so that the pixels still in view are reused.
+                window = pan_window_by_pixels(window, self.pan_offset, w, h);
                 edited.slice.window = window;
                 self.pan_offset = [0.0, 0.0];
             }
@@ -214,16 +215,64 @@ pub fn zoom_window(w: [f64; 4], at: [f64; 2], factor: f64) -> [f64; 4] {
     [x0, x1, y0, y1]
 }
 
-/// Shift window `w` by `-offset` (the content follows the pointer), inside the box.
-pub fn pan_window(w: [f64; 4], offset: [f64; 2]) -> [f64; 4] {
-    let shift = |lo: f64, hi: f64, d: f64| -> (f64, f64) {
+/// The grid's pitch along one axis: `(lo, hi)` cut into `n` pixels.
+fn pitch(lo: f64, hi: f64, n: u32) -> f64 {
+    (hi - lo) / f64::from(n.max(1))
+}
+
+/// Shift window `w` by the whole number of pixels of its `cols x rows` grid
+/// nearest to `-offset`, inside the box: the new grid's starts are starts
+/// of the old one (to rounding), so the session reuses those pixels.
+pub fn pan_window_by_pixels(w: [f64; 4], offset: [f64; 2], cols: u32, rows: u32) -> [f64; 4] {
+    let shift = |lo: f64, hi: f64, d: f64, n: u32| -> (f64, f64) {
+        let p = pitch(lo, hi, n);
         let size = hi - lo;
-        let a = (lo - d).clamp(0.0, 1.0 - size);
+        // Whole pixels that keep the window inside [0, 1].
+        let most = (lo / p + 1e-9).floor();
+        let least = ((hi - 1.0) / p - 1e-9).ceil();
+        let k = (d / p).round().clamp(least.min(0.0), most.max(0.0));
+        let a = lo - k * p;
         (a, a + size)
     };
-    let (x0, x1) = shift(w[0], w[1], offset[0]);
-    let (y0, y1) = shift(w[2], w[3], offset[1]);
+    let (x0, x1) = shift(w[0], w[1], offset[0], cols);
+    let (y0, y1) = shift(w[2], w[3], offset[1], rows);
     [x0, x1, y0, y1]
+}
+
+/// Zoom window `w` in or out by 3 about the box point `at`, keeping its
+/// `cols x rows` grid nested: zoomed in, every third pixel of the new grid
+/// (columns and rows `3k + 1`) starts where an old pixel did; zoomed out,
+/// every old pixel whose column and row are `3k + 1` of the new grid's
+/// cells is one. The session reuses those. `None` where the box leaves no
+/// room for a nested window (zooming out past the box).
+pub fn zoom_window_by_three(
+    w: [f64; 4],
+    at: [f64; 2],
+    cols: u32,
+    rows: u32,
+    zoom_in: bool,
+) -> Option<[f64; 4]> {
+    let span = |lo: f64, hi: f64, c: f64, n: u32| -> Option<(f64, f64)> {
+        let p = pitch(lo, hi, n);
+        let size = hi - lo;
+        let new = if zoom_in { size / 3.0 } else { 3.0 * size };
+        if !(MIN_SPAN..=1.0).contains(&new) {
+            return None;
+        }
+        // The new low edge is the old one moved by whole old pixels `a`,
+        // as close to centring `c` as the box allows.
+        let wanted = ((c - 0.5 * new - lo) / p).round();
+        let least = (-lo / p - 1e-9).ceil();
+        let most = ((1.0 - new - lo) / p + 1e-9).floor();
+        if least > most {
+            return None;
+        }
+        let a = lo + wanted.clamp(least, most) * p;
+        Some((a, a + new))
+    };
+    let (x0, x1) = span(w[0], w[1], at[0], cols)?;
+    let (y0, y1) = span(w[2], w[3], at[1], rows)?;
+    Some([x0, x1, y0, y1])
 }
 
 /// The pixel under screen point `pos`.
@@ -253,13 +302,53 @@ mod tests {
         assert_eq!(w, [0.0, 0.2, 0.0, 0.2]);
     }
 
+    /// The starts of a `n x n` grid on `w` (as `Slice::pixel_start`).
+    fn starts(w: [f64; 4], n: u32) -> Vec<[f64; 2]> {
+        let mut slice = crate::scene::Scene::paper().slice;
+        slice.window = w;
+        slice.width = n;
+        slice.height = n;
+        (0..n * n)
+            .map(|k| slice.pixel_start(k % n, k / n))
+            .collect()
+    }
+
+    /// How many starts of `b` are starts of `a`, to 1e-9 of `a`'s pitch.
+    fn shared(a: [f64; 4], b: [f64; 4], n: u32) -> usize {
+        let tol = 1e-9 * (a[1] - a[0]) / f64::from(n);
+        let old = starts(a, n);
+        starts(b, n)
+            .iter()
+            .filter(|s| {
+                old.iter()
+                    .any(|o| (o[0] - s[0]).abs() <= tol && (o[1] - s[1]).abs() <= tol)
+            })
+            .count()
+    }
+
     #[test]
-    fn pan_moves_the_content_with_the_pointer_inside_the_box() {
-        let w = pan_window([0.2, 0.4, 0.2, 0.4], [0.1, -0.1]);
-        assert!((w[0] - 0.1).abs() < 1e-12 && (w[2] - 0.3).abs() < 1e-12);
+    fn whole_pixel_pans_and_zooms_by_three_keep_the_grid_nested() {
+        let n = 12;
+        let w = [0.25, 0.5, 0.4, 0.65];
+        // A drag of 2.4 pixels right and 1.2 up moves by 2 and 1.
+        let p = 0.25 / 12.0;
+        let panned = pan_window_by_pixels(w, [2.4 * p, -1.2 * p], n, n);
+        assert!((panned[0] - (0.25 - 2.0 * p)).abs() < 1e-15, "{panned:?}");
+        assert_eq!(shared(w, panned, n), 10 * 11);
+        // In by 3: the 4 x 4 new pixels at columns and rows 3k + 1.
+        let inside = zoom_window_by_three(w, [0.37, 0.5], n, n, true).unwrap();
+        assert!((inside[1] - inside[0] - 0.25 / 3.0).abs() < 1e-15);
+        assert_eq!(shared(w, inside, n), 16);
+        // Out by 3: the old grid's 4 x 4 pixels at 3k + 1 of the new cells.
+        let outside = zoom_window_by_three(w, [0.37, 0.5], n, n, false).unwrap();
+        assert!(outside[0] >= 0.0 && outside[1] <= 1.0);
+        assert_eq!(shared(w, outside, n), 16);
+        // The whole box cannot zoom out; a window at the wall slides by whole pixels.
         assert_eq!(
-            pan_window([0.0, 0.5, 0.5, 1.0], [0.3, -0.3]),
-            [0.0, 0.5, 0.5, 1.0]
+            zoom_window_by_three([0.0, 1.0, 0.0, 1.0], [0.5, 0.5], n, n, false),
+            None
         );
+        let at_wall = pan_window_by_pixels([0.0, 0.5, 0.0, 0.5], [0.3, 0.0], n, n);
+        assert_eq!(at_wall, [0.0, 0.5, 0.0, 0.5]);
     }
 }

@@ -33,6 +33,9 @@ use eframe::egui_wgpu::RenderState;
 
 use super::replay::{Replay, ReplayJob};
 use super::session::Session;
+
+/// Longest wait for a repaint after the worker sends results.
+const WORKER_REPAINT: std::time::Duration = std::time::Duration::from_millis(500);
 use super::view::BoxToScreen;
 use super::{ExploreOptions, choose_engine};
 use crate::engine::Engine;
@@ -44,14 +47,19 @@ use crate::render;
 use crate::scene::Scene;
 
 pub use controls::{N_MAX_EXPLORE, RESOLUTION};
-pub use map_view::{pan_window, zoom_window};
+pub use map_view::{pan_window_by_pixels, zoom_window, zoom_window_by_three};
 
 use export::save_color_image;
 use inspector::Inspected;
 use legend::LegendRow;
 
-/// Minimum time between two repaints of the map texture while refining.
-const REPAINT_EVERY: Duration = Duration::from_millis(100);
+/// Minimum time between two repaints of the map texture while refining,
+/// and the frame rate the refinement asks for: four frames a second. A
+/// frame costs ~150 ms of CPU on a software adapter (lavapipe at 1280 x
+/// 820), so ten or twenty a second took a core from the engine (the
+/// 128 x 128 Fig. 2 map took 2.4x as long as `basins map`); input still
+/// repaints at once.
+const REPAINT_EVERY: Duration = Duration::from_millis(250);
 
 /// The map texture: painted on egui's wgpu device when there is one (a
 /// registered native texture, never copied through the CPU), else painted
@@ -216,18 +224,23 @@ impl ExplorerApp {
     ) -> Result<ExplorerApp, BasinsError> {
         let wake_ctx: Arc<std::sync::Mutex<Option<egui::Context>>> = Default::default();
         let slot = Arc::clone(&wake_ctx);
+        // Chunks come back several times a second: repaint at most twice
+        // a second for them (and at REPAINT_EVERY while refining), so that
+        // drawing the window (a CPU rasteriser on a software adapter) does
+        // not take a core from the engine. Input repaints at once.
         let wake: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
             if let Ok(ctx) = slot.lock()
                 && let Some(ctx) = ctx.as_ref()
             {
-                ctx.request_repaint();
+                ctx.request_repaint_after(WORKER_REPAINT);
             }
         });
         let painter = match &gpu {
             Some(ctx) => Some(Painter::new(ctx)?),
             None => None,
         };
-        let session = Session::new(scene, engine, chunk, Arc::clone(&wake))?;
+        let session =
+            Session::with_refine(scene, engine, chunk, Arc::clone(&wake), options.refine)?;
         let shot = match &options.screenshot {
             Some(p) => Shot::Waiting(p.clone()),
             None => Shot::Off,
@@ -507,7 +520,7 @@ impl ExplorerApp {
                     self.shot = Shot::Requested(rx);
                 } else {
                     self.shot = Shot::Waiting(path);
-                    ctx.request_repaint_after(Duration::from_millis(50));
+                    ctx.request_repaint_after(REPAINT_EVERY);
                 }
             }
             Shot::Requested(rx) => match rx.try_recv() {

@@ -2,10 +2,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args;
 
 use crate::args::*;
+use basins::engine::cpu::{CpuLanes, Lanes};
+use basins::engine::lanes::LaneKind;
 use basins::gpu::KernelLayout;
 use basins::model::Precision;
 use basins::model::sampling::random_starts;
@@ -25,6 +27,10 @@ pub struct BenchArgs {
     /// CPU threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// SIMD lane kinds timed beside the scalar engine (comma-separated:
+    /// avx, sse2, portable; default every kind this CPU has).
+    #[arg(long, value_parser = choice::<CpuLanes>(), value_delimiter = ',')]
+    pub lanes: Vec<CpuLanes>,
     /// Also time the GPU engine (f64 and f32) on `--gpu-trajectories` pixels,
     /// with the CPU on `--trajectories`, and print the ratios.
     #[arg(long)]
@@ -39,7 +45,8 @@ pub struct BenchArgs {
     #[arg(long, value_parser = choice::<Precision>(), value_delimiter = ',', default_value = "f64,f32")]
     pub precisions: Vec<Precision>,
     /// Time N disks from uniform random starts (census streams of
-    /// `--seed`) instead of the scene's slice, e.g. `--n 100 --sizes bi`
+    /// `--seed`) instead of the scene's slice (`--trajectories` of them, or
+    /// `--gpu-trajectories` with `--gpu`), e.g. `--n 100 --sizes bi`
     /// with a bounded protocol (`--dphi 5e-2 --k-tol 1e-12 --v-tol 1e-8
     /// --max-relax-steps 1500`, docs/gpu.md).
     #[arg(long)]
@@ -60,23 +67,45 @@ pub struct BenchArgs {
     pub slots: usize,
 }
 
+/// `--lanes` as lane kinds; none named: every kind this CPU has.
+fn lane_kinds(named: &[CpuLanes]) -> Result<Vec<LaneKind>> {
+    if named.is_empty() {
+        return Ok(LaneKind::available());
+    }
+    let mut kinds = Vec::new();
+    for lanes in named {
+        match lanes.resolve()? {
+            Lanes::Simd(kind) => kinds.push(kind),
+            Lanes::Scalar => {} // the scalar row is always there
+        }
+    }
+    Ok(kinds)
+}
+
 pub fn run_bench(args: BenchArgs) -> Result<()> {
-    use basins::study::bench::{BenchOptions, ablation, bench, cpu_bench, tiled_pixels};
+    use basins::study::bench::{BenchOptions, ablation, bench, tiled_pixels};
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
     scene.protocol = args.protocol.apply(scene.protocol)?;
     let options = BenchOptions {
         cpu_trajectories: Some(args.trajectories),
         cpu_threads: args.threads,
+        lanes: lane_kinds(&args.lanes)?,
         precisions: args.precisions.clone(),
         layouts: args.gpu_layouts.clone(),
         ..Default::default()
     };
     if let Some(n) = args.n {
-        if !args.gpu {
-            bail!("--n times uniform starts on the GPU path: add --gpu");
-        }
         let system = System::new(n, args.sizes)?;
-        let initial = random_starts(n, args.seed, 0..args.gpu_trajectories.max(1) as u64);
+        let (count, options) = if args.gpu {
+            (args.gpu_trajectories, options)
+        } else {
+            let cpu_only = BenchOptions {
+                precisions: Vec::new(),
+                ..options
+            };
+            (args.trajectories, cpu_only)
+        };
+        let initial = random_starts(n, args.seed, 0..count.max(1) as u64);
         println!("{}", bench(&system, &scene.protocol, &initial, &options)?);
         return Ok(());
     }
@@ -93,7 +122,16 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
         return Ok(());
     }
     if !args.gpu {
-        println!("{}", cpu_bench(&scene, args.trajectories, args.threads)?);
+        // The scalar engine and every SIMD lane kind on the same pixels.
+        let initial = sample_pixels(&scene, args.trajectories);
+        let cpu_only = BenchOptions {
+            precisions: Vec::new(),
+            ..options
+        };
+        println!(
+            "{}",
+            bench(&scene.system, &scene.protocol, &initial, &cpu_only)?
+        );
         return Ok(());
     }
     let initial = tiled_pixels(&scene, args.gpu_trajectories.max(1));

@@ -6,8 +6,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use crate::args::*;
+use basins::model::Preset;
 use basins::paint::ColorMode;
 use basins::scene::Scene;
+use basins::study::refine::Refine;
 
 #[derive(Args)]
 pub struct ExploreArgs {
@@ -50,11 +52,23 @@ pub struct ExploreArgs {
     /// the shot waits for the second map.
     #[arg(long, value_name = "B")]
     pub compare_b_tilde: Option<f64>,
+    /// boundary (default): compute tile borders and fill tiles whose border
+    /// agrees (the status bar says how many were filled); full: every pixel.
+    #[arg(long, value_parser = choice::<Refine>(), default_value = "boundary")]
+    pub refine: Refine,
 }
 
 pub fn run_explore(args: ExploreArgs) -> Result<()> {
     basins::output::check_all([(args.screenshot.as_deref(), "--screenshot")])?;
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
+    if args.scene.is_none() && args.protocol.preset.is_none() {
+        // Without a file the explorer opens on `quick`, the cheapest
+        // saddle-free preset; a scene file keeps its own protocol.
+        scene.protocol = basins::model::Protocol {
+            b_tilde: scene.protocol.b_tilde,
+            ..Preset::Quick.protocol()
+        };
+    }
     apply_slice(&mut scene, &args.slice)?;
     if let Some(r) = args.resolution {
         scene.slice.width = r;
@@ -105,6 +119,7 @@ fn launch(scene: Scene, args: ExploreArgs) -> Result<()> {
             rattler_view: args.rattler_view,
             replay: args.replay,
             compare_b_tilde: args.compare_b_tilde,
+            refine: args.refine,
         },
     )?;
     Ok(())
