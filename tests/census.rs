@@ -56,6 +56,14 @@ fn n3_monodisperse_has_one_packing_and_24_microstates() {
         .sum::<f64>()
         + (report.unstable + report.failed) as f64 / report.samples as f64;
     assert!((total - 1.0).abs() < 1e-12);
+    // One packing seen ~300 times: nothing predicted unseen, and the text says so.
+    let richness = report.richness.as_ref().expect("a richness estimate");
+    assert_eq!((richness.observed, richness.samples), (1, stable));
+    assert_eq!((richness.chao1, richness.unseen_mass), (1.0, 0.0));
+    assert!(
+        report.to_string().contains("Chao1: 1.0 distinct packings"),
+        "{report}"
+    );
 }
 
 /// Table I: N = 2 bidisperse has one packing with four microstates (4

@@ -14,6 +14,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::records;
+use super::richness::{Richness, richness};
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
@@ -315,6 +316,10 @@ pub struct CensusReport {
     pub nudges: u32,
     #[serde(default)]
     pub undetermined: Option<Share>,
+    /// Chao1 and Good-Turing on the packings' counts: how many distinct
+    /// packings the sample predicts, seen or not.
+    #[serde(default)]
+    pub richness: Option<Richness>,
 }
 
 /// The plan of a census shard: refused when its records would not fit in
@@ -617,6 +622,8 @@ pub fn report_at(
         spec.n,
         options,
     );
+    let counts: Vec<usize> = distinct_packings.iter().map(|p| p.count).collect();
+    let richness = richness(&counts);
     Ok(CensusReport {
         n: spec.n,
         sizes: spec.sizes.to_string(),
@@ -641,6 +648,7 @@ pub fn report_at(
         nudges: spec.nudges,
         undetermined: nudged
             .then(|| Share::of(undetermined.iter().filter(|u| **u).count(), samples)),
+        richness,
     })
 }
 
@@ -690,6 +698,9 @@ impl std::fmt::Display for CensusReport {
             self.microstates_seen,
             count_text(self.microstates_by_formula)
         )?;
+        if let Some(r) = &self.richness {
+            writeln!(f, "{r}")?;
+        }
         writeln!(
             f,
             "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta"

@@ -23,3 +23,4 @@ pub mod map;
 pub mod measures;
 pub mod records;
 pub mod refine;
+pub mod richness;

@@ -1,0 +1,188 @@
+//! What a census predicts about the packings it has not seen: the Chao1
+//! estimate of the number of distinct packings (with its log-normal 95%
+//! interval) and the Good-Turing probability that the next MS start lands
+//! in a packing not seen yet. A count like "65 of the paper's 80" then
+//! comes with what the sample itself says about the rest.
+//!
+//! Both read only the singletons `f1` (packings seen once) and doubletons
+//! `f2` among `n` MS samples:
+//! - Chao1, bias-corrected (Chao 1987; Colwell's EstimateS):
+//!   `S = S_obs + (n - 1)/n f1 (f1 - 1) / (2 (f2 + 1))`, a lower bound on
+//!   the richness when rare species are sampled as a Poisson process;
+//! - Good-Turing: the unseen probability mass is `f1 / n`.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Richness {
+    /// Distinct packings seen.
+    pub observed: usize,
+    /// MS samples the counts add up to.
+    pub samples: usize,
+    /// Packings seen once, and twice.
+    pub singletons: usize,
+    pub doubletons: usize,
+    /// The bias-corrected Chao1 estimate of the number of distinct packings.
+    pub chao1: f64,
+    /// Its 95% interval (log-normal, never below `observed`).
+    pub chao1_ci95: [f64; 2],
+    /// Good-Turing: the probability that one more MS start reaches a packing
+    /// not seen yet.
+    pub unseen_mass: f64,
+}
+
+/// The richness estimates of `counts`, the samples of each packing seen
+/// (zeros ignored); `None` without samples.
+pub fn richness(counts: &[usize]) -> Option<Richness> {
+    let counts: Vec<usize> = counts.iter().copied().filter(|&c| c > 0).collect();
+    let n: usize = counts.iter().sum();
+    if n == 0 {
+        return None;
+    }
+    let observed = counts.len();
+    let f1 = counts.iter().filter(|&&c| c == 1).count();
+    let f2 = counts.iter().filter(|&&c| c == 2).count();
+    let (n_f, f1_f, f2_f) = (n as f64, f1 as f64, f2 as f64);
+    let factor = (n_f - 1.0) / n_f;
+    let extra = factor * f1_f * (f1_f - 1.0) / (2.0 * (f2_f + 1.0));
+    let chao1 = observed as f64 + extra;
+    // Variance of the bias-corrected form (EstimateS), then the log-normal
+    // interval of Chao (1987) around the unseen part `extra`.
+    let var = factor * f1_f * (f1_f - 1.0) / (2.0 * (f2_f + 1.0))
+        + factor * factor * f1_f * (2.0 * f1_f - 1.0).powi(2) / (4.0 * (f2_f + 1.0).powi(2))
+        + factor * factor * f1_f * f1_f * f2_f * (f1_f - 1.0).powi(2)
+            / (4.0 * (f2_f + 1.0).powi(4));
+    let s_obs = observed as f64;
+    let ci = if extra > 0.0 && var > 0.0 {
+        let k = (1.96 * (1.0 + var / (extra * extra)).ln().sqrt()).exp();
+        [s_obs + extra / k, s_obs + extra * k]
+    } else {
+        [s_obs, s_obs]
+    };
+    Some(Richness {
+        observed,
+        samples: n,
+        singletons: f1,
+        doubletons: f2,
+        chao1,
+        chao1_ci95: ci,
+        unseen_mass: f1_f / n_f,
+    })
+}
+
+impl std::fmt::Display for Richness {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "Chao1: {:.1} distinct packings (95% CI {:.1}-{:.1}) from {} seen, {} once and {} twice in {} MS samples; Good-Turing unseen probability {:.2e}",
+            self.chao1,
+            self.chao1_ci95[0],
+            self.chao1_ci95[1],
+            self.observed,
+            self.singletons,
+            self.doubletons,
+            self.samples,
+            self.unseen_mass
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn the_formula_on_a_small_sample() {
+        // f1 = 2, f2 = 1, n = 7: 4 + (6/7) 2 / 4.
+        let r = richness(&[1, 1, 2, 3, 0]).unwrap();
+        assert_eq!(
+            (r.observed, r.singletons, r.doubletons, r.samples),
+            (4, 2, 1, 7)
+        );
+        assert!((r.chao1 - (4.0 + 6.0 / 7.0 * 0.5)).abs() < 1e-12);
+        assert!(r.chao1_ci95[0] >= 4.0 && r.chao1_ci95[1] > r.chao1);
+        assert!((r.unseen_mass - 2.0 / 7.0).abs() < 1e-15);
+        assert!(richness(&[]).is_none() && richness(&[0, 0]).is_none());
+    }
+
+    #[test]
+    fn a_sample_that_saw_everything_predicts_nothing_unseen() {
+        let r = richness(&[50, 40, 30, 20]).unwrap();
+        assert_eq!(r.chao1, 4.0);
+        assert_eq!(r.chao1_ci95, [4.0, 4.0]);
+        assert_eq!(r.unseen_mass, 0.0);
+    }
+
+    /// Draw `n` samples from probabilities `p`; the counts per species.
+    fn draw(p: &[f64], n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+        let mut cumulative = Vec::with_capacity(p.len());
+        let mut sum = 0.0;
+        for &q in p {
+            sum += q;
+            cumulative.push(sum);
+        }
+        let mut counts = vec![0; p.len()];
+        for _ in 0..n {
+            let u: f64 = rng.random::<f64>() * sum;
+            let k = cumulative.partition_point(|&c| c < u).min(p.len() - 1);
+            counts[k] += 1;
+        }
+        counts
+    }
+
+    /// 80 packings with probabilities falling over four decades (the shape
+    /// of the N = 6 census), 17,000 samples, 40 replicates: the sample sees
+    /// fewer than 80, Chao1's interval holds the truth in most replicates,
+    /// and Good-Turing's unseen mass tracks the mass truly missed.
+    #[test]
+    fn chao1_and_good_turing_on_samples_of_known_richness() {
+        let species = 80;
+        let weights: Vec<f64> = (0..species)
+            .map(|k| 10f64.powf(-4.0 * k as f64 / (species - 1) as f64))
+            .collect();
+        let total: f64 = weights.iter().sum();
+        let p: Vec<f64> = weights.iter().map(|w| w / total).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(2026);
+        let (mut covered, mut below, mut closer) = (0, 0, 0);
+        let (mut gt_sum, mut missed_sum) = (0.0, 0.0);
+        let replicates = 40;
+        for _ in 0..replicates {
+            let counts = draw(&p, 17_000, &mut rng);
+            let r = richness(&counts).unwrap();
+            let truth = species as f64;
+            below += usize::from(r.observed < species);
+            covered += usize::from(r.chao1_ci95[0] <= truth && truth <= r.chao1_ci95[1]);
+            closer += usize::from((r.chao1 - truth).abs() <= (r.observed as f64 - truth).abs());
+            gt_sum += r.unseen_mass;
+            missed_sum += counts
+                .iter()
+                .zip(&p)
+                .filter(|(c, _)| **c == 0)
+                .map(|(_, q)| q)
+                .sum::<f64>();
+        }
+        assert!(
+            below >= replicates / 2,
+            "the sample saw all 80 too often: {below}"
+        );
+        assert!(
+            covered >= replicates * 8 / 10,
+            "95% interval covered 80 in {covered} of {replicates}"
+        );
+        assert!(
+            closer >= replicates * 8 / 10,
+            "Chao1 nearer the truth in {closer} of {replicates}"
+        );
+        let ratio = gt_sum / missed_sum;
+        eprintln!(
+            "{replicates} replicates: saw fewer than 80 in {below}, interval held 80 in {covered}, \
+             Chao1 nearer than the count in {closer}, Good-Turing / missed mass {ratio:.2}"
+        );
+        assert!(
+            (0.5..2.0).contains(&ratio),
+            "Good-Turing / truly missed mass = {ratio}"
+        );
+    }
+}
