@@ -29,6 +29,9 @@ use crate::model::contact::{COINCIDENT, NEIGHBOUR_LIST_MIN_N};
 use crate::model::finder::{Finder, FinderOptions, RelaxConstants};
 use crate::model::saddle::{Next, Resolution};
 
+/// Largest N the lanes run (the `dispatch!` list below names each N).
+const MAX_N: usize = 15;
+
 /// Largest lane count of any [`LaneKind`].
 const MAX_WIDTH: usize = 4;
 
@@ -40,7 +43,7 @@ const SCALAR_CANCEL_CHECK_STEPS: u64 = 1 << 22;
 
 /// Whether the SIMD lanes run systems of `n` disks (else the scalar path).
 pub fn runs_n(n: usize, options: FinderOptions) -> bool {
-    (2..=15).contains(&n) && !(options.neighbour_list && n >= NEIGHBOUR_LIST_MIN_N)
+    (2..=MAX_N).contains(&n) && !(options.neighbour_list && n >= NEIGHBOUR_LIST_MIN_N)
 }
 
 /// Run `batch` on every thread of the current rayon pool, each thread one
@@ -292,8 +295,8 @@ const fn pair_table(n: usize) -> ([(u8, u8); MAX_PAIRS], usize) {
     (table, count)
 }
 
-/// Pairs of the largest N the lanes run (15).
-const MAX_PAIRS: usize = 15 * 14 / 2;
+/// Pairs of the largest N the lanes run.
+const MAX_PAIRS: usize = MAX_N * (MAX_N - 1) / 2;
 
 impl<V: F64s, const N: usize> Lanes<V, N> {
     const PAIRS: ([(u8, u8); MAX_PAIRS], usize) = pair_table(N);
@@ -337,8 +340,8 @@ impl<V: F64s, const N: usize> Lanes<V, N> {
             inv: 1.0,
             k_tol: f64::NEG_INFINITY,
         };
-        let x = [0.5; 30];
-        self.gather(l, constants, &[0.0; 15], &x, &[0.0; 30], &[0.0; 30]);
+        let (centre, zero) = ([0.5; 2 * MAX_N], [0.0; 2 * MAX_N]);
+        self.gather(l, constants, &zero[..N], &centre, &zero, &zero);
     }
 
     /// Lane `l` takes a relaxation's state.

@@ -397,12 +397,14 @@ impl Schedule {
     }
 
     /// Whether pixel `k`, shown as `source`, is filled (not computed).
-    fn is_filled(&self, k: u32, source: Option<u32>) -> bool {
+    /// Whether pixel `k` is filled from another pixel (not computed).
+    fn is_filled(&self, k: u32) -> bool {
         match self {
             Schedule::Passes(_) => false,
-            Schedule::Tiles(t) => {
-                source.is_some_and(|s| s != k) && t.tiles.source_of(k as usize).is_some()
-            }
+            Schedule::Tiles(t) => t
+                .tiles
+                .source_of(k as usize)
+                .is_some_and(|s| s != k as usize),
         }
     }
 
@@ -424,7 +426,7 @@ impl Schedule {
                 done: r.is_done(),
             },
             Schedule::Tiles(t) => {
-                let filled = t.tiles.filled().iter().filter(|f| f.is_some()).count();
+                let filled = t.tiles.filled_count();
                 Progress {
                     finished: t.computed + filled,
                     computed: t.computed,
@@ -986,8 +988,7 @@ impl Session {
             for col in 0..w {
                 let source = self.schedule.representative(col, row);
                 let rec = source.and_then(|i| self.pixels[i as usize].as_ref());
-                let filled = self.refine == Refine::Boundary
-                    && self.schedule.is_filled(row * w + col, source);
+                let filled = self.schedule.is_filled(row * w + col);
                 out.push(match rec {
                     Some(r) => PixelRecord {
                         col,

@@ -247,6 +247,8 @@ impl GpuEngine {
             use rayon::prelude::*;
             results.par_iter_mut().enumerate().for_each(|(k, r)| {
                 if control.cancelled() {
+                    // Not finished: a raw f32 end state is no result.
+                    *r = None;
                     return;
                 }
                 if let Some(mut run) = r.take() {

@@ -181,6 +181,15 @@ impl TileRefiner {
         self.pending.is_empty()
     }
 
+    /// Pixels filled so far (not computed).
+    pub fn filled_count(&self) -> usize {
+        self.source
+            .iter()
+            .enumerate()
+            .filter(|&(k, s)| s.is_some_and(|from| from != k))
+            .count()
+    }
+
     /// The computed pixel that pixel `k` is (itself) or is filled from, if
     /// either is known yet.
     pub fn source_of(&self, k: usize) -> Option<usize> {

@@ -34,8 +34,6 @@ use eframe::egui_wgpu::RenderState;
 use super::replay::{Replay, ReplayJob};
 use super::session::Session;
 
-/// Longest wait for a repaint after the worker sends results.
-const WORKER_REPAINT: std::time::Duration = std::time::Duration::from_millis(500);
 use super::view::BoxToScreen;
 use super::{ExploreOptions, choose_engine};
 use crate::engine::Engine;
@@ -224,15 +222,15 @@ impl ExplorerApp {
     ) -> Result<ExplorerApp, BasinsError> {
         let wake_ctx: Arc<std::sync::Mutex<Option<egui::Context>>> = Default::default();
         let slot = Arc::clone(&wake_ctx);
-        // Chunks come back several times a second: repaint at most twice
-        // a second for them (and at REPAINT_EVERY while refining), so that
-        // drawing the window (a CPU rasteriser on a software adapter) does
-        // not take a core from the engine. Input repaints at once.
+        // Chunks come back several times a second: repaint for them at
+        // REPAINT_EVERY at most, so that drawing the window (a CPU
+        // rasteriser on a software adapter) does not take a core from the
+        // engine. Input repaints at once.
         let wake: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
             if let Ok(ctx) = slot.lock()
                 && let Some(ctx) = ctx.as_ref()
             {
-                ctx.request_repaint_after(WORKER_REPAINT);
+                ctx.request_repaint_after(REPAINT_EVERY);
             }
         });
         let painter = match &gpu {
