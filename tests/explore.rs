@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use basins::engine::cpu::CpuEngine;
 use basins::engine::{Control, Engine};
 use basins::explore::app::{pan_window_by_pixels, zoom_window_by_three};
-use basins::explore::session::Session;
+use basins::explore::session::{Session, Wake};
 use basins::explore::{ExploreOptions, ExplorerApp};
 use basins::model::classify::Catalogue;
 use basins::scene::Scene;
@@ -33,8 +33,8 @@ fn cpu() -> Box<dyn Engine + Send> {
     Box::new(CpuEngine::default())
 }
 
-fn noop() -> Arc<dyn Fn() + Send + Sync> {
-    Arc::new(|| {})
+fn noop() -> Wake {
+    Wake::none()
 }
 
 #[test]

@@ -41,8 +41,13 @@ pub trait F64s: Copy + std::fmt::Debug + Send {
     /// `self > o`, false on NaN.
     fn gt(self, o: Self) -> Self::Mask;
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Per lane: `mask ? a : b`.
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// Per lane: `mask ? a : +0`.
+    fn keep(mask: Self::Mask, a: Self) -> Self;
+    /// Per lane: `mask ? +0 : a`.
+    fn keep_not(mask: Self::Mask, a: Self) -> Self;
     /// Bit `l` set where lane `l` of the mask is true.
     fn bits(mask: Self::Mask) -> u32;
 }
@@ -121,10 +126,22 @@ impl<const W: usize> F64s for Portable<W> {
         std::array::from_fn(|l| a[l] & b[l])
     }
     #[inline(always)]
+    fn or(a: [bool; W], b: [bool; W]) -> [bool; W] {
+        std::array::from_fn(|l| a[l] | b[l])
+    }
+    #[inline(always)]
     fn select(mask: [bool; W], a: Self, b: Self) -> Self {
         Portable(std::array::from_fn(
             |l| if mask[l] { a.0[l] } else { b.0[l] },
         ))
+    }
+    #[inline(always)]
+    fn keep(mask: [bool; W], a: Self) -> Self {
+        Self::select(mask, a, Self::splat(0.0))
+    }
+    #[inline(always)]
+    fn keep_not(mask: [bool; W], a: Self) -> Self {
+        Self::select(mask, Self::splat(0.0), a)
     }
     #[inline(always)]
     fn bits(mask: [bool; W]) -> u32 {
@@ -212,9 +229,22 @@ mod x86 {
             unsafe { _mm_and_pd(a, b) }
         }
         #[inline(always)]
+        fn or(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_or_pd(a, b) }
+        }
+        #[inline(always)]
         fn select(mask: __m128d, a: Self, b: Self) -> Self {
             // SSE2 has no blend: (mask & a) | (!mask & b), exact bit for bit.
             Sse2(unsafe { _mm_or_pd(_mm_and_pd(mask, a.0), _mm_andnot_pd(mask, b.0)) })
+        }
+        #[inline(always)]
+        fn keep(mask: __m128d, a: Self) -> Self {
+            // A compare's mask is all ones or all zeros per lane.
+            Sse2(unsafe { _mm_and_pd(mask, a.0) })
+        }
+        #[inline(always)]
+        fn keep_not(mask: __m128d, a: Self) -> Self {
+            Sse2(unsafe { _mm_andnot_pd(mask, a.0) })
         }
         #[inline(always)]
         fn bits(mask: __m128d) -> u32 {
@@ -293,8 +323,23 @@ mod x86 {
             unsafe { _mm256_and_pd(a, b) }
         }
         #[inline(always)]
+        fn or(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_or_pd(a, b) }
+        }
+        #[inline(always)]
         fn select(mask: __m256d, a: Self, b: Self) -> Self {
             Avx(unsafe { _mm256_blendv_pd(b.0, a.0, mask) })
+        }
+        #[inline(always)]
+        fn keep(mask: __m256d, a: Self) -> Self {
+            // A compare's mask is all ones or all zeros per lane; a plain
+            // AND, since LLVM lowers a blend with zero through AVX2 integer
+            // compares, split in halves on AVX alone.
+            Avx(unsafe { _mm256_and_pd(mask, a.0) })
+        }
+        #[inline(always)]
+        fn keep_not(mask: __m256d, a: Self) -> Self {
+            Avx(unsafe { _mm256_andnot_pd(mask, a.0) })
         }
         #[inline(always)]
         fn bits(mask: __m256d) -> u32 {
@@ -410,8 +455,13 @@ mod tests {
                     assert_eq!(bit(a.lt(b)), x < y);
                     assert_eq!(bit(a.gt(b)), x > y);
                     assert_eq!(bit(V::and(a.lt(b), a.not_ge(b))), x < y);
+                    assert_eq!(bit(V::or(a.lt(b), a.not_le(b))), x < y || !(x <= y));
                     let pick = V::select(a.lt(b), a, b).lane(l);
                     assert!(same(pick, if x < y { x } else { y }));
+                    let kept = V::keep(a.lt(b), a).lane(l);
+                    assert!(same(kept, if x < y { x } else { 0.0 }));
+                    let dropped = V::keep_not(a.lt(b), a).lane(l);
+                    assert!(same(dropped, if x < y { 0.0 } else { x }));
                 }
             }
         }

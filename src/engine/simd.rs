@@ -297,6 +297,8 @@ const fn pair_table(n: usize) -> ([(u8, u8); MAX_PAIRS], usize) {
 
 /// Pairs of the largest N the lanes run.
 const MAX_PAIRS: usize = MAX_N * (MAX_N - 1) / 2;
+// `forces` unrolls over this many pairs by a literal.
+const _: () = assert!(MAX_PAIRS == 105);
 
 impl<V: F64s, const N: usize> Lanes<V, N> {
     const PAIRS: ([(u8, u8); MAX_PAIRS], usize) = pair_table(N);
@@ -491,61 +493,87 @@ impl<V: F64s, const N: usize> Lanes<V, N> {
         let mut fx = [zero; N];
         let mut fy = [zero; N];
         let (table, count) = Self::PAIRS;
-        for &(i, j) in &table[..count] {
-            let (i, j) = (i as usize, j as usize);
-            let dx = x[i].sub(x[j]);
-            let dy = y[i].sub(y[j]);
-            let sij2 = self.sij2[i][j];
-            let r2 = dx.mul(dx).add(dy.mul(dy));
-            // Most pairs are apart in every lane: skip the square root.
-            let near = r2.not_ge(sij2);
-            if V::bits(near) == 0 {
-                continue;
+        // Fully unrolled: `count` and the table are constants, so each
+        // pair's indices are too and the forces can stay in registers.
+        seq_macro::seq!(P in 0..105 {
+            if P < count {
+                let (i, j) = table[P];
+                self.add_pair_force(i as usize, j as usize, x, y, &mut fx, &mut fy);
             }
-            let r = r2.sqrt();
-            let delta = self.sij[i][j].sub(r);
-            let touching = V::and(near, delta.not_le(zero));
-            if V::bits(touching) == 0 {
-                continue;
-            }
-            let coincident = r.lt(self.coincident[i][j]);
-            let nx = V::select(coincident, one, dx.div(r));
-            let ny = V::select(coincident, zero, dy.div(r));
-            let mag = delta.div(sij2);
-            // Zero where the scalar code adds nothing. Adding a zero is
-            // exact unless the sum is -0, and a force is never -0: it
-            // starts at +0 and IEEE sums and differences of non-(-0)
-            // values are never -0 under round-to-nearest.
-            let px = V::select(touching, mag.mul(nx), zero);
-            let py = V::select(touching, mag.mul(ny), zero);
-            fx[i] = fx[i].add(px);
-            fy[i] = fy[i].add(py);
-            fx[j] = fx[j].sub(px);
-            fy[j] = fy[j].sub(py);
-        }
+        });
         for i in 0..N {
             let (half_sigma, sigma2) = (self.half_sigma[i], self.sigma2[i]);
-            // Left, right, bottom, top, as `Wall::ALL`.
-            let walls = [
-                (true, x[i], one),
-                (true, one.sub(x[i]), minus_one),
-                (false, y[i], one),
-                (false, one.sub(y[i]), minus_one),
-            ];
-            for (along_x, distance, sign) in walls {
-                let delta = half_sigma.sub(distance);
-                let touching = delta.gt(zero);
-                if V::bits(touching) == 0 {
-                    continue;
+            // Left, right, bottom, top, as `Wall::ALL`. A disk narrower
+            // than the box touches at most one wall of each pair, so one
+            // division per axis gives the scalar sum: `sign delta` of the
+            // wall it touches over `sigma^2`, added once.
+            let (left, right) = (half_sigma.sub(x[i]), half_sigma.sub(one.sub(x[i])));
+            let (bottom, top) = (half_sigma.sub(y[i]), half_sigma.sub(one.sub(y[i])));
+            let (on_left, on_right) = (left.gt(zero), right.gt(zero));
+            let (on_bottom, on_top) = (bottom.gt(zero), top.gt(zero));
+            if V::bits(V::and(on_left, on_right)) | V::bits(V::and(on_bottom, on_top)) != 0 {
+                // A disk wider than the box: every wall in order.
+                let walls = [
+                    (true, on_left, left, one),
+                    (true, on_right, right, minus_one),
+                    (false, on_bottom, bottom, one),
+                    (false, on_top, top, minus_one),
+                ];
+                for (along_x, touching, delta, sign) in walls {
+                    let push = V::keep(touching, sign.mul(delta).div(sigma2));
+                    if along_x {
+                        fx[i] = fx[i].add(push);
+                    } else {
+                        fy[i] = fy[i].add(push);
+                    }
                 }
-                let push = V::select(touching, sign.mul(delta).div(sigma2), zero);
-                if along_x {
-                    fx[i] = fx[i].add(push);
-                } else {
-                    fy[i] = fy[i].add(push);
-                }
+                continue;
             }
+            let push_x = V::select(on_left, left, V::keep(on_right, minus_one.mul(right)));
+            let push_y = V::select(on_bottom, bottom, V::keep(on_top, minus_one.mul(top)));
+            fx[i] = fx[i].add(V::keep(V::or(on_left, on_right), push_x.div(sigma2)));
+            fy[i] = fy[i].add(V::keep(V::or(on_bottom, on_top), push_y.div(sigma2)));
         }
         (fx, fy)
+    }
+
+    /// One pair's force in every lane, added where the scalar code adds it.
+    #[inline(always)]
+    fn add_pair_force(
+        &self,
+        i: usize,
+        j: usize,
+        x: &[V; N],
+        y: &[V; N],
+        fx: &mut [V; N],
+        fy: &mut [V; N],
+    ) {
+        let zero = V::splat(0.0);
+        let one = V::splat(1.0);
+        let dx = x[i].sub(x[j]);
+        let dy = y[i].sub(y[j]);
+        let sij2 = self.sij2[i][j];
+        let r2 = dx.mul(dx).add(dy.mul(dy));
+        // No branch on the masks: at N >= 4 which pairs touch changes
+        // from lane to lane and step to step, and a mispredicted branch
+        // costs more than the square root and divisions it would skip.
+        let near = r2.not_ge(sij2);
+        let r = r2.sqrt();
+        let delta = self.sij[i][j].sub(r);
+        let touching = V::and(near, delta.not_le(zero));
+        let coincident = r.lt(self.coincident[i][j]);
+        let nx = V::select(coincident, one, dx.div(r));
+        let ny = V::keep_not(coincident, dy.div(r));
+        let mag = delta.div(sij2);
+        // Zero where the scalar code adds nothing. Adding a zero is
+        // exact unless the sum is -0, and a force is never -0: it
+        // starts at +0 and IEEE sums and differences of non-(-0)
+        // values are never -0 under round-to-nearest.
+        let px = V::keep(touching, mag.mul(nx));
+        let py = V::keep(touching, mag.mul(ny));
+        fx[i] = fx[i].add(px);
+        fy[i] = fy[i].add(py);
+        fx[j] = fx[j].sub(px);
+        fy[j] = fy[j].sub(py);
     }
 }

@@ -83,12 +83,14 @@ pub struct ChosenEngine {
     pub note: Option<String>,
 }
 
-/// Chunk size of the CPU engine: four pixels per SIMD lane of each thread
-/// (16 per thread), so that lanes refill within a chunk instead of idling
-/// at its end; an edit cancels a chunk at once, so its size only sets how
-/// often results stream back (~0.1 s per chunk for N = 3 under `quick`).
+/// Chunk size of the CPU engine: 256 pixels per thread. Each chunk is one
+/// engine batch, and a batch ends with lanes idle while its last
+/// trajectories finish; at 64 per thread those tails made the 128 x 128
+/// Fig. 2 map take 1.3x as long as `basins map`. An edit cancels a chunk
+/// at once, so the size only sets how often results stream back (about
+/// once a second for N = 3 under `quick` on two cores).
 fn cpu_chunk(threads: usize) -> usize {
-    64 * threads.max(1)
+    256 * threads.max(1)
 }
 
 /// CPU engine threads when none are asked for: every core. The window

@@ -8,7 +8,7 @@
 
 use std::collections::VecDeque;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
 use std::time::{Duration, Instant};
 
@@ -458,9 +458,32 @@ struct ChunkDone {
     results: Result<Vec<NudgedRuns>, String>,
 }
 
+/// How background work tells the UI that results are waiting.
+#[derive(Clone)]
+pub struct Wake {
+    /// The next regular repaint takes them in.
+    pub later: Arc<dyn Fn() + Send + Sync>,
+    /// Take them in now: the worker has run out of queued pixels, or a
+    /// one-off job has finished.
+    pub now: Arc<dyn Fn() + Send + Sync>,
+}
+
+impl Wake {
+    /// Nobody to wake (headless callers that poll).
+    pub fn none() -> Wake {
+        let nothing: Arc<dyn Fn() + Send + Sync> = Arc::new(|| {});
+        Wake {
+            later: Arc::clone(&nothing),
+            now: nothing,
+        }
+    }
+}
+
 /// A thread that runs chunks on an engine, one at a time, in order.
 pub struct Worker {
     tx: Option<Sender<Chunk>>,
+    /// Chunks sent and not yet taken by the thread.
+    queued: Arc<AtomicUsize>,
     rx: Receiver<ChunkDone>,
     thread: Option<std::thread::JoinHandle<()>>,
     describe: String,
@@ -468,17 +491,22 @@ pub struct Worker {
 }
 
 impl Worker {
-    /// Start a worker on `engine`; `wake` is called after every chunk (the UI
-    /// passes its repaint request).
-    pub fn spawn(engine: Box<dyn Engine + Send>, wake: Arc<dyn Fn() + Send + Sync>) -> Worker {
+    /// Start a worker on `engine`. After every chunk it wakes the UI at
+    /// its next repaint, or at once when nothing is queued, so that the
+    /// engine does not wait for a frame: the refinement hands out its next
+    /// round only once the last one is in.
+    pub fn spawn(engine: Box<dyn Engine + Send>, wake: Wake) -> Worker {
         let describe = engine.describe();
         let precision = engine.precision();
         let (tx, job_rx) = channel::<Chunk>();
         let (done_tx, rx) = channel::<ChunkDone>();
+        let queued = Arc::new(AtomicUsize::new(0));
+        let taken = Arc::clone(&queued);
         let thread = std::thread::Builder::new()
             .name("basins-explore-worker".into())
             .spawn(move || {
                 for chunk in job_rx {
+                    taken.fetch_sub(1, Ordering::Relaxed);
                     let results = if chunk.cancel.load(Ordering::Relaxed) {
                         Ok(vec![None; chunk.pixels.len()])
                     } else {
@@ -506,12 +534,19 @@ impl Worker {
                     if done_tx.send(done).is_err() {
                         break;
                     }
-                    wake();
+                    if taken.load(Ordering::Relaxed) == 0 {
+                        // Idle: the round is over, and its results decide
+                        // the next one.
+                        (wake.now)();
+                    } else {
+                        (wake.later)();
+                    }
                 }
             })
             .expect("spawning a thread");
         Worker {
             tx: Some(tx),
+            queued,
             rx,
             thread: Some(thread),
             describe,
@@ -551,10 +586,6 @@ pub struct Progress {
     pub done: bool,
 }
 
-/// Chunks kept queued at the worker: one running, one waiting, so that it never
-/// idles between chunks and an edit leaves little stale work.
-const CHUNKS_IN_FLIGHT: usize = 2;
-
 /// The slice, pixels and nudged runs of a map before an edit.
 type OldMap = (
     crate::scene::Slice,
@@ -574,7 +605,6 @@ pub struct Session {
     nudged: Vec<Vec<RunResult>>,
     catalogue: Catalogue,
     worker: Worker,
-    in_flight: usize,
     chunk: usize,
     error: Option<String>,
     started: Instant,
@@ -593,7 +623,7 @@ impl Session {
         scene: Scene,
         engine: Box<dyn Engine + Send>,
         chunk: usize,
-        wake: Arc<dyn Fn() + Send + Sync>,
+        wake: Wake,
     ) -> Result<Session, BasinsError> {
         Self::with_refine(scene, engine, chunk, wake, Refine::Full)
     }
@@ -604,7 +634,7 @@ impl Session {
         scene: Scene,
         engine: Box<dyn Engine + Send>,
         chunk: usize,
-        wake: Arc<dyn Fn() + Send + Sync>,
+        wake: Wake,
         refine: Refine,
     ) -> Result<Session, BasinsError> {
         scene.check()?;
@@ -625,7 +655,6 @@ impl Session {
             generation: 0,
             cancel: Arc::new(AtomicBool::new(false)),
             worker,
-            in_flight: 0,
             chunk: chunk.max(1),
             error: None,
             started: Instant::now(),
@@ -687,12 +716,7 @@ impl Session {
     }
 
     /// Replace the engine (a new backend or precision) and start over.
-    pub fn set_engine(
-        &mut self,
-        engine: Box<dyn Engine + Send>,
-        chunk: usize,
-        wake: Arc<dyn Fn() + Send + Sync>,
-    ) {
+    pub fn set_engine(&mut self, engine: Box<dyn Engine + Send>, chunk: usize, wake: Wake) {
         self.cancel.store(true, Ordering::Relaxed);
         self.worker = Worker::spawn(engine, wake);
         self.chunk = chunk.max(1);
@@ -758,7 +782,6 @@ impl Session {
         if let Some((slice, pixels, nudged)) = old {
             self.reuse(&slice, pixels, nudged);
         }
-        self.in_flight = 0;
         self.error = None;
         self.started = Instant::now();
         self.elapsed = None;
@@ -816,12 +839,15 @@ impl Session {
         }
     }
 
-    /// Keep the worker busy with the next pixels of the refinement.
+    /// Queue at the worker every pixel the refinement can hand out now
+    /// (the rest of its round), in chunks: the worker then runs until the
+    /// round is over without waiting for a frame, and an edit cancels the
+    /// queued chunks at once.
     fn feed(&mut self) {
         if self.error.is_some() {
             return;
         }
-        while self.in_flight < CHUNKS_IN_FLIGHT {
+        loop {
             let pixels = self.schedule.next(self.chunk);
             if pixels.is_empty() {
                 break;
@@ -842,11 +868,11 @@ impl Session {
                 nudging: Nudging::floor(self.scene.slice.nudges as usize, self.worker.precision()),
             };
             let Some(tx) = &self.worker.tx else { break };
+            self.worker.queued.fetch_add(1, Ordering::Relaxed);
             if tx.send(chunk).is_err() {
                 self.error = Some("the compute worker stopped".into());
                 break;
             }
-            self.in_flight += 1;
             self.chunks_sent += 1;
         }
     }
@@ -895,7 +921,6 @@ impl Session {
         if done.generation != self.generation {
             return false;
         }
-        self.in_flight = self.in_flight.saturating_sub(1);
         let runs = match done.results {
             Ok(r) => r,
             Err(e) => {

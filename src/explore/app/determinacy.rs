@@ -225,7 +225,7 @@ impl ExplorerApp {
         let (flag, counter, wake) = (
             Arc::clone(&cancel),
             Arc::clone(&done),
-            Arc::clone(&self.wake),
+            Arc::clone(&self.wake.now),
         );
         let threads = self.options.threads;
         std::thread::spawn(move || {

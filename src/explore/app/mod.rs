@@ -32,7 +32,7 @@ use eframe::egui;
 use eframe::egui_wgpu::RenderState;
 
 use super::replay::{Replay, ReplayJob};
-use super::session::Session;
+use super::session::{Session, Wake};
 
 use super::view::BoxToScreen;
 use super::{ExploreOptions, choose_engine};
@@ -51,13 +51,25 @@ use export::save_color_image;
 use inspector::Inspected;
 use legend::LegendRow;
 
-/// Minimum time between two repaints of the map texture while refining,
-/// and the frame rate the refinement asks for: four frames a second. A
-/// frame costs ~150 ms of CPU on a software adapter (lavapipe at 1280 x
-/// 820), so ten or twenty a second took a core from the engine (the
-/// 128 x 128 Fig. 2 map took 2.4x as long as `basins map`); input still
-/// repaints at once.
-const REPAINT_EVERY: Duration = Duration::from_millis(250);
+/// Time between two repaints while refining, where the window is drawn by
+/// a GPU: ten frames a second show the map growing.
+const REPAINT_EVERY: Duration = Duration::from_millis(100);
+
+/// The same where the window is drawn by a software rasteriser (lavapipe,
+/// llvmpipe): one frame costs ~150-200 ms of CPU at 1280 x 820, taken from
+/// the engine on the same cores. At four frames a second the window took
+/// 41% of the CPU and the 128 x 128 Fig. 2 map twice as long as `basins
+/// map`; input still repaints at once.
+const REPAINT_EVERY_SOFTWARE: Duration = Duration::from_millis(1000);
+
+/// The repaint interval for a window drawn on `render`'s adapter.
+fn repaint_interval(render: Option<&RenderState>) -> Duration {
+    match render.map(|r| r.adapter.get_info().device_type) {
+        Some(eframe::wgpu::DeviceType::Cpu) => REPAINT_EVERY_SOFTWARE,
+        // No wgpu state only in tests, which step frames themselves.
+        Some(_) | None => REPAINT_EVERY,
+    }
+}
 
 /// The map texture: painted on egui's wgpu device when there is one (a
 /// registered native texture, never copied through the CPU), else painted
@@ -136,7 +148,9 @@ pub struct ExplorerApp {
     dirty: bool,
     last_paint: Option<Instant>,
     legend: Vec<LegendRow>,
-    wake: Arc<dyn Fn() + Send + Sync>,
+    wake: Wake,
+    /// Time between repaints while refining (longer on a software adapter).
+    repaint_every: Duration,
     /// The context the UI last ran in, for the worker's repaint requests.
     wake_ctx: Arc<std::sync::Mutex<Option<egui::Context>>>,
     /// The map's screen transform of the last frame.
@@ -222,23 +236,33 @@ impl ExplorerApp {
     ) -> Result<ExplorerApp, BasinsError> {
         let wake_ctx: Arc<std::sync::Mutex<Option<egui::Context>>> = Default::default();
         let slot = Arc::clone(&wake_ctx);
-        // Chunks come back several times a second: repaint for them at
-        // REPAINT_EVERY at most, so that drawing the window (a CPU
-        // rasteriser on a software adapter) does not take a core from the
-        // engine. Input repaints at once.
-        let wake: Arc<dyn Fn() + Send + Sync> = Arc::new(move || {
-            if let Ok(ctx) = slot.lock()
-                && let Some(ctx) = ctx.as_ref()
-            {
-                ctx.request_repaint_after(REPAINT_EVERY);
-            }
-        });
+        // Chunks come back several times a second: repaint for them at the
+        // repaint interval, so that drawing the window does not take a core
+        // from the engine, unless the worker has run dry. Input repaints at
+        // once.
+        let repaint_every = repaint_interval(render.as_ref());
+        let later_slot = Arc::clone(&slot);
+        let wake = Wake {
+            later: Arc::new(move || {
+                if let Ok(ctx) = later_slot.lock()
+                    && let Some(ctx) = ctx.as_ref()
+                {
+                    ctx.request_repaint_after(repaint_every);
+                }
+            }),
+            now: Arc::new(move || {
+                if let Ok(ctx) = slot.lock()
+                    && let Some(ctx) = ctx.as_ref()
+                {
+                    ctx.request_repaint();
+                }
+            }),
+        };
         let painter = match &gpu {
             Some(ctx) => Some(Painter::new(ctx)?),
             None => None,
         };
-        let session =
-            Session::with_refine(scene, engine, chunk, Arc::clone(&wake), options.refine)?;
+        let session = Session::with_refine(scene, engine, chunk, wake.clone(), options.refine)?;
         let shot = match &options.screenshot {
             Some(p) => Shot::Waiting(p.clone()),
             None => Shot::Off,
@@ -256,6 +280,7 @@ impl ExplorerApp {
             last_paint: None,
             legend: Vec::new(),
             wake,
+            repaint_every,
             wake_ctx,
             last_map: None,
             drag: None,
@@ -330,7 +355,7 @@ impl ExplorerApp {
             Ok(chosen) => {
                 self.options.precision = precision;
                 self.session
-                    .set_engine(chosen.engine, chosen.chunk, Arc::clone(&self.wake));
+                    .set_engine(chosen.engine, chosen.chunk, self.wake.clone());
                 self.dirty = true;
                 self.say(format!("engine: {}", self.session.engine()), false);
             }
@@ -422,7 +447,9 @@ impl ExplorerApp {
                 .iter()
                 .position(|p| p.n_rattlers > 0);
         }
-        let repaint_due = self.last_paint.is_none_or(|t| t.elapsed() >= REPAINT_EVERY)
+        let repaint_due = self
+            .last_paint
+            .is_none_or(|t| t.elapsed() >= self.repaint_every)
             || self.session.progress().done;
         if self.dirty && repaint_due {
             self.refresh(ctx);
@@ -484,7 +511,7 @@ impl ExplorerApp {
             || self.replay_job.is_some()
             || self.determinacy.busy()
         {
-            ui.ctx().request_repaint_after(REPAINT_EVERY);
+            ui.ctx().request_repaint_after(self.repaint_every);
         }
         self.stats.ui_ms.push(t0.elapsed().as_secs_f32() * 1e3);
         self.exit_logic(ui.ctx());
@@ -518,16 +545,17 @@ impl ExplorerApp {
                     self.shot = Shot::Requested(rx);
                 } else {
                     self.shot = Shot::Waiting(path);
-                    ctx.request_repaint_after(REPAINT_EVERY);
+                    ctx.request_repaint_after(self.repaint_every);
                 }
             }
             Shot::Requested(rx) => match rx.try_recv() {
                 Ok(result) => {
                     match result {
                         Ok(()) => eprintln!(
-                            "screenshot saved ({} of {} pixels finished)",
+                            "screenshot saved ({} of {} pixels finished; {} frames)",
                             self.session.progress().finished,
-                            self.session.progress().total
+                            self.session.progress().total,
+                            self.stats.intervals_ms.len() + 1
                         ),
                         Err(e) => eprintln!("screenshot failed: {e}"),
                     }

@@ -32,7 +32,7 @@ impl ExplorerApp {
             scene.protocol,
             initial,
             REPLAY_FRAMES,
-            Arc::clone(&self.wake),
+            Arc::clone(&self.wake.now),
         ));
     }
 
