@@ -8,7 +8,11 @@
 //! - otherwise `auto` takes the GPU engine only on a hardware adapter with
 //!   `SHADER_F64`: a software adapter (lavapipe) runs the kernels slower than
 //!   the CPU engine on the same cores, and `auto` means "the fastest";
-//! - whenever `auto` does not take the GPU it says why in [`Selected::note`].
+//! - on a hardware adapter without `SHADER_F64` (most integrated GPUs) `auto`
+//!   times the GPU f32 engine (with its f64 finish) and the CPU engine on
+//!   the same small batch and takes the faster, saying which and both rates;
+//! - whenever `auto` does not take the GPU f64 engine it says why in
+//!   [`Selected::note`].
 
 use std::sync::Arc;
 
@@ -144,9 +148,98 @@ pub fn select(request: &EngineRequest) -> Result<Selected, BasinsError> {
                 ctx.describe()
             ))),
             Ok(chosen) => Ok(take(chosen, None)),
-            Err(e) => cpu(Some(format!("backend auto: {e}; using the CPU engine"))),
+            Err(e) => {
+                // An adapter without f64 may still run f32 faster than the
+                // CPU runs f64: measure, never assume.
+                let options = GpuOptions {
+                    precision: Precision::F32,
+                    layout: request.layout,
+                    ..Default::default()
+                };
+                let f32_engine = match &request.device {
+                    Some(ctx) => GpuEngine::with_context(Arc::clone(ctx), options),
+                    None => GpuEngine::new(options),
+                };
+                let Ok(f32_engine) = f32_engine else {
+                    return cpu(Some(format!("backend auto: {e}; using the CPU engine")));
+                };
+                let context = f32_engine.context().clone();
+                let cpu_selected = cpu(None)?;
+                let race = calibrate(f32_engine, cpu_selected.engine)?;
+                let adapter = context.describe();
+                let rates = format!(
+                    "GPU f32 + f64 finish {:.1} traj/s, CPU engine {:.1} traj/s on {} N = {} quick starts",
+                    race.gpu_per_s, race.cpu_per_s, CALIBRATION_STARTS, CALIBRATION_N
+                );
+                if race.gpu_per_s > race.cpu_per_s {
+                    Ok(Selected {
+                        engine: race.gpu,
+                        note: Some(format!(
+                            "backend auto: {adapter} has no SHADER_F64; using its f32 engine with the f64 finish, faster here ({rates}; --backend cpu forces the CPU)"
+                        )),
+                        gpu: Some(context),
+                    })
+                } else {
+                    Ok(Selected {
+                        engine: race.cpu,
+                        note: Some(format!(
+                            "backend auto: {adapter} has no SHADER_F64 and its f32 engine is slower than the CPU engine here ({rates}); using the CPU engine (--backend gpu --precision f32 forces the GPU)"
+                        )),
+                        gpu: None,
+                    })
+                }
+            }
         },
     }
+}
+
+/// Starts of the calibration that decides `auto` on an adapter without f64.
+pub const CALIBRATION_STARTS: usize = 64;
+/// Disks of the calibration's starts.
+pub const CALIBRATION_N: usize = 3;
+
+/// Both engines after a calibration, with their rates.
+struct Race {
+    gpu: Box<dyn Engine + Send>,
+    cpu: Box<dyn Engine + Send>,
+    gpu_per_s: f64,
+    cpu_per_s: f64,
+}
+
+/// Time both engines on the same [`CALIBRATION_STARTS`] uniform random
+/// starts of N = [`CALIBRATION_N`] mono disks under `quick` (a fraction of
+/// a second on a CPU core): whole trajectories, the GPU's kernel build and
+/// f64 finish included, since a real run pays them too.
+fn calibrate(gpu: GpuEngine, cpu: Box<dyn Engine + Send>) -> Result<Race, BasinsError> {
+    use crate::engine::{Batch, Control};
+    use crate::model::{Preset, Sizes, System};
+    let system = System::new(CALIBRATION_N, Sizes::Mono)?;
+    let protocol = Preset::Quick.protocol();
+    let initial =
+        crate::model::sampling::random_starts(CALIBRATION_N, 1, 0..CALIBRATION_STARTS as u64);
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let control = Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let rate = |engine: &dyn Engine| -> Result<f64, BasinsError> {
+        let t = std::time::Instant::now();
+        engine.run(&batch, &control)?;
+        Ok(CALIBRATION_STARTS as f64 / t.elapsed().as_secs_f64().max(1e-9))
+    };
+    let gpu_per_s = rate(&gpu)?;
+    let cpu_per_s = rate(cpu.as_ref())?;
+    Ok(Race {
+        gpu: Box::new(gpu),
+        cpu,
+        gpu_per_s,
+        cpu_per_s,
+    })
 }
 
 /// The CPU reference engine on `threads` threads (`None`: every core).

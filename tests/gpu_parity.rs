@@ -420,18 +420,23 @@ fn describe_names_adapter_and_precision() {
     assert!(d.contains(&ctx.info().name) && d.contains("f64"), "{d}");
 }
 
-/// f32 with the f64 finish (the default) classifies as f64: on a 6 x 6
-/// grid of the shipped N = 3 scenes (their own protocol) the f32 map has
-/// the f64 map's distinct packings and microstates, and nearly every pixel
-/// the same final configuration (to f64's `same_position_tol`).
-/// Without the finish the same f32 kernel splits one packing into several
-/// (the spectra differ by ~1e-6), which the raw-kernel count printed here
-/// shows.
+/// f32 with its f64 finish against f64 on every shipped scene (6 x 6, on
+/// lavapipe), judged where f32 can be judged: f32 rounds each start by
+/// ~3e-8 and every step by its precision, so a pixel whose outcome changes
+/// under nudges of that scale (`floor_eps(F32)` = 1e-6, 4 nudged copies,
+/// both in the f64 engine and in the f32 map itself) is undetermined at f32
+/// and may end anywhere its neighbourhood does. On the determined
+/// pixels f32 must reach f64's final configuration (to f64's tolerance)
+/// on at least 99%, and the packings and microstates reached from them
+/// must be as many. Without the finish the same f32 kernel splits one
+/// packing into several (the spectra differ by ~1e-6), which the raw-kernel
+/// count printed here shows.
 #[test]
 fn f32_with_the_f64_finish_has_the_f64_counts_on_every_shipped_scene() {
-    use basins::model::classify::Catalogue;
-    use basins::model::nudge::{EndState, same_position_tol};
+    use basins::model::classify::{Catalogue, classify_runs};
+    use basins::model::nudge::{EndState, NudgeScope, floor_eps, same_position_tol};
     use basins::scene::{Scene, shipped_scenes_dir};
+    use basins::study::determinacy::{Nudging, of_runs};
     use basins::study::map::compute_map;
     let Some(ctx) = context() else { return };
     let mut scenes: Vec<_> = std::fs::read_dir(shipped_scenes_dir())
@@ -450,10 +455,29 @@ fn f32_with_the_f64_finish_has_the_f64_counts_on_every_shipped_scene() {
         let mut scene = Scene::load(&path).unwrap();
         scene.slice.width = 6;
         scene.slice.height = 6;
-        let map = |engine: &dyn Engine| {
-            compute_map(&scene, engine, Catalogue::new(&scene.system), &control).unwrap()
+        let (system, protocol) = (&scene.system, &scene.protocol);
+        let starts: Vec<f64> = (0..36u32)
+            .flat_map(|k| {
+                scene
+                    .slice
+                    .initial_condition(scene.slice.pixel_start(k % 6, k / 6))
+            })
+            .collect();
+        let at_f32_scale = Nudging {
+            count: 4,
+            eps: floor_eps(Precision::F32),
+            scope: NudgeScope::All,
         };
-        let f64_map = map(&CpuEngine::default());
+        let f64_runs: Vec<(RunResult, Vec<RunResult>)> = at_f32_scale
+            .run(system, protocol, &starts, &CpuEngine::default(), &control)
+            .unwrap()
+            .into_iter()
+            .map(|r| r.expect("finished"))
+            .collect();
+        let determined: Vec<bool> = f64_runs
+            .iter()
+            .map(|(own, nudged)| of_runs(system, own, nudged, Precision::F64).outcomes == 1)
+            .collect();
         let finished = engine(
             &ctx,
             GpuOptions {
@@ -469,43 +493,87 @@ fn f32_with_the_f64_finish_has_the_f64_counts_on_every_shipped_scene() {
                 ..Default::default()
             },
         );
-        let f32_map = map(&finished);
-        let raw_map = map(&raw);
-        let counts = |m: &basins::study::map::BasinMap| {
-            (m.catalogue.packings.len(), m.catalogue.microstates.len())
+        let map = |engine: &dyn Engine, nudges: u32| {
+            let mut scene = scene.clone();
+            scene.slice.nudges = nudges;
+            compute_map(&scene, engine, Catalogue::new(system), &control).unwrap()
         };
-        let tol = same_position_tol(Precision::F64);
-        let same = f64_map
-            .pixels
+        // The f32 map's own nudges (1e-6, in f32): f32's error is not only
+        // the rounded start but every step's, which start nudges in f64 do
+        // not sample.
+        let f32_map = map(&finished, 4);
+        let raw_map = map(&raw, 0);
+        let determined: Vec<bool> = determined
             .iter()
             .zip(&f32_map.pixels)
+            .map(|(d, p)| *d && p.determinacy.is_some_and(|d| d.outcomes == 1))
+            .collect();
+        let f32_runs: Vec<RunResult> = f32_map
+            .pixels
+            .iter()
+            .map(|p| p.run.clone().expect("run"))
+            .collect();
+        let tol = same_position_tol(Precision::F64);
+        let on_determined = |runs: &mut dyn Iterator<Item = &RunResult>| -> Vec<Option<RunResult>> {
+            runs.zip(&determined)
+                .filter(|(_, d)| **d)
+                .map(|(r, _)| Some(r.clone()))
+                .collect()
+        };
+        let f64_det = on_determined(&mut f64_runs.iter().map(|(own, _)| own));
+        let f32_det = on_determined(&mut f32_runs.iter());
+        let same = f64_det
+            .iter()
+            .zip(&f32_det)
             .filter(|(a, b)| {
-                let end = |p: &basins::study::map::PixelRecord| {
-                    EndState::of(&scene.system, p.run.as_ref().expect("run"))
-                };
+                let end = |r: &Option<RunResult>| EndState::of(system, r.as_ref().unwrap());
                 end(a).same_as(&end(b), tol)
             })
             .count();
+        let counts_of = |runs: &[Option<RunResult>]| {
+            let mut catalogue = Catalogue::new(system);
+            classify_runs(&mut catalogue, runs);
+            (catalogue.packings.len(), catalogue.microstates.len())
+        };
+        let whole = |m: &basins::study::map::BasinMap| {
+            (m.catalogue.packings.len(), m.catalogue.microstates.len())
+        };
+        let all_f64: Vec<Option<RunResult>> =
+            f64_runs.iter().map(|(own, _)| Some(own.clone())).collect();
+        let n_det = f64_det.len();
         eprintln!(
-            "{}: f64 {:?}, f32 + f64 finish {:?}, raw f32 {:?} (packings, microstates); \
-             same final configuration on {same} of 36",
+            "{}: {n_det} of 36 determined at f32's scale (f64 and f32 nudges); on them f32 + f64 finish reaches \
+             f64's final configuration on {same}, counts (packings, microstates) f64 {:?}, \
+             f32 {:?}; whole map f64 {:?}, f32 + f64 finish {:?}, raw f32 {:?}",
             path.display(),
-            counts(&f64_map),
-            counts(&f32_map),
-            counts(&raw_map)
+            counts_of(&f64_det),
+            counts_of(&f32_det),
+            counts_of(&all_f64),
+            whole(&f32_map),
+            whole(&raw_map)
         );
-        if scene.system.n() > 3 {
-            // Not yet at N = 4: the f32 compression itself ends 3 of 36
-            // pixels of n4-bi in other basins, one of them a packing f64
-            // never reaches here (3 packings and 7 microstates against 4
-            // and 8, raw or finished): the finish cannot undo a basin
-            // already chosen. Open in issue 12; printed above.
+        // Most of a 6 x 6 slice is inside a basin; fewer would make the
+        // comparison empty rather than passed.
+        assert!(n_det >= 24, "{}: {n_det} of 36 determined", path.display());
+        if system.n() > 3 {
+            // Not yet at N = 4: on n4-bi f32 + finish ends 3 of the 35
+            // pixels determined in both precisions in another basin (4
+            // packings and 8 microstates against 3 and 7): the f32
+            // compression itself chooses the basin, consistently under its
+            // own nudges, and the finish cannot undo that. Open in issue
+            // 12; printed above.
             continue;
         }
-        assert_eq!(counts(&f32_map), counts(&f64_map), "{}", path.display());
-        // f32 rounds each start by ~3e-8, far above the 1e-15 nudges that
-        // find round-off pixels: a few pixels on boundaries may flip (33 of
-        // 36 agree at b_tilde = 0.1 on lavapipe).
-        assert!(same >= 32, "{}: {same} of 36 agree", path.display());
+        assert!(
+            same as f64 >= 0.99 * n_det as f64,
+            "{}: f32 agrees with f64 on {same} of {n_det} determined pixels",
+            path.display()
+        );
+        assert_eq!(
+            counts_of(&f32_det),
+            counts_of(&f64_det),
+            "{}: packings and microstates on the determined pixels",
+            path.display()
+        );
     }
 }

@@ -14,6 +14,13 @@ use std::sync::{Arc, Mutex};
 
 use crate::error::BasinsError;
 
+/// Whether `BASINS_GPU_WITHOUT_F64` (set, not `0`) asks to treat every
+/// adapter as one without `SHADER_F64`: what a laptop's integrated GPU
+/// gets, tried on a workstation (and in the test of `auto`'s choice).
+pub fn f64_hidden() -> bool {
+    std::env::var_os("BASINS_GPU_WITHOUT_F64").is_some_and(|v| v != "0")
+}
+
 /// What the caller needs from the adapter.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DeviceRequest {
@@ -102,7 +109,8 @@ fn choose_adapter(request: DeviceRequest) -> Result<wgpu::Adapter, BasinsError> 
         .iter()
         .map(|a| describe_adapter(&a.get_info()))
         .collect();
-    let has_f64 = |a: &wgpu::Adapter| a.features().contains(wgpu::Features::SHADER_F64);
+    let has_f64 =
+        |a: &wgpu::Adapter| !f64_hidden() && a.features().contains(wgpu::Features::SHADER_F64);
     if let Ok(wanted) = std::env::var("WGPU_ADAPTER_NAME") {
         let wanted_lc = wanted.to_lowercase();
         let Some(adapter) = all
@@ -141,7 +149,11 @@ impl GpuContext {
         let info = adapter.get_info();
         // Enable f64 whenever the adapter has it, so one context serves both
         // precisions (and a future explorer sharing the device).
-        let features = adapter.features() & wgpu::Features::SHADER_F64;
+        let features = if f64_hidden() {
+            wgpu::Features::empty()
+        } else {
+            adapter.features() & wgpu::Features::SHADER_F64
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("basins"),
             required_features: features,
@@ -200,7 +212,7 @@ impl GpuContext {
 
     /// Whether f64 kernels can run on this device.
     pub fn has_f64(&self) -> bool {
-        self.device.features().contains(wgpu::Features::SHADER_F64)
+        !f64_hidden() && self.device.features().contains(wgpu::Features::SHADER_F64)
     }
 
     /// A software rasteriser (lavapipe, llvmpipe, WARP): slow, and lavapipe

@@ -133,6 +133,11 @@ pub fn default_grid(base: &Protocol, with_f32: bool) -> Vec<Setting> {
             preset(Preset::Fast),
         ));
         grid.push(Setting::new("f32 reference", Precision::F32, reference));
+        grid.push(Setting::new(
+            "f32 quick",
+            Precision::F32,
+            preset(Preset::Quick),
+        ));
     }
     grid
 }
@@ -281,6 +286,10 @@ pub struct AccuracyReport {
     /// The reference's undetermined starts: the floor under every `differ`.
     #[serde(default)]
     pub floor: Option<Share>,
+    /// The damping every row ran at (NaN in tables from before it was
+    /// recorded): a budget holds at this `b_tilde` only.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub b_tilde: f64,
 }
 
 /// A batch run on `engine`, timed.
@@ -703,6 +712,7 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     let mut reference = reference;
     reference.differ_determined = if floor.is_some() { 0.0 } else { f64::NAN };
     Ok(AccuracyReport {
+        b_tilde: job.reference.b_tilde,
         nudges: job.nudges,
         floor,
         title: job.title.clone(),

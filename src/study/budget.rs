@@ -7,18 +7,32 @@ use crate::model::{Precision, Protocol};
 
 /// The error budget of a protocol: the row of the shipped accuracy table
 /// (`assets/accuracy/fig2.json`, the Fig. 2 slice) measured with the same
-/// accuracy knobs (`b_tilde` may differ), or "not measured".
+/// accuracy knobs, the same precision and the same `b_tilde`, or "not
+/// measured". A budget is never borrowed: weaker damping makes more of a
+/// slice undetermined and f32 errs differently from f64, so a row measured
+/// elsewhere says nothing about this map.
 pub fn error_budget(protocol: &Protocol, precision: Precision) -> String {
     let Some(table) = shipped_table() else {
         return "expected error: not measured (no accuracy table shipped)".into();
     };
+    if table.b_tilde != protocol.b_tilde {
+        return format!(
+            "expected error: not measured at b_tilde = {} (assets/accuracy/fig2.json is at b_tilde = {}; docs/accuracy.md)",
+            protocol.b_tilde, table.b_tilde
+        );
+    }
     let same = |r: &Row| same_knobs(r, protocol, precision);
     match table.all_rows().find(|r| same(r)) {
         Some(r) => format!(
-            "expected error (assets/accuracy/fig2.json, {} starts of {}, N = {}): {:.1}% of starts differ from the reference, {:.1}% unstable, max |phi_J err| {}",
+            "expected error (assets/accuracy/fig2.json, {} starts of {}, N = {}, {}{}): {:.1}% of starts differ from the reference, {:.1}% unstable, max |phi_J err| {}",
             r.starts,
             table.starts.kind,
             table.starts.n,
+            precision.name(),
+            match (precision, &table.f32_engine) {
+                (Precision::F32, Some(engine)) => format!(" on {engine}"),
+                _ => String::new(),
+            },
             100.0 * r.differ,
             100.0 * r.unstable,
             if r.phi_j_err_max.is_finite() {
@@ -27,7 +41,10 @@ pub fn error_budget(protocol: &Protocol, precision: Precision) -> String {
                 "-".into()
             }
         ),
-        None => "expected error: not measured for these settings (see docs/accuracy.md)".into(),
+        None => format!(
+            "expected error: not measured for these settings in {} (see docs/accuracy.md)",
+            precision.name()
+        ),
     }
 }
 
@@ -51,6 +68,37 @@ mod shipped_tests {
         let fast = crate::model::Preset::Fast.protocol();
         let budget = error_budget(&fast, Precision::F64);
         assert!(!budget.contains("not measured"), "{budget}");
+    }
+
+    /// A budget is stated only where it was measured: the precision and
+    /// the damping of the table, never another's.
+    #[test]
+    fn a_budget_is_never_borrowed_from_another_damping_or_precision() {
+        let table = shipped_table().unwrap();
+        assert_eq!(table.b_tilde, 1.0);
+        let quick = crate::model::Preset::Quick.protocol();
+        let weak = Protocol {
+            b_tilde: 0.3,
+            ..quick
+        };
+        let budget = error_budget(&weak, Precision::F64);
+        assert!(budget.contains("not measured at b_tilde = 0.3"), "{budget}");
+        // The f32 rows are measured on their own (with the f64 finish).
+        let f32_row = table
+            .all_rows()
+            .find(|r| r.precision == Precision::F32 && same_knobs(r, &quick, Precision::F32))
+            .expect("an f32 quick row");
+        let f64_row = table
+            .all_rows()
+            .find(|r| same_knobs(r, &quick, Precision::F64))
+            .expect("an f64 quick row");
+        let budget = error_budget(&quick, Precision::F32);
+        assert!(budget.contains("f32 on "), "{budget}");
+        assert!(
+            budget.contains(&format!("{:.1}% of starts differ", 100.0 * f32_row.differ)),
+            "{budget}"
+        );
+        assert_ne!(f32_row.protocol, f64_row.protocol);
     }
 }
 
