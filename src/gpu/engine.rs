@@ -263,13 +263,17 @@ impl GpuEngine {
                             run,
                         );
                     }
-                    *r = Some(crate::model::saddle::resolve(
+                    let mut run = crate::model::saddle::resolve(
                         batch.system,
                         batch.protocol,
                         options,
                         initial,
                         run,
-                    ));
+                    );
+                    if finish && is_saddle(batch.system, &run) {
+                        run = f64_from_start(batch.system, batch.protocol, options, initial, run);
+                    }
+                    *r = Some(run);
                 }
             });
         }
@@ -323,5 +327,34 @@ impl Engine for GpuEngine {
 
     fn run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {
         self.try_run(batch, control)
+    }
+}
+
+/// Whether `run` ended jammed in a state that is not mechanically stable.
+fn is_saddle(system: &crate::model::System, run: &RunResult) -> bool {
+    run.status == crate::model::Status::Jammed
+        && !crate::model::classify::analyze(system, &run.positions, run.phi).stable
+}
+
+/// The whole trajectory again in f64 on the CPU, from the start, with its
+/// saddle resolution: for an f32 compression that ended in a saddle the
+/// finish and the resolution cannot leave (a straight row of disks spanning
+/// the box has an empty backbone, so no unstable mode to follow), which the
+/// f64 trajectory from the same start never reaches. Its steps add to the
+/// f32 run's: the cost is reported, not hidden.
+fn f64_from_start(
+    system: &crate::model::System,
+    protocol: &crate::model::Protocol,
+    options: crate::model::FinderOptions,
+    initial: &[f64],
+    f32_run: RunResult,
+) -> RunResult {
+    let mut finder = crate::model::finder::Finder::with_options(system, protocol, initial, options);
+    finder.advance(u64::MAX);
+    let run = crate::model::saddle::resolve(system, protocol, options, initial, finder.result());
+    RunResult {
+        compression_steps: f32_run.compression_steps + run.compression_steps,
+        md_steps: f32_run.md_steps + run.md_steps,
+        ..run
     }
 }
