@@ -552,7 +552,7 @@ impl ExplorerApp {
                 Ok(result) => {
                     match result {
                         Ok(()) => eprintln!(
-                            "screenshot saved ({} of {} pixels finished; {} frames)",
+                            "screenshot saved ({} of {} pixels finished)\n{} frames drawn",
                             self.session.progress().finished,
                             self.session.progress().total,
                             self.stats.intervals_ms.len() + 1
