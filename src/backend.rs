@@ -156,11 +156,7 @@ pub fn select(request: &EngineRequest) -> Result<Selected, BasinsError> {
                     layout: request.layout,
                     ..Default::default()
                 };
-                let f32_engine = match &request.device {
-                    Some(ctx) => GpuEngine::with_context(Arc::clone(ctx), options),
-                    None => GpuEngine::new(options),
-                };
-                let Ok(f32_engine) = f32_engine else {
+                let Ok(f32_engine) = gpu_engine(request.device.as_ref(), options) else {
                     return cpu(Some(format!("backend auto: {e}; using the CPU engine")));
                 };
                 let context = f32_engine.context().clone();
