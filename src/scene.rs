@@ -9,7 +9,7 @@
 //! preset = "fast"           # reference | fast | survey | preview | escape | quick; default reference
 //! b_tilde = 1.0             # any `Protocol` field overrides the preset's value: b_tilde,
 //!                           # dt_tilde, dphi, k_tol, v_tol, max_relax_steps, escape,
-//!                           # confirm_k_tol, saddle_retries
+//!                           # confirm_k_tol, saddle_retries, damping_scaled_k_tol
 //! [slice]
 //! free = 0                  # label of the disk whose start runs over the grid
 //! partners = [[0.2, 0.6], [0.45, 0.85]]   # other labels' starts, label order
@@ -211,6 +211,7 @@ struct ProtocolFile {
     escape: Option<Spanned<f64>>,
     confirm_k_tol: Option<Spanned<f64>>,
     saddle_retries: Option<Spanned<i64>>,
+    damping_scaled_k_tol: Option<Spanned<bool>>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -469,6 +470,10 @@ impl ProtocolFile {
                     )
                 })?,
             },
+            damping_scaled_k_tol: self
+                .damping_scaled_k_tol
+                .as_ref()
+                .map_or(base.damping_scaled_k_tol, |v| *v.get_ref()),
         };
         protocol.validate().map_err(|e| {
             // `Protocol::validate` names the field in its message as
@@ -515,6 +520,7 @@ impl ProtocolFile {
             escape,
             confirm_k_tol,
             saddle_retries,
+            damping_scaled_k_tol,
         } = *protocol;
         let base = preset.protocol();
         let real = |value: f64, preset_value: f64| {
@@ -536,6 +542,8 @@ impl ProtocolFile {
             confirm_k_tol: real(confirm_k_tol, base.confirm_k_tol),
             saddle_retries: (saddle_retries != base.saddle_retries)
                 .then(|| unspanned(saddle_retries.into())),
+            damping_scaled_k_tol: (damping_scaled_k_tol != base.damping_scaled_k_tol)
+                .then(|| unspanned(damping_scaled_k_tol)),
         }
     }
 

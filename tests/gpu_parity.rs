@@ -421,7 +421,14 @@ fn describe_names_adapter_and_precision() {
 }
 
 /// f32 with its f64 finish against f64 on every shipped scene (6 x 6, on
-/// lavapipe), judged where f32 can be judged: f32 rounds each start by
+/// lavapipe), under the saddle-free `quick` preset at the scene's damping.
+/// Not under the scenes' own `fast`: it declares jammed some creeping
+/// states, which only its own trajectory reproduces. On n4-bi, 5 of 36
+/// starts end with disk 0 still 2e-10 short of its contacts with disk 2
+/// and the left wall, an empty backbone, so `unstable`; the f32 run's f64
+/// finish compresses once more, which confirms the jam as `quick` does, and
+/// reaches the packing of disks 0, 2 and 3 that `quick` reaches in f64.
+/// Judged where f32 can be judged: f32 rounds each start by
 /// ~3e-8 and every step by its precision, so a pixel whose outcome changes
 /// under nudges of that scale (`floor_eps(F32)` = 1e-6, 4 nudged copies,
 /// both in the f64 engine and in the f32 map itself) is undetermined at f32
@@ -455,6 +462,10 @@ fn f32_with_the_f64_finish_has_the_f64_counts_on_every_shipped_scene() {
         let mut scene = Scene::load(&path).unwrap();
         scene.slice.width = 6;
         scene.slice.height = 6;
+        scene.protocol = basins::model::Protocol {
+            b_tilde: scene.protocol.b_tilde,
+            ..basins::model::Preset::Quick.protocol()
+        };
         let (system, protocol) = (&scene.system, &scene.protocol);
         let starts: Vec<f64> = (0..36u32)
             .flat_map(|k| {
@@ -555,15 +566,6 @@ fn f32_with_the_f64_finish_has_the_f64_counts_on_every_shipped_scene() {
         // Most of a 6 x 6 slice is inside a basin; fewer would make the
         // comparison empty rather than passed.
         assert!(n_det >= 24, "{}: {n_det} of 36 determined", path.display());
-        if system.n() > 3 {
-            // Not yet at N = 4: on n4-bi f32 + finish ends 3 of the 35
-            // pixels determined in both precisions in another basin (4
-            // packings and 8 microstates against 3 and 7): the f32
-            // compression itself chooses the basin, consistently under its
-            // own nudges, and the finish cannot undo that. Open in issue
-            // 12; printed above.
-            continue;
-        }
         assert!(
             same as f64 >= 0.99 * n_det as f64,
             "{}: f32 agrees with f64 on {same} of {n_det} determined pixels",

@@ -419,3 +419,44 @@ fn confirmation_under_weak_damping_is_bounded() {
     )[0];
     assert_eq!(r.status, Status::Jammed, "{r:?}");
 }
+
+/// Strong damping: a disk creeps at `v ~ F / b`, so at `b_tilde = 10` a
+/// fixed `K_tol = 1e-20` ends relaxations while forces are still ~10x those
+/// it leaves at `b_tilde = 1`, and `quick` without its damping-scaled rule
+/// declares creeping states jammed (52% of 150 N = 4 census starts
+/// `unstable`, docs/analysis.md). With the rule (`K_tol b_tilde^-4` here, on in
+/// `quick`) the same starts reach MS packings. CPU only: the GPU kernels
+/// read the same scaled constants (`KernelProtocol::f64`, unit-tested).
+#[test]
+fn strong_damping_needs_the_damping_scaled_k_tol() {
+    let system = System::new(4, Sizes::Bi).unwrap();
+    let starts = random_starts(4, 1, 0..12);
+    let unstable = |protocol: &Protocol| {
+        let batch = Batch {
+            system: &system,
+            protocol,
+            initial: &starts,
+        };
+        let results: Vec<RunResult> = run_quiet(&CpuEngine::default(), &batch)
+            .into_iter()
+            .map(|r| r.expect("finished"))
+            .collect();
+        for (k, r) in results.iter().enumerate() {
+            assert_honest(&format!("b_tilde = 10 [{k}]"), r, 200_000_000);
+        }
+        results.iter().filter(|r| !is_ms(&system, r)).count()
+    };
+    let quick = Protocol {
+        b_tilde: 10.0,
+        ..Preset::Quick.protocol()
+    };
+    assert!(quick.damping_scaled_k_tol);
+    let fixed = unstable(&Protocol {
+        damping_scaled_k_tol: false,
+        ..quick
+    });
+    let scaled = unstable(&quick);
+    eprintln!("b_tilde = 10, 12 N = 4 starts not MS: {fixed} fixed K_tol, {scaled} scaled");
+    assert!(fixed >= 3, "fixed K_tol: {fixed} of 12 not MS");
+    assert!(scaled <= 1, "scaled K_tol: {scaled} of 12 not MS");
+}

@@ -264,6 +264,7 @@ fn scene_bits(scene: &Scene) -> Vec<u64> {
         escape,
         confirm_k_tol,
         saddle_retries,
+        damping_scaled_k_tol,
     } = scene.protocol;
     let reals = [b_tilde, dt_tilde, dphi, k_tol, v_tol, escape, confirm_k_tol];
     let s = &scene.slice;
@@ -272,7 +273,11 @@ fn scene_bits(scene: &Scene) -> Vec<u64> {
         .chain(s.partners.iter().flatten().copied())
         .chain(s.window)
         .map(f64::to_bits)
-        .chain([max_relax_steps, saddle_retries.into()])
+        .chain([
+            max_relax_steps,
+            saddle_retries.into(),
+            damping_scaled_k_tol.into(),
+        ])
         .collect()
 }
 
@@ -491,9 +496,10 @@ fn protocol() -> impl Strategy<Value = Protocol> {
             1..=i64::MAX as u64
         ]),
         prop::option::of(0..=4 * SADDLE_RETRIES),
+        prop::option::of(any::<bool>()),
     );
     (prop::sample::select(Preset::ALL), reals, ints).prop_map(
-        |(preset, (b, dt, dphi, k, v, escape, confirm), (steps, retries))| {
+        |(preset, (b, dt, dphi, k, v, escape, confirm), (steps, retries, scaled))| {
             let base = preset.protocol();
             Protocol {
                 b_tilde: b.unwrap_or(base.b_tilde),
@@ -505,6 +511,7 @@ fn protocol() -> impl Strategy<Value = Protocol> {
                 escape: escape.unwrap_or(base.escape),
                 confirm_k_tol: confirm.unwrap_or(base.confirm_k_tol),
                 saddle_retries: retries.unwrap_or(base.saddle_retries),
+                damping_scaled_k_tol: scaled.unwrap_or(base.damping_scaled_k_tol),
             }
         },
     )

@@ -437,9 +437,9 @@ impl Finder {
             b: self.b,
             inv: 1.0 / (1.0 + self.b * hdt),
             k_tol: if self.confirming {
-                self.protocol.confirm_k_tol
+                self.protocol.relax_confirm_k_tol()
             } else {
-                self.protocol.k_tol
+                self.protocol.relax_k_tol()
             },
         }
     }

@@ -67,19 +67,20 @@ pub struct KernelProtocol {
 }
 
 impl KernelProtocol {
-    /// The f64 kernel: the protocol as given, docs/model.md's fixed limits.
+    /// The f64 kernel: the protocol as given (its tolerances at its
+    /// damping, [`Protocol::relax_k_tol`]), docs/model.md's fixed limits.
     pub fn f64(protocol: &Protocol) -> KernelProtocol {
         KernelProtocol {
             b_tilde: protocol.b_tilde,
             dt_tilde: protocol.dt_tilde,
             dphi: protocol.dphi,
-            k_tol: protocol.k_tol,
+            k_tol: protocol.relax_k_tol(),
             v_tol: protocol.v_tol,
             max_relax_steps: protocol.max_relax_steps,
             dphi_min: DPHI_MIN,
             phi_max: PHI_MAX,
             escape: protocol.escape,
-            confirm_k_tol: protocol.confirm_k_tol,
+            confirm_k_tol: protocol.relax_confirm_k_tol(),
         }
     }
 }

@@ -60,6 +60,21 @@ pub struct Protocol {
     /// protocol, which stops on such saddles like every `K_tol` does).
     #[serde(default)]
     pub saddle_retries: u32,
+    /// Damping-scaled stopping rule: relaxations end at `K_tol` times
+    /// [`Protocol::k_tol_factor`] (confirmations likewise): `b_tilde^-4`
+    /// above `b_tilde = 1`, `(b_tilde / 0.1)^2` below 0.1, 1 between.
+    /// Strongly damped, a disk creeps at `v ~ F / b`, so a fixed `K_tol`
+    /// ends relaxations while forces are still large; weakly damped, it
+    /// ends them at the turning points of oscillations. Measured with
+    /// `quick` on 150 N = 4 bidisperse starts (docs/analysis.md): fixed
+    /// `K_tol` leaves 23% and 52% `unstable` at `b_tilde` 3 and 10 (2% at
+    /// 1, 0% at 0.1), 31% and 29% at 0.03 and 0.01 (one packing, the one
+    /// with two rattlers, lost entirely); scaled, 2.0%, 1.3%, 0% and 0%.
+    /// Holding the residual force (`b_tilde^-2`) was not enough (12%, 14%).
+    /// Default `false` (the reference); on in `escape` and `quick`, whose
+    /// measurements between 0.1 and 1 it leaves as they were.
+    #[serde(default)]
+    pub damping_scaled_k_tol: bool,
 }
 
 /// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
@@ -89,6 +104,7 @@ impl Default for Protocol {
             escape: 0.0,
             confirm_k_tol: 0.0,
             saddle_retries: 0,
+            damping_scaled_k_tol: false,
         }
     }
 }
@@ -122,6 +138,8 @@ pub enum Preset {
     /// the creeping states that `fast` declares jammed. Plus saddle
     /// resolution (`saddle_retries = 4`): a jammed state with an unstable
     /// mode (a straight column) is displaced along it and compressed again.
+    /// Outside `0.1 <= b_tilde <= 1` both tolerances shrink with the
+    /// damping ([`Protocol::damping_scaled_k_tol`]).
     /// docs/accuracy.md has the measured price and error.
     Escape,
     /// `Escape` at `dt_tilde = 0.2` (4x the reference's step): ~4x cheaper
@@ -160,6 +178,7 @@ impl Preset {
                 k_tol: 1e-20,
                 confirm_k_tol: 1e-25,
                 saddle_retries: SADDLE_RETRIES,
+                damping_scaled_k_tol: true,
                 ..reference
             },
             Preset::Quick => Protocol {
@@ -205,7 +224,38 @@ impl crate::Choice for Preset {
     }
 }
 
+/// [`Protocol::damping_scaled_k_tol`] above `b_tilde = 1`: `K_tol b_tilde^-4`.
+pub const K_TOL_STRONG_POWER: i32 = 4;
+/// [`Protocol::damping_scaled_k_tol`] below this damping: `K_tol (b_tilde /
+/// K_TOL_WEAK_BELOW)^2`. `quick` is saddle-free down to 0.1 unscaled.
+pub const K_TOL_WEAK_BELOW: f64 = 0.1;
+
 impl Protocol {
+    /// Factor on `k_tol` and `confirm_k_tol` at this damping: 1 unless
+    /// [`Protocol::damping_scaled_k_tol`] is on and `b_tilde` is outside
+    /// `[K_TOL_WEAK_BELOW, 1]`.
+    pub fn k_tol_factor(&self) -> f64 {
+        if !self.damping_scaled_k_tol {
+            1.0
+        } else if self.b_tilde > 1.0 {
+            self.b_tilde.powi(-K_TOL_STRONG_POWER)
+        } else if self.b_tilde < K_TOL_WEAK_BELOW {
+            (self.b_tilde / K_TOL_WEAK_BELOW).powi(2)
+        } else {
+            1.0
+        }
+    }
+
+    /// The `K/N` below which a relaxation ends, at this damping.
+    pub fn relax_k_tol(&self) -> f64 {
+        self.k_tol * self.k_tol_factor()
+    }
+
+    /// The `K/N` below which a jam confirmation ends (0: off), at this damping.
+    pub fn relax_confirm_k_tol(&self) -> f64 {
+        self.confirm_k_tol * self.k_tol_factor()
+    }
+
     /// Refuse values the finder cannot run with, naming the field.
     pub fn validate(&self) -> Result<(), BasinsError> {
         let positive = [
@@ -304,6 +354,11 @@ impl Protocol {
                     .then(|| format!(", confirm_K_tol={:e}", self.confirm_k_tol)),
                 (self.saddle_retries > 0)
                     .then(|| format!(", saddle_retries={}", self.saddle_retries)),
+                self.damping_scaled_k_tol
+                    .then(|| match self.k_tol_factor() {
+                        1.0 => ", damping-scaled K_tol (x1 here)".to_string(),
+                        f => format!(", damping-scaled K_tol (x{f:.3e} here)"),
+                    }),
             ]
             .into_iter()
             .flatten()
@@ -326,6 +381,38 @@ mod tests {
         assert_eq!(p.v_tol, 1e-16);
         assert_eq!(p.max_relax_steps, 1_000_000_000);
         assert_eq!(p.preset_name(), Some("reference"));
+    }
+
+    #[test]
+    fn the_damping_scaled_k_tol_changes_nothing_between_0_1_and_1() {
+        let quick = Preset::Quick.protocol();
+        assert!(quick.damping_scaled_k_tol && !Protocol::default().damping_scaled_k_tol);
+        for b_tilde in [0.1, 0.3, 1.0] {
+            let p = Protocol { b_tilde, ..quick };
+            assert_eq!((p.relax_k_tol(), p.relax_confirm_k_tol()), (1e-20, 1e-25));
+        }
+        let p = Protocol {
+            b_tilde: 10.0,
+            ..quick
+        };
+        assert!((p.relax_k_tol() / 1e-24 - 1.0).abs() < 1e-12);
+        assert!((p.relax_confirm_k_tol() / 1e-29 - 1.0).abs() < 1e-12);
+        let weak = Protocol {
+            b_tilde: 0.01,
+            ..quick
+        };
+        assert!((weak.relax_k_tol() / 1e-22 - 1.0).abs() < 1e-12);
+        // The GPU kernels read the scaled values; the reference is unscaled.
+        let kernel = crate::model::precision::KernelProtocol::f64(&p);
+        assert_eq!(
+            (kernel.k_tol, kernel.confirm_k_tol),
+            (p.relax_k_tol(), p.relax_confirm_k_tol())
+        );
+        let reference = Protocol {
+            b_tilde: 10.0,
+            ..Protocol::default()
+        };
+        assert_eq!(reference.relax_k_tol(), 1e-25);
     }
 
     #[test]

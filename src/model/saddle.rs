@@ -28,6 +28,18 @@ use super::{Protocol, System};
 /// distances the buckling then travels (a fraction of a diameter).
 pub const MODE_STEP: f64 = 1e-6;
 
+/// Each further retry displaces [`MODE_STEP_GROWTH`] times further than the
+/// last (`1e-6`, `1e-5`, `1e-4`, `1e-3` `sigma_s` for the four of
+/// `escape`). A saddle whose forces nearly cancel (two large disks in a row
+/// spanning the box, each touching a side wall and the other: the
+/// overshoot loads both contacts alike, so only the mode's own force
+/// drives it) starts its buckling with `K/N ~ 3e-22` at `1e-6`, below
+/// `K_tol = 1e-20`: the relaxation ends after one step and the bisection
+/// comes back to the row. 39 of 2,000 N = 4 census starts ended there
+/// under `quick` after four retries at `1e-6`; the first retry is the same
+/// as before, so every saddle it resolved is resolved as before.
+pub const MODE_STEP_GROWTH: f64 = 10.0;
+
 /// Eigenvalues above `-NEGATIVE_MODE` times the largest count as zero. The
 /// negative curvature of a column at `V_tol = 1e-16` is ~2e-8 of the
 /// largest eigenvalue, too close to `classify::ZERO_MODE` to use that; the
@@ -144,7 +156,8 @@ impl Resolution {
         self.attempt += 1;
         self.compression_steps = result.compression_steps;
         self.md_steps = result.md_steps;
-        let step = sign * MODE_STEP * diameters(system, result.phi)[0];
+        let amplitude = MODE_STEP * MODE_STEP_GROWTH.powi(self.attempt as i32 - 1);
+        let step = sign * amplitude * diameters(system, result.phi)[0];
         let mut x = result.positions;
         for (xi, e) in x.iter_mut().zip(&mode) {
             // A displaced disk stays inside the box (the finder's contract).
@@ -194,6 +207,38 @@ mod tests {
         let h = 1e-5;
         let curvature = (energy_at(h) + energy_at(-h) - 2.0 * energy_at(0.0)) / (h * h);
         assert!(curvature < 0.0, "curvature along the mode {curvature:e}");
+    }
+
+    /// N = 4 census start 104 (seed 1) under `quick` jams as two large
+    /// disks in a row spanning the box, small disks loose above (phi =
+    /// 0.59306). One retry at `MODE_STEP` comes back to the row; the
+    /// growing retries reach an MS packing.
+    #[test]
+    fn a_row_spanning_the_box_needs_the_growing_retries() {
+        let system = System::new(4, Sizes::Bi).unwrap();
+        let start = crate::model::sampling::random_start(4, 1, 104);
+        let quick = Preset::Quick.protocol();
+        let plain = Protocol {
+            saddle_retries: 0,
+            ..quick
+        };
+        let row = crate::model::find_packing(&system, &plain, &start);
+        assert_eq!(row.status, Status::Jammed);
+        assert!((row.phi - 0.593056).abs() < 1e-5, "phi {}", row.phi);
+        assert!(!analyze(&system, &row.positions, row.phi).stable);
+        // The large disks (labels 2, 3) at one height, each half the box wide.
+        let (y2, y3) = (row.positions[5], row.positions[7]);
+        assert!((y2 - y3).abs() < 1e-6, "a row: y = {y2}, {y3}");
+        let once = Protocol {
+            saddle_retries: 1,
+            ..quick
+        };
+        let options = FinderOptions::default();
+        let r1 = resolve(&system, &once, options, &start, row.clone());
+        assert!(!analyze(&system, &r1.positions, r1.phi).stable, "{r1:?}");
+        let r = resolve(&system, &quick, options, &start, row);
+        assert_eq!(r.status, Status::Jammed);
+        assert!(analyze(&system, &r.positions, r.phi).stable, "{r:?}");
     }
 
     #[test]

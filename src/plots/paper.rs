@@ -86,6 +86,12 @@ fn capped_label(k: usize, total: usize, label: String) -> Option<String> {
 /// circles with binomial error bars, dashed verticals at Method 1's core size
 /// `l_c`; (b) the weighted profile `S_n(l)` of Method 2. One colour per packing
 /// in both panels. [`FIGFANDS_SIZE`] pixels.
+/// Method 2's `f_n(l)` is drawn only in bins with at least this many runs:
+/// a bin whose shell holds less than one start shows `f > 1` whenever a
+/// run lands in it, with an error bar down to 0, and a few such bins at
+/// small `l` read as an impossible fraction above 1 (docs/analysis.md).
+pub const FIGFANDS_MIN_RUNS: f64 = 5.0;
+
 pub fn figfands(
     census: &CensusReport,
     method1: &[Method1],
@@ -132,12 +138,24 @@ pub fn figfands(
     );
     for (k, p) in packings.iter().enumerate() {
         let color = color_of(p.id);
-        top.series.push(Series::new(
+        let sampled = |k: usize| {
+            p.profile
+                .counts
+                .get(k)
+                .is_some_and(|&c| c >= FIGFANDS_MIN_RUNS)
+        };
+        let mut f = Series::new(
             capped_label(k, packings.len(), packing_label(p)),
             color,
             Mark::Line,
-            profile_points(&p.profile, &p.profile.f),
-        ));
+            profile_points(&p.profile, &p.profile.f)
+                .into_iter()
+                .enumerate()
+                .map(|(k, (l, f))| (l, if sampled(k) { f } else { f64::NAN }))
+                .collect(),
+        );
+        f.errors = p.profile.f_err.clone();
+        top.series.push(f);
         bottom.series.push(Series::new(
             None,
             color,
@@ -168,7 +186,7 @@ pub fn figfands(
         }
     }
     top.series.push(Series::legend_only(
-        "Method 2 (lines)",
+        "Method 2 (lines, bins of >= 5 runs)",
         KEY_GREY,
         Mark::Line,
     ));

@@ -31,6 +31,11 @@ pub fn sphere_area(k: usize) -> f64 {
     2.0 * std::f64::consts::PI.powf(k as f64 / 2.0) / libm::tgamma(k as f64 / 2.0)
 }
 
+/// Volume of the ball of radius `l` in `R^dims`: `A_dims l^dims / dims`.
+pub fn ball_volume(dims: usize, l: f64) -> f64 {
+    sphere_area(dims) * l.powi(dims as i32) / dims as f64
+}
+
 /// Volume of the ball of radius `l` in `R^(2N)`: `pi^N l^(2N) / Gamma(N + 1)`.
 pub fn core_volume(n: usize, l: f64) -> f64 {
     (n as f64 * std::f64::consts::PI.ln() + 2.0 * n as f64 * l.ln() - libm::lgamma(n as f64 + 1.0))
@@ -139,7 +144,14 @@ pub struct Profile {
     pub counts: Vec<f64>,
     /// `S_n(l)`: a density with `int S_n dl = P_n`.
     pub s: Vec<f64>,
-    /// `f_n(l) = S_n(l) / (A_2N l^(2N-1) P_pol_n N_s! N_l!)` at the bin centres.
+    /// `f_n(l)` of each bin: its runs over the starts its shell can hold,
+    /// `samples P_pol_n N_s! N_l! (V(l_hi) - V(l_lo))` with `V` the ball
+    /// volume. The paper's `S_n / (A_2N l^(2N-1) ...)` at the bin centre
+    /// instead is biased high by the curvature of `l^(2N-1)` across a bin:
+    /// by 5% at N = 4 and 13% at N = 6 on the default 40 bins. (A bin
+    /// where the shell holds less than one start, `f = 1` expecting
+    /// `< 1` run, shows `f > 1` whenever it holds one; its error bar,
+    /// `sqrt(runs)`, then reaches down to 0.)
     pub f: Vec<f64>,
     /// Poisson error of `f` per bin.
     pub f_err: Vec<f64>,
@@ -184,18 +196,17 @@ impl Profile {
             let k = ((l / edges[0]).ln() / ratio * bins as f64).floor() as usize;
             counts[k.min(bins - 1)] += 1.0;
         }
-        let area = sphere_area(dims);
         let mut s = Vec::with_capacity(bins);
         let mut f = Vec::with_capacity(bins);
         let mut f_err = Vec::with_capacity(bins);
         for k in 0..bins {
             let width = edges[k + 1] - edges[k];
-            let density = counts[k] / (samples as f64 * width);
-            let l = (edges[k] * edges[k + 1]).sqrt();
-            let shell = area * l.powi(dims as i32 - 1) * microstates;
-            s.push(density);
-            f.push(density / shell);
-            f_err.push(counts[k].sqrt() / (samples as f64 * width) / shell);
+            s.push(counts[k] / (samples as f64 * width));
+            // Starts expected in the bin if every one returned (f = 1).
+            let shell = ball_volume(dims, edges[k + 1]) - ball_volume(dims, edges[k]);
+            let capacity = samples as f64 * microstates * shell;
+            f.push(counts[k] / capacity);
+            f_err.push(counts[k].sqrt() / capacity);
         }
         let moments = distances
             .iter()
@@ -396,4 +407,75 @@ pub fn method1(
 /// Distinct values, for reports.
 pub fn distinct(values: impl Iterator<Item = usize>) -> usize {
     values.collect::<BTreeSet<_>>().len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Method 2 on synthetic runs where every start returns: uniform starts
+    /// in the unit cube of `R^dims`, each run's `l` its distance to the
+    /// centre, so `f(l) = 1` exactly while the shell stays inside the cube
+    /// (`l < 1/2`) and `f < 1` beyond. Every bin's `f` is within 4 of its
+    /// errors of that, and none is above 1 beyond its interval.
+    #[test]
+    fn f_of_l_is_one_where_every_start_returns_and_never_above_one() {
+        for (n, samples) in [(2usize, 400_000usize), (4, 400_000), (6, 12_000_000)] {
+            let dims = 2 * n;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7 + n as u64);
+            let distances: Vec<f64> = (0..samples)
+                .map(|_| {
+                    (0..dims)
+                        .map(|_| (rng.random::<f64>() - 0.5).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .collect();
+            let options = ProfileOptions::default();
+            let profile = Profile::method2(&distances, samples, n, dims, 1.0, &options);
+            let mut checked = 0;
+            for k in 0..options.bins {
+                let (f, err) = (profile.f[k], profile.f_err[k]);
+                assert!(f - 3.0 * err <= 1.0, "N = {n}, bin {k}: f = {f} +- {err}");
+                if profile.edges[k + 1] < 0.5 && profile.counts[k] >= 50.0 {
+                    assert!(
+                        (f - 1.0).abs() < 4.0 * err,
+                        "N = {n}, bin {k}: f = {f} +- {err}"
+                    );
+                    checked += 1;
+                }
+            }
+            assert!(checked >= 2, "N = {n}: {checked} bins inside the cube");
+            // S integrates to the share of runs that reached the packing: all.
+            let integral: f64 = (0..options.bins)
+                .map(|k| profile.s[k] * (profile.edges[k + 1] - profile.edges[k]))
+                .sum();
+            assert!((integral - 1.0).abs() < 1e-9, "N = {n}: int S = {integral}");
+        }
+    }
+
+    /// `S(l) = sum_n P_n S_n(l)`, the paper's Eq. (average), and its Gamma
+    /// fit is normalised: its moments are those of `S` divided by its own
+    /// integral (`sum_n P_n^2` here), so the fit is a density.
+    #[test]
+    fn the_average_profile_is_the_papers_sum_and_its_fit_a_density() {
+        let options = ProfileOptions::default();
+        let samples = 1000;
+        // Packing a: 600 runs at l = 0.5; packing b: 400 runs at l = 1.0.
+        let a = Profile::method2(&vec![0.5; 600], samples, 3, 6, 1.0, &options);
+        let b = Profile::method2(&vec![1.0; 400], samples, 3, 6, 1.0, &options);
+        let (pa, pb) = (0.6, 0.4);
+        let avg = Profile::average([(pa, &a), (pb, &b)].into_iter(), 3, &options);
+        for k in 0..options.bins {
+            assert!((avg.s[k] - (pa * a.s[k] + pb * b.s[k])).abs() < 1e-12);
+        }
+        let fit = avg.gamma.expect("fit");
+        // Weights P_n S_n: 0.6 * 0.6 at 0.5 and 0.4 * 0.4 at 1.0.
+        let (wa, wb) = (pa * pa, pb * pb);
+        let mean = (wa * 0.5 + wb * 1.0) / (wa + wb);
+        assert!((fit.mean - mean).abs() < 1e-12, "{} vs {mean}", fit.mean);
+        let area: f64 = (1..4000).map(|k| fit.density(k as f64 * 1e-3) * 1e-3).sum();
+        assert!((area - 1.0).abs() < 1e-3, "int Gamma = {area}");
+    }
 }

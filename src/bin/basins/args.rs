@@ -63,6 +63,11 @@ pub struct ProtocolArgs {
     /// escape preset uses 4; see docs/accuracy.md).
     #[arg(long)]
     pub saddle_retries: Option<u32>,
+    /// Scale K_tol and confirm_k_tol with the damping: b_tilde^-4 above 1,
+    /// (b_tilde / 0.1)^2 below 0.1 (true in escape and quick, false in the
+    /// reference; see docs/model.md).
+    #[arg(long)]
+    pub damping_scaled_k_tol: Option<bool>,
 }
 
 impl ProtocolArgs {
@@ -94,6 +99,9 @@ impl ProtocolArgs {
         }
         if let Some(r) = self.saddle_retries {
             protocol.saddle_retries = r;
+        }
+        if let Some(d) = self.damping_scaled_k_tol {
+            protocol.damping_scaled_k_tol = d;
         }
         protocol.validate()?;
         Ok(protocol)
