@@ -71,13 +71,7 @@ fn both(
         protocol,
         initial: &initial,
     };
-    let cpu: Vec<RunResult> = run_quiet(&CpuEngine::default(), &batch)
-        .into_iter()
-        .map(|r| r.expect("finished"))
-        .collect();
-    for (k, r) in cpu.iter().enumerate() {
-        assert_honest(&format!("{what} [cpu {k}]"), r, max_md);
-    }
+    let cpu = cpu_runs(what, &batch, max_md);
     if let Some(ctx) = context() {
         let engine = gpu_engine(&ctx, GpuOptions::default());
         // The thread layout is bitwise the CPU on lavapipe; the workgroup
@@ -106,6 +100,18 @@ fn both(
         }
         let cpu: Vec<Option<RunResult>> = cpu.iter().cloned().map(Some).collect();
         assert_parity(what, &cpu, &gpu, tol);
+    }
+    cpu
+}
+
+/// `batch` on the CPU engine, every result asserted honest.
+fn cpu_runs(what: &str, batch: &Batch, max_md: u64) -> Vec<RunResult> {
+    let cpu: Vec<RunResult> = run_quiet(&CpuEngine::default(), batch)
+        .into_iter()
+        .map(|r| r.expect("finished"))
+        .collect();
+    for (k, r) in cpu.iter().enumerate() {
+        assert_honest(&format!("{what} [cpu {k}]"), r, max_md);
     }
     cpu
 }
@@ -431,31 +437,27 @@ fn confirmation_under_weak_damping_is_bounded() {
 fn strong_damping_needs_the_damping_scaled_k_tol() {
     let system = System::new(4, Sizes::Bi).unwrap();
     let starts = random_starts(4, 1, 0..12);
-    let unstable = |protocol: &Protocol| {
+    let not_ms = |protocol: &Protocol| {
         let batch = Batch {
             system: &system,
             protocol,
             initial: &starts,
         };
-        let results: Vec<RunResult> = run_quiet(&CpuEngine::default(), &batch)
-            .into_iter()
-            .map(|r| r.expect("finished"))
-            .collect();
-        for (k, r) in results.iter().enumerate() {
-            assert_honest(&format!("b_tilde = 10 [{k}]"), r, 200_000_000);
-        }
-        results.iter().filter(|r| !is_ms(&system, r)).count()
+        cpu_runs("b_tilde = 10", &batch, 200_000_000)
+            .iter()
+            .filter(|r| !is_ms(&system, r))
+            .count()
     };
     let quick = Protocol {
         b_tilde: 10.0,
         ..Preset::Quick.protocol()
     };
     assert!(quick.damping_scaled_k_tol);
-    let fixed = unstable(&Protocol {
+    let fixed = not_ms(&Protocol {
         damping_scaled_k_tol: false,
         ..quick
     });
-    let scaled = unstable(&quick);
+    let scaled = not_ms(&quick);
     eprintln!("b_tilde = 10, 12 N = 4 starts not MS: {fixed} fixed K_tol, {scaled} scaled");
     assert!(fixed >= 3, "fixed K_tol: {fixed} of 12 not MS");
     assert!(scaled <= 1, "scaled K_tol: {scaled} of 12 not MS");

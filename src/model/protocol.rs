@@ -354,11 +354,9 @@ impl Protocol {
                     .then(|| format!(", confirm_K_tol={:e}", self.confirm_k_tol)),
                 (self.saddle_retries > 0)
                     .then(|| format!(", saddle_retries={}", self.saddle_retries)),
-                self.damping_scaled_k_tol
-                    .then(|| match self.k_tol_factor() {
-                        1.0 => ", damping-scaled K_tol (x1 here)".to_string(),
-                        f => format!(", damping-scaled K_tol (x{f:.3e} here)"),
-                    }),
+                self.damping_scaled_k_tol.then(|| {
+                    format!(", damping-scaled K_tol (x{:.3e} here)", self.k_tol_factor())
+                }),
             ]
             .into_iter()
             .flatten()

@@ -81,17 +81,18 @@ fn capped_label(k: usize, total: usize, label: String) -> Option<String> {
     }
 }
 
-/// Fig. figfands: (a) the unweighted profile `f_n(l)` of every distinct packing
-/// on log-log axes, Method 2 as lines (bins with runs only) and Method 1 as
-/// circles with binomial error bars, dashed verticals at Method 1's core size
-/// `l_c`; (b) the weighted profile `S_n(l)` of Method 2. One colour per packing
-/// in both panels. [`FIGFANDS_SIZE`] pixels.
 /// Method 2's `f_n(l)` is drawn only in bins with at least this many runs:
 /// a bin whose shell holds less than one start shows `f > 1` whenever a
 /// run lands in it, with an error bar down to 0, and a few such bins at
 /// small `l` read as an impossible fraction above 1 (docs/analysis.md).
 pub const FIGFANDS_MIN_RUNS: f64 = 5.0;
 
+/// Fig. figfands: (a) the unweighted profile `f_n(l)` of every distinct packing
+/// on log-log axes, Method 2 as lines with Poisson error bars (bins of at
+/// least [`FIGFANDS_MIN_RUNS`] runs) and Method 1 as circles with binomial
+/// error bars, dashed verticals at Method 1's core size `l_c`; (b) the
+/// weighted profile `S_n(l)` of Method 2. One colour per packing in both
+/// panels. [`FIGFANDS_SIZE`] pixels.
 pub fn figfands(
     census: &CensusReport,
     method1: &[Method1],
