@@ -8,13 +8,17 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use basins::engine::Control;
 use basins::engine::cpu::CpuEngine;
 use basins::model::classify::Catalogue;
+use basins::model::classify::{Outcome, POSITION_TOL, analyze};
+use basins::model::symmetry::Symmetry;
 use basins::model::{Preset, Protocol, Sizes};
 use basins::study::analysis::{
-    GammaFit, ProfileOptions, core_volume, method1, sphere_area, wilson_interval,
+    GammaFit, ProfileOptions, core_volume, method1, method1_cores, sphere_area, wilson_interval,
 };
 use basins::study::census::{
     CensusReport, CensusSpec, Shard, merge_records, open_records, read_records, report, run_samples,
 };
+use basins::study::rattlers::{inverse, most_probable_with_rattlers, rattler_snapshots};
+use basins::study::records::SampleRecord;
 use rand::SeedableRng;
 use rand_distr::Distribution;
 
@@ -51,6 +55,12 @@ fn tempdir(tag: &str) -> PathBuf {
 
 /// A whole census in memory, with the catalogue its numbers refer to.
 fn full_census(spec: &CensusSpec) -> (CensusReport, Catalogue) {
+    let (r, catalogue, _) = census_with_records(spec);
+    (r, catalogue)
+}
+
+/// [`full_census`] and the records it was made from.
+fn census_with_records(spec: &CensusSpec) -> (CensusReport, Catalogue, Vec<SampleRecord>) {
     let (cancel, progress) = quiet();
     let control = Control {
         progress: &progress,
@@ -68,7 +78,7 @@ fn full_census(spec: &CensusSpec) -> (CensusReport, Catalogue) {
     .unwrap();
     let mut catalogue = Catalogue::new(&spec.system().unwrap());
     let r = report(spec, &records, &mut catalogue, &ProfileOptions::default()).unwrap();
-    (r, catalogue)
+    (r, catalogue, records)
 }
 
 fn full_report(spec: &CensusSpec) -> CensusReport {
@@ -439,4 +449,136 @@ fn methods_1_and_2_agree_on_f_of_l_for_n4() {
         compared += 1;
     }
     assert!(compared >= 2, "only {compared} bins overlap");
+}
+
+/// Fig. 4's Method 1 up to the core, every packing's shell in one batch, is
+/// a prefix of Method 1 shell by shell (same streams, same runs), stops
+/// right after the first shell that does not fully return, and has the
+/// same `l_c`.
+#[test]
+fn method1_up_to_the_core_is_a_prefix_of_method1() {
+    let spec = spec(4, Sizes::Bi, 120, 5);
+    let (cancel, progress) = quiet();
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let engine = CpuEngine::default();
+    let (r, mut catalogue) = full_census(&spec);
+    let packings: Vec<usize> = r.distinct_packings.iter().map(|p| p.id).take(3).collect();
+    assert!(packings.len() >= 2, "{r}");
+    let radii = [0.03, 0.15, 0.35, 0.6];
+    let cores = method1_cores(
+        &mut catalogue,
+        &packings,
+        &[0.6, 0.15, 0.03, 0.35], // any order: run increasing
+        12,
+        7,
+        &spec.protocol,
+        &engine,
+        &control,
+    )
+    .unwrap();
+    let mut stopped_early = false;
+    for (core, &p) in cores.iter().zip(&packings) {
+        let full = method1(
+            &mut catalogue,
+            p,
+            &radii,
+            12,
+            7,
+            &spec.protocol,
+            &engine,
+            &control,
+        )
+        .unwrap();
+        let k = core.shells.len();
+        assert!(k >= 1 && k <= full.shells.len());
+        assert_eq!(core.shells[..], full.shells[..k], "packing {p}");
+        assert_eq!(core.l_c, full.l_c, "packing {p}");
+        assert_eq!(core.v_c, full.v_c, "packing {p}");
+        // Every shell but the last returned fully; the last did not, unless
+        // the radii ran out.
+        assert!(core.shells[..k - 1].iter().all(|s| s.returned == s.points));
+        if k < radii.len() {
+            assert!(core.shells[k - 1].returned < core.shells[k - 1].points);
+            stopped_early = true;
+        }
+    }
+    assert!(stopped_early, "no packing left its core within {radii:?}");
+}
+
+/// The rattler figure's frame: every run of a packing, carried back by the
+/// inverse of its polarization's symmetry, has its backbone on the reference
+/// backbone; the runs counted are the census's; and each symmetry image of
+/// the reference state itself comes back onto the reference backbone to
+/// round-off.
+#[test]
+fn runs_carried_into_the_reference_frame_put_the_backbone_on_the_reference() {
+    let spec = spec(4, Sizes::Bi, 160, 2);
+    let (r, mut catalogue, records) = census_with_records(&spec);
+    let packing = most_probable_with_rattlers(&r).expect("N = 4 bi has packings with rattlers");
+    let snapshots = rattler_snapshots(&mut catalogue, &records, packing).unwrap();
+    let entry = r
+        .distinct_packings
+        .iter()
+        .find(|p| p.id == packing)
+        .unwrap();
+    assert_eq!(snapshots.runs.len() + snapshots.unexplained, entry.count);
+    assert_eq!(snapshots.unexplained, 0);
+    assert!(
+        snapshots.max_backbone_offset < POSITION_TOL,
+        "backbone off by {}",
+        snapshots.max_backbone_offset
+    );
+    assert!(
+        snapshots
+            .runs
+            .iter()
+            .all(|run| run.rattlers.len() == entry.rattlers)
+    );
+    // Polarizations other than the identity were carried back too.
+    let system = catalogue.system();
+    let polarizations: BTreeSet<usize> = records
+        .iter()
+        .filter_map(|rec| {
+            let a = analyze(&system, &rec.positions, rec.phi);
+            match catalogue.classify(&system, &rec.positions, &a, rec.phi) {
+                Outcome::Stable { microstate, .. } if microstate.packing == packing => {
+                    Some(microstate.polarization)
+                }
+                _ => None,
+            }
+        })
+        .collect();
+    assert!(polarizations.len() >= 2, "{polarizations:?}");
+
+    let reference = catalogue.packings[packing].reference.clone();
+    let phi = catalogue.packings[packing].phi_j;
+    let images: Vec<SampleRecord> = Symmetry::ALL
+        .iter()
+        .enumerate()
+        .map(|(k, s)| SampleRecord {
+            index: k as u64,
+            status: basins::model::Status::Jammed,
+            phi,
+            v_per_n: 1.5e-16,
+            compression_steps: 0,
+            md_steps: 0,
+            positions: s.transform(&reference),
+            nudged: Vec::new(),
+        })
+        .collect();
+    let back = rattler_snapshots(&mut catalogue, &images, packing).unwrap();
+    assert_eq!(back.runs.len(), 8);
+    // A symmetric packing may meet an image as an earlier polarization with
+    // the labels permuted: the backbone comes back as a set.
+    assert!(
+        back.max_backbone_offset < 1e-12,
+        "an image comes back {} off",
+        back.max_backbone_offset
+    );
+    for s in Symmetry::ALL {
+        assert_eq!(inverse(s).after(s), Symmetry::Identity);
+    }
 }

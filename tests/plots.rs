@@ -16,6 +16,7 @@ use basins::model::{Preset, Sizes, System};
 use basins::plots;
 use basins::study::analysis::{Method1, Profile, ProfileOptions, Shell, core_volume};
 use basins::study::census::{CensusReport, run_census};
+use basins::study::rattlers::{AlignedRun, RattlerSnapshots};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Gamma};
@@ -493,4 +494,115 @@ fn many_packings_cap_legends_and_the_gallery() {
         rows * (plots::GALLERY_TILE + plots::GALLERY_CAPTION) + plots::GALLERY_HEADER + 10,
     );
     assert_eq!(image::open(&path).unwrap().to_rgb8().dimensions(), size);
+}
+
+/// The appendix's Methods 1 and 2 figure: both panels drawn, a second
+/// census (l over the backbone) adds its line, a packing the census lacks
+/// or a Method 1 without shells is refused.
+#[test]
+fn methods_figure_draws_both_panels_and_refuses_what_it_cannot_draw() {
+    let census = n4();
+    let mut backbone_only = census.clone();
+    backbone_only.distance_without_rattlers = true;
+    let m1 = method1(1, 0.05, 4);
+    let path = out("methods.png");
+    plots::methods_with_rattlers(&[census.clone(), backbone_only], &m1, &path).unwrap();
+    let (w, h) = plots::METHODS_SIZE;
+    let (all, top) = inked(&path, (w, h), 0..h / 2);
+    assert!(top > 8_000, "top panel: {top} inked pixels");
+    assert!(
+        all - top > 8_000,
+        "bottom panel: {} inked pixels",
+        all - top
+    );
+    // Green (the backbone-only census's line) is drawn.
+    let img = image::open(&path).unwrap().to_rgb8();
+    let green = img
+        .pixels()
+        .filter(|p| p.0[1] > 130 && p.0[0] < 90 && p.0[2] < 90)
+        .count();
+    assert!(green > 200, "{green} green pixels");
+
+    let absent = out("methods-absent.png");
+    assert!(matches!(
+        plots::methods_with_rattlers(
+            std::slice::from_ref(&census),
+            &method1(42, 0.05, 4),
+            &absent
+        ),
+        Err(BasinsError::Format(_))
+    ));
+    let mut bare = method1(1, 0.05, 4);
+    bare.shells.clear();
+    assert!(matches!(
+        plots::methods_with_rattlers(std::slice::from_ref(&census), &bare, &absent),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(!absent.exists());
+}
+
+/// The rattler figure shades where the rattlers were, leaves the rest of the
+/// box white and draws the backbone grey; no run is an error.
+#[test]
+fn rattler_figure_shades_the_cavities_the_rattlers_visited() {
+    let system = System::new(4, Sizes::Bi).unwrap();
+    // Two small disks (0, 1) in the backbone, large 2 a rattler in two
+    // cavities, large 3 in the backbone; positions only need to be drawable.
+    let reference = vec![0.2, 0.2, 0.8, 0.2, 0.25, 0.75, 0.75, 0.75];
+    let run = |index: u64, x: f64, y: f64| {
+        let mut positions = reference.clone();
+        positions[4] = x;
+        positions[5] = y;
+        AlignedRun {
+            index,
+            positions,
+            phi: 0.5,
+            rattlers: vec![2],
+        }
+    };
+    let mut runs: Vec<AlignedRun> = (0..30).map(|k| run(k, 0.2, 0.75)).collect();
+    runs.push(run(30, 0.5, 0.45));
+    let snapshots = RattlerSnapshots {
+        packing: 3,
+        n: 4,
+        reference,
+        phi_j: 0.5,
+        backbone: vec![0, 1, 3],
+        runs,
+        unexplained: 0,
+        max_backbone_offset: 1e-14,
+    };
+    let path = out("rattlers.png");
+    plots::rattler_positions(&snapshots, &system, 0.31, &path).unwrap();
+    let img = image::open(&path).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), plots::RATTLERS_SIZE);
+    // The box is drawn 30 px from the left, 66 from the top, 660 px a side.
+    let side = plots::RATTLERS_SIZE.0 as f64 - 60.0;
+    let pixel = |u: f64, v: f64| {
+        *img.get_pixel(
+            (30.0 + u * side) as u32 + 6,
+            (66.0 + (1.0 - v) * side) as u32 + 6,
+        )
+    };
+    let reddish = |p: image::Rgb<u8>| p.0[0] > 190 && p.0[1] < 200 && p.0[0] > p.0[1] + 40;
+    assert!(reddish(pixel(0.2, 0.75)), "{:?}", pixel(0.2, 0.75));
+    // The cavity one run of 31 visited is shaded too, lighter.
+    let (busy, rare) = (pixel(0.2, 0.75), pixel(0.5, 0.45));
+    assert!(reddish(rare), "{rare:?}");
+    assert!(rare.0[1] > busy.0[1], "{rare:?} not lighter than {busy:?}");
+    // Backbone grey; far from every disk white.
+    let g = pixel(0.75, 0.75);
+    assert!(g.0[0] > 150 && g.0[0] < 200 && g.0[2] > g.0[0], "{g:?}");
+    assert_eq!(pixel(0.5, 0.97).0, [255, 255, 255]);
+
+    let empty = RattlerSnapshots {
+        runs: Vec::new(),
+        ..snapshots
+    };
+    let none = out("rattlers-none.png");
+    assert!(matches!(
+        plots::rattler_positions(&empty, &system, 0.0, &none),
+        Err(BasinsError::Format(_))
+    ));
+    assert!(!none.exists());
 }

@@ -99,6 +99,8 @@ const TABLEAU: [RGBColor; 10] = [
 /// Tableau blue and red, for figures with two kinds of series.
 pub(super) const BLUE: RGBColor = TABLEAU[0];
 pub(super) const RED: RGBColor = TABLEAU[1];
+/// Tableau green, for a third kind of series.
+pub(super) const GREEN: RGBColor = TABLEAU[2];
 /// Legend entries that stand for a kind of mark rather than one series.
 pub(super) const KEY_GREY: RGBColor = RGBColor(60, 60, 60);
 

@@ -1,8 +1,10 @@
 //! Figures of the paper's analysis, as PNG files: the basin profiles `f_n(l)`
 //! and `S_n(l)` (Fig. figfands), core volume against probability (Fig. 4), the
 //! collapse of `S_n` (Fig. 3), the average profile against `N` and against the
-//! damping (Figs. sn and 5), and a gallery of the distinct packings (the
-//! galleries of Figs. 3/4); also the Pareto plot of an accuracy table.
+//! damping (Figs. sn and 5), a gallery of the distinct packings (the
+//! galleries of Figs. 3/4), the rattler positions of one packing and its
+//! Methods 1 and 2 side by side (the paper's appendix); also the Pareto plot
+//! of an accuracy table.
 //!
 //! Figures are drawn with plotters into memory and written in one go, so a
 //! failed drawing leaves no half-written file. Values a log axis cannot show
@@ -19,11 +21,16 @@ mod gallery;
 mod kit;
 mod paper;
 mod pareto;
+mod rattlers;
 
 pub use determinacy::{SWEEP_SIZE, UNCERTAINTY_SIZE, determinacy_sweep, uncertainty};
 pub use gallery::{
     GALLERY_CAPTION, GALLERY_COLUMNS, GALLERY_HEADER, GALLERY_MAX_TILES, GALLERY_TILE, gallery,
 };
 pub use kit::log_points;
-pub use paper::{FIG4_SIZE, FIGFANDS_SIZE, PANELS_SIZE, fig3, fig4, fig5, figfands, sn};
+pub use paper::{
+    FIG4_SIZE, FIGFANDS_SIZE, METHODS_SIZE, PANELS_SIZE, fig3, fig4, fig5, figfands,
+    methods_with_rattlers, sn,
+};
 pub use pareto::{PARETO_SIZE, pareto};
+pub use rattlers::{RATTLERS_SIZE, rattler_positions};

@@ -8,8 +8,8 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::kit::{
-    BLUE, KEY_GREY, Mark, Panel, RED, Series, Split, draw_panel, log_points, nonempty_census,
-    probability, rank_color, render, render_pair, short, shows,
+    BLUE, GREEN, KEY_GREY, Mark, Panel, RED, Series, Split, draw_panel, log_points,
+    nonempty_census, probability, rank_color, render, render_pair, short, shows,
 };
 use crate::error::BasinsError;
 use crate::study::analysis::{GammaFit, Method1, Profile};
@@ -532,6 +532,141 @@ pub fn fig5(reports: &[CensusReport], path: &Path) -> Result<(), BasinsError> {
         |r| format!("b = {}", short(r.protocol.b_tilde)),
         [&title, "(b) Gamma fit of S(l) against damping"],
         "b (dimensionless damping)",
+    )
+}
+
+/// Pixel size of [`methods_with_rattlers`] (two panels stacked).
+pub const METHODS_SIZE: (u32, u32) = (800, 1000);
+
+/// The paper's Fig. "difference": `f_n(l)` of one packing by Method 1
+/// (circles, binomial errors) and Method 2 (lines, Poisson errors, bins of at
+/// least [`FIGFANDS_MIN_RUNS`] runs) on linear-log (top) and log-log (bottom)
+/// axes, `l_c` dashed. One Method 2 line per census: give the census with
+/// `l` over every disk and the one with `l` over the backbone only (`merge
+/// --exclude-rattlers`) to see how much of the gap the rattlers make.
+pub fn methods_with_rattlers(
+    censuses: &[CensusReport],
+    method1: &Method1,
+    path: &Path,
+) -> Result<(), BasinsError> {
+    let first = censuses
+        .first()
+        .ok_or_else(|| BasinsError::invalid("no census given"))?;
+    let entry = |c: &CensusReport| {
+        c.distinct_packings
+            .iter()
+            .find(|p| p.id == method1.packing)
+            .cloned()
+    };
+    let p = entry(first).ok_or_else(|| {
+        BasinsError::Format(format!(
+            "the census never reached packing {} (Method 1's packing)",
+            method1.packing
+        ))
+    })?;
+    let noun = if p.rattlers == 1 {
+        "rattler"
+    } else {
+        "rattlers"
+    };
+    let title = format!(
+        "packing {} (P={}, {} {noun}), {}",
+        p.id,
+        probability(p.fraction),
+        p.rattlers,
+        census_title(first)
+    );
+    let mut panels = [
+        Panel::new(
+            &format!("fₙ(l), linear l: {title}"),
+            "l (distance from the packing, box units)",
+            "fₙ(l)",
+            false,
+            true,
+        ),
+        Panel::new(
+            "fₙ(l), log-log",
+            "l (distance from the packing, box units)",
+            "fₙ(l)",
+            true,
+            true,
+        ),
+    ];
+    if method1.shells.is_empty() {
+        return Err(BasinsError::Format(format!(
+            "the Method 1 result of packing {} has no shells",
+            method1.packing
+        )));
+    }
+    let colors = [BLUE, GREEN];
+    for (c, census) in censuses.iter().enumerate() {
+        let Some(p) = entry(census) else {
+            continue;
+        };
+        let label = if census.distance_without_rattlers {
+            "Method 2, l over the backbone only"
+        } else {
+            "Method 2, l over every disk"
+        };
+        let sampled = |k: usize| {
+            p.profile
+                .counts
+                .get(k)
+                .is_some_and(|&n| n >= FIGFANDS_MIN_RUNS)
+        };
+        let points: Vec<(f64, f64)> = profile_points(&p.profile, &p.profile.f)
+            .into_iter()
+            .enumerate()
+            .map(|(k, (l, f))| (l, if sampled(k) { f } else { f64::NAN }))
+            .collect();
+        for panel in &mut panels {
+            let mut series = Series::new(
+                Some(label.into()),
+                colors[c % colors.len()],
+                if census.distance_without_rattlers {
+                    Mark::Dashed
+                } else {
+                    Mark::Line
+                },
+                points.clone(),
+            );
+            series.errors = p.profile.f_err.clone();
+            panel.series.push(series);
+        }
+    }
+    let mut shells: Vec<_> = method1.shells.iter().collect();
+    shells.sort_by(|a, b| a.l.total_cmp(&b.l));
+    for panel in &mut panels {
+        let mut series = Series::new(
+            Some(format!("Method 1 ({} points a shell)", shells[0].points)),
+            RED,
+            Mark::Circles,
+            shells.iter().map(|s| (s.l, s.f)).collect(),
+        );
+        series.errors = shells.iter().map(|s| s.f_err).collect();
+        panel.series.push(series);
+        if let Some(lc) = method1.l_c {
+            panel.vlines.push((lc, RED));
+        }
+        panel.legend = Some(SeriesLabelPosition::LowerLeft);
+        panel.note_if_empty("no bin or shell with a positive fₙ");
+    }
+    let hold: Vec<f64> = panels
+        .iter()
+        .flat_map(|p| p.series.iter().flat_map(|s| &s.points))
+        .filter(|&&(x, y)| shows(x, true) && shows(y, true))
+        .map(|p| p.0)
+        .collect();
+    for panel in &mut panels {
+        panel.x_hold = hold.clone();
+    }
+    let [top, bottom] = &panels;
+    render_pair(
+        path,
+        METHODS_SIZE,
+        Split::Above(METHODS_SIZE.1 / 2),
+        top,
+        bottom,
     )
 }
 

@@ -10,6 +10,7 @@
 //! - [`determinacy`]: starts run beside their nudged copies; [`measures`]:
 //!   boundary fraction, basin entropies, uncertainty exponent; [`diff`]:
 //!   two maps of one slice compared without labels.
+//! - [`rattlers`]: the runs of one packing carried into its reference frame.
 //! - [`records`]: the JSON-lines files censuses and maps append to and resume from.
 
 pub mod accuracy;
@@ -21,6 +22,7 @@ pub mod determinacy;
 pub mod diff;
 pub mod map;
 pub mod measures;
+pub mod rattlers;
 pub mod records;
 pub mod refine;
 pub mod richness;

@@ -19,6 +19,10 @@ pub enum FigureKind {
     Sn,
     /// S(l) for several b_tilde, with k and theta against b_tilde (one --census per b_tilde).
     Fig5,
+    /// Many runs' rattlers in one packing's frame (needs --records and --catalogue).
+    Rattlers,
+    /// f_n(l) of one packing, Methods 1 and 2, linear-log and log-log (needs --method1; a second --census from `merge --exclude-rattlers` adds Method 2 over the backbone).
+    Methods,
 }
 
 #[derive(Args)]
@@ -31,6 +35,16 @@ pub struct FigureArgs {
     /// Method 1 results (`basins profile --json`).
     #[arg(long)]
     pub method1: Option<PathBuf>,
+    /// Census records (`basins census --records`), for rattlers.
+    #[arg(long)]
+    pub records: Vec<PathBuf>,
+    /// The catalogue the census was classified with, for rattlers.
+    #[arg(long)]
+    pub catalogue: Option<PathBuf>,
+    /// Packing number, for rattlers and methods (default: the census's most
+    /// probable packing with a rattler; for methods, among those Method 1 ran).
+    #[arg(long)]
+    pub packing: Option<usize>,
     #[arg(short, long)]
     pub output: PathBuf,
 }
@@ -79,8 +93,75 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
         FigureKind::Fig3 => basins::plots::fig3(first, &args.output)?,
         FigureKind::Sn => basins::plots::sn(&reports, &args.output)?,
         FigureKind::Fig5 => basins::plots::fig5(&reports, &args.output)?,
+        FigureKind::Rattlers => rattlers(&args, first)?,
+        FigureKind::Methods => {
+            let results = method1(true)?;
+            let chosen = match args.packing {
+                Some(id) => results
+                    .iter()
+                    .find(|m| m.packing == id)
+                    .with_context(|| format!("--method1 holds no result for packing {id}"))?,
+                None => first
+                    .distinct_packings
+                    .iter()
+                    .filter(|p| p.rattlers > 0)
+                    .find_map(|p| results.iter().find(|m| m.packing == p.id))
+                    .context(
+                        "no packing with a rattler has a Method 1 result: name one with --packing",
+                    )?,
+            };
+            basins::plots::methods_with_rattlers(&reports, chosen, &args.output)?;
+        }
     }
     println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+/// The rattler figure: the records classified with the catalogue, the chosen
+/// packing's runs carried into its frame.
+fn rattlers(args: &FigureArgs, census: &basins::study::census::CensusReport) -> Result<()> {
+    let catalogue_path = args
+        .catalogue
+        .as_ref()
+        .context("the rattlers figure needs --catalogue FILE (the census's `--catalogue`)")?;
+    if args.records.is_empty() {
+        bail!("the rattlers figure needs --records FILE (the census's `--records`)");
+    }
+    let mut catalogue = Catalogue::load(catalogue_path)?;
+    let parts = args
+        .records
+        .iter()
+        .map(|p| basins::study::census::read_records(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (spec, records) = basins::study::census::merge_records(parts)?;
+    if spec.n != catalogue.n || spec.n != census.n {
+        bail!(
+            "N differs: records N = {}, catalogue N = {}, census N = {}",
+            spec.n,
+            catalogue.n,
+            census.n
+        );
+    }
+    let packing = match args.packing {
+        Some(id) => id,
+        None => basins::study::rattlers::most_probable_with_rattlers(census)
+            .context("the census has no packing with a rattler: name one with --packing")?,
+    };
+    let snapshots = basins::study::rattlers::rattler_snapshots(&mut catalogue, &records, packing)?;
+    let fraction = census
+        .distinct_packings
+        .iter()
+        .find(|p| p.id == packing)
+        .map_or(snapshots.runs.len() as f64 / spec.samples as f64, |p| {
+            p.fraction
+        });
+    basins::plots::rattler_positions(&snapshots, &catalogue.system(), fraction, &args.output)?;
+    println!(
+        "packing {packing}: {} runs in its frame ({} in a polarization no symmetry explains), backbone within {:.1e} of the reference",
+        snapshots.runs.len(),
+        snapshots.unexplained,
+        snapshots.max_backbone_offset
+    );
     Ok(())
 }
 

@@ -29,6 +29,11 @@ pub struct ProfileArgs {
     /// Seed of the shell points.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Stop each packing at its first shell that does not fully return: enough
+    /// for l_c and Fig. 4, at a fraction of the cost (the radii run in
+    /// increasing order, every packing's shell in one batch).
+    #[arg(long)]
+    pub core_only: bool,
     #[command(flatten)]
     pub protocol: ProtocolArgs,
     #[command(flatten)]
@@ -59,10 +64,15 @@ pub fn run_profile(args: ProfileArgs) -> Result<()> {
     };
     let engine = args.engine.select()?.engine;
     eprintln!(
-        "Method 1: {} packings x {} shells x {} points | {}",
+        "Method 1: {} packings x {} shells x {} points{} | {}",
         packings.len(),
         radii.len(),
         args.points,
+        if args.core_only {
+            ", each up to its first shell that does not fully return"
+        } else {
+            ""
+        },
         protocol.describe()
     );
     eprintln!("engine: {}", engine.describe());
@@ -73,23 +83,37 @@ pub fn run_profile(args: ProfileArgs) -> Result<()> {
         progress: &progress,
         cancel: &cancel,
     };
-    let mut results = Vec::new();
-    for &p in &packings {
-        let before = bar.position();
-        let r = basins::study::analysis::method1(
+    let results = if args.core_only {
+        basins::study::analysis::method1_cores(
             &mut catalogue,
-            p,
+            &packings,
             &radii,
             args.points,
             args.seed,
             &protocol,
             engine.as_ref(),
             &control,
-        )?;
-        // Points outside the box are never run: count them as done.
-        bar.set_position(before + (radii.len() * args.points) as u64);
-        results.push(r);
-    }
+        )?
+    } else {
+        let mut results = Vec::new();
+        for &p in &packings {
+            let before = bar.position();
+            let r = basins::study::analysis::method1(
+                &mut catalogue,
+                p,
+                &radii,
+                args.points,
+                args.seed,
+                &protocol,
+                engine.as_ref(),
+                &control,
+            )?;
+            // Points outside the box are never run: count them as done.
+            bar.set_position(before + (radii.len() * args.points) as u64);
+            results.push(r);
+        }
+        results
+    };
     bar.finish_and_clear();
     for r in &results {
         println!(
