@@ -119,3 +119,53 @@ fn results_do_not_depend_on_thread_count() {
     assert_eq!(one, two);
     assert!(one.iter().all(Option::is_some));
 }
+
+/// A report says which states its unstable share is: here the one unstable
+/// start of the 50,000-start N = 6 census (sample 34098, `quick`), a bent
+/// chain of four disks between two walls whose backbone is empty.
+#[test]
+fn a_report_describes_its_unstable_states() {
+    use basins::model::Status;
+    use basins::study::analysis::ProfileOptions;
+    use basins::study::census::{CensusSpec, report};
+    use basins::study::records::SampleRecord;
+    let spec = CensusSpec {
+        n: 6,
+        sizes: Sizes::Bi,
+        protocol: Preset::Quick.protocol(),
+        samples: 1,
+        seed: 1,
+        nudges: 0,
+    };
+    let chain = SampleRecord {
+        index: 0,
+        status: Status::Jammed,
+        phi: 0.6708364639282225,
+        v_per_n: 1.342950872091471e-16,
+        compression_steps: 1793,
+        md_steps: 125926918,
+        positions: vec![
+            0.8449303171193622,
+            0.15511834565508473,
+            0.5347909506905745,
+            0.155069684641866,
+            0.597763887575564,
+            0.84493030921019,
+            0.2170975534041259,
+            0.3489236540323992,
+            0.7829024328344201,
+            0.5220802093438727,
+            0.2308020213469036,
+            0.7829024429174047,
+        ],
+        nudged: Vec::new(),
+    };
+    let mut catalogue = Catalogue::new(&spec.system().unwrap());
+    let r = report(&spec, &[chain], &mut catalogue, &ProfileOptions::default()).unwrap();
+    assert_eq!((r.unstable, r.distinct_packings.len()), (1, 0));
+    let u = &r.unstable_states[0];
+    assert_eq!(u.index, 0);
+    assert_eq!((u.contacts, u.backbone, u.rattlers), (7, 0, 6), "{u:?}");
+    assert_eq!(u.lowest_mode, None);
+    assert!(format!("{r}").contains("empty backbone"), "{r}");
+}

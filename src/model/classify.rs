@@ -16,6 +16,9 @@ use crate::error::BasinsError;
 /// Eigenvalues below this fraction of the largest count as zero modes.
 pub const ZERO_MODE: f64 = 1e-8;
 /// Relative tolerance on sorted spectra for "the same distinct packing".
+/// Tight: the jamming window alone moves a small eigenvalue by ~1e-6 (one
+/// N = 6 packing split at 1.25e-6, while distinct ones differ by > 1e-2;
+/// docs/model.md). Kept because every published count here uses it.
 pub const SPECTRUM_TOL: f64 = 1e-6;
 /// Distance within which two backbone disks are "the same position".
 pub const POSITION_TOL: f64 = 1e-6;

@@ -320,6 +320,30 @@ pub struct CensusReport {
     /// packings the sample predicts, seen or not.
     #[serde(default)]
     pub richness: Option<Richness>,
+    /// The first [`UNSTABLE_LISTED`] unstable states, described, so that a
+    /// remaining unstable share says which states it is.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub unstable_states: Vec<UnstableState>,
+}
+
+/// At most this many unstable states are described in a report.
+pub const UNSTABLE_LISTED: usize = 20;
+
+/// An unstable final state: jammed, but with a zero or negative mode of the
+/// backbone's dynamical matrix, or no backbone at all.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct UnstableState {
+    /// Census sample index (its start is `random_start(n, seed, index)`).
+    pub index: u64,
+    pub phi: f64,
+    /// Contacts, walls included.
+    pub contacts: usize,
+    /// Backbone disks, and rattlers.
+    pub backbone: usize,
+    pub rattlers: usize,
+    /// Lowest eigenvalue of the backbone's dynamical matrix over its largest
+    /// (`None`: empty backbone).
+    pub lowest_mode: Option<f64>,
 }
 
 /// The plan of a census shard: refused when its records would not fit in
@@ -538,6 +562,7 @@ pub fn report_at(
     let mut per_packing: BTreeMap<usize, Tally> = BTreeMap::new();
     let mut microstates = BTreeSet::new();
     let mut unstable = 0;
+    let mut unstable_states = Vec::new();
     let mut failed_by_status = BTreeMap::new();
     let (mut md, mut comp) = (0f64, 0f64);
     for ((record, outcome), &undetermined) in records.iter().zip(&outcomes).zip(&undetermined) {
@@ -560,7 +585,23 @@ pub fn report_at(
                 e.distances.push(l);
                 microstates.insert(id);
             }
-            Outcome::Unstable => unstable += 1,
+            Outcome::Unstable => {
+                unstable += 1;
+                if unstable_states.len() < UNSTABLE_LISTED {
+                    let a = analyze(&system, &record.positions, record.phi);
+                    unstable_states.push(UnstableState {
+                        index: record.index,
+                        phi: record.phi,
+                        contacts: a.contacts.len(),
+                        backbone: a.backbone.len(),
+                        rattlers: a.n_rattlers(),
+                        lowest_mode: match (a.spectrum.first(), a.spectrum.last()) {
+                            (Some(lo), Some(hi)) if *hi > 0.0 => Some(lo / hi),
+                            _ => None,
+                        },
+                    });
+                }
+            }
             Outcome::NotJammed => {
                 *failed_by_status
                     .entry(record.status.name().to_string())
@@ -649,6 +690,7 @@ pub fn report_at(
         undetermined: nudged
             .then(|| Share::of(undetermined.iter().filter(|u| **u).count(), samples)),
         richness,
+        unstable_states,
     })
 }
 
@@ -737,6 +779,17 @@ impl std::fmt::Display for CensusReport {
             self.unstable,
             100.0 * self.unstable as f64 / self.samples as f64
         )?;
+        for u in self.unstable_states.iter().take(5) {
+            let mode = match u.lowest_mode {
+                Some(m) => format!("lowest mode {m:.1e} of the largest"),
+                None => "empty backbone".into(),
+            };
+            writeln!(
+                f,
+                "  sample {}: phi {:.6}, {} contacts, backbone {} disks, {} rattlers, {mode}",
+                u.index, u.phi, u.contacts, u.backbone, u.rattlers
+            )?;
+        }
         if let Some(u) = self.undetermined {
             writeln!(f, "undetermined starts ({} nudges each): {u}", self.nudges)?;
             let resting: Vec<String> = self

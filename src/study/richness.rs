@@ -8,7 +8,9 @@
 //! `f2` among `n` MS samples:
 //! - Chao1, bias-corrected (Chao 1987; Colwell's EstimateS):
 //!   `S = S_obs + (n - 1)/n f1 (f1 - 1) / (2 (f2 + 1))`, a lower bound on
-//!   the richness when rare species are sampled as a Poisson process;
+//!   the richness when rare species are sampled as a Poisson process, with
+//!   Chao's log-normal interval (a normal one above `S_obs` when a single
+//!   singleton leaves the unseen part at 0);
 //! - Good-Turing: the unseen probability mass is `f1 / n`.
 
 use serde::{Deserialize, Serialize};
@@ -56,6 +58,11 @@ pub fn richness(counts: &[usize]) -> Option<Richness> {
     let ci = if extra > 0.0 && var > 0.0 {
         let k = (1.96 * (1.0 + var / (extra * extra)).ln().sqrt()).exp();
         [s_obs + extra / k, s_obs + extra * k]
+    } else if var > 0.0 {
+        // One singleton: the estimate is S_obs, but the log-normal form,
+        // which scales with `extra`, would claim no uncertainty at all.
+        // The normal interval above S_obs keeps the singleton's share.
+        [s_obs, s_obs + 1.96 * var.sqrt()]
     } else {
         [s_obs, s_obs]
     };
@@ -105,6 +112,16 @@ mod tests {
         assert!(r.chao1_ci95[0] >= 4.0 && r.chao1_ci95[1] > r.chao1);
         assert!((r.unseen_mass - 2.0 / 7.0).abs() < 1e-15);
         assert!(richness(&[]).is_none() && richness(&[0, 0]).is_none());
+    }
+
+    #[test]
+    fn one_singleton_leaves_the_estimate_at_the_count_but_not_its_interval() {
+        // f1 = 1, f2 = 1, n = 8: extra 0, var = (7/8)^2 / 16.
+        let r = richness(&[1, 2, 5]).unwrap();
+        assert_eq!(r.chao1, 3.0);
+        let half = 1.96 * (7.0 / 8.0) / 4.0;
+        assert_eq!(r.chao1_ci95[0], 3.0);
+        assert!((r.chao1_ci95[1] - (3.0 + half)).abs() < 1e-12, "{r:?}");
     }
 
     #[test]
