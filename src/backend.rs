@@ -224,7 +224,7 @@ fn calibrate(gpu: GpuEngine, cpu: Box<dyn Engine + Send>) -> Result<Race, Basins
         initial: &initial,
     };
     let rate = |engine: &dyn Engine| -> Result<f64, BasinsError> {
-        let t = std::time::Instant::now();
+        let t = web_time::Instant::now();
         engine.run(&batch, &control)?;
         Ok(CALIBRATION_STARTS as f64 / t.elapsed().as_secs_f64().max(1e-9))
     };

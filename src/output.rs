@@ -111,11 +111,17 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), BasinsError> 
 
 /// An RGBA image as PNG, atomically.
 pub fn save_png_atomic(image: &image::RgbaImage, path: &Path) -> Result<(), BasinsError> {
-    let mut png = Vec::new();
-    image
-        .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .map_err(|e| BasinsError::Format(format!("{}: {e}", path.display())))?;
+    let png =
+        png_bytes(image).map_err(|e| BasinsError::Format(format!("{}: {e}", path.display())))?;
     write_bytes_atomic(path, &png)
+}
+
+/// The PNG file of `image`, in memory (what [`save_png_atomic`] writes; a
+/// browser offers it as a download).
+pub fn png_bytes(image: &image::RgbaImage) -> Result<Vec<u8>, image::ImageError> {
+    let mut png = Vec::new();
+    image.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)?;
+    Ok(png)
 }
 
 #[cfg(test)]

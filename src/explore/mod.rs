@@ -12,6 +12,7 @@
 //! texture there, which egui samples directly (no copy through the CPU).
 
 pub mod app;
+pub mod background;
 pub mod replay;
 pub mod session;
 pub mod view;
@@ -26,6 +27,7 @@ use crate::engine::Engine;
 use crate::error::BasinsError;
 use crate::gpu::GpuContext;
 use crate::model::Precision;
+#[cfg(not(target_arch = "wasm32"))]
 use crate::scene::Scene;
 use crate::study::refine::Refine;
 
@@ -134,6 +136,7 @@ pub fn choose_engine(
 /// The device descriptor the explorer asks eframe for: egui's defaults plus
 /// `SHADER_F64` and the adapter's own buffer limits, so that the finder
 /// kernels can run on the same device.
+#[cfg(not(target_arch = "wasm32"))]
 fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static> {
     let limits = adapter.limits();
     wgpu::DeviceDescriptor {
@@ -147,7 +150,9 @@ fn device_descriptor(adapter: &wgpu::Adapter) -> wgpu::DeviceDescriptor<'static>
     }
 }
 
-/// Open the explorer window on `scene` and run until it is closed.
+/// Open the explorer window on `scene` and run until it is closed (the
+/// browser's entry point is `web/`'s `start`).
+#[cfg(not(target_arch = "wasm32"))]
 pub fn run(scene: Scene, options: ExploreOptions) -> Result<(), BasinsError> {
     use eframe::egui_wgpu::{WgpuSetup, WgpuSetupCreateNew};
     scene.check()?;

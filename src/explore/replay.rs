@@ -88,7 +88,7 @@ impl ReplayJob {
         let cancel = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel();
         let flag = Arc::clone(&cancel);
-        std::thread::spawn(move || {
+        super::background::spawn("basins-replay", move || {
             let replay = record(&system, &protocol, &initial, frames, &flag);
             let _ = tx.send(replay);
             wake();

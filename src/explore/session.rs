@@ -9,8 +9,11 @@
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
-use std::time::{Duration, Instant};
+use std::sync::mpsc::{Receiver, Sender, channel};
+
+use serde::{Deserialize, Serialize};
+use std::time::Duration;
+use web_time::Instant;
 
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
@@ -440,22 +443,85 @@ impl Schedule {
     }
 }
 
-/// One chunk of pixels for the worker.
-struct Chunk {
-    generation: u64,
-    cancel: Arc<AtomicBool>,
-    system: System,
-    protocol: Protocol,
-    pixels: Vec<u32>,
-    initial: Vec<f64>,
-    nudging: Nudging,
+/// One chunk of pixels: everything a worker needs to run them. It is plain
+/// data (serde) so that it can cross to a browser's Web Worker, which
+/// rebuilds the system and the nudging from it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Chunk {
+    pub generation: u64,
+    pub system: System,
+    pub protocol: Protocol,
+    /// Pixel indices (row-major) of the starts, in order.
+    pub pixels: Vec<u32>,
+    /// `2N` coordinates per pixel, flattened.
+    pub initial: Vec<f64>,
+    /// Nudged copies per start (the scene's `nudges`).
+    pub nudges: usize,
+    /// The precision the nudges' round-off floor is scaled to.
+    pub precision: Precision,
 }
 
-/// What the worker sends back for a chunk.
-struct ChunkDone {
-    generation: u64,
-    pixels: Vec<u32>,
-    results: Result<Vec<NudgedRuns>, String>,
+/// What a worker sends back for a chunk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ChunkDone {
+    pub generation: u64,
+    pub pixels: Vec<u32>,
+    /// One entry per pixel, or the engine's error as text.
+    pub results: Result<Vec<NudgedRuns>, String>,
+}
+
+impl Chunk {
+    /// Run the chunk on `engine`: the one code path of every executor
+    /// (the native worker thread, a browser's Web Worker).
+    pub fn run(self, engine: &dyn Engine, cancel: &AtomicBool) -> ChunkDone {
+        let results = if cancel.load(Ordering::Relaxed) {
+            Ok(vec![None; self.pixels.len()])
+        } else {
+            let progress = |_: usize| {};
+            let control = Control {
+                progress: &progress,
+                cancel,
+            };
+            Nudging::floor(self.nudges, self.precision)
+                .run(
+                    &self.system,
+                    &self.protocol,
+                    &self.initial,
+                    engine,
+                    &control,
+                )
+                .map_err(|e| e.to_string())
+        };
+        ChunkDone {
+            generation: self.generation,
+            pixels: self.pixels,
+            results,
+        }
+    }
+}
+
+/// Where a session's chunks run: [`Worker`] (an engine on a thread) here,
+/// a pool of Web Workers in the browser (`web/`). Results may come back in
+/// any order; the session drops those of an older generation.
+pub trait Executor {
+    /// A name for reports: the engine and where it runs.
+    fn describe(&self) -> String;
+    /// The precision of the engine (what determinacy compares at).
+    fn precision(&self) -> Precision;
+    /// Queue a chunk.
+    fn submit(&mut self, chunk: Chunk) -> Result<(), BasinsError>;
+    /// Drop everything submitted so far: queued chunks never run, running
+    /// ones stop at the engine's next check (or finish and are dropped by
+    /// their generation).
+    fn cancel(&mut self);
+    /// A finished chunk, if one is waiting.
+    fn try_recv(&mut self) -> Option<ChunkDone>;
+    /// Wait up to `timeout` for a finished chunk (headless callers). An
+    /// executor that cannot block (a browser's) only looks.
+    fn recv_timeout(&mut self, timeout: Duration) -> Option<ChunkDone> {
+        let _ = timeout;
+        self.try_recv()
+    }
 }
 
 /// How background work tells the UI that results are waiting.
@@ -479,15 +545,23 @@ impl Wake {
     }
 }
 
+/// A chunk on its way to the worker thread, with its generation's cancel flag.
+struct Queued {
+    chunk: Chunk,
+    cancel: Arc<AtomicBool>,
+}
+
 /// A thread that runs chunks on an engine, one at a time, in order.
 pub struct Worker {
-    tx: Option<Sender<Chunk>>,
+    tx: Option<Sender<Queued>>,
     /// Chunks sent and not yet taken by the thread.
     queued: Arc<AtomicUsize>,
     rx: Receiver<ChunkDone>,
     thread: Option<std::thread::JoinHandle<()>>,
     describe: String,
     precision: Precision,
+    /// Set by [`Executor::cancel`]; chunks submitted after it get a new one.
+    cancel: Arc<AtomicBool>,
 }
 
 impl Worker {
@@ -498,39 +572,16 @@ impl Worker {
     pub fn spawn(engine: Box<dyn Engine + Send>, wake: Wake) -> Worker {
         let describe = engine.describe();
         let precision = engine.precision();
-        let (tx, job_rx) = channel::<Chunk>();
+        let (tx, job_rx) = channel::<Queued>();
         let (done_tx, rx) = channel::<ChunkDone>();
         let queued = Arc::new(AtomicUsize::new(0));
         let taken = Arc::clone(&queued);
         let thread = std::thread::Builder::new()
             .name("basins-explore-worker".into())
             .spawn(move || {
-                for chunk in job_rx {
+                for Queued { chunk, cancel } in job_rx {
                     taken.fetch_sub(1, Ordering::Relaxed);
-                    let results = if chunk.cancel.load(Ordering::Relaxed) {
-                        Ok(vec![None; chunk.pixels.len()])
-                    } else {
-                        let progress = |_: usize| {};
-                        let control = Control {
-                            progress: &progress,
-                            cancel: &chunk.cancel,
-                        };
-                        chunk
-                            .nudging
-                            .run(
-                                &chunk.system,
-                                &chunk.protocol,
-                                &chunk.initial,
-                                engine.as_ref(),
-                                &control,
-                            )
-                            .map_err(|e| e.to_string())
-                    };
-                    let done = ChunkDone {
-                        generation: chunk.generation,
-                        pixels: chunk.pixels,
-                        results,
-                    };
+                    let done = chunk.run(engine.as_ref(), &cancel);
                     if done_tx.send(done).is_err() {
                         break;
                     }
@@ -551,22 +602,49 @@ impl Worker {
             thread: Some(thread),
             describe,
             precision,
+            cancel: Arc::new(AtomicBool::new(false)),
         }
     }
+}
 
-    pub fn describe(&self) -> &str {
-        &self.describe
+impl Executor for Worker {
+    fn describe(&self) -> String {
+        self.describe.clone()
     }
 
-    pub fn precision(&self) -> Precision {
+    fn precision(&self) -> Precision {
         self.precision
+    }
+
+    fn submit(&mut self, chunk: Chunk) -> Result<(), BasinsError> {
+        let Some(tx) = &self.tx else {
+            return Err(BasinsError::invalid("the compute worker stopped"));
+        };
+        self.queued.fetch_add(1, Ordering::Relaxed);
+        let cancel = Arc::clone(&self.cancel);
+        tx.send(Queued { chunk, cancel })
+            .map_err(|_| BasinsError::invalid("the compute worker stopped"))
+    }
+
+    fn cancel(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        self.cancel = Arc::new(AtomicBool::new(false));
+    }
+
+    fn try_recv(&mut self) -> Option<ChunkDone> {
+        self.rx.try_recv().ok()
+    }
+
+    fn recv_timeout(&mut self, timeout: Duration) -> Option<ChunkDone> {
+        self.rx.recv_timeout(timeout).ok()
     }
 }
 
 impl Drop for Worker {
     fn drop(&mut self) {
         // Closing the channel ends the thread after its current chunk (which
-        // the session has cancelled); it is not joined so the UI never waits.
+        // is cancelled here); it is not joined so the UI never waits.
+        self.cancel.store(true, Ordering::Relaxed);
         self.tx.take();
         self.thread.take();
     }
@@ -597,14 +675,13 @@ type OldMap = (
 pub struct Session {
     scene: Scene,
     generation: u64,
-    cancel: Arc<AtomicBool>,
     refine: Refine,
     schedule: Schedule,
     pixels: Vec<Option<PixelRecord>>,
     /// Each finished pixel's nudged runs (empty without nudges).
     nudged: Vec<Vec<RunResult>>,
     catalogue: Catalogue,
-    worker: Worker,
+    worker: Box<dyn Executor>,
     chunk: usize,
     error: Option<String>,
     started: Instant,
@@ -637,8 +714,18 @@ impl Session {
         wake: Wake,
         refine: Refine,
     ) -> Result<Session, BasinsError> {
+        Self::with_executor(scene, Box::new(Worker::spawn(engine, wake)), chunk, refine)
+    }
+
+    /// A session whose chunks run on `executor` (a front end's own, such as
+    /// the browser's pool of Web Workers).
+    pub fn with_executor(
+        scene: Scene,
+        worker: Box<dyn Executor>,
+        chunk: usize,
+        refine: Refine,
+    ) -> Result<Session, BasinsError> {
         scene.check()?;
-        let worker = Worker::spawn(engine, wake);
         let schedule = Schedule::new(
             refine,
             scene.slice.width,
@@ -653,7 +740,6 @@ impl Session {
             catalogue: Catalogue::new(&scene.system),
             scene,
             generation: 0,
-            cancel: Arc::new(AtomicBool::new(false)),
             worker,
             chunk: chunk.max(1),
             error: None,
@@ -693,7 +779,7 @@ impl Session {
     pub fn catalogue(&self) -> &Catalogue {
         &self.catalogue
     }
-    pub fn engine(&self) -> &str {
+    pub fn engine(&self) -> String {
         self.worker.describe()
     }
     /// The engine's precision (what determinacy compares at).
@@ -717,8 +803,13 @@ impl Session {
 
     /// Replace the engine (a new backend or precision) and start over.
     pub fn set_engine(&mut self, engine: Box<dyn Engine + Send>, chunk: usize, wake: Wake) {
-        self.cancel.store(true, Ordering::Relaxed);
-        self.worker = Worker::spawn(engine, wake);
+        self.set_executor(Box::new(Worker::spawn(engine, wake)), chunk);
+    }
+
+    /// Replace the executor (a new backend or precision) and start over.
+    pub fn set_executor(&mut self, executor: Box<dyn Executor>, chunk: usize) {
+        self.worker.cancel();
+        self.worker = executor;
         self.chunk = chunk.max(1);
         self.restart();
     }
@@ -760,8 +851,7 @@ impl Session {
     /// Start a new generation; with the old slice and its pixels, keep
     /// those whose start is a start of the new grid.
     fn restart_reusing(&mut self, old: Option<OldMap>) {
-        self.cancel.store(true, Ordering::Relaxed);
-        self.cancel = Arc::new(AtomicBool::new(false));
+        self.worker.cancel();
         self.generation += 1;
         self.schedule = Schedule::new(
             self.refine,
@@ -860,17 +950,15 @@ impl Session {
             }
             let chunk = Chunk {
                 generation: self.generation,
-                cancel: Arc::clone(&self.cancel),
                 system: self.scene.system.clone(),
                 protocol: self.scene.protocol,
                 pixels,
                 initial,
-                nudging: Nudging::floor(self.scene.slice.nudges as usize, self.worker.precision()),
+                nudges: self.scene.slice.nudges as usize,
+                precision: self.worker.precision(),
             };
-            let Some(tx) = &self.worker.tx else { break };
-            self.worker.queued.fetch_add(1, Ordering::Relaxed);
-            if tx.send(chunk).is_err() {
-                self.error = Some("the compute worker stopped".into());
+            if let Err(e) = self.worker.submit(chunk) {
+                self.error = Some(e.to_string());
                 break;
             }
             self.chunks_sent += 1;
@@ -880,7 +968,7 @@ impl Session {
     /// Take in what the worker finished; true if any pixel changed.
     pub fn poll(&mut self) -> bool {
         let mut changed = false;
-        while let Ok(done) = self.worker.rx.try_recv() {
+        while let Some(done) = self.worker.try_recv() {
             changed |= self.accept(done);
         }
         self.feed();
@@ -890,12 +978,12 @@ impl Session {
     /// Block until the worker sends something or `timeout` passes; for
     /// headless callers (tests, the screenshot mode) that have no frame loop.
     pub fn poll_blocking(&mut self, timeout: Duration) -> bool {
-        match self.worker.rx.recv_timeout(timeout) {
-            Ok(done) => {
+        match self.worker.recv_timeout(timeout) {
+            Some(done) => {
                 let changed = self.accept(done);
                 self.poll() || changed
             }
-            Err(RecvTimeoutError::Timeout) | Err(RecvTimeoutError::Disconnected) => false,
+            None => false,
         }
     }
 
@@ -1051,7 +1139,7 @@ impl Session {
             .collect();
         let mut map = BasinMap::from_runs(
             &self.scene,
-            self.engine().to_string(),
+            self.engine(),
             &runs,
             &self.nudged,
             Catalogue::new(&self.scene.system),
@@ -1065,7 +1153,7 @@ impl Session {
 
 impl Drop for Session {
     fn drop(&mut self) {
-        self.cancel.store(true, Ordering::Relaxed);
+        self.worker.cancel();
     }
 }
 

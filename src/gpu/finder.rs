@@ -18,7 +18,8 @@
 //! short (to amortise the round trip) and halved when they get long or the
 //! inbox runs dry.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use web_time::Instant;
 
 use super::device::GpuContext;
 use super::layout::{FinderControl, FinderParams, OutMeta, SlotMeta};

@@ -46,7 +46,10 @@ impl std::str::FromStr for Sizes {
 }
 
 /// `N` disks with their relative sizes `a_i`; labels are small disks first.
-#[derive(Clone, Debug, PartialEq)]
+/// Serialised as `{n, sizes}` (what the rest derives from), checked again
+/// when read: a browser worker rebuilds the system a chunk names.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(into = "SystemSpec", try_from = "SystemSpec")]
 pub struct System {
     sizes: Sizes,
     /// Relative diameters `a_i`, label order.
@@ -55,6 +58,29 @@ pub struct System {
     n_small: usize,
     /// `sum_i a_i^2`, which ties the scale `s` to `phi`.
     sum_a2: f64,
+}
+
+/// The serialised form of a [`System`].
+#[derive(Clone, Copy, Serialize, Deserialize)]
+struct SystemSpec {
+    n: usize,
+    sizes: Sizes,
+}
+
+impl From<System> for SystemSpec {
+    fn from(system: System) -> SystemSpec {
+        SystemSpec {
+            n: system.n(),
+            sizes: system.sizes(),
+        }
+    }
+}
+
+impl TryFrom<SystemSpec> for System {
+    type Error = BasinsError;
+    fn try_from(spec: SystemSpec) -> Result<System, BasinsError> {
+        System::new(spec.n, spec.sizes)
+    }
 }
 
 impl System {

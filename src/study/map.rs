@@ -3,7 +3,8 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use web_time::Instant;
 
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
@@ -472,11 +473,28 @@ impl BasinMap {
     /// backend, error budget: what `basins map --data` writes).
     pub fn write_csv_with_header(&self, path: &Path, header: &[String]) -> Result<(), BasinsError> {
         crate::output::write_atomic(path, |mut out| {
-            header
-                .iter()
-                .try_for_each(|line| writeln!(out, "# {line}"))
-                .and_then(|()| self.write_csv_to(&mut out))
+            self.write_csv_with_header_to(&mut out, header)
         })
+    }
+
+    /// The text [`Self::write_csv_with_header`] writes (the browser's
+    /// `basins.csv()` and its download).
+    pub fn csv_text_with_header(&self, header: &[String]) -> String {
+        let mut out = Vec::new();
+        self.write_csv_with_header_to(&mut out, header)
+            .expect("writing to memory");
+        String::from_utf8(out).expect("the CSV is ASCII")
+    }
+
+    fn write_csv_with_header_to(
+        &self,
+        out: &mut impl Write,
+        header: &[String],
+    ) -> std::io::Result<()> {
+        header
+            .iter()
+            .try_for_each(|line| writeln!(out, "# {line}"))
+            .and_then(|()| self.write_csv_to(out))
     }
 
     pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {

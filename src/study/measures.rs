@@ -281,7 +281,7 @@ pub fn uncertainty(
             "perturbation size {bad} is not a positive number"
         )));
     }
-    let started = std::time::Instant::now();
+    let started = web_time::Instant::now();
     let map = super::map::compute_map(
         scene,
         engine,

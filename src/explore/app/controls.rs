@@ -8,6 +8,7 @@ use eframe::egui::{self, Color32};
 use super::ExplorerApp;
 use super::map_view::{zoom_window, zoom_window_by_three};
 use crate::Choice;
+use crate::backend::BackendChoice;
 use crate::model::{Precision, Preset, Sizes, System};
 use crate::paint::ColorMode;
 use crate::scene::Scene;
@@ -85,6 +86,18 @@ impl ExplorerApp {
             });
         if precision != self.options.precision {
             self.set_precision(precision);
+        }
+        let mut backend = self.options.backend;
+        egui::ComboBox::from_label("backend")
+            .selected_text(backend.name())
+            .show_ui(ui, |ui| {
+                for &choice in BackendChoice::ALL {
+                    ui.selectable_value(&mut backend, choice, choice.name())
+                        .on_hover_text(choice.help());
+                }
+            });
+        if backend != self.options.backend {
+            self.set_backend(backend);
         }
         let mut boundary = self.session.refine() == Refine::Boundary;
         if ui
@@ -202,6 +215,23 @@ impl ExplorerApp {
 
         ui.separator();
         ui.label("Files");
+        let mut open = None;
+        if self.front.is_some() {
+            self.files_as_downloads(ui, &scene);
+        } else {
+            open = self.files_as_paths(ui, &scene);
+        }
+        if !self.session.progress().done {
+            ui.small("exports before the map is finished show the rest as 'not run'");
+        }
+        self.apply_scene(scene);
+        if let Some(path) = open {
+            self.open_scene(&path);
+        }
+    }
+
+    /// The Files panel of a native window: paths typed in, written at once.
+    fn files_as_paths(&mut self, ui: &mut egui::Ui, scene: &Scene) -> Option<PathBuf> {
         ui.horizontal(|ui| {
             let label = ui.label("scene");
             ui.text_edit_singleline(&mut self.scene_path)
@@ -247,12 +277,39 @@ impl ExplorerApp {
                 }
             }
         });
-        if !self.session.progress().done {
-            ui.small("exports before the map is finished show the rest as 'not run'");
-        }
-        self.apply_scene(scene);
-        if let Some(path) = open {
-            self.open_scene(&path);
+        open
+    }
+
+    /// The Files panel in a browser: downloads and a file picker.
+    fn files_as_downloads(&mut self, ui: &mut egui::Ui, scene: &Scene) {
+        let Some(front) = &self.front else { return };
+        let mut result = None;
+        ui.horizontal(|ui| {
+            if ui.button("download scene").clicked() {
+                result = Some(front.files.save("scene.toml", scene.to_toml().into_bytes()));
+            }
+            if ui.button("open scene").clicked() {
+                front.files.choose();
+            }
+        });
+        ui.small("or drop a scene file on the page");
+        ui.horizontal(|ui| {
+            if ui.button("download PNG").clicked() {
+                result = Some(
+                    self.map_png()
+                        .and_then(|png| front.files.save("basins-map.png", png)),
+                );
+            }
+            if ui.button("download CSV").clicked() {
+                result = Some(
+                    front
+                        .files
+                        .save("basins-map.csv", self.map_csv().into_bytes()),
+                );
+            }
+        });
+        if let Some(Err(e)) = result {
+            self.say(e.to_string(), true);
         }
     }
 

@@ -228,7 +228,7 @@ impl ExplorerApp {
             Arc::clone(&self.wake.now),
         );
         let threads = self.options.threads;
-        std::thread::spawn(move || {
+        crate::explore::background::spawn("basins-determinacy", move || {
             // A CPU engine of its own: the map's worker keeps its engine.
             let engine = crate::backend::cpu_engine(threads);
             let progress = |k: usize| {

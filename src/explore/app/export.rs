@@ -10,17 +10,48 @@ use crate::error::BasinsError;
 use crate::paint::CpuPainter;
 use crate::render;
 
+/// How the Files panel's files come and go in a front end without paths
+/// (the browser: downloads and a file picker). Native windows use paths
+/// and need none.
+pub trait Files {
+    /// Offer `bytes` as a file named `name` (a download).
+    fn save(&self, name: &str, bytes: Vec<u8>) -> Result<(), BasinsError>;
+    /// Let the user pick a scene file; its text comes back through [`Files::opened`].
+    fn choose(&self);
+    /// Read a file dropped on the page; its text comes back through [`Files::opened`].
+    fn dropped(&self, file: egui::DroppedFileHandle);
+    /// A file picked or dropped since the last frame: its name and text.
+    fn opened(&self) -> Option<(String, String)>;
+}
+
 impl ExplorerApp {
     /// Export the map as `basins map` would write it (PNG) and its CSV.
     pub fn export_png(&mut self, path: &Path) -> Result<(), BasinsError> {
-        let map = self.session.map_for_export();
-        let img = render::figure::map_figure(&map, &CpuPainter, None, self.options.precision)?;
+        let img = self.map_png_image()?;
         crate::output::save_png_atomic(&img, path)
     }
 
     pub fn export_csv(&mut self, path: &Path) -> Result<(), BasinsError> {
         let map = self.session.map_for_export();
-        map.write_csv_with_header(path, &map.provenance(self.options.precision))
+        map.write_csv_with_header(path, &map.provenance(self.session.precision()))
+    }
+
+    /// The CSV `basins map --data` writes for the map shown (pixels not yet
+    /// computed as "not run"): the export and the browser's `basins.csv()`.
+    pub fn map_csv(&self) -> String {
+        let map = self.session.map_for_export();
+        map.csv_text_with_header(&map.provenance(self.session.precision()))
+    }
+
+    /// The PNG `basins map` writes for the map shown, as bytes.
+    pub fn map_png(&self) -> Result<Vec<u8>, BasinsError> {
+        let img = self.map_png_image()?;
+        crate::output::png_bytes(&img).map_err(|e| BasinsError::Format(format!("the PNG: {e}")))
+    }
+
+    fn map_png_image(&self) -> Result<image::RgbaImage, BasinsError> {
+        let map = self.session.map_for_export();
+        render::figure::map_figure(&map, &CpuPainter, None, self.session.precision())
     }
 }
 

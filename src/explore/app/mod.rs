@@ -26,16 +26,18 @@ mod replay_window;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, channel};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use web_time::Instant;
 
 use eframe::egui;
 use eframe::egui_wgpu::RenderState;
 
 use super::replay::{Replay, ReplayJob};
-use super::session::{Session, Wake};
+use super::session::{Executor, Session, Wake, Worker};
 
 use super::view::BoxToScreen;
 use super::{ExploreOptions, choose_engine};
+use crate::backend::BackendChoice;
 use crate::engine::Engine;
 use crate::error::BasinsError;
 use crate::gpu::{GpuContext, PaintedTexture, Painter};
@@ -47,6 +49,7 @@ use crate::scene::Scene;
 pub use controls::{N_MAX_EXPLORE, RESOLUTION};
 pub use map_view::{pan_window_by_pixels, zoom_window, zoom_window_by_three};
 
+pub use export::Files;
 use export::save_color_image;
 use inspector::Inspected;
 use legend::LegendRow;
@@ -137,6 +140,22 @@ enum Shot {
     Done,
 }
 
+/// An executor for the map and the pixels per chunk that suit it.
+pub struct ChosenExecutor {
+    pub executor: Box<dyn Executor>,
+    pub chunk: usize,
+    /// Said in the window when the choice was not taken literally.
+    pub note: Option<String>,
+}
+
+/// What a front end without threads or paths (the browser) brings to the
+/// app: where chunks run, for a backend and precision (asked at start and
+/// whenever either changes), and how files come and go.
+pub struct FrontEnd {
+    pub executors: Box<dyn Fn(BackendChoice, Precision) -> Result<ChosenExecutor, BasinsError>>,
+    pub files: Box<dyn Files>,
+}
+
 /// The explorer application.
 pub struct ExplorerApp {
     pub session: Session,
@@ -179,6 +198,8 @@ pub struct ExplorerApp {
     /// Partners of labels beyond the current N, kept for when N grows back.
     spare_partners: Vec<[f64; 2]>,
     determinacy: determinacy::DeterminacyView,
+    /// The browser's executors and files; `None` in a native window.
+    front: Option<FrontEnd>,
 }
 
 impl ExplorerApp {
@@ -224,12 +245,56 @@ impl ExplorerApp {
         }
     }
 
+    /// The app in a front end that brings its own executors and files (the
+    /// browser, `web/`); the map is painted on the CPU.
+    pub fn with_front_end(
+        egui_ctx: &egui::Context,
+        scene: Scene,
+        options: ExploreOptions,
+        front: FrontEnd,
+    ) -> Result<ExplorerApp, BasinsError> {
+        let chosen = (front.executors)(options.backend, options.precision)?;
+        let mut app = ExplorerApp::build(
+            scene,
+            options,
+            |_| chosen.executor,
+            chosen.chunk,
+            None,
+            None,
+        )?;
+        app.front = Some(front);
+        if let Some(note) = chosen.note {
+            app.say(note, false);
+        }
+        app.set_context(egui_ctx);
+        Ok(app)
+    }
+
     /// The app on a given engine (tests pass a recording one), with or
     /// without egui's wgpu render state.
     pub fn with_engine(
         scene: Scene,
         options: ExploreOptions,
         engine: Box<dyn Engine + Send>,
+        chunk: usize,
+        render: Option<RenderState>,
+        gpu: Option<Arc<GpuContext>>,
+    ) -> Result<ExplorerApp, BasinsError> {
+        ExplorerApp::build(
+            scene,
+            options,
+            |wake| Box::new(Worker::spawn(engine, wake.clone())),
+            chunk,
+            render,
+            gpu,
+        )
+    }
+
+    /// The app on the executor `executor` makes (given the app's wake).
+    fn build(
+        scene: Scene,
+        options: ExploreOptions,
+        executor: impl FnOnce(&Wake) -> Box<dyn Executor>,
         chunk: usize,
         render: Option<RenderState>,
         gpu: Option<Arc<GpuContext>>,
@@ -262,7 +327,7 @@ impl ExplorerApp {
             Some(ctx) => Some(Painter::new(ctx)?),
             None => None,
         };
-        let session = Session::with_refine(scene, engine, chunk, wake.clone(), options.refine)?;
+        let session = Session::with_executor(scene, executor(&wake), chunk, options.refine)?;
         let shot = match &options.screenshot {
             Some(p) => Shot::Waiting(p.clone()),
             None => Shot::Off,
@@ -301,11 +366,29 @@ impl ExplorerApp {
             shot,
             spare_partners: Vec::new(),
             determinacy: Default::default(),
+            front: None,
         };
         if let Some([c, r]) = replay {
             app.start_replay(c, r);
         }
         Ok(app)
+    }
+
+    /// Show `text` in the status bar (an error in red); front ends say what
+    /// they could not do (a malformed link) here.
+    pub fn tell(&mut self, text: impl Into<String>, error: bool) {
+        self.say(text, error);
+    }
+
+    /// The status bar's message and whether it is an error.
+    pub fn message(&self) -> Option<(&str, bool)> {
+        self.message.as_ref().map(|(t, e)| (t.as_str(), *e))
+    }
+
+    /// Pin the map once it is finished and recompute at `b_tilde` (what
+    /// `--compare-b-tilde` and a link's `compare=` ask for).
+    pub fn compare_at(&mut self, b_tilde: f64) {
+        self.options.compare_b_tilde = Some(b_tilde);
     }
 
     fn say(&mut self, text: impl Into<String>, error: bool) {
@@ -345,19 +428,46 @@ impl ExplorerApp {
         }
     }
 
+    /// Open a scene from its text (a browser's file picker or drop).
+    pub fn open_scene_text(&mut self, name: &str, text: &str) {
+        match Scene::parse(text, Path::new(name)) {
+            Ok(scene) => {
+                self.scene_path = name.to_string();
+                self.apply_scene(scene);
+                self.say(format!("opened {name}"), false);
+            }
+            Err(e) => self.say(format!("{name}: {e}"), true),
+        }
+    }
+
     fn set_precision(&mut self, precision: Precision) {
-        match choose_engine(
-            self.options.backend,
-            self.options.threads,
-            precision,
-            self.gpu.as_ref(),
-        ) {
+        self.set_engine_choice(self.options.backend, precision);
+    }
+
+    fn set_backend(&mut self, backend: BackendChoice) {
+        self.set_engine_choice(backend, self.options.precision);
+    }
+
+    /// A new backend or precision: a new executor, and the map starts over.
+    fn set_engine_choice(&mut self, backend: BackendChoice, precision: Precision) {
+        let chosen = match &self.front {
+            Some(front) => (front.executors)(backend, precision),
+            None => choose_engine(backend, self.options.threads, precision, self.gpu.as_ref()).map(
+                |chosen| ChosenExecutor {
+                    executor: Box::new(Worker::spawn(chosen.engine, self.wake.clone())),
+                    chunk: chosen.chunk,
+                    note: chosen.note,
+                },
+            ),
+        };
+        match chosen {
             Ok(chosen) => {
+                self.options.backend = backend;
                 self.options.precision = precision;
-                self.session
-                    .set_engine(chosen.engine, chosen.chunk, self.wake.clone());
+                self.session.set_executor(chosen.executor, chosen.chunk);
                 self.dirty = true;
-                self.say(format!("engine: {}", self.session.engine()), false);
+                let note = chosen.note.map(|n| format!("; {n}")).unwrap_or_default();
+                self.say(format!("engine: {}{note}", self.session.engine()), false);
             }
             Err(e) => self.say(e.to_string(), true),
         }
@@ -468,16 +578,19 @@ impl ExplorerApp {
         self.set_context(ui.ctx());
         let ctx = ui.ctx().clone();
         self.poll(&ctx);
-        let dropped: Vec<PathBuf> = ui.ctx().input(|i| {
-            i.raw
-                .dropped_files
-                .iter()
-                .map(|f| f.path().to_path_buf())
-                .filter(|p| !p.as_os_str().is_empty())
-                .collect()
-        });
-        if let Some(path) = dropped.last() {
-            self.open_scene(path);
+        // Native drops name a path; a browser reads the file for the front end.
+        let dropped = ui.ctx().input(|i| i.raw.dropped_files.last().cloned());
+        if let Some(file) = dropped {
+            match &self.front {
+                Some(front) => front.files.dropped(file),
+                None if !file.path().as_os_str().is_empty() => {
+                    self.open_scene(&file.path().to_path_buf())
+                }
+                None => {}
+            }
+        }
+        if let Some((name, text)) = self.front.as_ref().and_then(|f| f.files.opened()) {
+            self.open_scene_text(&name, &text);
         }
 
         egui::Panel::left("basins-controls")
@@ -575,6 +688,12 @@ impl ExplorerApp {
 impl eframe::App for ExplorerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.show(ui);
+    }
+
+    /// The page reaches the app through this (`web/`: `window.basins`).
+    #[cfg(target_arch = "wasm32")]
+    fn as_any_mut(&mut self) -> Option<&mut dyn std::any::Any> {
+        Some(&mut *self)
     }
 
     fn on_exit(&mut self) {

@@ -1,0 +1,424 @@
+//! The browser explorer in headless Chromium, driven over W3C WebDriver:
+//! the page's CPU map (Web Workers, wasm) against `basins map` on the native
+//! CPU engine, bitwise; the `#scene=` link contract; a refused link; a
+//! screenshot that shows a map.
+//!
+//! Needs `scripts/web.sh build` (web/dist), `chromium` and `chromedriver`;
+//! each test fails, naming what is missing, when one is not there (CI
+//! installs them: .ci/run).
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use base64::Engine as _;
+use basins::scene::Scene;
+use serde_json::{Value, json};
+
+/// One browser at a time: the maps share two cores.
+static BROWSER: Mutex<()> = Mutex::new(());
+
+/// Longest wait for a map in the page (the 32 x 32 Fig. 2 map takes well
+/// under a minute on two cores; lavapipe-era CI machines are slower).
+const MAP_PATIENCE: Duration = Duration::from_secs(600);
+
+fn dist() -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("web/dist");
+    assert!(
+        dir.join("pkg/basins_web_bg.wasm").is_file(),
+        "{} has no built page: run `scripts/web.sh build` first",
+        dir.display()
+    );
+    dir
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// A static file server for web/dist on 127.0.0.1 (a thread per request).
+fn serve(dir: PathBuf) -> u16 {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    std::thread::spawn(move || {
+        for stream in listener.incoming().flatten() {
+            let dir = dir.clone();
+            std::thread::spawn(move || {
+                let _ = answer(stream, &dir);
+            });
+        }
+    });
+    port
+}
+
+fn answer(mut stream: TcpStream, dir: &Path) -> std::io::Result<()> {
+    let mut line = String::new();
+    let mut reader = BufReader::new(stream.try_clone()?);
+    reader.read_line(&mut line)?;
+    // The rest of the request's head.
+    loop {
+        let mut h = String::new();
+        if reader.read_line(&mut h)? <= 2 {
+            break;
+        }
+    }
+    let path = line.split_whitespace().nth(1).unwrap_or("/");
+    let path = path.split(['?', '#']).next().unwrap_or("/");
+    let rel = if path == "/" {
+        "index.html"
+    } else {
+        &path[1..]
+    };
+    let file = dir.join(rel);
+    let (status, body, mime) = match std::fs::read(&file) {
+        Ok(body) if !rel.contains("..") => {
+            let mime = match file.extension().and_then(|e| e.to_str()) {
+                Some("html") => "text/html; charset=utf-8",
+                Some("js") => "text/javascript",
+                Some("wasm") => "application/wasm",
+                _ => "application/octet-stream",
+            };
+            ("200 OK", body, mime)
+        }
+        _ => ("404 Not Found", b"not found".to_vec(), "text/plain"),
+    };
+    write!(
+        stream,
+        "HTTP/1.1 {status}\r\nContent-Type: {mime}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    )?;
+    stream.write_all(&body)
+}
+
+fn find_program(names: &[&str]) -> PathBuf {
+    for name in names {
+        if let Ok(out) = Command::new("which").arg(name).output()
+            && out.status.success()
+        {
+            return PathBuf::from(String::from_utf8_lossy(&out.stdout).trim());
+        }
+    }
+    panic!(
+        "none of {names:?} is on PATH: the browser tests need Debian's chromium and \
+         chromium-driver (apt-get install chromium chromium-driver)"
+    );
+}
+
+/// A headless Chromium under chromedriver, one WebDriver session.
+struct Browser {
+    driver: Child,
+    base: String,
+    session: String,
+}
+
+impl Browser {
+    fn start() -> Browser {
+        let chromium = find_program(&["chromium", "chromium-browser"]);
+        let chromedriver = find_program(&["chromedriver"]);
+        let port = free_port();
+        let driver = Command::new(chromedriver)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("starting chromedriver");
+        let base = format!("http://127.0.0.1:{port}");
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while ureq::get(&format!("{base}/status")).call().is_err() {
+            assert!(Instant::now() < deadline, "chromedriver did not start");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        // No --enable-unsafe-webgpu: the page computes on the CPU, and
+        // headless Chromium's screenshots of a WebGPU canvas (SwiftShader)
+        // come out blank, while WebGL ones show the window.
+        let caps = json!({"capabilities": {"alwaysMatch": {"goog:chromeOptions": {
+            "binary": chromium,
+            "args": ["--headless=new", "--no-sandbox", "--window-size=1280,820",
+                     "--disable-dev-shm-usage"],
+        }}}});
+        let mut browser = Browser {
+            driver,
+            base,
+            session: String::new(),
+        };
+        let made = browser.post("/session", caps);
+        browser.session = made["sessionId"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no WebDriver session: {made}"))
+            .to_string();
+        browser
+    }
+
+    fn post(&self, path: &str, body: Value) -> Value {
+        let url = format!("{}{path}", self.base);
+        let reply = match ureq::post(&url).send_json(body) {
+            Ok(r) => r,
+            Err(ureq::Error::Status(code, r)) => {
+                panic!(
+                    "WebDriver {path}: {code} {}",
+                    r.into_string().unwrap_or_default()
+                )
+            }
+            Err(e) => panic!("WebDriver {path}: {e}"),
+        };
+        let v: Value = reply.into_json().expect("WebDriver answers JSON");
+        v["value"].clone()
+    }
+
+    fn get(&self, path: &str) -> Value {
+        let url = format!("{}/session/{}{path}", self.base, self.session);
+        let v: Value = ureq::get(&url)
+            .call()
+            .unwrap_or_else(|e| panic!("WebDriver {path}: {e}"))
+            .into_json()
+            .unwrap();
+        v["value"].clone()
+    }
+
+    fn open(&self, url: &str) {
+        self.post(
+            &format!("/session/{}/url", self.session),
+            json!({ "url": url }),
+        );
+    }
+
+    /// Run `script` (a function body) in the page.
+    fn eval(&self, script: &str) -> Value {
+        self.post(
+            &format!("/session/{}/execute/sync", self.session),
+            json!({ "script": script, "args": [] }),
+        )
+    }
+
+    /// Wait for `window.basins` and return its state once `done` holds.
+    fn wait_for(&self, patience: Duration, done: impl Fn(&Value) -> bool) -> Value {
+        let deadline = Instant::now() + patience;
+        loop {
+            let state = self.eval("return window.basins ? window.basins.state() : null;");
+            if let Some(e) = state.get("error").and_then(Value::as_str) {
+                panic!("the page's session failed: {e}");
+            }
+            if !state.is_null() && done(&state) {
+                return state;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the page did not get there within {patience:?}: {state}"
+            );
+            std::thread::sleep(Duration::from_millis(250));
+        }
+    }
+
+    fn screenshot(&self) -> image::RgbaImage {
+        let b64 = self.get("/screenshot");
+        let png = base64::engine::general_purpose::STANDARD
+            .decode(b64.as_str().expect("a screenshot"))
+            .unwrap();
+        image::load_from_memory(&png).unwrap().to_rgba8()
+    }
+}
+
+impl Drop for Browser {
+    fn drop(&mut self) {
+        if !self.session.is_empty() {
+            let _ = ureq::delete(&format!("{}/session/{}", self.base, self.session)).call();
+        }
+        let _ = self.driver.kill();
+        let _ = self.driver.wait();
+    }
+}
+
+fn encode(text: &str) -> String {
+    // encodeURIComponent's set: letters, digits and -_.!~*'() stay.
+    let mut out = String::new();
+    for b in text.bytes() {
+        match b {
+            b'A'..=b'Z'
+            | b'a'..=b'z'
+            | b'0'..=b'9'
+            | b'-'
+            | b'_'
+            | b'.'
+            | b'!'
+            | b'~'
+            | b'*'
+            | b'\''
+            | b'('
+            | b')' => out.push(b as char),
+            _ => out.push_str(&format!("%{b:02X}")),
+        }
+    }
+    out
+}
+
+fn link(port: u16, scene_text: &str) -> String {
+    format!("http://127.0.0.1:{port}/#scene={}", encode(scene_text))
+}
+
+/// `basins map SCENE --refine boundary --backend cpu --data CSV` (the
+/// explorer's refinement), as text.
+fn basins_map_csv(scene_text: &str, name: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("basins-web-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("scene.toml");
+    std::fs::write(&scene, scene_text).unwrap();
+    let csv = dir.join("map.csv");
+    let status = Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(["map", scene.to_str().unwrap(), "--refine", "boundary"])
+        .args(["--backend", "cpu", "--data", csv.to_str().unwrap()])
+        .args(["-o", dir.join("map.png").to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "basins map failed");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    text
+}
+
+/// The CSV without its `# backend` line (the one line that names where
+/// the map ran).
+fn without_backend(csv: &str) -> Vec<&str> {
+    csv.lines()
+        .filter(|l| !l.starts_with("# backend:"))
+        .collect()
+}
+
+/// Run `scene_text` in the page and hold its CSV against `basins map`'s.
+fn browser_map_is_native(scene_text: &str, name: &str) -> Browser {
+    let port = serve(dist());
+    let browser = Browser::start();
+    browser.open(&link(port, scene_text));
+    let state = browser.wait_for(MAP_PATIENCE, |s| s["finished"] == true);
+    let page_csv = browser.eval("return window.basins.csv();");
+    let page_csv = page_csv.as_str().expect("basins.csv() gives text");
+    let native = basins_map_csv(scene_text, name);
+    let (ours, theirs) = (without_backend(page_csv), without_backend(&native));
+    assert_eq!(ours.len(), theirs.len(), "{name}: row counts differ");
+    for (k, (a, b)) in ours.iter().zip(&theirs).enumerate() {
+        assert_eq!(a, b, "{name}: line {k} differs");
+    }
+    let total = state["total"].as_f64().unwrap();
+    let known = state["computed"].as_f64().unwrap() + state["filled"].as_f64().unwrap();
+    assert_eq!(known, total, "{state}");
+    assert!(
+        state["backend"].as_str().unwrap().contains("Web Workers"),
+        "{state}"
+    );
+    browser
+}
+
+fn fig2_text() -> String {
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/fig2-b1.toml"),
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = fig2_text();
+    assert!(text.contains("preset = \"fast\"") && text.contains("width = 32"));
+    let browser = browser_map_is_native(&text, "fig2");
+    // The page shows a map: many pixels of the central panel in colours of
+    // the microstate palette, not a blank canvas.
+    std::thread::sleep(Duration::from_secs(2));
+    let shot = browser.screenshot();
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/web-fig2.png");
+    shot.save(&out).unwrap();
+    let (w, h) = shot.dimensions();
+    let mut colours = std::collections::HashSet::new();
+    let mut saturated = 0usize;
+    for y in h / 5..4 * h / 5 {
+        for x in w / 4..3 * w / 4 {
+            let p = shot.get_pixel(x, y).0;
+            let (hi, lo) = (p[..3].iter().max().unwrap(), p[..3].iter().min().unwrap());
+            if hi - lo > 60 {
+                saturated += 1;
+                colours.insert([p[0] / 16, p[1] / 16, p[2] / 16]);
+            }
+        }
+    }
+    let area = (w / 2 * (3 * h / 5)) as usize;
+    assert!(
+        saturated > area / 10 && colours.len() >= 4,
+        "the screenshot ({}) shows no map: {saturated} coloured pixels of {area}, {} colours",
+        out.display(),
+        colours.len()
+    );
+}
+
+#[test]
+fn the_browser_map_of_an_n4_scene_is_bitwise_basins_maps() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/n4-bi.toml"),
+    )
+    .unwrap()
+    .replace("width = 16", "width = 12")
+    .replace("height = 16", "height = 12");
+    assert!(text.contains("n = 4") && text.contains("width = 12"));
+    browser_map_is_native(&text, "n4");
+}
+
+#[test]
+fn a_link_restores_its_scene_exactly_and_the_page_makes_the_same_link() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let port = serve(dist());
+    let browser = Browser::start();
+    // A scene unlike the default in every part the link carries.
+    let text = "title = \"a lesson\"\n[system]\nn = 4\nsizes = \"bi\"\n\
+                [protocol]\npreset = \"quick\"\nb_tilde = 0.3\n\
+                [slice]\nfree = 2\npartners = [[0.21, 0.7], [0.6, 0.35], [0.8, 0.8]]\n\
+                window = [0.1, 0.9, 0.05, 0.95]\nwidth = 6\nheight = 5\nnudges = 2\n\
+                [view]\ncolor = \"packing\"\nmark_rattlers = true\n";
+    let scene = Scene::parse(text, Path::new("test")).unwrap();
+    browser.open(&link(port, text));
+    browser.wait_for(Duration::from_secs(60), |_| true);
+    let shown = browser.eval("return window.basins.sceneToml();");
+    assert_eq!(shown.as_str().unwrap(), scene.to_toml());
+    assert!(browser.eval("return window.basins.message();").is_null());
+    // The page's own link opens the same scene in a fresh page.
+    let again = browser.eval("return window.basins.link();");
+    let again = again.as_str().unwrap().to_string();
+    assert!(again.contains("#scene="), "{again}");
+    browser.open("about:blank");
+    browser.open(&again);
+    browser.wait_for(Duration::from_secs(60), |_| true);
+    let reopened = browser.eval("return window.basins.sceneToml();");
+    assert_eq!(reopened.as_str().unwrap(), scene.to_toml());
+    let reparsed = Scene::parse(reopened.as_str().unwrap(), Path::new("link")).unwrap();
+    assert_eq!(reparsed, scene);
+}
+
+#[test]
+fn a_malformed_link_is_refused_with_the_parsers_message_and_the_default_scene() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let port = serve(dist());
+    let browser = Browser::start();
+    let bad = "[system]\nn = 300\nsizes = \"mono\"\n";
+    let expected = Scene::parse(bad, Path::new("link"))
+        .unwrap_err()
+        .to_string();
+    browser.open(&link(port, bad));
+    browser.wait_for(Duration::from_secs(60), |_| true);
+    let message = browser.eval("return window.basins.message();");
+    let message = message.as_str().expect("a message for a refused link");
+    assert!(
+        message.contains(&expected),
+        "{message:?} lacks {expected:?}"
+    );
+    let shown = browser.eval("return document.getElementById('basins-message').textContent;");
+    assert_eq!(shown.as_str().unwrap(), message);
+    let scene = browser.eval("return window.basins.sceneToml();");
+    assert_eq!(scene.as_str().unwrap(), Scene::paper().to_toml());
+}
