@@ -30,6 +30,13 @@ use crate::pool::{WEB_CHUNK, WorkerPool};
 /// The worker script, beside the page (`scripts/web.sh build` puts it there).
 const WORKER_SCRIPT: &str = "./worker.js";
 
+/// Repaints while the map refines. Headless Chromium draws WebGL with
+/// SwiftShader on the CPU, and at egui's native 10 frames a second the
+/// page's frames took the cores from the two workers: the 64 x 64 `quick`
+/// Fig. 2 map took 54.5 s against 5.8 s for `basins map` (docs/web.md).
+/// Input still repaints at once.
+const REPAINT_EVERY: std::time::Duration = std::time::Duration::from_millis(1000);
+
 /// At most this many Web Workers, whatever the browser reports.
 const MAX_WORKERS: usize = 16;
 
@@ -73,7 +80,7 @@ fn executor_for(
     let note = (backend == BackendChoice::Auto)
         .then(|| "auto: the CPU engine in Web Workers (no GPU engine in the browser)".to_string());
     Ok(ChosenExecutor {
-        executor: Box::new(WorkerPool::new(workers, WORKER_SCRIPT, ctx)?),
+        executor: Box::new(WorkerPool::new(workers, WORKER_SCRIPT, ctx, REPAINT_EVERY)?),
         chunk: WEB_CHUNK,
         note,
     })
@@ -143,6 +150,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                         executor_for(backend, precision, workers, &ctx)
                     }),
                     files: Box::new(BrowserFiles::new(&cc.egui_ctx)),
+                    repaint_every: REPAINT_EVERY,
                 };
                 let mut app = ExplorerApp::with_front_end(
                     &cc.egui_ctx,

@@ -9,6 +9,7 @@
 use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
+use std::time::Duration;
 
 use basins::error::BasinsError;
 use basins::explore::session::{Chunk, ChunkDone, Executor};
@@ -35,6 +36,7 @@ struct Inner {
     queue: VecDeque<Chunk>,
     done: VecDeque<ChunkDone>,
     ctx: egui::Context,
+    repaint_every: Duration,
 }
 
 impl Inner {
@@ -82,7 +84,14 @@ impl Inner {
             (Err(e), None) => web_sys::console::error_1(&e.into()),
         }
         self.dispatch();
-        self.ctx.request_repaint();
+        // As the native worker does: the next regular frame takes the result
+        // in, unless the pool ran dry (the round is over, and its results
+        // decide the next one).
+        if self.queue.is_empty() && self.slots.iter().all(|s| s.running.is_none()) {
+            self.ctx.request_repaint();
+        } else {
+            self.ctx.request_repaint_after(self.repaint_every);
+        }
     }
 }
 
@@ -96,8 +105,14 @@ pub struct WorkerPool {
 }
 
 impl WorkerPool {
-    /// `count` workers loading `script` (a module script beside the page).
-    pub fn new(count: usize, script: &str, ctx: &egui::Context) -> Result<WorkerPool, BasinsError> {
+    /// `count` workers loading `script` (a module script beside the page);
+    /// results repaint `ctx` within `repaint_every`.
+    pub fn new(
+        count: usize,
+        script: &str,
+        ctx: &egui::Context,
+        repaint_every: Duration,
+    ) -> Result<WorkerPool, BasinsError> {
         let count = count.max(1);
         let options = WorkerOptions::new();
         options.set_type(WorkerType::Module);
@@ -114,6 +129,7 @@ impl WorkerPool {
             queue: VecDeque::new(),
             done: VecDeque::new(),
             ctx: ctx.clone(),
+            repaint_every,
         }));
         let mut handlers = Vec::with_capacity(count);
         for k in 0..count {

@@ -154,6 +154,10 @@ pub struct ChosenExecutor {
 pub struct FrontEnd {
     pub executors: Box<dyn Fn(BackendChoice, Precision) -> Result<ChosenExecutor, BasinsError>>,
     pub files: Box<dyn Files>,
+    /// Time between repaints while refining: a page cannot tell whether a
+    /// GPU or a software rasteriser draws it, and the frames share the
+    /// cores with the workers.
+    pub repaint_every: Duration,
 }
 
 /// The explorer application.
@@ -262,6 +266,7 @@ impl ExplorerApp {
             None,
             None,
         )?;
+        app.repaint_every = front.repaint_every;
         app.front = Some(front);
         if let Some(note) = chosen.note {
             app.say(note, false);
