@@ -588,9 +588,7 @@ impl ExplorerApp {
         if let Some(file) = dropped {
             match &self.front {
                 Some(front) => front.files.dropped(file),
-                None if !file.path().as_os_str().is_empty() => {
-                    self.open_scene(&file.path().to_path_buf())
-                }
+                None if !file.path().as_os_str().is_empty() => self.open_scene(file.path()),
                 None => {}
             }
         }
