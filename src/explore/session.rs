@@ -801,11 +801,6 @@ impl Session {
         self.schedule.progress()
     }
 
-    /// Replace the engine (a new backend or precision) and start over.
-    pub fn set_engine(&mut self, engine: Box<dyn Engine + Send>, chunk: usize, wake: Wake) {
-        self.set_executor(Box::new(Worker::spawn(engine, wake)), chunk);
-    }
-
     /// Replace the executor (a new backend or precision) and start over.
     pub fn set_executor(&mut self, executor: Box<dyn Executor>, chunk: usize) {
         self.worker.cancel();

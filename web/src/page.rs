@@ -160,7 +160,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                 )
                 .map_err(|e| e.to_string())?;
                 if let Some(m) = message {
-                    app.tell(m, true);
+                    app.say(m, true);
                 }
                 if let Some(b) = compare {
                     app.compare_at(b);
@@ -180,7 +180,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         show_link_message(message.as_deref());
         with_app(|app| {
             match &message {
-                Some(m) => app.tell(m.clone(), true),
+                Some(m) => app.say(m.clone(), true),
                 None => app.apply_scene(scene),
             }
             if let Some(b) = compare {

@@ -379,24 +379,15 @@ impl ExplorerApp {
         Ok(app)
     }
 
-    /// Show `text` in the status bar (an error in red); front ends say what
-    /// they could not do (a malformed link) here.
-    pub fn tell(&mut self, text: impl Into<String>, error: bool) {
-        self.say(text, error);
-    }
-
-    /// The status bar's message and whether it is an error.
-    pub fn message(&self) -> Option<(&str, bool)> {
-        self.message.as_ref().map(|(t, e)| (t.as_str(), *e))
-    }
-
     /// Pin the map once it is finished and recompute at `b_tilde` (what
     /// `--compare-b-tilde` and a link's `compare=` ask for).
     pub fn compare_at(&mut self, b_tilde: f64) {
         self.options.compare_b_tilde = Some(b_tilde);
     }
 
-    fn say(&mut self, text: impl Into<String>, error: bool) {
+    /// Show `text` in the status bar (an error in red); front ends say what
+    /// they could not do (a malformed link) here too.
+    pub fn say(&mut self, text: impl Into<String>, error: bool) {
         let text = text.into();
         if error {
             eprintln!("explore: {text}");
@@ -423,17 +414,14 @@ impl ExplorerApp {
 
     /// Open a scene file (the load button, a file dropped on the window).
     pub fn open_scene(&mut self, path: &Path) {
-        match Scene::load(path) {
-            Ok(scene) => {
-                self.scene_path = path.display().to_string();
-                self.apply_scene(scene);
-                self.say(format!("opened {}", path.display()), false);
-            }
-            Err(e) => self.say(e.to_string(), true),
+        match std::fs::read_to_string(path) {
+            Ok(text) => self.open_scene_text(&path.display().to_string(), &text),
+            Err(e) => self.say(BasinsError::io(path, e).to_string(), true),
         }
     }
 
-    /// Open a scene from its text (a browser's file picker or drop).
+    /// Open a scene from its text; `name` names it in messages (a path, or
+    /// a browser's file name).
     pub fn open_scene_text(&mut self, name: &str, text: &str) {
         match Scene::parse(text, Path::new(name)) {
             Ok(scene) => {
@@ -441,7 +429,7 @@ impl ExplorerApp {
                 self.apply_scene(scene);
                 self.say(format!("opened {name}"), false);
             }
-            Err(e) => self.say(format!("{name}: {e}"), true),
+            Err(e) => self.say(e.to_string(), true),
         }
     }
 
