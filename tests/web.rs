@@ -120,6 +120,11 @@ struct Browser {
 
 impl Browser {
     fn start() -> Browser {
+        Browser::start_with(&[])
+    }
+
+    /// Chromium with `extra` arguments on top of the headless ones.
+    fn start_with(extra: &[&str]) -> Browser {
         let chromium = find_program(&["chromium", "chromium-browser"]);
         let chromedriver = find_program(&["chromedriver"]);
         let port = free_port();
@@ -135,13 +140,19 @@ impl Browser {
             assert!(Instant::now() < deadline, "chromedriver did not start");
             std::thread::sleep(Duration::from_millis(100));
         }
-        // No --enable-unsafe-webgpu: the page computes on the CPU, and
-        // headless Chromium's screenshots of a WebGPU canvas (SwiftShader)
-        // come out blank, while WebGL ones show the window.
+        // Without --enable-unsafe-webgpu (only the WebGPU test adds it): headless
+        // Chromium's screenshots of a WebGPU canvas (SwiftShader) come out
+        // blank, while WebGL ones show the window.
+        let mut args = vec![
+            "--headless=new",
+            "--no-sandbox",
+            "--window-size=1280,820",
+            "--disable-dev-shm-usage",
+        ];
+        args.extend_from_slice(extra);
         let caps = json!({"capabilities": {"alwaysMatch": {"goog:chromeOptions": {
             "binary": chromium,
-            "args": ["--headless=new", "--no-sandbox", "--window-size=1280,820",
-                     "--disable-dev-shm-usage"],
+            "args": args,
         }}}});
         let mut browser = Browser {
             driver,
@@ -262,23 +273,51 @@ fn link(port: u16, scene_text: &str) -> String {
     format!("http://127.0.0.1:{port}/#scene={}", encode(scene_text))
 }
 
+/// The page on `backend` (`?backend=`), opening `scene_text`.
+fn link_on(port: u16, backend: &str, scene_text: &str) -> String {
+    format!(
+        "http://127.0.0.1:{port}/?backend={backend}#scene={}",
+        encode(scene_text)
+    )
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("basins-web-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn basins(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "basins {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// `basins map SCENE --refine boundary --backend cpu --data CSV` (the
 /// explorer's refinement), as text.
 fn basins_map_csv(scene_text: &str, name: &str) -> String {
-    let dir = std::env::temp_dir().join(format!("basins-web-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch(name);
     let scene = dir.join("scene.toml");
     std::fs::write(&scene, scene_text).unwrap();
     let csv = dir.join("map.csv");
-    let status = Command::new(env!("CARGO_BIN_EXE_basins"))
-        .args(["map", scene.to_str().unwrap(), "--refine", "boundary"])
-        .args(["--backend", "cpu", "--data", csv.to_str().unwrap()])
-        .args(["-o", dir.join("map.png").to_str().unwrap()])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(status.success(), "basins map failed");
+    basins(&[
+        "map",
+        scene.to_str().unwrap(),
+        "--refine",
+        "boundary",
+        "--backend",
+        "cpu",
+        "--data",
+        csv.to_str().unwrap(),
+        "-o",
+        dir.join("map.png").to_str().unwrap(),
+    ]);
     let text = std::fs::read_to_string(&csv).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     text
@@ -296,7 +335,7 @@ fn without_backend(csv: &str) -> Vec<&str> {
 fn browser_map_is_native(scene_text: &str, name: &str) -> Browser {
     let port = serve(dist());
     let browser = Browser::start();
-    browser.open(&link(port, scene_text));
+    browser.open(&link_on(port, "cpu", scene_text));
     let state = browser.wait_for(MAP_PATIENCE, |s| s["finished"] == true);
     let page_csv = browser.eval("return window.basins.csv();");
     let page_csv = page_csv.as_str().expect("basins.csv() gives text");
@@ -309,8 +348,9 @@ fn browser_map_is_native(scene_text: &str, name: &str) -> Browser {
     let total = state["total"].as_f64().unwrap();
     let known = state["computed"].as_f64().unwrap() + state["filled"].as_f64().unwrap();
     assert_eq!(known, total, "{state}");
+    let backend = state["backend"].as_str().unwrap();
     assert!(
-        state["backend"].as_str().unwrap().contains("Web Workers"),
+        backend.starts_with("cpu (f64") && backend.contains("Web Workers"),
         "{state}"
     );
     browser
@@ -421,4 +461,74 @@ fn a_malformed_link_is_refused_with_the_parsers_message_and_the_default_scene() 
     assert_eq!(shown.as_str().unwrap(), message);
     let scene = browser.eval("return window.basins.sceneToml();");
     assert_eq!(scene.as_str().unwrap(), Scene::paper().to_toml());
+}
+
+/// WebGPU on SwiftShader: the f32 kernel with the f64 finish in the
+/// workers, judged as native f32 is: no pixel determined in both maps
+/// (nudged runs agreeing) may differ from the native f64 CPU map
+/// (`basins diff`), and most pixels are determined in both.
+#[test]
+fn the_webgpu_map_differs_from_native_f64_on_no_pixel_determined_in_both() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = fig2_text()
+        .replace("preset = \"fast\"", "preset = \"quick\"")
+        .replace("width = 32", "width = 12")
+        .replace("height = 32", "height = 12\nnudges = 4");
+    assert!(text.contains("nudges = 4") && text.contains("width = 12"));
+    let port = serve(dist());
+    let browser = Browser::start_with(&["--enable-unsafe-webgpu"]);
+    browser.open(&link_on(port, "gpu", &text));
+    let state = browser.wait_for(MAP_PATIENCE, |s| s["finished"] == true);
+    let backend = state["backend"].as_str().unwrap();
+    assert!(
+        backend.starts_with("gpu (") && backend.contains("f32 + f64 finish"),
+        "the page did not compute on WebGPU: {state}"
+    );
+    let page_csv = browser.eval("return window.basins.csv();");
+    let page_csv = page_csv.as_str().unwrap();
+    assert!(page_csv.contains("# precision: f32"), "{page_csv:.400}");
+    let dir = scratch("webgpu");
+    let (web, native) = (dir.join("web.csv"), dir.join("native.csv"));
+    std::fs::write(&web, page_csv).unwrap();
+    std::fs::write(&native, basins_map_csv(&text, "webgpu-native")).unwrap();
+    let json = dir.join("diff.json");
+    basins(&[
+        "diff",
+        native.to_str().unwrap(),
+        web.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+        "-o",
+        dir.join("diff.png").to_str().unwrap(),
+    ]);
+    let diff: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(diff["changed_determined"]["count"], 0, "{diff}");
+    // Pixels both maps computed and found determined (boundary refinement
+    // fills the rest, which `basins diff` cannot judge).
+    let judged = |csv: &str| -> Vec<Option<bool>> {
+        csv.lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("col,"))
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[16] == "1").then(|| f[14] == "1")
+            })
+            .collect()
+    };
+    let native_csv = std::fs::read_to_string(&native).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let (a, b) = (judged(&native_csv), judged(page_csv));
+    let both = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| **x == Some(true) && **y == Some(true))
+        .count();
+    let computed = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| x.is_some() && y.is_some())
+        .count();
+    assert!(
+        computed > 0 && both * 2 > computed,
+        "{both} of {computed} pixels determined in both maps: {diff}"
+    );
 }

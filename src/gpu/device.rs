@@ -271,16 +271,33 @@ impl GpuContext {
 
     /// Map a `MAP_READ` buffer (after its copy was submitted) and copy it out.
     pub fn map_read(&self, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>, BasinsError> {
-        let (tx, rx) = std::sync::mpsc::channel();
+        pollster::block_on(self.map_read_async(staging, size))
+    }
+
+    /// [`Self::map_read`] without blocking: natively the device is polled
+    /// until the map is done; in a browser (WebGPU) the page's event loop
+    /// completes the map, and the future waits for it.
+    pub async fn map_read_async(
+        &self,
+        staging: &wgpu::Buffer,
+        size: u64,
+    ) -> Result<Vec<u8>, BasinsError> {
+        let (tx, rx) = futures_channel::oneshot::channel();
         staging.map_async(wgpu::MapMode::Read, 0..size, move |r| {
             let _ = tx.send(r);
         });
+        #[cfg(not(target_arch = "wasm32"))]
         self.wait()?;
-        match rx.recv() {
+        match rx.await {
             Ok(Ok(())) => {}
-            Ok(Err(e)) => return Err(gpu_err(format!("buffer map failed: {e}"))),
+            // The device's own errors say why (a lost device, a validation error).
+            Ok(Err(e)) => {
+                self.check()?;
+                return Err(gpu_err(format!("buffer map failed: {e}")));
+            }
             Err(_) => return Err(gpu_err("buffer map callback never ran")),
         }
+        self.check()?;
         let bytes = staging
             .get_mapped_range(0..size)
             .map_err(|e| gpu_err(format!("mapped range: {e}")))?

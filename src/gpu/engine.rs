@@ -198,16 +198,25 @@ impl GpuEngine {
     }
 
     fn pipeline(&self, spec: FinderSpec) -> Result<Arc<FinderPipeline>, BasinsError> {
+        pollster::block_on(self.pipeline_async(spec))
+    }
+
+    async fn pipeline_async(&self, spec: FinderSpec) -> Result<Arc<FinderPipeline>, BasinsError> {
         let key = spec.prelude();
-        let mut cache = self
+        let cached = self
             .pipelines
             .lock()
-            .map_err(|_| BasinsError::Gpu("pipeline cache poisoned".into()))?;
-        if let Some(p) = cache.get(&key) {
-            return Ok(Arc::clone(p));
+            .map_err(|_| BasinsError::Gpu("pipeline cache poisoned".into()))?
+            .get(&key)
+            .cloned();
+        if let Some(p) = cached {
+            return Ok(p);
         }
-        let pipeline = Arc::new(FinderPipeline::new(&self.ctx, spec)?);
-        cache.insert(key, Arc::clone(&pipeline));
+        let pipeline = Arc::new(FinderPipeline::new_async(&self.ctx, spec).await?);
+        self.pipelines
+            .lock()
+            .map_err(|_| BasinsError::Gpu("pipeline cache poisoned".into()))?
+            .insert(key, Arc::clone(&pipeline));
         Ok(pipeline)
     }
 
@@ -228,22 +237,9 @@ impl GpuEngine {
         batch: &Batch,
         control: &Control,
     ) -> Result<Vec<Option<RunResult>>, BasinsError> {
-        batch.protocol.validate()?;
-        let layout = self.layout(batch.system.n());
-        let spec = self.spec(batch.system, batch.protocol);
-        debug_assert_eq!(spec.layout, layout);
-        let pipeline = self.pipeline(spec)?;
-        let shape = self.shape_in(layout, batch.system.n(), batch.len());
-        let (mut results, stats) = pipeline.run(&self.ctx, batch, control, shape)?;
-        if let Ok(mut s) = self.last_stats.lock() {
-            *s = stats;
-        }
-        let finish = self.finishes_in_f64();
-        if finish || (batch.protocol.saddle_retries > 0 && self.options.precision == Precision::F64)
-        {
-            // CPU f64 post-passes: the f32 end states' finish
-            // (model::finish), then saddle resolution (model::saddle), the
-            // same function the CPU engine calls, so f64 results stay equal.
+        let mut results = pollster::block_on(self.run_on_device(batch, control))?;
+        if self.needs_cpu_pass(batch.protocol) {
+            // The CPU post-passes on every core (model::finish).
             use rayon::prelude::*;
             results.par_iter_mut().enumerate().for_each(|(k, r)| {
                 if control.cancelled() {
@@ -251,33 +247,53 @@ impl GpuEngine {
                     *r = None;
                     return;
                 }
-                if let Some(mut run) = r.take() {
-                    let initial = batch.initial_of(k);
-                    let options = self.options.finder;
-                    if finish {
-                        run = crate::model::finish::f64_finish(
-                            batch.system,
-                            batch.protocol,
-                            options,
-                            initial,
-                            run,
-                        );
-                    }
-                    let mut run = crate::model::saddle::resolve(
-                        batch.system,
-                        batch.protocol,
-                        options,
-                        initial,
-                        run,
-                    );
-                    if finish && is_saddle(batch.system, &run) {
-                        run = f64_from_start(batch.system, batch.protocol, options, initial, run);
-                    }
-                    *r = Some(run);
+                if let Some(run) = r.take() {
+                    *r = Some(self.cpu_pass(batch, batch.initial_of(k), run));
                 }
             });
         }
         Ok(results)
+    }
+
+    /// The device's half of [`Self::try_run`], as a future (a browser awaits
+    /// it; natively it never waits): the kernel's end states, before the
+    /// CPU post-passes of [`Self::cpu_pass`].
+    pub async fn run_on_device(
+        &self,
+        batch: &Batch<'_>,
+        control: &Control<'_>,
+    ) -> Result<Vec<Option<RunResult>>, BasinsError> {
+        batch.protocol.validate()?;
+        let layout = self.layout(batch.system.n());
+        let spec = self.spec(batch.system, batch.protocol);
+        debug_assert_eq!(spec.layout, layout);
+        let pipeline = self.pipeline_async(spec).await?;
+        let shape = self.shape_in(layout, batch.system.n(), batch.len());
+        let (results, stats) = pipeline.run_async(&self.ctx, batch, control, shape).await?;
+        if let Ok(mut s) = self.last_stats.lock() {
+            *s = stats;
+        }
+        Ok(results)
+    }
+
+    /// Whether the end states of `protocol` on this engine need
+    /// [`Self::cpu_pass`]: the f64 finish of f32, or saddle resolution.
+    pub fn needs_cpu_pass(&self, protocol: &crate::model::Protocol) -> bool {
+        self.finishes_in_f64()
+            || (protocol.saddle_retries > 0 && self.options.precision == Precision::F64)
+    }
+
+    /// The CPU half of one trajectory from `initial` ([`finish_on_cpu`]
+    /// with this engine's options).
+    pub fn cpu_pass(&self, batch: &Batch, initial: &[f64], run: RunResult) -> RunResult {
+        finish_on_cpu(
+            batch.system,
+            batch.protocol,
+            self.options.finder,
+            self.finishes_in_f64(),
+            initial,
+            run,
+        )
     }
 
     /// Whether f32 end states are finished in f64 ([`GpuOptions::f64_finish`]).
@@ -328,6 +344,30 @@ impl Engine for GpuEngine {
     fn run(&self, batch: &Batch, control: &Control) -> Result<Vec<Option<RunResult>>, BasinsError> {
         self.try_run(batch, control)
     }
+}
+
+/// The CPU post-passes of one GPU end state from `initial`: with
+/// `f64_finish` the f32 end state's finish ([`crate::model::finish`]), then
+/// saddle resolution ([`crate::model::saddle`], the function the CPU engine
+/// calls, so f64 results stay equal), and an f32 run that still ends in a
+/// saddle runs again in f64 from its start. A browser runs this in its Web
+/// Workers, the native engine on every core.
+pub fn finish_on_cpu(
+    system: &crate::model::System,
+    protocol: &crate::model::Protocol,
+    options: crate::model::FinderOptions,
+    f64_finish: bool,
+    initial: &[f64],
+    mut run: RunResult,
+) -> RunResult {
+    if f64_finish {
+        run = crate::model::finish::f64_finish(system, protocol, options, initial, run);
+    }
+    let mut run = crate::model::saddle::resolve(system, protocol, options, initial, run);
+    if f64_finish && is_saddle(system, &run) {
+        run = f64_from_start(system, protocol, options, initial, run);
+    }
+    run
 }
 
 /// Whether `run` ended jammed in a state that is not mechanically stable.

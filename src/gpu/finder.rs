@@ -119,6 +119,15 @@ fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
 
 impl FinderPipeline {
     pub fn new(ctx: &GpuContext, spec: FinderSpec) -> Result<FinderPipeline, BasinsError> {
+        pollster::block_on(Self::new_async(ctx, spec))
+    }
+
+    /// [`Self::new`] without blocking on the validation scope (a browser
+    /// answers it from its event loop).
+    pub async fn new_async(
+        ctx: &GpuContext,
+        spec: FinderSpec,
+    ) -> Result<FinderPipeline, BasinsError> {
         if spec.precision == Precision::F64 && !ctx.has_f64() {
             return Err(gpu_err(format!(
                 "the f64 finder needs SHADER_F64, which {} lacks; use f32",
@@ -209,7 +218,7 @@ impl FinderPipeline {
             compilation_options: Default::default(),
             cache: None,
         });
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        if let Some(e) = scope.pop().await {
             return Err(gpu_err(format!(
                 "finder pipeline (N = {}, {}, {} layout): {}",
                 spec.n,
@@ -410,7 +419,7 @@ impl FinderPipeline {
     }
 
     /// Read `count` records of the out ring.
-    fn drain(
+    async fn drain(
         &self,
         ctx: &GpuContext,
         buffers: &Buffers,
@@ -439,8 +448,12 @@ impl FinderPipeline {
             real_size,
         );
         ctx.queue.submit([encoder.finish()]);
-        let meta_bytes = ctx.map_read(&buffers.out_meta_staging, meta_size)?;
-        let real_bytes = ctx.map_read(&buffers.out_real_staging, real_size)?;
+        let meta_bytes = ctx
+            .map_read_async(&buffers.out_meta_staging, meta_size)
+            .await?;
+        let real_bytes = ctx
+            .map_read_async(&buffers.out_real_staging, real_size)
+            .await?;
         let metas: Vec<OutMeta> = bytemuck::pod_collect_to_vec(&meta_bytes);
         let values: Vec<f64> = match self.spec.precision {
             Precision::F64 => bytemuck::pod_collect_to_vec(&real_bytes),
@@ -463,6 +476,19 @@ impl FinderPipeline {
         ctx: &GpuContext,
         batch: &Batch,
         control: &Control,
+        shape: RunShape,
+    ) -> Result<(Vec<Option<RunResult>>, RunStats), BasinsError> {
+        pollster::block_on(self.run_async(ctx, batch, control, shape))
+    }
+
+    /// [`Self::run`] as a future: every readback is awaited, so that a
+    /// browser's event loop runs between the rounds (natively the device
+    /// is polled and the future never waits).
+    pub async fn run_async(
+        &self,
+        ctx: &GpuContext,
+        batch: &Batch<'_>,
+        control: &Control<'_>,
         shape: RunShape,
     ) -> Result<(Vec<Option<RunResult>>, RunStats), BasinsError> {
         let start = Instant::now();
@@ -570,7 +596,9 @@ impl FinderPipeline {
                 control_size,
             );
             ctx.queue.submit([encoder.finish()]);
-            let bytes = ctx.map_read(&buffers.control_staging, control_size)?;
+            let bytes = ctx
+                .map_read_async(&buffers.control_staging, control_size)
+                .await?;
             let counters: FinderControl = bytemuck::pod_read_unaligned(&bytes);
             stats.dispatches += u64::from(dispatches);
             stats.rounds += 1;
@@ -584,7 +612,7 @@ impl FinderPipeline {
             let consumed = (counters.claimed as usize).min(available);
             claimed += consumed;
             if finished > 0 {
-                for (meta, reals) in self.drain(ctx, &buffers, finished)? {
+                for (meta, reals) in self.drain(ctx, &buffers, finished).await? {
                     let id = meta.id as usize;
                     if id >= total || results[id].is_some() {
                         return Err(gpu_err(format!(

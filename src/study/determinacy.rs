@@ -42,25 +42,34 @@ impl Nudging {
         engine: &dyn Engine,
         control: &Control,
     ) -> Result<Vec<NudgedRuns>, BasinsError> {
-        let w = 2 * system.n();
-        let initial: Vec<f64> = starts
-            .chunks_exact(w)
-            .flat_map(|s| nudge::with_nudges(s, self.count, self.eps, self.scope))
-            .collect();
+        let initial = self.expand(system, starts);
         let batch = Batch {
             system,
             protocol,
             initial: &initial,
         };
-        let runs = engine.run(&batch, control)?;
-        Ok(runs
-            .chunks(self.count + 1)
+        Ok(self.group(engine.run(&batch, control)?))
+    }
+
+    /// Every start of `starts` followed by its nudged copies: the batch
+    /// [`Self::run`] runs (a caller with an engine of its own, the
+    /// browser's WebGPU path, runs it and hands the runs to [`Self::group`]).
+    pub fn expand(&self, system: &System, starts: &[f64]) -> Vec<f64> {
+        starts
+            .chunks_exact(2 * system.n())
+            .flat_map(|s| nudge::with_nudges(s, self.count, self.eps, self.scope))
+            .collect()
+    }
+
+    /// The runs of an [`Self::expand`]ed batch, one entry per start.
+    pub fn group(&self, runs: Vec<Option<RunResult>>) -> Vec<NudgedRuns> {
+        runs.chunks(self.count + 1)
             .map(|group| {
                 let mut group = group.iter().cloned().collect::<Option<Vec<RunResult>>>()?;
                 let nudged = group.split_off(1);
                 Some((group.pop()?, nudged))
             })
-            .collect())
+            .collect()
     }
 }
 

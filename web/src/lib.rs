@@ -4,7 +4,8 @@
 //!
 //! This crate is a shell: the app, the engine, the scene parser and the CSV
 //! are the library's. What is here is only what a browser changes:
-//! - [`pool`]: the session's executor on Web Workers (`postMessage`);
+//! - [`pool`]: the Web Workers (`postMessage`) and the session's CPU executor;
+//! - [`gpu`]: the GPU engine on WebGPU, finished in the workers, and `auto`'s race;
 //! - [`files`]: downloads and the file picker for the Files panel;
 //! - [`link`]: `#scene=` links;
 //! - [`page`]: start-up and the `window.basins` contract for scripts.
@@ -14,6 +15,8 @@
 
 #[cfg(target_arch = "wasm32")]
 mod files;
+#[cfg(target_arch = "wasm32")]
+mod gpu;
 #[cfg(target_arch = "wasm32")]
 pub mod link;
 #[cfg(target_arch = "wasm32")]

@@ -23,9 +23,14 @@ use eframe::egui;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
+use std::rc::Rc;
+
+use basins::gpu::GpuEngine;
+
 use crate::files::BrowserFiles;
+use crate::gpu::{GPU_CHUNK, GpuExecutor, Race, f32_engine, open_webgpu, race};
 use crate::link::{fragment_of, parse_fragment, scene_of};
-use crate::pool::{WEB_CHUNK, WorkerPool};
+use crate::pool::{CpuExecutor, Inbox, WEB_CHUNK, WorkerPool};
 
 /// The worker script, beside the page (`scripts/web.sh build` puts it there).
 const WORKER_SCRIPT: &str = "./worker.js";
@@ -63,27 +68,145 @@ fn worker_count(window: &web_sys::Window) -> usize {
     asked.unwrap_or(cores).clamp(1, MAX_WORKERS)
 }
 
-/// The executor for a backend and precision. The browser computes on the
-/// CPU engine (f64) in Web Workers; the GPU engine does not run here yet.
-fn executor_for(
-    backend: BackendChoice,
-    precision: Precision,
-    workers: usize,
-    ctx: &egui::Context,
-) -> Result<ChosenExecutor, BasinsError> {
-    if backend == BackendChoice::Gpu || precision == Precision::F32 {
-        return Err(BasinsError::invalid(
-            "the GPU engine (and with it f32) does not run in the browser build yet: \
-             choose backend cpu or auto, precision f64",
-        ));
+/// What the page computes on: the Web Workers, and WebGPU where the browser
+/// has it (with `auto`'s measurement of both).
+#[derive(Clone)]
+struct Engines {
+    pool: WorkerPool,
+    gpu: Result<Rc<GpuEngine>, String>,
+    /// `auto`'s measurement, started in the background the first time
+    /// `auto` is asked for.
+    race: Rc<RefCell<Option<Result<Race, String>>>>,
+    race_started: Rc<std::cell::Cell<bool>>,
+    inbox_ctx: egui::Context,
+}
+
+impl Engines {
+    fn inbox(&self) -> Inbox {
+        Inbox::new(&self.inbox_ctx, REPAINT_EVERY)
     }
-    let note = (backend == BackendChoice::Auto)
-        .then(|| "auto: the CPU engine in Web Workers (no GPU engine in the browser)".to_string());
-    Ok(ChosenExecutor {
-        executor: Box::new(WorkerPool::new(workers, WORKER_SCRIPT, ctx, REPAINT_EVERY)?),
-        chunk: WEB_CHUNK,
-        note,
-    })
+
+    fn cpu(&self, note: Option<String>) -> ChosenExecutor {
+        ChosenExecutor {
+            executor: Box::new(CpuExecutor::new(self.pool.clone(), self.inbox())),
+            chunk: WEB_CHUNK,
+            note,
+        }
+    }
+
+    fn gpu(&self, engine: &Rc<GpuEngine>, note: Option<String>) -> ChosenExecutor {
+        ChosenExecutor {
+            executor: Box::new(GpuExecutor::new(
+                Rc::clone(engine),
+                self.pool.clone(),
+                self.inbox(),
+            )),
+            chunk: GPU_CHUNK,
+            note,
+        }
+    }
+
+    /// The executor for a backend and precision: native `select`'s rules
+    /// with WebGPU as the adapter (which has no f64): `cpu` is f64 only,
+    /// `gpu` f32 only (with the f64 finish), `auto` the faster of the two by
+    /// measurement.
+    fn executor_for(
+        &self,
+        backend: BackendChoice,
+        precision: Precision,
+    ) -> Result<ChosenExecutor, BasinsError> {
+        match backend {
+            BackendChoice::Cpu if precision == Precision::F32 => Err(BasinsError::invalid(
+                "f32 runs on the GPU engine only: choose backend gpu, or precision f64",
+            )),
+            BackendChoice::Cpu => Ok(self.cpu(None)),
+            BackendChoice::Gpu => match &self.gpu {
+                Err(e) => Err(BasinsError::Gpu(format!("backend gpu: {e}"))),
+                Ok(_) if precision == Precision::F64 => Err(BasinsError::Gpu(
+                    "WebGPU has no f64: choose precision f32 (the f32 kernel with the f64 finish)"
+                        .into(),
+                )),
+                Ok(engine) => Ok(self.gpu(engine, None)),
+            },
+            BackendChoice::Auto => {
+                let engine = match &self.gpu {
+                    Err(e) => {
+                        return Ok(
+                            self.cpu(Some(format!("backend auto: {e}; using the CPU engine")))
+                        );
+                    }
+                    Ok(engine) => engine,
+                };
+                if !self.race_started.replace(true) {
+                    start_race(Rc::clone(engine), self.pool.clone(), Rc::clone(&self.race));
+                }
+                Ok(match &*self.race.borrow() {
+                    None => self.cpu(Some(
+                        "backend auto: the CPU engine while WebGPU is measured against it".into(),
+                    )),
+                    Some(Err(e)) => self.cpu(Some(format!("backend auto: {e}; using the CPU engine"))),
+                    Some(Ok(race)) if race.gpu_wins() => self.gpu(
+                        engine,
+                        Some(format!(
+                            "backend auto: WebGPU has no f64; its f32 engine with the f64 finish is faster here ({})",
+                            race.describe()
+                        )),
+                    ),
+                    Some(Ok(race)) => self.cpu(Some(format!(
+                        "backend auto: the CPU engine, faster here than WebGPU's f32 engine ({})",
+                        race.describe()
+                    ))),
+                })
+            }
+        }
+    }
+}
+
+/// WebGPU's f32 engine, or why there is none.
+async fn open_gpu() -> Result<Rc<GpuEngine>, String> {
+    let ctx = open_webgpu().await.map_err(|e| e.to_string())?;
+    f32_engine(&ctx).map(Rc::new).map_err(|e| e.to_string())
+}
+
+/// Measure WebGPU against the workers; once known, an `auto` page takes the
+/// faster (the map starts over on it).
+fn start_race(
+    engine: Rc<GpuEngine>,
+    pool: WorkerPool,
+    slot: Rc<RefCell<Option<Result<Race, String>>>>,
+) {
+    wasm_bindgen_futures::spawn_local(async move {
+        let result = race(&engine, &pool)
+            .await
+            .map_err(|e| format!("WebGPU failed its calibration run: {e}"));
+        if let Err(e) = &result {
+            web_sys::console::log_1(&format!("basins: {e}").into());
+        }
+        *slot.borrow_mut() = Some(result);
+        with_app(|app| {
+            if app.backend() == BackendChoice::Auto {
+                app.reselect_engine();
+            }
+        });
+    });
+}
+
+/// `?backend=cpu|gpu|auto` in the address (default auto).
+fn backend_asked(window: &web_sys::Window) -> Result<BackendChoice, String> {
+    let asked = window
+        .location()
+        .search()
+        .ok()
+        .and_then(|s| web_sys::UrlSearchParams::new_with_str(&s).ok())
+        .and_then(|p| p.get("backend"));
+    match asked.as_deref() {
+        None | Some("auto") => Ok(BackendChoice::Auto),
+        Some("cpu") => Ok(BackendChoice::Cpu),
+        Some("gpu") => Ok(BackendChoice::Gpu),
+        Some(other) => Err(format!(
+            "the address asks for backend {other:?}: expected cpu, gpu or auto"
+        )),
+    }
 }
 
 /// The scene and comparison a fragment asks for; a refused link gives the
@@ -122,6 +245,20 @@ fn with_app<T>(f: impl FnOnce(&mut ExplorerApp) -> T) -> Option<T> {
     })
 }
 
+/// The window draws with WebGL2, and WebGPU only computes: headless
+/// Chromium's GPU process (SwiftShader) crashed creating the WebGPU canvas's
+/// swap chain ("Could not find SharedImageBackingFactory ...
+/// WebgpuSwapChainTexture"), which lost every WebGPU device of the page,
+/// the engine's included, and left screenshots blank. egui needs little of
+/// a GPU to draw.
+fn web_options() -> eframe::WebOptions {
+    let mut options = eframe::WebOptions::default();
+    if let eframe::egui_wgpu::WgpuSetup::CreateNew(setup) = &mut options.wgpu_options.wgpu_setup {
+        setup.instance_descriptor.backends = wgpu::Backends::GL;
+    }
+    options
+}
+
 /// Start the explorer on the canvas `canvas_id`, with the scene of the
 /// page's link (or the paper's Fig. 2 slice).
 #[wasm_bindgen]
@@ -135,30 +272,50 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .get_element_by_id(&canvas_id)
         .ok_or_else(|| JsValue::from_str(&format!("no element #{canvas_id}")))?
         .dyn_into()?;
-    let (scene, compare, message) = scene_from_fragment(&window.location().hash()?);
+    let (scene, compare, mut message) = scene_from_fragment(&window.location().hash()?);
+    let backend = backend_asked(&window).unwrap_or_else(|e| {
+        message.get_or_insert(e);
+        BackendChoice::Auto
+    });
     show_link_message(message.as_deref());
-    let workers = worker_count(&window);
+    let pool = WorkerPool::new(worker_count(&window), WORKER_SCRIPT)
+        .map_err(|e| JsValue::from_str(&e.to_string()))?;
+    let gpu = open_gpu().await;
+    if let Err(e) = &gpu {
+        web_sys::console::log_1(&format!("basins: {e}").into());
+    }
+
+    let options = ExploreOptions {
+        backend,
+        // WebGPU has no f64: asking for the GPU asks for its f32 kernel.
+        precision: match backend {
+            BackendChoice::Gpu => Precision::F32,
+            _ => Precision::F64,
+        },
+        ..ExploreOptions::default()
+    };
     let runner = eframe::WebRunner::new();
     runner
         .start(
             canvas,
-            eframe::WebOptions::default(),
+            web_options(),
             Box::new(move |cc| {
-                let ctx = cc.egui_ctx.clone();
+                let engines = Engines {
+                    pool,
+                    gpu,
+                    race: Rc::default(),
+                    race_started: Rc::default(),
+                    inbox_ctx: cc.egui_ctx.clone(),
+                };
                 let front = FrontEnd {
                     executors: Box::new(move |backend, precision| {
-                        executor_for(backend, precision, workers, &ctx)
+                        engines.executor_for(backend, precision)
                     }),
                     files: Box::new(BrowserFiles::new(&cc.egui_ctx)),
                     repaint_every: REPAINT_EVERY,
                 };
-                let mut app = ExplorerApp::with_front_end(
-                    &cc.egui_ctx,
-                    scene,
-                    ExploreOptions::default(),
-                    front,
-                )
-                .map_err(|e| e.to_string())?;
+                let mut app = ExplorerApp::with_front_end(&cc.egui_ctx, scene, options, front)
+                    .map_err(|e| e.to_string())?;
                 if let Some(m) = message {
                     app.say(m, true);
                 }

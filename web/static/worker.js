@@ -1,7 +1,7 @@
 // A Web Worker of the basins page: an instance of the same wasm module,
-// running the library's CPU engine on the chunks the page posts (postcard
+// running the library's CPU engine on the jobs the page posts (postcard
 // bytes in, postcard bytes out; a string back on failure).
-import init, { worker_run_chunk } from './pkg/basins_web.js';
+import init, { worker_run_job } from './pkg/basins_web.js';
 
 const ready = init();
 
@@ -9,7 +9,7 @@ const ready = init();
 self.onmessage = async (event) => {
   try {
     await ready;
-    const result = worker_run_chunk(new Uint8Array(event.data));
+    const result = worker_run_job(new Uint8Array(event.data));
     self.postMessage(result, [result.buffer]);
   } catch (e) {
     self.postMessage(String(e && e.stack ? e.stack : e));

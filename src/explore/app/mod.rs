@@ -433,6 +433,17 @@ impl ExplorerApp {
         }
     }
 
+    /// The backend asked for (`auto` included).
+    pub fn backend(&self) -> BackendChoice {
+        self.options.backend
+    }
+
+    /// Ask the front end for the executor of the current backend and
+    /// precision again (the browser, once `auto`'s measurement is in).
+    pub fn reselect_engine(&mut self) {
+        self.set_engine_choice(self.options.backend, self.options.precision);
+    }
+
     fn set_precision(&mut self, precision: Precision) {
         self.set_engine_choice(self.options.backend, precision);
     }
