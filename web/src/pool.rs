@@ -123,12 +123,15 @@ fn tell_refused(refused: Vec<(Then, String)>) {
     }
 }
 
+/// A worker's message handler.
+type Handler = Closure<dyn FnMut(MessageEvent)>;
+
 /// The pool; clones share it.
 #[derive(Clone)]
 pub struct WorkerPool {
     inner: Rc<RefCell<Inner>>,
     /// Kept alive as long as the workers.
-    _handlers: Rc<Vec<Closure<dyn FnMut(MessageEvent)>>>,
+    _handlers: Rc<Vec<Handler>>,
 }
 
 impl WorkerPool {
@@ -152,7 +155,7 @@ impl WorkerPool {
         let mut handlers = Vec::with_capacity(count);
         for k in 0..count {
             let weak = Rc::downgrade(&inner);
-            let handler = Closure::<dyn FnMut(MessageEvent)>::new(move |event: MessageEvent| {
+            let handler: Handler = Closure::new(move |event: MessageEvent| {
                 let Some(inner) = weak.upgrade() else { return };
                 let then = inner.borrow_mut().running[k].take();
                 let data = event.data();
