@@ -532,3 +532,36 @@ fn the_webgpu_map_differs_from_native_f64_on_no_pixel_determined_in_both() {
         "{both} of {computed} pixels determined in both maps: {diff}"
     );
 }
+
+/// `auto` as native `auto` on an adapter without f64: both engines are
+/// timed on the same starts, and the faster computes the map; the status
+/// says both rates, and the choice follows them.
+#[test]
+fn auto_times_webgpu_against_the_workers_and_takes_the_faster() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = fig2_text()
+        .replace("width = 32", "width = 8")
+        .replace("height = 32", "height = 8");
+    let port = serve(dist());
+    let browser = Browser::start_with(&["--enable-unsafe-webgpu"]);
+    browser.open(&link(port, &text));
+    let state = browser.wait_for(MAP_PATIENCE, |s| {
+        s["status"].as_str().is_some_and(|t| t.contains("traj/s"))
+    });
+    let status = state["status"].as_str().unwrap();
+    // "... WebGPU f32 + f64 finish G traj/s, CPU engine in the workers C traj/s ..."
+    let rate_before = |marker: &str| -> f64 {
+        let head = &status[..status.find(marker).expect(marker)];
+        head.rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let gpu = rate_before(" traj/s, CPU engine");
+    let cpu = rate_before(" traj/s on ");
+    assert!(gpu > 0.0 && cpu > 0.0, "{status}");
+    let state = browser.wait_for(MAP_PATIENCE, |s| s["finished"] == true);
+    let backend = state["backend"].as_str().unwrap();
+    if gpu > cpu {
+        assert!(backend.starts_with("gpu ("), "{status}: {state}");
+    } else {
+        assert!(backend.starts_with("cpu (f64"), "{status}: {state}");
+    }
+}

@@ -24,6 +24,20 @@ use crate::pool::{Answer, FinishJob, Inbox, Job, WorkerPool};
 /// fill a GPU and few enough that an edit's wait stays short.
 pub const GPU_CHUNK: usize = 1024;
 
+/// The same on a software adapter (SwiftShader), where 1,024 pixels made
+/// the first pixel of the 64 x 64 Fig. 2 map wait 160 s: the native
+/// explorer's 256 for lavapipe.
+pub const GPU_CHUNK_SOFTWARE: usize = 256;
+
+/// Pixels per chunk for `engine`'s adapter.
+pub fn gpu_chunk(engine: &GpuEngine) -> usize {
+    if engine.context().is_cpu() {
+        GPU_CHUNK_SOFTWARE
+    } else {
+        GPU_CHUNK
+    }
+}
+
 /// A WebGPU device, or why there is none.
 pub async fn open_webgpu() -> Result<Arc<GpuContext>, BasinsError> {
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {

@@ -1,15 +1,18 @@
 //! Start-up of the page and `window.basins`, the contract that tests and
 //! outside scripts rely on (README, "The web explorer"):
-//! - `basins.state()`: `{finished, computed, filled, total, backend, error}`:
-//!   `finished` true once every pixel is known; `computed` pixels run,
-//!   `filled` pixels filled by boundary refinement, `total` pixels; `backend`
-//!   the engine's description; `error` the session's error or `null`;
+//! - `basins.state()`: `{finished, computed, filled, total, backend, error,
+//!   status}`: `finished` true once every pixel is known; `computed` pixels
+//!   run, `filled` pixels filled by boundary refinement, `total` pixels;
+//!   `backend` the engine's description; `error` the session's error or
+//!   `null`; `status` the status bar's last message (`auto`'s choice) or `null`;
 //! - `basins.csv()`: the CSV `basins map --data` writes for the map shown
 //!   (pixels not yet run as `not-run`, as after Ctrl-C);
 //! - `basins.link()`: a link (the page's address with `#scene=`) that
 //!   restores the current scene exactly; `basins.sceneToml()` its text;
 //! - `basins.message()`: why the page's link was refused (the scene parser's
-//!   own message), or `null`.
+//!   own message), or `null`;
+//! - `basins.png()`: the map figure as PNG bytes (a `Uint8Array`; what
+//!   *download PNG* saves), or an exception naming what failed.
 
 use std::cell::RefCell;
 
@@ -28,7 +31,7 @@ use std::rc::Rc;
 use basins::gpu::GpuEngine;
 
 use crate::files::BrowserFiles;
-use crate::gpu::{GPU_CHUNK, GpuExecutor, Race, f32_engine, open_webgpu, race};
+use crate::gpu::{GpuExecutor, Race, f32_engine, gpu_chunk, open_webgpu, race};
 use crate::link::{fragment_of, parse_fragment, scene_of};
 use crate::pool::{CpuExecutor, Inbox, WEB_CHUNK, WorkerPool};
 
@@ -101,7 +104,7 @@ impl Engines {
                 self.pool.clone(),
                 self.inbox(),
             )),
-            chunk: GPU_CHUNK,
+            chunk: gpu_chunk(engine),
             note,
         }
     }
@@ -182,10 +185,25 @@ fn start_race(
         if let Err(e) = &result {
             web_sys::console::log_1(&format!("basins: {e}").into());
         }
+        let gpu_wins = matches!(&result, Ok(race) if race.gpu_wins());
+        let said = match &result {
+            Ok(race) if !race.gpu_wins() => Some(format!(
+                "backend auto: the CPU engine stays, faster here than WebGPU's f32 engine ({})",
+                race.describe()
+            )),
+            Ok(_) => None,
+            Err(e) => Some(format!("backend auto: {e}; the CPU engine stays")),
+        };
         *slot.borrow_mut() = Some(result);
         with_app(|app| {
-            if app.backend() == BackendChoice::Auto {
+            if app.backend() != BackendChoice::Auto {
+                return;
+            }
+            // Only a win moves the map (it starts over on the GPU).
+            if gpu_wins {
                 app.reselect_engine();
+            } else if let Some(said) = said {
+                app.say(said, false);
             }
         });
     });
@@ -368,6 +386,10 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
             let _ = set(&out, "backend", &app.session.engine().into());
             let error = app.session.error().map_or(JsValue::NULL, JsValue::from_str);
             let _ = set(&out, "error", &error);
+            let said = app
+                .status_message()
+                .map_or(JsValue::NULL, |(text, _)| JsValue::from_str(text));
+            let _ = set(&out, "status", &said);
         });
         if filled_in.is_none() {
             let _ = set(&out, "finished", &false.into());
@@ -389,6 +411,13 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
         with_app(|app| JsValue::from_str(&format!("{base}{}", fragment_of(app.session.scene()))))
             .unwrap_or(JsValue::NULL)
     });
+    let png = Closure::<dyn Fn() -> Result<JsValue, JsValue>>::new(|| {
+        match with_app(|app| app.map_png()) {
+            Some(Ok(bytes)) => Ok(js_sys::Uint8Array::from(bytes.as_slice()).into()),
+            Some(Err(e)) => Err(JsValue::from_str(&e.to_string())),
+            None => Err(JsValue::from_str("the explorer is not running")),
+        }
+    });
     let message = Closure::<dyn Fn() -> JsValue>::new(|| {
         LINK_MESSAGE.with(|m| {
             m.borrow()
@@ -401,11 +430,13 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
     set(&api, "sceneToml", scene_toml.as_ref())?;
     set(&api, "link", link.as_ref())?;
     set(&api, "message", message.as_ref())?;
+    set(&api, "png", png.as_ref())?;
     // The page lives as long as these.
     state.forget();
     csv.forget();
     scene_toml.forget();
     link.forget();
     message.forget();
+    png.forget();
     set(window, "basins", &api)
 }

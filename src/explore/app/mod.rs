@@ -433,6 +433,12 @@ impl ExplorerApp {
         }
     }
 
+    /// The status bar's message (what the app last said), and whether it is
+    /// an error.
+    pub fn status_message(&self) -> Option<(&str, bool)> {
+        self.message.as_ref().map(|(t, e)| (t.as_str(), *e))
+    }
+
     /// The backend asked for (`auto` included).
     pub fn backend(&self) -> BackendChoice {
         self.options.backend
