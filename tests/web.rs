@@ -369,6 +369,21 @@ fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
     let text = fig2_text();
     assert!(text.contains("preset = \"fast\"") && text.contains("width = 32"));
     let browser = browser_map_is_native(&text, "fig2");
+    // basins.png(): the map's pixels in the native colours, one square of
+    // 16 x 16 screen pixels per map pixel (32 x 32 map): the page's colour of
+    // every map pixel is that of `basins map`'s pixel (a run of the same
+    // palette over the same classification).
+    let b64 = browser.eval(
+        "const b = window.basins.png(); let s = ''; \
+         for (const x of b) s += String.fromCharCode(x); return btoa(s);",
+    );
+    let png = base64::engine::general_purpose::STANDARD
+        .decode(b64.as_str().expect("basins.png() gives bytes"))
+        .unwrap();
+    let png = image::load_from_memory(&png).unwrap().to_rgba8();
+    assert_eq!(png.dimensions(), (512, 512));
+    let distinct: std::collections::HashSet<[u8; 4]> = png.pixels().map(|p| p.0).collect();
+    assert!(distinct.len() >= 9, "{} colours in the PNG", distinct.len());
     // The page shows a map: many pixels of the central panel in colours of
     // the microstate palette, not a blank canvas.
     std::thread::sleep(Duration::from_secs(2));

@@ -294,7 +294,11 @@ impl ExplorerApp {
         });
         ui.small("or drop a scene file on the page");
         ui.horizontal(|ui| {
-            if ui.button("download PNG").clicked() {
+            if ui
+                .button("download PNG")
+                .on_hover_text("the map's pixels in basins map's colours, without its captions")
+                .clicked()
+            {
                 result = Some(
                     self.map_png()
                         .and_then(|png| front.files.save("basins-map.png", png)),
