@@ -134,6 +134,74 @@ pub fn title_at_damping(title: &str, scene_b_tilde: f64, run_b_tilde: f64) -> St
     }
 }
 
+/// Changes to a scene: the CLI's slice and protocol flags, the Python
+/// keywords. `None` leaves a field as the scene has it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneEdit {
+    pub n: Option<usize>,
+    pub sizes: Option<Sizes>,
+    pub free: Option<usize>,
+    /// Every label but the free one, in label order (empty: keep).
+    pub partners: Vec<[f64; 2]>,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub window: Option<[f64; 4]>,
+    pub nudges: Option<u32>,
+    pub protocol: crate::model::ProtocolEdit,
+    pub color: Option<ColorMode>,
+    pub mark_rattlers: Option<bool>,
+    pub show_filled: Option<bool>,
+}
+
+impl SceneEdit {
+    /// `scene` with these changes, checked. A new N or size classes needs
+    /// new partners; a new damping is said in the title.
+    pub fn apply(&self, scene: &Scene) -> Result<Scene, BasinsError> {
+        let mut scene = scene.clone();
+        let n = self.n.unwrap_or(scene.system.n());
+        let sizes = self.sizes.unwrap_or(scene.system.sizes());
+        let resized = n != scene.system.n() || sizes != scene.system.sizes();
+        scene.system = System::new(n, sizes)?;
+        if let Some(f) = self.free {
+            scene.slice.free = f;
+        }
+        if !self.partners.is_empty() {
+            scene.slice.partners = self.partners.clone();
+        } else if resized && scene.slice.partners.len() != n - 1 {
+            return Err(BasinsError::invalid(format!(
+                "N = {n} needs {} partner positions (every label but the free one, in label order)",
+                n - 1
+            )));
+        }
+        if let Some(w) = self.width {
+            scene.slice.width = w;
+        }
+        if let Some(h) = self.height {
+            scene.slice.height = h;
+        }
+        if let Some(w) = self.window {
+            scene.slice.window = w;
+        }
+        if let Some(k) = self.nudges {
+            scene.slice.nudges = k;
+        }
+        let scene_b_tilde = scene.protocol.b_tilde;
+        scene.protocol = self.protocol.apply(scene.protocol)?;
+        scene.title = title_at_damping(&scene.title, scene_b_tilde, scene.protocol.b_tilde);
+        if let Some(c) = self.color {
+            scene.view.color = c;
+        }
+        if let Some(m) = self.mark_rattlers {
+            scene.view.mark_rattlers = m;
+        }
+        if let Some(f) = self.show_filled {
+            scene.view.show_filled = f;
+        }
+        scene.check()?;
+        Ok(scene)
+    }
+}
+
 /// How a map is shown.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct View {

@@ -367,6 +367,30 @@ impl Catalogue {
         Ok(catalogue)
     }
 
+    /// The catalogue at `path` if there is one (checked to be `system`'s),
+    /// else a new one: how maps and censuses share packing numbers.
+    pub fn load_for(path: Option<&Path>, system: &System) -> Result<Self, BasinsError> {
+        match path {
+            Some(p) if p.exists() => {
+                let c = Catalogue::load(p)?;
+                if c.n != system.n() || c.sizes != system.sizes() {
+                    return Err(BasinsError::Scene {
+                        path: p.to_path_buf(),
+                        message: format!(
+                            "catalogue is for N = {} {}, not N = {} {}",
+                            c.n,
+                            c.sizes,
+                            system.n(),
+                            system.sizes()
+                        ),
+                    });
+                }
+                Ok(c)
+            }
+            _ => Ok(Catalogue::new(system)),
+        }
+    }
+
     /// Whether a catalogue read from a file is one that classification can
     /// use: a valid system, and every label, position list and number in
     /// range, so that a catalogue edited by hand (or made for another N) is

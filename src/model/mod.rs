@@ -15,5 +15,5 @@ pub mod system;
 
 pub use finder::{FinderOptions, RunResult, Status, find_packing};
 pub use precision::{F32Protocol, Precision};
-pub use protocol::{Preset, Protocol};
+pub use protocol::{Preset, Protocol, ProtocolEdit};
 pub use system::{Sizes, System};

@@ -224,6 +224,64 @@ impl crate::Choice for Preset {
     }
 }
 
+/// A preset and the fields that override it: what the CLI's protocol flags,
+/// the Python keywords and a scene's `[protocol]` table each say.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ProtocolEdit {
+    /// Replaces every accuracy knob; `b_tilde` stays the protocol's own
+    /// (the damping is the physics under study, not an accuracy knob).
+    pub preset: Option<Preset>,
+    pub b_tilde: Option<f64>,
+    pub dt_tilde: Option<f64>,
+    pub dphi: Option<f64>,
+    pub k_tol: Option<f64>,
+    pub v_tol: Option<f64>,
+    pub max_relax_steps: Option<u64>,
+    pub escape: Option<f64>,
+    pub confirm_k_tol: Option<f64>,
+    pub saddle_retries: Option<u32>,
+    pub damping_scaled_k_tol: Option<bool>,
+}
+
+impl ProtocolEdit {
+    /// `protocol` with the preset, then every given field, applied; refused
+    /// (naming the field) when the result cannot run.
+    pub fn apply(&self, protocol: Protocol) -> Result<Protocol, BasinsError> {
+        let mut protocol = match self.preset {
+            // It used to reset b_tilde to 1, so `fig2-b0.1.toml --preset
+            // reference` ran at b_tilde = 1.
+            Some(p) => Protocol {
+                b_tilde: protocol.b_tilde,
+                ..p.protocol()
+            },
+            None => protocol,
+        };
+        let set = |v: Option<f64>, t: &mut f64| {
+            if let Some(v) = v {
+                *t = v;
+            }
+        };
+        set(self.b_tilde, &mut protocol.b_tilde);
+        set(self.dt_tilde, &mut protocol.dt_tilde);
+        set(self.dphi, &mut protocol.dphi);
+        set(self.k_tol, &mut protocol.k_tol);
+        set(self.v_tol, &mut protocol.v_tol);
+        set(self.escape, &mut protocol.escape);
+        set(self.confirm_k_tol, &mut protocol.confirm_k_tol);
+        if let Some(m) = self.max_relax_steps {
+            protocol.max_relax_steps = m;
+        }
+        if let Some(r) = self.saddle_retries {
+            protocol.saddle_retries = r;
+        }
+        if let Some(d) = self.damping_scaled_k_tol {
+            protocol.damping_scaled_k_tol = d;
+        }
+        protocol.validate()?;
+        Ok(protocol)
+    }
+}
+
 /// [`Protocol::damping_scaled_k_tol`] above `b_tilde = 1`: `K_tol b_tilde^-4`.
 pub const K_TOL_STRONG_POWER: i32 = 4;
 /// [`Protocol::damping_scaled_k_tol`] below this damping: `K_tol (b_tilde /

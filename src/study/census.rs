@@ -435,6 +435,32 @@ pub fn finish(
     Ok(report)
 }
 
+/// [`run_resumable`] then [`finish`]: a whole census (every shard) run and
+/// reported, its wall time included (what `basins census` and Python's
+/// `basins.census` return).
+pub fn run_and_finish(
+    run: &CensusRun,
+    engine: &dyn Engine,
+    catalogue: &mut Catalogue,
+    profile: &ProfileOptions,
+    precision: Precision,
+    control: &Control,
+    resumed: &mut dyn FnMut(usize),
+) -> Result<CensusReport, BasinsError> {
+    let started = Instant::now();
+    let records = run_resumable(run, engine, control, resumed)?;
+    let mut report = finish(
+        run.spec,
+        &records,
+        catalogue,
+        profile,
+        engine.describe(),
+        precision,
+    )?;
+    report.elapsed_s = started.elapsed().as_secs_f64();
+    Ok(report)
+}
+
 /// Run a whole census in memory (no checkpoint) and report it.
 pub fn run_census(
     system: &System,

@@ -19,7 +19,7 @@ use crate::model::{Precision, Protocol, RunResult, Sizes};
 use crate::scene::{Scene, Slice};
 
 /// One pixel of a map.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PixelRecord {
     pub col: u32,
     pub row: u32,

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use clap::Args;
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 
@@ -11,8 +11,8 @@ use basins::backend::{BackendChoice, EngineRequest, Selected};
 use basins::engine::cpu::CpuLanes;
 use basins::gpu::KernelLayout;
 use basins::model::classify::Catalogue;
-use basins::model::{Precision, Preset, Protocol, Sizes, System};
-use basins::scene::Scene;
+use basins::model::{Precision, Preset, Protocol, ProtocolEdit, Sizes, System};
+use basins::scene::{Scene, SceneEdit};
 
 /// The parser of a library [`Choice`]: its names, each with its help line.
 pub fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
@@ -71,40 +71,24 @@ pub struct ProtocolArgs {
 }
 
 impl ProtocolArgs {
-    pub fn apply(&self, mut protocol: Protocol) -> Result<Protocol> {
-        if let Some(p) = self.preset {
-            // b_tilde is the physics under study, not an accuracy knob: a
-            // preset keeps the scene's (as the explorer's preset menu does).
-            // It used to reset it to 1, so `fig2-b0.1.toml --preset
-            // reference` ran at b_tilde = 1.
-            protocol = Protocol {
-                b_tilde: protocol.b_tilde,
-                ..p.protocol()
-            };
+    pub fn edit(&self) -> ProtocolEdit {
+        ProtocolEdit {
+            preset: self.preset,
+            b_tilde: self.b_tilde,
+            dt_tilde: self.dt_tilde,
+            dphi: self.dphi,
+            k_tol: self.k_tol,
+            v_tol: self.v_tol,
+            max_relax_steps: self.max_relax_steps,
+            escape: self.escape,
+            confirm_k_tol: self.confirm_k_tol,
+            saddle_retries: self.saddle_retries,
+            damping_scaled_k_tol: self.damping_scaled_k_tol,
         }
-        let set = |v: Option<f64>, t: &mut f64| {
-            if let Some(v) = v {
-                *t = v;
-            }
-        };
-        set(self.b_tilde, &mut protocol.b_tilde);
-        set(self.dt_tilde, &mut protocol.dt_tilde);
-        set(self.dphi, &mut protocol.dphi);
-        set(self.k_tol, &mut protocol.k_tol);
-        set(self.v_tol, &mut protocol.v_tol);
-        set(self.escape, &mut protocol.escape);
-        set(self.confirm_k_tol, &mut protocol.confirm_k_tol);
-        if let Some(m) = self.max_relax_steps {
-            protocol.max_relax_steps = m;
-        }
-        if let Some(r) = self.saddle_retries {
-            protocol.saddle_retries = r;
-        }
-        if let Some(d) = self.damping_scaled_k_tol {
-            protocol.damping_scaled_k_tol = d;
-        }
-        protocol.validate()?;
-        Ok(protocol)
+    }
+
+    pub fn apply(&self, protocol: Protocol) -> Result<Protocol> {
+        Ok(self.edit().apply(protocol)?)
     }
 }
 
@@ -204,56 +188,25 @@ impl ProfileFlags {
     }
 }
 
-pub fn apply_slice(scene: &mut Scene, args: &SliceArgs) -> Result<()> {
-    let n = args.n.unwrap_or(scene.system.n());
-    let sizes = args.sizes.unwrap_or(scene.system.sizes());
-    let resized = n != scene.system.n() || sizes != scene.system.sizes();
-    scene.system = System::new(n, sizes)?;
-    if let Some(f) = args.free {
-        scene.slice.free = f;
-    }
-    if !args.partners.is_empty() {
-        scene.slice.partners = args.partners.clone();
-    } else if resized && scene.slice.partners.len() != n - 1 {
-        bail!(
-            "N = {n} needs {} --partner X,Y flags (every label but the free one, in label order)",
-            n - 1
-        );
-    }
-    if let Some(w) = args.width {
-        scene.slice.width = w;
-    }
-    if let Some(h) = args.height {
-        scene.slice.height = h;
-    }
-    if let Some(w) = args.window {
-        scene.slice.window = w;
-    }
-    if let Some(k) = args.nudges {
-        scene.slice.nudges = k;
-    }
-    scene.check()?;
-    Ok(())
+/// The scene these slice and protocol flags make of `scene`.
+pub fn edit_scene(scene: &Scene, slice: &SliceArgs, protocol: &ProtocolArgs) -> Result<Scene> {
+    let edit = SceneEdit {
+        n: slice.n,
+        sizes: slice.sizes,
+        free: slice.free,
+        partners: slice.partners.clone(),
+        width: slice.width,
+        height: slice.height,
+        window: slice.window,
+        nudges: slice.nudges,
+        protocol: protocol.edit(),
+        ..SceneEdit::default()
+    };
+    Ok(edit.apply(scene)?)
 }
 
 pub fn load_catalogue(path: Option<&Path>, system: &System) -> Result<Catalogue> {
-    match path {
-        Some(p) if p.exists() => {
-            let c = Catalogue::load(p)?;
-            if c.n != system.n() || c.sizes != system.sizes() {
-                bail!(
-                    "{}: catalogue is for N = {} {}, not N = {} {}",
-                    p.display(),
-                    c.n,
-                    c.sizes,
-                    system.n(),
-                    system.sizes()
-                );
-            }
-            Ok(c)
-        }
-        _ => Ok(Catalogue::new(system)),
-    }
+    Ok(Catalogue::load_for(path, system)?)
 }
 
 pub fn parse_pair(s: &str) -> Result<[f64; 2], String> {

@@ -69,12 +69,14 @@ pub fn run_explore(args: ExploreArgs) -> Result<()> {
             ..Preset::Quick.protocol()
         };
     }
-    apply_slice(&mut scene, &args.slice)?;
+    scene = Scene {
+        title: scene.title.clone(),
+        ..edit_scene(&scene, &args.slice, &args.protocol)?
+    };
     if let Some(r) = args.resolution {
         scene.slice.width = r;
         scene.slice.height = r;
     }
-    scene.protocol = args.protocol.apply(scene.protocol)?;
     if let Some(c) = args.color {
         scene.view.color = c;
     }

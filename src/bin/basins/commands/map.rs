@@ -64,11 +64,7 @@ pub struct MapArgs {
 
 pub fn run_map(args: MapArgs) -> Result<()> {
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
-    apply_slice(&mut scene, &args.slice)?;
-    let scene_b_tilde = scene.protocol.b_tilde;
-    scene.protocol = args.protocol.apply(scene.protocol)?;
-    scene.title =
-        basins::scene::title_at_damping(&scene.title, scene_b_tilde, scene.protocol.b_tilde);
+    scene = edit_scene(&scene, &args.slice, &args.protocol)?;
     if let Some(c) = args.color {
         scene.view.color = c;
     }

@@ -107,9 +107,12 @@ pub fn run_measure(args: MeasureArgs) -> Result<()> {
         return replot(from, args.plot.as_deref());
     }
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
-    apply_slice(&mut scene, &args.slice)?;
     let scene_b_tilde = scene.protocol.b_tilde;
-    scene.protocol = args.protocol.apply(scene.protocol)?;
+    // The sweep names each run's damping in its title; one run keeps the scene's.
+    scene = Scene {
+        title: scene.title.clone(),
+        ..edit_scene(&scene, &args.slice, &args.protocol)?
+    };
     scene.check()?;
     basins::output::check_all([
         (Some(args.output.as_path()), "-o"),

@@ -1,0 +1,795 @@
+"""basins: basins of attraction of mechanically stable packings of frictionless disks.
+
+The same library as the ``basins`` command line and the explorer (a Rust
+crate), called directly, with numpy arrays in and out:
+
+>>> import basins
+>>> scene = basins.Scene(width=16, height=16, preset="fast")   # the paper's Fig. 2 slice
+>>> m = basins.map(scene, backend="cpu")
+>>> m.microstate.shape
+(16, 16)
+
+Engines run without the GIL; Ctrl-C raises ``KeyboardInterrupt`` within a
+fraction of a second (records files keep what finished); ``progress=True``
+shows a tqdm bar when tqdm is installed, or pass a callable
+``progress(done, total)``. Bad values raise ``ValueError`` with the
+library's message, a missing GPU ``basins.GpuError``.
+
+``docs/model.md`` in the repository is the physics contract; ``docs/python.md``
+describes this package.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _basins
+from ._basins import GpuError, Protocol, Scene
+
+__all__ = [
+    "BasinMap",
+    "CensusReport",
+    "GammaFit",
+    "GpuError",
+    "MapDiff",
+    "Measures",
+    "PackingCount",
+    "Profile",
+    "Protocol",
+    "Richness",
+    "Runs",
+    "Scene",
+    "Share",
+    "UncertaintyReport",
+    "census",
+    "diff",
+    "map",
+    "measures",
+    "run",
+    "uncertainty",
+]
+
+__version__ = _basins.VERSION
+
+PathLike = Union[str, "os.PathLike[str]"]
+Progress = Union[None, bool, Callable[[int, int], Any]]
+
+PRESETS: Tuple[str, ...] = tuple(_basins._choices("preset"))
+BACKENDS: Tuple[str, ...] = tuple(_basins._choices("backend"))
+
+
+class _TextBar:
+    """A progress line on stderr, for progress=True without tqdm."""
+
+    def __init__(self, total: int, desc: str) -> None:
+        self.total, self.desc, self.n, self._last = total, desc, 0, -1
+
+    def update(self, k: int) -> None:
+        self.n += k
+        percent = 100 * self.n // max(self.total, 1)
+        if percent != self._last:
+            self._last = percent
+            print(f"\r{self.desc}: {self.n}/{self.total} ({percent}%)", end="", file=sys.stderr)
+
+    def close(self) -> None:
+        print(file=sys.stderr)
+
+
+def _progress(progress: Progress, total: int, desc: str):
+    """The engine's increment callback and a closer, for a progress argument."""
+    if progress is None or progress is False:
+        return None, lambda: None
+    if progress is True:
+        try:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=total, desc=desc, unit="runs")
+        except ImportError:
+            bar = _TextBar(total, desc)
+        return bar.update, bar.close
+    if not callable(progress):
+        raise TypeError("progress must be None, True, False or a callable progress(done, total)")
+    done = [0]
+
+    def tick(k: int) -> None:
+        done[0] += k
+        progress(done[0], total)
+
+    return tick, lambda: None
+
+
+def _run(progress: Progress, total: int, desc: str, call: Callable[[Any], Any]):
+    tick, close = _progress(progress, total, desc)
+    try:
+        return call(tick)
+    finally:
+        close()
+
+
+def _path(p: Optional[PathLike]) -> Optional[str]:
+    return None if p is None else os.fspath(p)
+
+
+# ---------------------------------------------------------------- maps
+
+
+class BasinMap:
+    """A microstate basin map: every pixel of a scene's slice, run and classified.
+
+    Every array has shape ``(height, width)``, row 0 at the top (the top of
+    the box, as in the figure), and holds what the CSV of ``basins map
+    --data`` holds for that pixel: integers are -1 and reals NaN where the
+    CSV's field is empty.
+
+    Attributes:
+        scene: the :class:`Scene` that was run.
+        microstate, packing, polarization, permutation: catalogue numbers (int64).
+        status: the finder's end state by name (``"jammed"``, ``"relax-failed"``,
+            ..., ``"not-run"``).
+        phi_j, v_per_n: packing fraction and energy per disk at the end (float64).
+        md_steps, compression_steps: cost of each run (int64).
+        n_rattlers: rattlers of the final packing (int64).
+        determined: whether all nudged copies reached one final configuration
+            (bool; False also where that is unknown: a pixel filled by boundary
+            refinement or not run; ``None`` for a map made without nudges).
+        outcomes: distinct final configurations among the nudged copies
+            (int64, -1 where unknown; ``None`` without nudges).
+        computed: the pixel was run (bool); with ``refine="boundary"`` the
+            others were filled from their tile's border.
+        finished: the pixel has a result (False only after an interrupt).
+        final_positions: shape ``(height, width, N, 2)``.
+        starts: the free disk's start, shape ``(height, width, 2)``.
+        engine, precision, elapsed_s: what ran, in which precision, how long.
+    """
+
+    microstate: np.ndarray
+    packing: np.ndarray
+    polarization: np.ndarray
+    permutation: np.ndarray
+    status: np.ndarray
+    phi_j: np.ndarray
+    v_per_n: np.ndarray
+    md_steps: np.ndarray
+    compression_steps: np.ndarray
+    n_rattlers: np.ndarray
+    determined: Optional[np.ndarray]
+    outcomes: Optional[np.ndarray]
+    computed: np.ndarray
+    filled: np.ndarray
+    finished: np.ndarray
+    final_positions: np.ndarray
+    starts: np.ndarray
+
+    def __init__(self, raw: "_basins.Map") -> None:
+        self._raw = raw
+        self._load()
+
+    def _load(self) -> None:
+        raw = self._raw
+        arrays = raw.arrays()
+        scene = raw.scene
+        shape = (scene.height, scene.width)
+        arrays["status"] = np.array(arrays["status"], dtype=str).reshape(shape)
+        arrays.setdefault("determined", None)
+        arrays.setdefault("outcomes", None)
+        for name, value in arrays.items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            setattr(self, name, value)
+        self.scene: Scene = scene
+        self.engine: str = raw.engine
+        self.precision: str = raw.precision
+        self.elapsed_s: float = raw.elapsed_s
+
+    @property
+    def shape(self) -> Tuple[int, int]:
+        return (self.scene.height, self.scene.width)
+
+    def arrays(self) -> Dict[str, np.ndarray]:
+        """Every array by name, for ``numpy.savez(path, **m.arrays())``."""
+        names = [
+            "microstate", "packing", "polarization", "permutation", "status", "phi_j",
+            "v_per_n", "md_steps", "compression_steps", "n_rattlers", "determined",
+            "outcomes", "computed", "filled", "finished", "final_positions", "starts",
+        ]
+        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+
+    def summary(self) -> Dict[str, Any]:
+        """The counts ``basins map`` prints (pixels, MS, microstates, packings, ...)."""
+        return json.loads(self._raw.summary_json())
+
+    def catalogue(self) -> Dict[str, Any]:
+        """The packing catalogue the numbers refer to (its JSON, as a dict)."""
+        return json.loads(self._raw.catalogue_json())
+
+    def csv(self) -> str:
+        """The CSV text ``basins map --data`` writes for this map."""
+        return self._raw.csv()
+
+    def to_csv(self, path: PathLike) -> None:
+        """Write exactly what ``basins map --data PATH`` writes."""
+        self._raw.write_csv(os.fspath(path))
+
+    def to_png(self, path: PathLike, scale: Optional[int] = None) -> None:
+        """Write exactly what ``basins map -o PATH`` writes (scale: PNG pixels per map pixel)."""
+        self._raw.write_png(os.fspath(path), scale)
+
+    def measures(self, box_side: int = 5) -> "Measures":
+        """Boundary fraction and basin entropies (:func:`measures`)."""
+        return measures(self, box_side)
+
+    def __getstate__(self) -> Dict[str, Any]:
+        return {"raw": self._raw}
+
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        self._raw = state["raw"]
+        self._load()
+
+    def __repr__(self) -> str:
+        s = self.summary()
+        return (
+            f"<basins.BasinMap {self.scene.width}x{self.scene.height} '{self.scene.title}': "
+            f"{s['microstates']} microstates of {s['packings']} packings, "
+            f"{s['unstable']} unstable, {s['failed']} failed; {self.engine}>"
+        )
+
+
+def map(
+    scene: Optional[Scene] = None,
+    *,
+    nudges: Optional[int] = None,
+    refine: str = "full",
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    catalogue: Optional[PathLike] = None,
+    records: Optional[PathLike] = None,
+    batch: int = 256,
+    progress: Progress = None,
+) -> BasinMap:
+    """Compute a microstate basin map, as ``basins map`` does.
+
+    Args:
+        scene: the slice (default: the paper's Fig. 2 slice, ``Scene()``).
+        nudges: run K nudged copies of every start (docs/determinacy.md);
+            default: the scene's.
+        refine: ``"full"`` runs every pixel; ``"boundary"`` runs tile borders
+            and fills a tile whose border agrees.
+        backend: ``"auto"``, ``"cpu"`` or ``"gpu"``.
+        precision: the GPU kernel's ``"f64"`` or ``"f32"`` (the CPU engine is f64).
+        threads: CPU threads (default: every core).
+        cpu_lanes: the CPU engine's SIMD lanes (every kind gives the same bits).
+        catalogue: a packing catalogue (JSON) loaded if present and saved
+            after, so that maps and censuses share numbers.
+        records: a JSON-lines file every finished batch is appended to; the
+            same call after an interrupt resumes from it.
+        batch: pixels per engine batch with records.
+        progress: True for a progress bar, or a callable ``progress(done, total)``.
+    """
+    scene = Scene() if scene is None else scene
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a basins.Scene, got {type(scene).__name__}")
+    k = scene.nudges if nudges is None else nudges
+    total = scene.width * scene.height * (k + 1)
+    raw = _run(
+        progress,
+        total,
+        "map",
+        lambda tick: _basins.map(
+            scene,
+            nudges=nudges,
+            refine=refine,
+            backend=backend,
+            precision=precision,
+            threads=threads,
+            cpu_lanes=cpu_lanes,
+            catalogue=_path(catalogue),
+            records=_path(records),
+            batch=batch,
+            progress=tick,
+        ),
+    )
+    return BasinMap(raw)
+
+
+# ---------------------------------------------------------------- measures
+
+
+@dataclass(frozen=True)
+class Measures:
+    """Basin boundary measures of a map in boxes of ``box_side`` pixels
+    (Daza et al.'s basin entropy): ``s_b`` over every box, ``s_bb`` over the
+    boxes on a boundary, and the share of boxes on a boundary."""
+
+    box_side: int
+    boxes: int
+    boundary_boxes: int
+    boundary_fraction: float
+    boundary_pixels: float
+    s_b: float
+    s_bb: float
+    outcomes: int
+
+    @property
+    def fractal_by_log2(self) -> bool:
+        """``s_bb > ln 2``: Daza et al.'s sufficient test for a fractal boundary."""
+        return self.s_bb > float(np.log(2.0))
+
+
+def measures(m: BasinMap, box_side: int = 5) -> Measures:
+    """Boundary fraction, ``S_b`` and ``S_bb`` of a map, as ``basins map`` prints them."""
+    if not isinstance(m, BasinMap):
+        raise TypeError("measures() takes a basins.BasinMap")
+    return Measures(**json.loads(m._raw.measures_json(box_side)))
+
+
+@dataclass(frozen=True)
+class UncertaintyReport:
+    """The uncertainty exponent study of a slice (``basins measure``).
+
+    ``eps`` and ``uncertain_fraction`` are the perturbation sizes and the share
+    of starts whose outcome a nudge of that size changes; ``alpha`` is the fitted
+    exponent of ``f(eps) ~ eps^alpha`` (``None`` without a fit) with its
+    standard error; ``alpha_above_floor`` fits ``f - f_0`` above the map's
+    round-off floor. ``report`` is the whole JSON ``basins measure`` writes.
+    """
+
+    eps: np.ndarray
+    uncertain_fraction: np.ndarray
+    alpha: Optional[float]
+    alpha_se: Optional[float]
+    alpha_above_floor: Optional[float]
+    measures: Measures
+    report: Dict[str, Any] = field(repr=False)
+
+
+def uncertainty(
+    scene: Scene,
+    *,
+    eps: Optional[Sequence[float]] = None,
+    directions: int = 4,
+    box_side: int = 5,
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    progress: Progress = None,
+) -> UncertaintyReport:
+    """The uncertainty exponent of a slice, as ``basins measure`` computes it:
+    the map, then ``directions`` nudges of the free disk at every size in
+    ``eps`` (default: 1e-15 ... 1e-3 below half a pixel, and a pixel)."""
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a basins.Scene, got {type(scene).__name__}")
+    n_eps = len(eps) if eps is not None else 6
+    total = scene.width * scene.height * ((scene.nudges + 1) + n_eps * directions)
+    text = _run(
+        progress,
+        total,
+        "uncertainty",
+        lambda tick: _basins.uncertainty(
+            scene,
+            eps=None if eps is None else [float(e) for e in eps],
+            directions=directions,
+            box_side=box_side,
+            backend=backend,
+            precision=precision,
+            threads=threads,
+            cpu_lanes=cpu_lanes,
+            progress=tick,
+        ),
+    )
+    r = json.loads(text)
+    fit = r.get("fit") or {}
+    above = r.get("fit_above_floor") or {}
+    return UncertaintyReport(
+        eps=np.array([p["eps"] for p in r["points"]], dtype=float),
+        uncertain_fraction=np.array([p["uncertain"]["fraction"] for p in r["points"]], dtype=float),
+        alpha=fit.get("alpha"),
+        alpha_se=fit.get("alpha_se"),
+        alpha_above_floor=above.get("alpha"),
+        measures=Measures(**r["entropy"]),
+        report=r,
+    )
+
+
+# ---------------------------------------------------------------- diffs
+
+
+@dataclass(frozen=True)
+class Share:
+    """``count`` of ``of`` with its fraction and 95% (Wilson) interval."""
+
+    count: int
+    of: int
+    fraction: float
+    ci95: Tuple[float, float]
+
+    @staticmethod
+    def _of(d: Optional[Dict[str, Any]]) -> Optional["Share"]:
+        if d is None:
+            return None
+        return Share(d["count"], d["of"], d["fraction"], tuple(d["ci95"]))
+
+
+class MapDiff:
+    """Two maps of one slice compared by final configuration (``basins diff``).
+
+    ``classes`` has shape ``(height, width)``: ``"unchanged"``,
+    ``"changed-determined"`` (protocol dependence), ``"changed-undetermined"``
+    (round-off), ``"changed-unknown"`` (a map without nudges) or
+    ``"not-compared"``. The counts are :class:`Share` values.
+    """
+
+    def __init__(self, raw: "_basins.Diff") -> None:
+        self._raw = raw
+        d = json.loads(raw.json())
+        self.a: str = d["a"]
+        self.b: str = d["b"]
+        self.width: int = d["width"]
+        self.height: int = d["height"]
+        self.compared: int = d["compared"]
+        self.unchanged = Share._of(d["unchanged"])
+        self.changed = Share._of(d["changed"])
+        self.changed_determined = Share._of(d["changed_determined"])
+        self.changed_undetermined = Share._of(d["changed_undetermined"])
+        self.changed_unknown = Share._of(d["changed_unknown"])
+        self.determined_in_both: Optional[int] = d["determined_in_both"]
+        self.classes = np.array(raw.classes(), dtype=str).reshape(self.height, self.width)
+
+    def to_json(self, path: PathLike) -> None:
+        """Write what ``basins diff --json`` writes."""
+        self._raw.save_json(os.fspath(path))
+
+    def to_png(self, path: PathLike, scale: Optional[int] = None) -> None:
+        """Write what ``basins diff -o`` writes."""
+        self._raw.write_png(os.fspath(path), scale)
+
+    def __str__(self) -> str:
+        return self._raw.text()
+
+    def __repr__(self) -> str:
+        return f"<basins.MapDiff {self.a} vs {self.b}: {self.changed.count} of {self.compared} changed>"
+
+
+def diff(a: Union[BasinMap, PathLike], b: Union[BasinMap, PathLike]) -> MapDiff:
+    """Compare two maps of one slice (BasinMap objects or CSV paths)."""
+
+    def side(x: Any) -> Any:
+        if isinstance(x, BasinMap):
+            return x._raw
+        if isinstance(x, (str, os.PathLike)):
+            return os.fspath(x)
+        raise TypeError("diff() takes two basins.BasinMap objects or CSV paths")
+
+    return MapDiff(_basins.diff(side(a), side(b)))
+
+
+# ---------------------------------------------------------------- censuses
+
+
+@dataclass(frozen=True)
+class GammaFit:
+    """The Gamma law fitted to a basin profile: mean, shape ``k`` and scale ``theta``."""
+
+    mean: float
+    k: float
+    theta: float
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A basin profile over logarithmic bins of the distance ``l`` of start
+    to final packing: ``s`` is ``S_n(l)`` (a density, ``int S_n dl = P_n``),
+    ``f`` is ``f_n(l)`` with its Poisson error ``f_err``; ``edges`` has one
+    more entry than the others; ``centres`` are the bins' geometric centres."""
+
+    edges: np.ndarray
+    counts: np.ndarray
+    s: np.ndarray
+    f: np.ndarray
+    f_err: np.ndarray
+    moments: np.ndarray
+    gamma: Optional[GammaFit]
+
+    @property
+    def centres(self) -> np.ndarray:
+        return np.sqrt(self.edges[:-1] * self.edges[1:])
+
+    @staticmethod
+    def _of(d: Dict[str, Any]) -> "Profile":
+        arr = lambda k: np.array([np.nan if v is None else v for v in d[k]], dtype=float)  # noqa: E731
+        g = d.get("gamma")
+        return Profile(
+            edges=arr("edges"),
+            counts=arr("counts"),
+            s=arr("s"),
+            f=arr("f"),
+            f_err=arr("f_err"),
+            moments=arr("moments"),
+            gamma=None if g is None else GammaFit(**g),
+        )
+
+
+@dataclass(frozen=True)
+class PackingCount:
+    """One distinct packing as a census saw it: catalogue ``id``, ``count``,
+    ``P_n`` (``fraction``) with its 95% Wilson interval, ``phi_j``,
+    rattlers, polarizations seen and by symmetry, microstates seen, its
+    profile, and (with nudges) how many of its starts round-off decides."""
+
+    id: int
+    count: int
+    fraction: float
+    fraction_ci: Tuple[float, float]
+    phi_j: float
+    rattlers: int
+    polarizations: int
+    polarizations_total: int
+    microstates_seen: int
+    profile: Profile
+    undetermined: Optional[int]
+
+
+@dataclass(frozen=True)
+class Richness:
+    """Chao1 and Good-Turing on the packings' counts: the number of distinct
+    packings the sample predicts (with a 95% interval) and the chance that
+    one more MS start finds a new one."""
+
+    observed: int
+    samples: int
+    singletons: int
+    doubletons: int
+    chao1: float
+    chao1_ci95: Tuple[float, float]
+    unseen_mass: float
+
+
+class CensusReport:
+    """A census (Method 2), holding what ``basins census --json`` writes.
+
+    Attributes mirror the JSON's keys: ``n``, ``sizes``, ``seed``,
+    ``samples``, ``protocol`` (a :class:`Protocol`), ``backend``,
+    ``distinct_packings`` (:class:`PackingCount`, most probable first),
+    ``microstates_seen``, ``microstates_by_formula``, ``unstable``,
+    ``failed``, ``failed_by_status``, ``average_profile`` (``S(l)``),
+    ``richness`` (Chao1), ``undetermined``, ``unstable_states``,
+    ``mean_md_steps``, ``elapsed_s``, ... ``P_n`` is
+    ``report.probabilities`` (an array in that order).
+    """
+
+    def __init__(self, raw: "_basins.Census") -> None:
+        self._raw = raw
+        d = json.loads(raw.json())
+        self.json: Dict[str, Any] = d
+        self.n: int = d["n"]
+        self.sizes: str = d["sizes"]
+        self.seed: int = d["seed"]
+        self.samples: int = d["samples"]
+        self.protocol = Protocol(**d["protocol"])
+        self.protocol_description: str = d["protocol_description"]
+        self.backend: str = d["backend"]
+        self.distinct_packings: List[PackingCount] = [
+            PackingCount(
+                id=p["id"],
+                count=p["count"],
+                fraction=p["fraction"],
+                fraction_ci=tuple(p["fraction_ci"]),
+                phi_j=p["phi_j"],
+                rattlers=p["rattlers"],
+                polarizations=p["polarizations"],
+                polarizations_total=p["polarizations_total"],
+                microstates_seen=p["microstates_seen"],
+                profile=Profile._of(p["profile"]),
+                undetermined=p.get("undetermined"),
+            )
+            for p in d["distinct_packings"]
+        ]
+        self.microstates_seen: int = d["microstates_seen"]
+        self.microstates_by_formula: float = d["microstates_by_formula"]
+        self.unstable: int = d["unstable"]
+        self.failed: int = d["failed"]
+        self.failed_by_status: Dict[str, int] = d["failed_by_status"]
+        self.average_profile = Profile._of(d["average_profile"])
+        self.distance_without_rattlers: bool = d["distance_without_rattlers"]
+        self.mean_md_steps: float = d["mean_md_steps"]
+        self.mean_compression_steps: float = d["mean_compression_steps"]
+        self.elapsed_s: float = d["elapsed_s"]
+        self.precision: str = d["precision"]
+        self.expected_error: str = d["expected_error"]
+        self.nudges: int = d["nudges"]
+        self.undetermined = Share._of(d.get("undetermined"))
+        r = d.get("richness")
+        self.richness: Optional[Richness] = None
+        if r is not None:
+            self.richness = Richness(**{**r, "chao1_ci95": tuple(r["chao1_ci95"])})
+        self.unstable_states: List[Dict[str, Any]] = d.get("unstable_states", [])
+
+    @property
+    def probabilities(self) -> np.ndarray:
+        """``P_n`` of every packing found, most probable first."""
+        return np.array([p.fraction for p in self.distinct_packings])
+
+    @property
+    def intervals(self) -> np.ndarray:
+        """95% intervals of ``P_n``, shape (packings, 2)."""
+        return np.array([p.fraction_ci for p in self.distinct_packings]).reshape(-1, 2)
+
+    def to_json(self, path: PathLike) -> None:
+        """Write exactly what ``basins census --json PATH`` writes."""
+        self._raw.save_json(os.fspath(path))
+
+    def __str__(self) -> str:
+        return self._raw.text()
+
+    def __repr__(self) -> str:
+        return (
+            f"<basins.CensusReport N = {self.n} {self.sizes}, {self.samples} samples: "
+            f"{len(self.distinct_packings)} packings, {self.unstable} unstable, {self.failed} failed>"
+        )
+
+    def __getstate__(self) -> Dict[str, Any]:
+        return {"raw": self._raw}
+
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        self.__init__(state["raw"])
+
+
+def census(
+    n: int,
+    sizes: str,
+    samples: int,
+    *,
+    seed: int = 1,
+    protocol: Optional[Protocol] = None,
+    preset: Optional[str] = None,
+    b_tilde: Optional[float] = None,
+    nudges: int = 0,
+    records: Optional[PathLike] = None,
+    batch: int = 256,
+    catalogue: Optional[PathLike] = None,
+    bins: int = 40,
+    exclude_rattlers: bool = False,
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    progress: Progress = None,
+) -> CensusReport:
+    """Count distinct packings and microstates from uniform random starts
+    (Method 2), as ``basins census`` does.
+
+    Args:
+        n, sizes: the system (``"mono"`` or ``"bi"``).
+        samples: starts; every one has its own random stream, so the first
+            K of a census are the census of K.
+        seed: the streams' seed (the CLI's default, 1).
+        protocol: a :class:`Protocol` (default: the reference);
+            ``preset`` and ``b_tilde`` apply on top of it.
+        nudges: K nudged copies of every start, to report the share
+            round-off decides.
+        records: a JSON-lines file every finished batch is appended to; the
+            same call after an interrupt resumes from it.
+        catalogue: a packing catalogue loaded if present and saved after.
+        bins, exclude_rattlers: the basin profiles' bins and distance.
+    """
+    k = nudges + 1
+    return CensusReport(
+        _run(
+            progress,
+            samples * k,
+            "census",
+            lambda tick: _basins.census(
+                n,
+                sizes,
+                samples,
+                seed=seed,
+                protocol=protocol,
+                preset=preset,
+                b_tilde=b_tilde,
+                nudges=nudges,
+                records=_path(records),
+                batch=batch,
+                catalogue=_path(catalogue),
+                bins=bins,
+                exclude_rattlers=exclude_rattlers,
+                backend=backend,
+                precision=precision,
+                threads=threads,
+                cpu_lanes=cpu_lanes,
+                progress=tick,
+            ),
+        )
+    )
+
+
+# ---------------------------------------------------------------- the finder
+
+
+@dataclass(frozen=True)
+class Runs:
+    """The packing finder's results on M starts: ``final_positions`` (M, N, 2),
+    ``phi_j``, ``v_per_n``, ``md_steps``, ``compression_steps`` and
+    ``status`` (M,); with ``classify=True`` also catalogue numbers
+    (``microstate``, ``packing``, ``polarization``, ``permutation``, -1
+    where not MS), ``n_rattlers``, ``unstable`` and the ``catalogue``."""
+
+    final_positions: np.ndarray
+    phi_j: np.ndarray
+    v_per_n: np.ndarray
+    md_steps: np.ndarray
+    compression_steps: np.ndarray
+    status: np.ndarray
+    engine: str
+    microstate: Optional[np.ndarray] = None
+    packing: Optional[np.ndarray] = None
+    polarization: Optional[np.ndarray] = None
+    permutation: Optional[np.ndarray] = None
+    n_rattlers: Optional[np.ndarray] = None
+    unstable: Optional[np.ndarray] = None
+    catalogue: Optional[Dict[str, Any]] = field(default=None, repr=False)
+
+    @property
+    def jammed(self) -> np.ndarray:
+        return self.status == "jammed"
+
+
+def run(
+    starts: Any,
+    protocol: Optional[Protocol] = None,
+    *,
+    sizes: str = "mono",
+    classify: bool = False,
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    progress: Progress = None,
+) -> Runs:
+    """Run the packing finder from arbitrary starts.
+
+    Args:
+        starts: positions of shape (M, N, 2) in the unit box, by label
+            (small disks first with ``sizes="bi"``).
+        protocol: a :class:`Protocol` (default: the reference).
+        sizes: ``"mono"`` or ``"bi"``.
+        classify: also number the final packings in a fresh catalogue.
+    """
+    a = np.asarray(starts)
+    if a.dtype == object or not (np.issubdtype(a.dtype, np.number) or a.dtype == bool):
+        raise TypeError(f"starts must be an array of numbers, got dtype {a.dtype}")
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.ndim != 3 or a.shape[2] != 2:
+        raise ValueError(f"starts must have shape (M, N, 2), got {a.shape}")
+    if a.shape[0] == 0:
+        raise ValueError("starts holds no start (M = 0)")
+    protocol = Protocol() if protocol is None else protocol
+    if not isinstance(protocol, Protocol):
+        raise TypeError("protocol must be a basins.Protocol")
+    d = _run(
+        progress,
+        a.shape[0],
+        "runs",
+        lambda tick: _basins.run(
+            a,
+            sizes,
+            protocol,
+            classify=classify,
+            backend=backend,
+            precision=precision,
+            threads=threads,
+            cpu_lanes=cpu_lanes,
+            progress=tick,
+        ),
+    )
+    d["status"] = np.array(d["status"], dtype=str)
+    if "catalogue" in d:
+        d["catalogue"] = json.loads(d["catalogue"])
+    return Runs(**d)

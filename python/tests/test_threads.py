@@ -1,0 +1,91 @@
+"""What a Python user expects of a long call: the GIL is released, Ctrl-C
+stops it within about a second, and records written so far stay."""
+
+import json
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+import basins
+
+# About 15 s on 2 cores: long enough to be interrupted and to watch.
+SLOW = dict(width=12, height=12)
+
+
+def interrupt_in(seconds: float):
+    """SIGINT to this process after `seconds`, as Ctrl-C would; returns when it was sent."""
+    sent = {}
+
+    def fire():
+        sent["at"] = time.monotonic()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Timer(seconds, fire)
+    timer.start()
+    return timer, sent
+
+
+def test_ctrl_c_raises_keyboard_interrupt_within_a_second():
+    timer, sent = interrupt_in(1.0)
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        basins.map(basins.Scene(**SLOW), backend="cpu")  # the reference protocol
+    raised = time.monotonic()
+    timer.join()
+    assert raised - started < 10, "the map finished before the interrupt"
+    assert raised - sent["at"] < 1.5, f"KeyboardInterrupt came {raised - sent['at']:.2f} s after SIGINT"
+
+
+def test_an_interrupted_census_keeps_its_records_and_resumes(cli, tmp_path):
+    records = tmp_path / "census.jsonl"
+    args = dict(seed=2, preset="fast", batch=8, backend="cpu", records=records)
+    timer, sent = interrupt_in(1.5)
+    with pytest.raises(KeyboardInterrupt):
+        basins.census(3, "mono", 240, **args)
+    timer.join()
+    kept = records.read_text().splitlines()
+    # A header and at least one finished batch, not all of them.
+    assert 1 + 8 <= len(kept) < 1 + 240, len(kept)
+    r = basins.census(3, "mono", 240, **args)
+    assert len(records.read_text().splitlines()) == 1 + 240
+    cli("census", "--n", "3", "--sizes", "mono", "--samples", "240", "--seed", "2",
+        "--preset", "fast", "--backend", "cpu", "--json", tmp_path / "cli.json")
+    want = json.loads((tmp_path / "cli.json").read_text())
+    want.pop("elapsed_s")
+    got = dict(r.json)
+    got.pop("elapsed_s")
+    assert got == want
+
+
+def test_the_gil_is_released_while_a_map_computes():
+    ticks = []
+    stop = threading.Event()
+
+    def other_python_thread():
+        while not stop.is_set():
+            ticks.append(time.monotonic())
+            time.sleep(0.005)
+
+    t = threading.Thread(target=other_python_thread)
+    t.start()
+    started = time.monotonic()
+    basins.map(basins.Scene(width=12, height=12, preset="fast"), backend="cpu")
+    elapsed = time.monotonic() - started
+    stop.set()
+    t.join()
+    during = [x for x in ticks if started <= x <= started + elapsed]
+    assert elapsed > 0.5, "the map was too quick to tell"
+    # Held by the map, the GIL would let the other thread run only every
+    # 50 ms at best; free, it ticks every ~5 ms.
+    assert len(during) > 0.4 * elapsed / 0.005, (len(during), elapsed)
+
+
+def test_a_progress_callback_that_raises_stops_the_run():
+    def fail(done, total):
+        raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        basins.map(basins.Scene(**SLOW), backend="cpu", progress=fail)
