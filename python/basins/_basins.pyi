@@ -1,0 +1,250 @@
+"""Type stubs of the native module `basins._basins` (python/src/lib.rs).
+
+`Scene`, `Protocol` and `GpuError` are public as `basins.Scene`,
+`basins.Protocol` and `basins.GpuError`; the rest is used by
+`basins/__init__.py`, whose functions are the public API.
+"""
+
+from os import PathLike
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+_Path = Union[str, PathLike[str]]
+_Tick = Optional[Callable[[int], Any]]
+
+VERSION: str
+
+class GpuError(RuntimeError):
+    """The GPU engine cannot run: no adapter, a missing feature or a lost device."""
+
+class Protocol:
+    """The packing-finder protocol (docs/model.md): the reference protocol,
+    or a named preset (`"reference"`, `"fast"`, `"survey"`, `"preview"`,
+    `"escape"`, `"quick"`), with any field overridden. A preset keeps
+    `b_tilde` (the damping is the physics under study, not an accuracy knob).
+    A value the finder cannot run with raises `ValueError` naming the field."""
+
+    def __init__(
+        self,
+        preset: Optional[str] = None,
+        *,
+        b_tilde: Optional[float] = None,
+        dt_tilde: Optional[float] = None,
+        dphi: Optional[float] = None,
+        k_tol: Optional[float] = None,
+        v_tol: Optional[float] = None,
+        max_relax_steps: Optional[int] = None,
+        escape: Optional[float] = None,
+        confirm_k_tol: Optional[float] = None,
+        saddle_retries: Optional[int] = None,
+        damping_scaled_k_tol: Optional[bool] = None,
+    ) -> None: ...
+    @property
+    def b_tilde(self) -> float:
+        """Damping `b_tilde = b sigma_s` (0.01 inertial ... 10 overdamped)."""
+    @property
+    def dt_tilde(self) -> float:
+        """Time step in units of the small diameter."""
+    @property
+    def dphi(self) -> float:
+        """First compression step in packing fraction."""
+    @property
+    def k_tol(self) -> float:
+        """Kinetic energy per disk that ends a relaxation."""
+    @property
+    def v_tol(self) -> float:
+        """Jamming window `V_tol <= V/N <= 2 V_tol`."""
+    @property
+    def max_relax_steps(self) -> int:
+        """MD steps after which a relaxation fails."""
+    @property
+    def escape(self) -> float:
+        """Saddle-escape kick per relaxation in units of sigma_s (0: off)."""
+    @property
+    def confirm_k_tol(self) -> float:
+        """K_tol of the jam confirmation (0: off)."""
+    @property
+    def saddle_retries(self) -> int:
+        """Saddle resolutions along the unstable mode (0: off)."""
+    @property
+    def damping_scaled_k_tol(self) -> bool:
+        """Whether K_tol scales with the damping outside 0.1 <= b_tilde <= 1."""
+    @property
+    def preset(self) -> Optional[str]:
+        """The preset whose accuracy knobs these are (`None`: custom)."""
+    def describe(self) -> str:
+        """One line: the preset (or "custom") and every value."""
+    def __eq__(self, other: object) -> bool: ...
+
+class Scene:
+    """A basin slice: the system, the protocol, the fixed partners, the free
+    disk's grid and how the map is shown, as a `.toml` scene file holds it.
+
+    `Scene(base=None, **changes)` is `base` (default: the paper's Fig. 2
+    slice) with the changes, checked; a new `n` or `sizes` needs new
+    `partners` (every label but the free one, in label order). A bad value
+    raises `ValueError` with the library's message (field and reason)."""
+
+    def __init__(
+        self,
+        base: Optional[Scene] = None,
+        *,
+        n: Optional[int] = None,
+        sizes: Optional[str] = None,
+        free: Optional[int] = None,
+        partners: Optional[Sequence[Tuple[float, float]]] = None,
+        window: Optional[Tuple[float, float, float, float]] = None,
+        width: Optional[int] = None,
+        height: Optional[int] = None,
+        nudges: Optional[int] = None,
+        protocol: Optional[Protocol] = None,
+        preset: Optional[str] = None,
+        b_tilde: Optional[float] = None,
+        dt_tilde: Optional[float] = None,
+        dphi: Optional[float] = None,
+        k_tol: Optional[float] = None,
+        v_tol: Optional[float] = None,
+        max_relax_steps: Optional[int] = None,
+        escape: Optional[float] = None,
+        confirm_k_tol: Optional[float] = None,
+        saddle_retries: Optional[int] = None,
+        damping_scaled_k_tol: Optional[bool] = None,
+        color: Optional[str] = None,
+        mark_rattlers: Optional[bool] = None,
+        show_filled: Optional[bool] = None,
+    ) -> None: ...
+    @staticmethod
+    def load(path: _Path) -> Scene:
+        """Read and check a scene file (TOML), as `basins map SCENE` does."""
+    @staticmethod
+    def from_toml(text: str, name: str = "<text>") -> Scene:
+        """Parse scene text; `name` names the source in error messages."""
+    def to_toml(self) -> str:
+        """The scene as TOML, exactly what `Scene.from_toml` reads back."""
+    def save(self, path: _Path) -> None: ...
+    @property
+    def title(self) -> str: ...
+    @property
+    def n(self) -> int: ...
+    @property
+    def sizes(self) -> str:
+        """`"mono"` or `"bi"` (floor(N/2) large disks of ratio 1.4, labelled last)."""
+    @property
+    def diameters(self) -> List[float]:
+        """Each label's diameter relative to a small disk's."""
+    @property
+    def free(self) -> int: ...
+    @property
+    def partners(self) -> List[Tuple[float, float]]: ...
+    @property
+    def window(self) -> Tuple[float, float, float, float]:
+        """`(x0, x1, y0, y1)`: the part of the box the grid spans."""
+    @property
+    def width(self) -> int: ...
+    @property
+    def height(self) -> int: ...
+    @property
+    def nudges(self) -> int: ...
+    @property
+    def protocol(self) -> Protocol: ...
+    @property
+    def color(self) -> str: ...
+    @property
+    def mark_rattlers(self) -> bool: ...
+    @property
+    def show_filled(self) -> bool: ...
+    @property
+    def starts(self) -> np.ndarray:
+        """The free disk's start at every pixel, shape (height, width, 2), row 0 at the top."""
+    def __eq__(self, other: object) -> bool: ...
+
+class Map:
+    scene: Scene
+    engine: str
+    elapsed_s: float
+    precision: str
+    def arrays(self) -> Dict[str, Any]: ...
+    def csv(self) -> str: ...
+    def write_csv(self, path: str) -> None: ...
+    def write_png(self, path: str, scale: Optional[int] = None) -> None: ...
+    def summary_json(self) -> str: ...
+    def catalogue_json(self) -> str: ...
+    def save_catalogue(self, path: str) -> None: ...
+    def measures_json(self, box_side: int = 5) -> str: ...
+
+class Census:
+    def json(self) -> str: ...
+    def save_json(self, path: str) -> None: ...
+    def text(self) -> str: ...
+
+class Diff:
+    def json(self) -> str: ...
+    def save_json(self, path: str) -> None: ...
+    def text(self) -> str: ...
+    def classes(self) -> List[str]: ...
+    def write_png(self, path: str, scale: Optional[int] = None) -> None: ...
+
+def map(
+    scene: Scene,
+    *,
+    nudges: Optional[int] = None,
+    refine: str = "full",
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    catalogue: Optional[str] = None,
+    records: Optional[str] = None,
+    batch: int = 256,
+    progress: _Tick = None,
+) -> Map: ...
+def census(
+    n: int,
+    sizes: str,
+    samples: int,
+    *,
+    seed: int = 1,
+    protocol: Optional[Protocol] = None,
+    preset: Optional[str] = None,
+    b_tilde: Optional[float] = None,
+    nudges: int = 0,
+    records: Optional[str] = None,
+    batch: int = 256,
+    catalogue: Optional[str] = None,
+    bins: int = 40,
+    exclude_rattlers: bool = False,
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    progress: _Tick = None,
+) -> Census: ...
+def diff(a: Union[Map, str], b: Union[Map, str]) -> Diff: ...
+def uncertainty(
+    scene: Scene,
+    *,
+    eps: Optional[List[float]] = None,
+    directions: int = 4,
+    box_side: int = 5,
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    progress: _Tick = None,
+) -> str: ...
+def run(
+    starts: np.ndarray,
+    sizes: str,
+    protocol: Protocol,
+    *,
+    classify: bool = False,
+    backend: str = "auto",
+    precision: str = "f64",
+    threads: Optional[int] = None,
+    cpu_lanes: str = "auto",
+    progress: _Tick = None,
+) -> Dict[str, Any]: ...
+def _map_from_state(state: bytes) -> Map: ...
+def _census_from_state(state: bytes) -> Census: ...
+def _choices(kind: str) -> List[str]: ...
