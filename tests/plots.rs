@@ -12,7 +12,7 @@ use std::sync::OnceLock;
 use basins::engine::cpu::CpuEngine;
 use basins::error::BasinsError;
 use basins::model::classify::{Catalogue, Microstate};
-use basins::model::{Preset, Sizes, System};
+use basins::model::{Sizes, System};
 use basins::plots;
 use basins::study::analysis::{Method1, Profile, ProfileOptions, Shell, core_volume};
 use basins::study::census::{CensusReport, run_census};
@@ -425,33 +425,6 @@ fn empty_or_degenerate_input_is_an_error_or_a_valid_plot() {
         Err(BasinsError::Io { path, .. }) => assert_eq!(path, bad),
         other => panic!("expected an I/O error, got {other:?}"),
     }
-}
-
-/// A gallery with rattlers and several packings to look at (N = 4
-/// bidisperse, a real census): `cargo test --release --test plots -- --ignored`.
-#[test]
-#[ignore = "about a minute of packing finding; for looking at the PNG"]
-fn gallery_of_n4_bidisperse_for_looking_at() {
-    let system = System::new(4, Sizes::Bi).unwrap();
-    let mut catalogue = Catalogue::new(&system);
-    let report = with_quiet_control(|control| {
-        run_census(
-            &system,
-            &Preset::Preview.protocol(),
-            200,
-            3,
-            &CpuEngine::default(),
-            &mut catalogue,
-            control,
-        )
-    })
-    .unwrap();
-    println!("{report}");
-    let path = out("gallery-n4.png");
-    plots::gallery(&report, &catalogue, &path).unwrap();
-    plots::fig3(&report, &out("fig3-n4.png")).unwrap();
-    plots::figfands(&report, &[], &out("figfands-n4.png")).unwrap();
-    plots::sn(std::slice::from_ref(&report), &out("sn-n4.png")).unwrap();
 }
 
 /// Many packings (N = 6 has 80): legends are capped, colours ramp by rank,

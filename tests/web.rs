@@ -356,6 +356,36 @@ fn browser_map_is_native(scene_text: &str, name: &str) -> Browser {
     browser
 }
 
+/// The PNG `basins map SCENE --refine boundary --backend cpu -o` writes,
+/// made through the library so that its title can name `engine` (the
+/// page's), as the page's title does.
+fn basins_map_png(scene_text: &str, engine: &str) -> Vec<u8> {
+    use basins::model::classify::Catalogue;
+    use basins::study::map::{MapRun, compute_map_resumable};
+    let scene = Scene::parse(scene_text, Path::new("link.toml")).unwrap();
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let control = basins::engine::Control {
+        progress: &|_| {},
+        cancel: &cancel,
+    };
+    let run = MapRun {
+        refine: basins::study::refine::Refine::Boundary,
+        ..MapRun::default()
+    };
+    let cpu = basins::backend::cpu_engine(None);
+    let catalogue = Catalogue::new(&scene.system);
+    let mut map = compute_map_resumable(&scene, &cpu, catalogue, &control, &run).unwrap();
+    map.engine = engine.to_string();
+    let figure = basins::render::figure::map_figure(
+        &map,
+        &basins::paint::CpuPainter,
+        None,
+        basins::model::Precision::F64,
+    )
+    .unwrap();
+    basins::output::png_bytes(&figure).unwrap()
+}
+
 fn fig2_text() -> String {
     std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/fig2-b1.toml"),
@@ -369,10 +399,9 @@ fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
     let text = fig2_text();
     assert!(text.contains("preset = \"fast\"") && text.contains("width = 32"));
     let browser = browser_map_is_native(&text, "fig2");
-    // basins.png(): the map's pixels in the native colours, one square of
-    // 16 x 16 screen pixels per map pixel (32 x 32 map): the page's colour of
-    // every map pixel is that of `basins map`'s pixel (a run of the same
-    // palette over the same classification).
+    // basins.png() (the page's download): byte for byte the PNG `basins map`
+    // writes for this map, its title naming the page's engine as the CSV's
+    // `# backend` line does (the one text that says where a map ran).
     let b64 = browser.eval(
         "const b = window.basins.png(); let s = ''; \
          for (const x of b) s += String.fromCharCode(x); return btoa(s);",
@@ -380,10 +409,18 @@ fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
     let png = base64::engine::general_purpose::STANDARD
         .decode(b64.as_str().expect("basins.png() gives bytes"))
         .unwrap();
-    let png = image::load_from_memory(&png).unwrap().to_rgba8();
-    assert_eq!(png.dimensions(), (512, 512));
-    let distinct: std::collections::HashSet<[u8; 4]> = png.pixels().map(|p| p.0).collect();
-    assert!(distinct.len() >= 9, "{} colours in the PNG", distinct.len());
+    let engine = browser.eval("return window.basins.state().backend;");
+    let native = basins_map_png(&text, engine.as_str().unwrap());
+    if png != native {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target");
+        std::fs::write(dir.join("web-fig2-page.png"), &png).unwrap();
+        std::fs::write(dir.join("web-fig2-native.png"), &native).unwrap();
+        panic!(
+            "the page's PNG ({} bytes) is not basins map's ({} bytes): both in target/web-fig2-*.png",
+            png.len(),
+            native.len()
+        );
+    }
     // The page shows a map: many pixels of the central panel in colours of
     // the microstate palette, not a blank canvas.
     std::thread::sleep(Duration::from_secs(2));
@@ -579,4 +616,23 @@ fn auto_times_webgpu_against_the_workers_and_takes_the_faster() {
     } else {
         assert!(backend.starts_with("cpu (f64"), "{status}: {state}");
     }
+}
+
+#[test]
+fn the_browsers_cpu_lanes_are_wasm_simd_and_bitwise_the_scalar_operations() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let port = serve(dist());
+    let browser = Browser::start();
+    browser.open(&link_on(port, "cpu", &fig2_text()));
+    browser.wait_for(MAP_PATIENCE, |s| s.get("backend").is_some());
+    // Every lane operation against the scalar one on NaN, infinities, signed
+    // zeros and subnormals, in the browser (cargo test runs it natively).
+    let lanes = browser.eval("return window.basins.lanes();");
+    assert_eq!(lanes["kind"], "simd128 2 x f64x2", "{lanes}");
+    assert!(lanes["error"].is_null(), "{lanes}");
+    let state = browser.eval("return window.basins.state();");
+    assert!(
+        state["backend"].as_str().unwrap().contains("simd128"),
+        "{state}"
+    );
 }

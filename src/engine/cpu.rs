@@ -48,6 +48,7 @@ pub enum CpuLanes {
     Scalar,
     Avx,
     Sse2,
+    Simd128,
     Portable,
 }
 
@@ -57,6 +58,7 @@ impl crate::Choice for CpuLanes {
         CpuLanes::Scalar,
         CpuLanes::Avx,
         CpuLanes::Sse2,
+        CpuLanes::Simd128,
         CpuLanes::Portable,
     ];
     fn name(self) -> &'static str {
@@ -65,6 +67,7 @@ impl crate::Choice for CpuLanes {
             CpuLanes::Scalar => "scalar",
             CpuLanes::Avx => "avx",
             CpuLanes::Sse2 => "sse2",
+            CpuLanes::Simd128 => "simd128",
             CpuLanes::Portable => "portable",
         }
     }
@@ -76,6 +79,9 @@ impl crate::Choice for CpuLanes {
             }
             CpuLanes::Avx => "4 trajectories per core in AVX f64x4 lanes (x86-64 with AVX)",
             CpuLanes::Sse2 => "2 trajectories per core in SSE2 f64x2 lanes (any x86-64)",
+            CpuLanes::Simd128 => {
+                "4 trajectories per core in two wasm f64x2 (a browser; wasm32 with simd128)"
+            }
             CpuLanes::Portable => "4 trajectories per core in plain arrays (any CPU)",
         }
     }
@@ -89,6 +95,7 @@ impl CpuLanes {
             CpuLanes::Scalar => return Ok(Lanes::Scalar),
             CpuLanes::Avx => LaneKind::Avx,
             CpuLanes::Sse2 => LaneKind::Sse2,
+            CpuLanes::Simd128 => LaneKind::Simd128,
             CpuLanes::Portable => LaneKind::Portable,
         };
         if !kind.is_available() {

@@ -7,8 +7,12 @@
 //! every lane is bitwise the scalar finder. `std::arch` guarantees exactly
 //! that and detects AVX at run time; `wide` picks its width at compile time
 //! (no AVX on a default x86-64 build), and `pulp`'s wider API buys nothing
-//! here. Without AVX the engine takes SSE2 (baseline on x86-64); elsewhere
-//! (NEON on aarch64, ...) a plain array type that the compiler vectorises.
+//! here. Without AVX the engine takes SSE2 (baseline on x86-64); in a
+//! browser (wasm32 built with `simd128`, as `scripts/web.sh` builds it) two
+//! f64x2 per vector; elsewhere (NEON on aarch64, ...) a plain array type
+//! that the compiler vectorises. wasm's f64x2 operations are IEEE-754 lane by
+//! lane and it has no fused multiply-add outside `relaxed-simd` (not enabled),
+//! so the browser's lanes are bitwise the native ones too.
 //!
 //! Comparisons follow the scalar code's NaN behaviour: `not_ge(a, b)` is
 //! `!(a >= b)` (true when either is NaN), `lt`/`gt` are ordered (false on NaN).
@@ -348,6 +352,129 @@ mod x86 {
     }
 }
 
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+pub use wasm::Simd128;
+
+#[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+mod wasm {
+    use std::arch::wasm32::*;
+
+    use super::F64s;
+
+    /// Four lanes as two wasm `f64x2`: two independent chains of operations
+    /// per step, which a browser's JIT schedules on two SSE/NEON registers
+    /// (one `f64x2` alone leaves them waiting on each other's latency).
+    #[derive(Clone, Copy, Debug)]
+    pub struct Simd128([v128; 2]);
+
+    #[inline(always)]
+    fn each(a: [v128; 2], op: impl Fn(v128) -> v128) -> [v128; 2] {
+        [op(a[0]), op(a[1])]
+    }
+
+    #[inline(always)]
+    fn each2(a: [v128; 2], b: [v128; 2], op: impl Fn(v128, v128) -> v128) -> [v128; 2] {
+        [op(a[0], b[0]), op(a[1], b[1])]
+    }
+
+    // Closures around the intrinsics: `#[target_feature]` functions are not
+    // `Fn`. The intrinsics are safe to call: the whole module is compiled with
+    // `simd128` (the `cfg` above), so no caller lacks the feature.
+    impl F64s for Simd128 {
+        const WIDTH: usize = 4;
+        const NAME: &'static str = "simd128";
+        type Mask = [v128; 2];
+
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Simd128([f64x2_splat(x); 2])
+        }
+        #[inline(always)]
+        fn lane(self, l: usize) -> f64 {
+            let v = self.0[l / 2];
+            if l % 2 == 0 {
+                f64x2_extract_lane::<0>(v)
+            } else {
+                f64x2_extract_lane::<1>(v)
+            }
+        }
+        #[inline(always)]
+        fn set_lane(&mut self, l: usize, x: f64) {
+            let v = &mut self.0[l / 2];
+            *v = if l % 2 == 0 {
+                f64x2_replace_lane::<0>(*v, x)
+            } else {
+                f64x2_replace_lane::<1>(*v, x)
+            };
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            Simd128(each2(self.0, o.0, |p, q| f64x2_add(p, q)))
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            Simd128(each2(self.0, o.0, |p, q| f64x2_sub(p, q)))
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            Simd128(each2(self.0, o.0, |p, q| f64x2_mul(p, q)))
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            Simd128(each2(self.0, o.0, |p, q| f64x2_div(p, q)))
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Simd128(each(self.0, |p| f64x2_sqrt(p)))
+        }
+        #[inline(always)]
+        fn not_ge(self, o: Self) -> [v128; 2] {
+            // `ge` is ordered (false on NaN), so its complement is true there.
+            each(each2(self.0, o.0, |p, q| f64x2_ge(p, q)), |p| v128_not(p))
+        }
+        #[inline(always)]
+        fn not_le(self, o: Self) -> [v128; 2] {
+            each(each2(self.0, o.0, |p, q| f64x2_le(p, q)), |p| v128_not(p))
+        }
+        #[inline(always)]
+        fn lt(self, o: Self) -> [v128; 2] {
+            each2(self.0, o.0, |p, q| f64x2_lt(p, q))
+        }
+        #[inline(always)]
+        fn gt(self, o: Self) -> [v128; 2] {
+            each2(self.0, o.0, |p, q| f64x2_gt(p, q))
+        }
+        #[inline(always)]
+        fn and(a: [v128; 2], b: [v128; 2]) -> [v128; 2] {
+            each2(a, b, |p, q| v128_and(p, q))
+        }
+        #[inline(always)]
+        fn or(a: [v128; 2], b: [v128; 2]) -> [v128; 2] {
+            each2(a, b, |p, q| v128_or(p, q))
+        }
+        #[inline(always)]
+        fn select(mask: [v128; 2], a: Self, b: Self) -> Self {
+            Simd128([
+                v128_bitselect(a.0[0], b.0[0], mask[0]),
+                v128_bitselect(a.0[1], b.0[1], mask[1]),
+            ])
+        }
+        #[inline(always)]
+        fn keep(mask: [v128; 2], a: Self) -> Self {
+            // A compare's mask is all ones or all zeros per lane.
+            Simd128(each2(mask, a.0, |p, q| v128_and(p, q)))
+        }
+        #[inline(always)]
+        fn keep_not(mask: [v128; 2], a: Self) -> Self {
+            Simd128(each2(a.0, mask, |p, q| v128_andnot(p, q)))
+        }
+        #[inline(always)]
+        fn bits(mask: [v128; 2]) -> u32 {
+            u32::from(i64x2_bitmask(mask[0])) | u32::from(i64x2_bitmask(mask[1])) << 2
+        }
+    }
+}
+
 /// Which vectors the SIMD engine runs on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum LaneKind {
@@ -355,6 +482,8 @@ pub enum LaneKind {
     Avx,
     /// Two lanes of SSE2 (every x86-64).
     Sse2,
+    /// Four lanes as two wasm `f64x2` (wasm32 built with `simd128`).
+    Simd128,
     /// Four lanes as a plain array (any target).
     Portable,
 }
@@ -362,23 +491,20 @@ pub enum LaneKind {
 impl LaneKind {
     /// The widest kind this CPU runs.
     pub fn detect() -> LaneKind {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx") {
-                return LaneKind::Avx;
-            }
-            LaneKind::Sse2
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        LaneKind::Portable
+        Self::available()[0]
     }
 
     /// Every kind this CPU runs, widest first.
     pub fn available() -> Vec<LaneKind> {
-        [LaneKind::Avx, LaneKind::Sse2, LaneKind::Portable]
-            .into_iter()
-            .filter(|k| k.is_available())
-            .collect()
+        [
+            LaneKind::Avx,
+            LaneKind::Sse2,
+            LaneKind::Simd128,
+            LaneKind::Portable,
+        ]
+        .into_iter()
+        .filter(|k| k.is_available())
+        .collect()
     }
 
     pub fn is_available(self) -> bool {
@@ -389,7 +515,27 @@ impl LaneKind {
             LaneKind::Sse2 => true,
             #[cfg(not(target_arch = "x86_64"))]
             LaneKind::Avx | LaneKind::Sse2 => false,
+            LaneKind::Simd128 => cfg!(all(target_arch = "wasm32", target_feature = "simd128")),
             LaneKind::Portable => true,
+        }
+    }
+
+    /// [`verify`] on this kind's vectors: every operation bitwise the scalar one.
+    pub fn verify(self) -> Result<(), String> {
+        if !self.is_available() {
+            return Err(format!("this CPU cannot run {} lanes", self.name()));
+        }
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            LaneKind::Avx => verify::<Avx>(),
+            #[cfg(target_arch = "x86_64")]
+            LaneKind::Sse2 => verify::<Sse2>(),
+            #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+            LaneKind::Simd128 => verify::<Simd128>(),
+            LaneKind::Portable => verify::<Portable<4>>(),
+            // Not available on this target: refused above.
+            #[allow(unreachable_patterns)]
+            _ => unreachable!(),
         }
     }
 
@@ -397,86 +543,103 @@ impl LaneKind {
         match self {
             LaneKind::Avx => "avx f64x4",
             LaneKind::Sse2 => "sse2 f64x2",
+            LaneKind::Simd128 => "simd128 2 x f64x2",
             LaneKind::Portable => "portable f64x4",
         }
     }
 
     pub fn width(self) -> usize {
         match self {
-            LaneKind::Avx | LaneKind::Portable => 4,
+            LaneKind::Avx | LaneKind::Simd128 | LaneKind::Portable => 4,
             LaneKind::Sse2 => 2,
         }
     }
+}
+
+/// Every operation of `V` against the scalar one, bit for bit, on values
+/// that include NaN, infinities, zeros of both signs and subnormals; the
+/// first difference, if any. The unit tests run it natively; the browser
+/// runs it on its own lanes (`basins.lanesCheck()`, tests/web.rs), where
+/// `cargo test` cannot go.
+// `== !(x >= y)` spells the scalar code's NaN rule as the scalar code does.
+#[allow(clippy::nonminimal_bool)]
+pub fn verify<V: F64s>() -> Result<(), String> {
+    let values = [
+        0.0,
+        -0.0,
+        1.0,
+        -2.5,
+        1e-310,
+        3.0e300,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+        0.1,
+        0.7,
+        -1e-17,
+    ];
+    let load = |at: usize| {
+        let mut v = V::splat(0.0);
+        for l in 0..V::WIDTH {
+            v.set_lane(l, values[(at + 5 * l) % values.len()]);
+        }
+        v
+    };
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    for i in 0..values.len() {
+        for j in 0..values.len() {
+            let (a, b) = (load(i), load(j));
+            for l in 0..V::WIDTH {
+                let (x, y) = (a.lane(l), b.lane(l));
+                let bit = |m: V::Mask| V::bits(m) >> l & 1 == 1;
+                let pick = V::select(a.lt(b), a, b).lane(l);
+                let kept = V::keep(a.lt(b), a).lane(l);
+                let dropped = V::keep_not(a.lt(b), a).lane(l);
+                let checks = [
+                    ("add", same(a.add(b).lane(l), x + y)),
+                    ("sub", same(a.sub(b).lane(l), x - y)),
+                    ("mul", same(a.mul(b).lane(l), x * y)),
+                    ("div", same(a.div(b).lane(l), x / y)),
+                    ("sqrt", same(a.sqrt().lane(l), x.sqrt())),
+                    ("not_ge", bit(a.not_ge(b)) == !(x >= y)),
+                    ("not_le", bit(a.not_le(b)) == !(x <= y)),
+                    ("lt", bit(a.lt(b)) == (x < y)),
+                    ("gt", bit(a.gt(b)) == (x > y)),
+                    ("and", bit(V::and(a.lt(b), a.not_ge(b))) == (x < y)),
+                    (
+                        "or",
+                        bit(V::or(a.lt(b), a.not_le(b))) == (x < y || !(x <= y)),
+                    ),
+                    ("select", same(pick, if x < y { x } else { y })),
+                    ("keep", same(kept, if x < y { x } else { 0.0 })),
+                    ("keep_not", same(dropped, if x < y { 0.0 } else { x })),
+                ];
+                if let Some((op, _)) = checks.iter().find(|(_, ok)| !ok) {
+                    return Err(format!(
+                        "{} lanes: {op} differs from the scalar operation in lane {l} at ({x:e}, {y:e})",
+                        V::NAME
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Every operation of a kind against the scalar one, bit for bit, on
-    /// values that include NaN, infinities, zeros of both signs and
-    /// subnormals.
-    fn check<V: F64s>() {
-        let values = [
-            0.0,
-            -0.0,
-            1.0,
-            -2.5,
-            1e-310,
-            3.0e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            0.1,
-            0.7,
-            -1e-17,
-        ];
-        let load = |at: usize| {
-            let mut v = V::splat(0.0);
-            for l in 0..V::WIDTH {
-                v.set_lane(l, values[(at + 5 * l) % values.len()]);
-            }
-            v
-        };
-        let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
-        for i in 0..values.len() {
-            for j in 0..values.len() {
-                let (a, b) = (load(i), load(j));
-                for l in 0..V::WIDTH {
-                    let (x, y) = (a.lane(l), b.lane(l));
-                    assert!(same(a.add(b).lane(l), x + y));
-                    assert!(same(a.sub(b).lane(l), x - y));
-                    assert!(same(a.mul(b).lane(l), x * y));
-                    assert!(same(a.div(b).lane(l), x / y));
-                    assert!(same(a.sqrt().lane(l), x.sqrt()));
-                    let bit = |m: V::Mask| V::bits(m) >> l & 1 == 1;
-                    assert_eq!(bit(a.not_ge(b)), !(x >= y));
-                    assert_eq!(bit(a.not_le(b)), !(x <= y));
-                    assert_eq!(bit(a.lt(b)), x < y);
-                    assert_eq!(bit(a.gt(b)), x > y);
-                    assert_eq!(bit(V::and(a.lt(b), a.not_ge(b))), x < y);
-                    assert_eq!(bit(V::or(a.lt(b), a.not_le(b))), x < y || !(x <= y));
-                    let pick = V::select(a.lt(b), a, b).lane(l);
-                    assert!(same(pick, if x < y { x } else { y }));
-                    let kept = V::keep(a.lt(b), a).lane(l);
-                    assert!(same(kept, if x < y { x } else { 0.0 }));
-                    let dropped = V::keep_not(a.lt(b), a).lane(l);
-                    assert!(same(dropped, if x < y { 0.0 } else { x }));
-                }
-            }
-        }
-    }
-
     #[test]
     fn portable_lanes_are_the_scalar_operations() {
-        check::<Portable<4>>();
-        check::<Portable<2>>();
+        verify::<Portable<4>>().unwrap();
+        verify::<Portable<2>>().unwrap();
     }
 
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn sse2_lanes_are_the_scalar_operations() {
-        check::<Sse2>();
+        verify::<Sse2>().unwrap();
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -486,6 +649,6 @@ mod tests {
             eprintln!("this CPU has no AVX: nothing to check");
             return;
         }
-        check::<Avx>();
+        verify::<Avx>().unwrap();
     }
 }

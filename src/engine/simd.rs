@@ -187,6 +187,10 @@ fn dispatch_kind<'s, const N: usize>(
         LaneKind::Sse2 => worker::<super::lanes::Sse2, N>(queue, scope),
         #[cfg(not(target_arch = "x86_64"))]
         LaneKind::Avx | LaneKind::Sse2 => panic!("{} needs x86-64", kind.name()),
+        #[cfg(all(target_arch = "wasm32", target_feature = "simd128"))]
+        LaneKind::Simd128 => worker::<super::lanes::Simd128, N>(queue, scope),
+        #[cfg(not(all(target_arch = "wasm32", target_feature = "simd128")))]
+        LaneKind::Simd128 => panic!("{} needs wasm32 with simd128", kind.name()),
         LaneKind::Portable => worker::<Portable<4>, N>(queue, scope),
     }
 }

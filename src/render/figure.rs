@@ -2,15 +2,16 @@
 //! pixel = `scale x scale` PNG pixels) inside axes in box coordinates, the
 //! partners drawn to scale at their starts, a title and a legend with a
 //! thumbnail of a final state beside every microstate or packing. Text is
-//! plotters' ttf (fontconfig's sans-serif, as in [`crate::plots`]); every
-//! text is measured, so titles wrap instead of clipping.
+//! one embedded font ([`text`]), so the figure is the same bytes on every
+//! machine and in a browser; every text is measured, so titles wrap instead
+//! of clipping. Lines and boxes are plotters'.
 
 pub mod raster;
+pub mod text;
 pub mod thumbnail;
 
 use image::RgbaImage;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::legend::{LegendEntry, paint_input};
 use crate::error::BasinsError;
@@ -21,12 +22,10 @@ use crate::scene::Scene;
 use crate::study::budget::error_budget;
 use crate::study::map::{BasinMap, PixelRecord};
 use raster::Canvas;
+use text::{Across, Down};
 pub use thumbnail::Thumbnail;
 
-const FONT: &str = "sans-serif";
 const TITLE_SIZE: f64 = 17.0;
-/// Text with letters: plotters' ttf path (font-kit) loses most of a "j"
-/// below 14 px with DejaVu Sans, so nothing lettered is set smaller.
 const TEXT_SIZE: f64 = 14.0;
 /// Tick and partner labels: digits only, which render at any size.
 const TICK_SIZE: f64 = 12.0;
@@ -201,12 +200,28 @@ fn fitting_ticks(
     }
 }
 
-fn font(size: f64) -> FontDesc<'static> {
-    (FONT, size).into_font()
+fn text_width(text: &str, size: f64) -> Result<i32, BasinsError> {
+    text::width(text, size)
 }
 
-fn text_width(text: &str, size: f64) -> Result<i32, BasinsError> {
-    Ok(font(size).box_size(text).map_err(drawing)?.0 as i32)
+/// A text to draw once plotters' lines are down: (text, anchor point,
+/// size, which point of the text the anchor is).
+struct Label {
+    text: String,
+    at: (i32, i32),
+    size: f64,
+    anchor: (Across, Down),
+}
+
+impl Label {
+    fn new(text: impl Into<String>, at: (i32, i32), size: f64, anchor: (Across, Down)) -> Label {
+        Label {
+            text: text.into(),
+            at,
+            size,
+            anchor,
+        }
+    }
 }
 
 /// Height of a line of text of `size`, with its leading.
@@ -378,26 +393,23 @@ pub fn compose(parts: &FigureParts<'_>) -> Result<RgbaImage, BasinsError> {
             }
         }
     }
+    let mut labels = Vec::new();
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (total_w, total_h)).into_drawing_area();
-        let style = |size: f64, h: HPos, v: VPos| {
-            TextStyle::from(font(size)).color(&INK).pos(Pos::new(h, v))
-        };
         // Lines of text stacked down from `top` at the left margin.
-        let draw_block = |lines: &[Line], top: i32| -> Result<(), BasinsError> {
+        let block = |labels: &mut Vec<Label>, lines: &[Line], top: i32| {
             let mut y = top;
             for line in lines {
-                root.draw(&Text::new(
+                labels.push(Label::new(
                     line.text.clone(),
                     (MARGIN, y),
-                    style(line.size, HPos::Left, VPos::Top),
-                ))
-                .map_err(drawing)?;
+                    line.size,
+                    (Across::Left, Down::Top),
+                ));
                 y += line_height(line.size);
             }
-            Ok(())
         };
-        draw_block(&title, MARGIN)?;
+        block(&mut labels, &title, MARGIN);
 
         // Frame just outside the map's pixels; ticks outward from it.
         let (left, top) = (map_left - 1, map_top - 1);
@@ -416,12 +428,12 @@ pub fn compose(parts: &FigureParts<'_>) -> Result<RgbaImage, BasinsError> {
                 INK,
             ))
             .map_err(drawing)?;
-            root.draw(&Text::new(
+            labels.push(Label::new(
                 label.clone(),
                 (px, bottom + TICK_LEN + 3),
-                style(TICK_SIZE, HPos::Center, VPos::Top),
-            ))
-            .map_err(drawing)?;
+                TICK_SIZE,
+                (Across::Center, Down::Top),
+            ));
         }
         for (v, label) in &y_ticks {
             let py = map_top + ((y1 - v) / (y1 - y0) * map_h as f64).round() as i32;
@@ -432,27 +444,27 @@ pub fn compose(parts: &FigureParts<'_>) -> Result<RgbaImage, BasinsError> {
                 INK,
             ))
             .map_err(drawing)?;
-            root.draw(&Text::new(
+            labels.push(Label::new(
                 label.clone(),
                 (left - TICK_LEN - 3, py),
-                style(TICK_SIZE, HPos::Right, VPos::Center),
-            ))
-            .map_err(drawing)?;
+                TICK_SIZE,
+                (Across::Right, Down::Center),
+            ));
         }
-        root.draw(&Text::new(
+        labels.push(Label::new(
             "x",
             (map_left + map_w / 2, bottom + TICK_LEN + 3 + tick_h + 2),
-            style(TEXT_SIZE, HPos::Center, VPos::Top),
-        ))
-        .map_err(drawing)?;
-        root.draw(&Text::new(
+            TEXT_SIZE,
+            (Across::Center, Down::Top),
+        ));
+        labels.push(Label::new(
             "y",
             (left - TICK_LEN - 3 - y_label_w - GAP, map_top + map_h / 2),
-            style(TEXT_SIZE, HPos::Right, VPos::Center),
-        ))
-        .map_err(drawing)?;
+            TEXT_SIZE,
+            (Across::Right, Down::Center),
+        ));
 
-        draw_partner_labels(&root, parts, map_left, map_top)?;
+        draw_partner_labels(&root, &mut labels, parts, map_left, map_top)?;
 
         for (k, row) in parts.legend.iter().enumerate() {
             let (x, y) = legend_cell(k, rows_per_column, legend_left, map_top, column_w, row_h);
@@ -472,16 +484,31 @@ pub fn compose(parts: &FigureParts<'_>) -> Result<RgbaImage, BasinsError> {
                 .map_err(drawing)?;
             root.draw(&Rectangle::new(corners, FRAME.stroke_width(1)))
                 .map_err(drawing)?;
-            root.draw(&Text::new(
+            labels.push(Label::new(
                 row.entry.text.clone(),
                 (x + text_x, mid),
-                style(TEXT_SIZE, HPos::Left, VPos::Center),
-            ))
-            .map_err(drawing)?;
+                TEXT_SIZE,
+                (Across::Left, Down::Center),
+            ));
         }
 
-        draw_block(&caption, caption_top)?;
+        block(&mut labels, &caption, caption_top);
         root.present().map_err(drawing)?;
+    }
+    let mut canvas = Canvas {
+        rgb: &mut rgb,
+        width: total_w,
+        height: total_h,
+    };
+    for label in &labels {
+        text::draw(
+            &mut canvas,
+            &label.text,
+            label.at,
+            label.size,
+            label.anchor,
+            [INK.0, INK.1, INK.2],
+        )?;
     }
     let rgba = rgb
         .chunks_exact(3)
@@ -620,6 +647,7 @@ pub fn hatch_legend(summary: &crate::study::map::MapSummary) -> Option<LegendRow
 /// Each partner's label beside its centre, on a white patch, inside the map.
 fn draw_partner_labels(
     root: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    labels: &mut Vec<Label>,
     parts: &FigureParts<'_>,
     left: i32,
     top: i32,
@@ -650,14 +678,12 @@ fn draw_partner_labels(
             WHITE.mix(0.85).filled(),
         ))
         .map_err(drawing)?;
-        root.draw(&Text::new(
+        labels.push(Label::new(
             text,
             (x + w / 2, y + h / 2),
-            TextStyle::from(font(TICK_SIZE))
-                .color(&INK)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .map_err(drawing)?;
+            TICK_SIZE,
+            (Across::Center, Down::Center),
+        ));
     }
     Ok(())
 }

@@ -425,7 +425,18 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
                 .map_or(JsValue::NULL, JsValue::from_str)
         })
     });
+    // The CPU engine's lanes in this browser, each operation checked bitwise
+    // against the scalar one here (what `cargo test` checks natively).
+    let lanes = Closure::<dyn Fn() -> JsValue>::new(|| {
+        let out = js_sys::Object::new();
+        let kind = basins::engine::lanes::LaneKind::detect();
+        let _ = set(&out, "kind", &kind.name().into());
+        let verdict = kind.verify().err().map_or(JsValue::NULL, JsValue::from);
+        let _ = set(&out, "error", &verdict);
+        out.into()
+    });
     set(&api, "state", state.as_ref())?;
+    set(&api, "lanes", lanes.as_ref())?;
     set(&api, "csv", csv.as_ref())?;
     set(&api, "sceneToml", scene_toml.as_ref())?;
     set(&api, "link", link.as_ref())?;
@@ -438,5 +449,6 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
     link.forget();
     message.forget();
     png.forget();
+    lanes.forget();
     set(window, "basins", &api)
 }

@@ -140,10 +140,18 @@ impl WorkerPool {
         let count = count.max(1);
         let options = WorkerOptions::new();
         options.set_type(WorkerType::Module);
+        // This page's compiled module, the first message to each worker: a
+        // `WebAssembly.Module` is shared, not copied, so the workers neither
+        // fetch nor compile the 10 MB again, and the engine's optimised code
+        // is compiled once for all of them.
+        let module = wasm_bindgen::module();
         let mut workers = Vec::with_capacity(count);
         for _ in 0..count {
             let worker = Worker::new_with_options(script, &options).map_err(|e| {
                 BasinsError::invalid(format!("cannot start a Web Worker from {script}: {e:?}"))
+            })?;
+            worker.post_message(&module).map_err(|e| {
+                BasinsError::invalid(format!("cannot hand the module to a Web Worker: {e:?}"))
             })?;
             workers.push(worker);
         }

@@ -3,10 +3,19 @@
 // bytes in, postcard bytes out; a string back on failure).
 import init, { worker_run_job } from './pkg/basins_web.js';
 
-const ready = init();
+let ready = null;
 
-// Set at once, so that no chunk posted during start-up is lost.
+// Set at once, so that no job posted during start-up is lost.
 self.onmessage = async (event) => {
+  if (ready === null) {
+    // The page's first message is its compiled WebAssembly.Module, shared
+    // rather than fetched and compiled again.
+    if (event.data instanceof WebAssembly.Module) {
+      ready = init({ module_or_path: event.data });
+      return;
+    }
+    ready = init();
+  }
   try {
     await ready;
     const result = worker_run_job(new Uint8Array(event.data));

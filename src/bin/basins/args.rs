@@ -190,6 +190,19 @@ impl ProfileFlags {
 
 /// The scene these slice and protocol flags make of `scene`.
 pub fn edit_scene(scene: &Scene, slice: &SliceArgs, protocol: &ProtocolArgs) -> Result<Scene> {
+    // The library says what a resized scene lacks; here, which flags give it.
+    let n = slice.n.unwrap_or(scene.system.n());
+    let sizes = slice.sizes.unwrap_or(scene.system.sizes());
+    let resized = n != scene.system.n() || sizes != scene.system.sizes();
+    if resized && slice.partners.is_empty() {
+        System::new(n, sizes)?;
+        if scene.slice.partners.len() != n - 1 {
+            anyhow::bail!(
+                "N = {n} needs {} --partner X,Y flags (every label but the free one, in label order)",
+                n - 1
+            );
+        }
+    }
     let edit = SceneEdit {
         n: slice.n,
         sizes: slice.sizes,

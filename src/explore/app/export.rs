@@ -48,7 +48,8 @@ impl ExplorerApp {
         crate::output::png_bytes(&img).map_err(|e| BasinsError::Format(format!("the PNG: {e}")))
     }
 
-    #[cfg(not(target_arch = "wasm32"))]
+    /// The figure of `basins map` (title, axes, legend, caption), natively
+    /// and in a browser alike: its text is an embedded font.
     fn map_png_image(&self) -> Result<image::RgbaImage, BasinsError> {
         let map = self.session.map_for_export();
         render::figure::map_figure(
@@ -57,31 +58,6 @@ impl ExplorerApp {
             None,
             self.session.precision(),
         )
-    }
-
-    /// In a browser the map's pixels alone, each a square of about 512 / side
-    /// screen pixels: plotters draws no text into a bitmap in wasm (the
-    /// figure's title panicked there), so the page's PNG has `basins map`'s
-    /// colours but not its captions.
-    #[cfg(target_arch = "wasm32")]
-    fn map_png_image(&self) -> Result<image::RgbaImage, BasinsError> {
-        let map = self.session.map_for_export();
-        let (field, palette, _) = render::paint_input(
-            &map.scene,
-            &map.catalogue,
-            &map.pixels,
-            map.scene.view.color,
-        );
-        let rgba = crate::paint::paint_pixels(&field, &palette);
-        let image = image::RgbaImage::from_raw(field.width, field.height, rgba)
-            .ok_or_else(|| BasinsError::Format("the painted map has the wrong size".into()))?;
-        let scale = (512 / field.width.max(field.height)).max(1);
-        Ok(image::imageops::resize(
-            &image,
-            field.width * scale,
-            field.height * scale,
-            image::imageops::FilterType::Nearest,
-        ))
     }
 }
 
