@@ -162,7 +162,7 @@ mod tests {
         let ((x0, x1), (y0, _)) = ink_box(&rgb, w, h).expect("ink");
         assert!((100..=102).contains(&x0), "{x0}");
         assert!(x1 > 120, "{x1}");
-        assert!(y0 >= 30 && y0 < 40, "{y0}");
+        assert!((30..40).contains(&y0), "{y0}");
         let (rgb, w, h) = ink("x = 0.5", 14.0, (Across::Right, Down::Center));
         let ((_, x1), (y0, y1)) = ink_box(&rgb, w, h).expect("ink");
         assert!((96..=100).contains(&x1), "{x1}");
