@@ -10,12 +10,13 @@
 #   e.g. NVIDIA's); wgpu picks it through WGPU_BACKEND=vulkan (the default
 #   set below) and, if set, WGPU_ADAPTER_NAME (e.g. "nvidia").
 # - Either cargo works offline (a populated ~/.cargo registry or vendored
-#   sources): the script then builds the test binaries in release mode
-#   (`cargo test --release --offline --no-run`, at most 4 minutes),
-# - or the release test binaries were built elsewhere (same OS/glibc) with
-#   `cargo test --release --no-run` and carried in target/release/deps/
-#   (gpu_parity-*, gpu_wide-*, gpu_paint-*, gpu_bench-*, shader_validation-*); the
-#   newest of each is run.
+#   sources): the script then builds the test binaries and the benchmark in
+#   release mode (`cargo test --release --offline --no-run` and `cargo bench
+#   --offline --no-run --bench gpu_large`, at most 4 minutes),
+# - or they were built elsewhere (same OS/glibc) with `cargo test --release
+#   --no-run` and `cargo bench --no-run --bench gpu_large` and carried in
+#   target/release/deps/ (gpu_parity-*, gpu_wide-*, gpu_paint-*,
+#   gpu_bench-*, shader_validation-*, gpu_large-*); the newest of each is run.
 # - BASINS_REQUIRE_GPU=1 is exported, so a missing adapter fails the tests
 #   instead of skipping them.
 # Knobs: GPU_CHECK_SIDE (grid side of the benchmark, default 256 = 65,536
@@ -52,7 +53,8 @@ if command -v cargo >/dev/null 2>&1; then
     args=()
     for t in $TESTS; do args+=(--test "$t"); done
     echo "== building release test binaries (offline, at most 240 s)"
-    if timeout 240 cargo test --release --offline --no-run "${args[@]}" >"$LOG_DIR/build.log" 2>&1; then
+    if timeout 240 cargo test --release --offline --no-run "${args[@]}" >"$LOG_DIR/build.log" 2>&1 &&
+        timeout 120 cargo bench --offline --no-run --bench gpu_large >>"$LOG_DIR/build.log" 2>&1; then
         echo "   built"
     else
         echo "   cargo build failed or timed out (see $LOG_DIR/build.log); using carried binaries"
@@ -95,14 +97,14 @@ run_test gpu_parity --test-threads 1 --nocapture
 run_test gpu_wide --test-threads 1 --nocapture
 run_test gpu_paint --nocapture
 
-# bench NAME BUDGET_SHARE: the ignored large benchmark with the BASINS_BENCH_*
+# bench NAME BUDGET_SHARE: the large benchmark (benches/gpu_large.rs) with the BASINS_BENCH_*
 # variables set by the caller, at most that share (percent) of the time left.
 bench() {
     local name=$1 share=$2 bin budget
-    bin=$(newest_bin gpu_bench)
+    bin=$(newest_bin gpu_large)
     budget=$(($(left) * share / 100))
     if [ -z "$bin" ]; then
-        echo "!! gpu_bench: no test binary"
+        echo "!! gpu_large: no benchmark binary"
         status=1
         return
     elif [ "$budget" -le 10 ]; then
@@ -111,12 +113,12 @@ bench() {
         return
     fi
     echo "== benchmark $name: $((BASINS_BENCH_SIDE * BASINS_BENCH_SIDE)) trajectories, preset $BASINS_BENCH_PRESET, CPU on $BASINS_BENCH_CPU, at most ${budget} s"
-    if ! timeout "$budget" "$bin" --ignored --nocapture --exact bench_large >"$LOG_DIR/bench-$name.log" 2>&1; then
+    if ! timeout "$budget" "$bin" >"$LOG_DIR/bench-$name.log" 2>&1; then
         echo "!! benchmark $name failed or timed out, see $LOG_DIR/bench-$name.log"
         status=1
     fi
     # The table: from the "system:" line to the end of the report.
-    sed -n '/^system:/,/^test bench_large/p' "$LOG_DIR/bench-$name.log" | grep -v '^test bench_large' | sed 's/^/   /'
+    sed -n '/^system:/,$p' "$LOG_DIR/bench-$name.log" | sed 's/^/   /'
 }
 
 export BASINS_BENCH_SIDE="${GPU_CHECK_SIDE:-256}"

@@ -1,17 +1,15 @@
-//! `gpu::bench::bench`: a small run that checks the report (in every test
-//! run), and the large benchmark of `scripts/gpu-check.sh` (ignored; run with
-//! `--ignored`, sized by environment variables).
+//! `gpu::bench::bench`: small runs that check the report. The large
+//! benchmark of `scripts/gpu-check.sh` is `benches/gpu_large.rs`.
 
 mod common;
 
 use basins::gpu::KernelLayout;
 use basins::model::Precision;
-use basins::model::sampling::random_starts;
-use basins::model::{Preset, Protocol, Sizes, System};
+use basins::model::{Protocol, Sizes, System};
 use basins::study::bench::{BenchOptions, bench};
-use common::protocols::{bounded, coarse};
+use common::protocols::coarse;
 use common::slice::paper_slice;
-use common::{gpu_required, test_context};
+use common::test_context;
 
 #[test]
 fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
@@ -64,81 +62,4 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
     );
     assert_eq!(row.agree_with_cpu, Some((1, 1)), "{report}");
     assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
-}
-
-fn env_usize(name: &str, default: usize) -> usize {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-/// `BASINS_BENCH_SIDE` (grid side, default 256: 65,536 trajectories),
-/// `BASINS_BENCH_CPU` (CPU subset, default 512), `BASINS_BENCH_PRESET`
-/// (preview, fast, reference or bounded; default preview), `BASINS_BENCH_MAX_RELAX`
-/// (overrides the preset's relaxation cap), `BASINS_BENCH_PRECISION`
-/// (f64, f32 or both; default both), `BASINS_BENCH_LAYOUT` (thread,
-/// workgroup or both; default both), `BASINS_BENCH_N` (unset: the paper's
-/// N = 3 slice; set: that many bidisperse disks from `side x side` uniform
-/// random starts, e.g. 100 with side 16 and a bounded preset).
-#[test]
-#[ignore]
-fn bench_large() {
-    if test_context(Default::default()).is_none() {
-        assert!(!gpu_required());
-        return;
-    }
-    let side = env_usize("BASINS_BENCH_SIDE", 256);
-    let mut protocol = match std::env::var("BASINS_BENCH_PRESET").as_deref() {
-        Ok("fast") => Preset::Fast.protocol(),
-        Ok("reference") => Preset::Reference.protocol(),
-        // Large-N rates in seconds, not physics (the N = 100 protocol of
-        // tests/gpu_wide.rs).
-        Ok("bounded") => bounded(),
-        _ => Preset::Preview.protocol(),
-    };
-    let precisions = match std::env::var("BASINS_BENCH_PRECISION").as_deref() {
-        Ok("f64") => vec![Precision::F64],
-        Ok("f32") => vec![Precision::F32],
-        _ => vec![Precision::F64, Precision::F32],
-    };
-    let layouts = match std::env::var("BASINS_BENCH_LAYOUT").as_deref() {
-        Ok("thread") => vec![KernelLayout::Thread],
-        Ok("workgroup") => vec![KernelLayout::Workgroup],
-        _ => vec![KernelLayout::Thread, KernelLayout::Workgroup],
-    };
-    let (system, initial) = match std::env::var("BASINS_BENCH_N")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
-        Some(n) => (
-            System::new(n, Sizes::Bi).unwrap(),
-            random_starts(n, 1, 0..(side * side) as u64),
-        ),
-        None => (
-            System::new(3, Sizes::Mono).unwrap(),
-            paper_slice(side as u32, side as u32),
-        ),
-    };
-    if let Some(cap) = std::env::var("BASINS_BENCH_MAX_RELAX")
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
-        protocol.max_relax_steps = cap;
-    }
-    let options = BenchOptions {
-        cpu_trajectories: Some(env_usize("BASINS_BENCH_CPU", 512)),
-        precisions,
-        layouts,
-        ..BenchOptions::default()
-    };
-    let report = bench(&system, &protocol, &initial, &options).expect("bench");
-    println!("{report}");
-    if let Ok(path) = std::env::var("BASINS_BENCH_JSON") {
-        std::fs::write(&path, serde_json::to_string_pretty(&report).unwrap())
-            .expect("write bench JSON");
-    }
-    for t in &report.gpu {
-        assert_eq!(t.throughput.trajectories, side * side, "{report}");
-    }
 }

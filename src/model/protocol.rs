@@ -219,7 +219,9 @@ impl crate::Choice for Preset {
             Preset::Survey => "dphi 1e-2, K_tol 1e-21, cap 1e7: for censuses",
             Preset::Preview => "fast with a 1e7-step relaxation cap: bounded cost",
             Preset::Escape => "fast + jam confirmation + saddle resolution",
-            Preset::Quick => "escape at dt_tilde 0.2: the cheapest saddle-free preset",
+            Preset::Quick => {
+                "escape at dt_tilde 0.2: the cheapest preset with no unstable start in the N <= 4 censuses"
+            }
         }
     }
 }
@@ -285,7 +287,7 @@ impl ProtocolEdit {
 /// [`Protocol::damping_scaled_k_tol`] above `b_tilde = 1`: `K_tol b_tilde^-4`.
 pub const K_TOL_STRONG_POWER: i32 = 4;
 /// [`Protocol::damping_scaled_k_tol`] below this damping: `K_tol (b_tilde /
-/// K_TOL_WEAK_BELOW)^2`. `quick` is saddle-free down to 0.1 unscaled.
+/// K_TOL_WEAK_BELOW)^2`. `quick` left no N = 4 start unstable down to 0.1 unscaled.
 pub const K_TOL_WEAK_BELOW: f64 = 0.1;
 
 impl Protocol {

@@ -4,6 +4,7 @@
 
 use super::accuracy::{AccuracyReport, Row};
 use crate::model::{Precision, Protocol};
+use serde::{Deserialize, Serialize};
 
 /// The error budget of a protocol: the row of the shipped accuracy table
 /// (`assets/accuracy/fig2.json`, the Fig. 2 slice) measured with the same
@@ -103,7 +104,7 @@ mod shipped_tests {
 }
 
 /// What a run will cost, said before it starts: the memory it holds and an
-/// estimate of its work from the shipped accuracy table.
+/// estimate of its work from a shipped table of measured runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
     /// "pixels" or "samples".
@@ -111,10 +112,21 @@ pub struct Plan {
     pub starts: usize,
     /// Memory the run holds at its peak, estimated.
     pub bytes: u64,
-    /// Mean MD steps per start of the matching table row.
+    /// Mean MD steps per start of the matching measurement.
     pub md_steps_per_start: Option<f64>,
     /// Core-seconds of the whole run on the CPU engine, extrapolated.
     pub core_seconds: Option<f64>,
+    /// Which measurement the estimate comes from, said with it.
+    pub source: String,
+}
+
+/// What a run's starts are, which picks the measurement its plan uses: a
+/// slice of one scene (the accuracy table's Fig. 2 slice at N = 3) or
+/// random starts (the censuses by N).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Starts {
+    Slice,
+    Random,
 }
 
 impl Plan {
@@ -128,6 +140,7 @@ impl Plan {
         bytes_per_start: u64,
         protocol: &Protocol,
         precision: Precision,
+        kind: Starts,
     ) -> Result<Plan, crate::error::BasinsError> {
         let bytes = (starts as u64).saturating_mul(bytes_per_start);
         if let Some(available) = available_memory()
@@ -139,24 +152,49 @@ impl Plan {
                 human_bytes(available)
             )));
         }
-        let row = shipped_table().and_then(|table| {
-            table
-                .all_rows()
-                .find(|r| same_knobs(r, protocol, precision))
-                .map(|r| (r.md_steps_mean, r.wall_s / r.starts.max(1) as f64))
-        });
-        // The table is N = 3; other N cost more per MD step, roughly by the
-        // number of pair and wall interactions (a guess, said as one).
-        let interactions = |n: usize| (n * (n - 1) / 2 + 4 * n) as f64;
-        let scale = interactions(n) / interactions(3);
+        let accuracy_row = || {
+            shipped_table().and_then(|table| {
+                table
+                    .all_rows()
+                    .find(|r| same_knobs(r, protocol, precision))
+                    .map(|r| (r.md_steps_mean, r.wall_s / r.starts.max(1) as f64))
+            })
+        };
+        // The slice's own table where it applies; random starts and other N
+        // take the censuses by N, which know how the cost grows with N.
+        let by_n = || shipped_costs().and_then(|t| t.estimate(n, protocol, precision));
+        let estimate = match (kind, n) {
+            (Starts::Slice, 3) => accuracy_row()
+                .map(|(md, s)| {
+                    (
+                        md,
+                        s,
+                        "shipped accuracy table, the N = 3 Fig. 2 slice".to_string(),
+                    )
+                })
+                .or_else(by_n),
+            _ => by_n().or_else(|| {
+                // Neither table has this N: the N = 3 rate scaled by the
+                // number of pair and wall interactions (a guess, said as one).
+                let interactions = |n: usize| (n * (n - 1) / 2 + 4 * n) as f64;
+                let scale = interactions(n) / interactions(3);
+                accuracy_row().map(|(md, s)| {
+                    (
+                        md,
+                        s * scale,
+                        "shipped accuracy table, N = 3 rates: a guess at this N".to_string(),
+                    )
+                })
+            }),
+        };
+        let finite = |x: f64| Some(x).filter(|x| x.is_finite());
         Ok(Plan {
             what,
             starts,
             bytes,
-            md_steps_per_start: row.map(|r| r.0).filter(|x| x.is_finite()),
-            core_seconds: row
-                .map(|r| r.1 * scale * starts as f64)
-                .filter(|x| x.is_finite()),
+            md_steps_per_start: estimate.as_ref().and_then(|e| finite(e.0)),
+            core_seconds: estimate.as_ref().and_then(|e| finite(e.1 * starts as f64)),
+            source: estimate.map(|e| e.2).unwrap_or_default(),
         })
     }
 }
@@ -173,16 +211,218 @@ impl std::fmt::Display for Plan {
         match (self.md_steps_per_start, self.core_seconds) {
             (Some(md), Some(s)) => write!(
                 f,
-                "; estimated {:.2e} MD steps, {} on one CPU core (shipped accuracy table, N = 3 rates)",
+                "; estimated {:.2e} MD steps, {} on one CPU core ({})",
                 md * self.starts as f64,
-                human_seconds(s)
+                human_seconds(s),
+                self.source
             ),
             _ => write!(
                 f,
-                "; work not estimated (these settings are not in the shipped accuracy table)"
+                "; work not estimated (these settings are in no shipped cost table)"
             ),
         }
     }
+}
+
+/// Measured costs of random starts by N (`assets/cost/by-n.json`, made by
+/// `scripts/cost-by-n.py` from `basins census` runs on one core).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct CostTable {
+    /// The command that made the table, and where.
+    pub made_by: String,
+    pub machine: String,
+    pub rows: Vec<CostRow>,
+}
+
+/// One census of the cost table.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct CostRow {
+    pub n: usize,
+    pub sizes: String,
+    pub samples: usize,
+    pub seed: u64,
+    pub protocol: Protocol,
+    pub md_steps_per_start: f64,
+    /// Wall seconds per start on one thread.
+    pub core_s_per_start: f64,
+    pub unstable: usize,
+    /// The command that measured the row.
+    #[serde(default)]
+    pub note: String,
+}
+
+impl CostTable {
+    /// MD steps and core-seconds per start of `n` disks under `protocol`,
+    /// with where they come from: the row at `n`, a power law between the
+    /// measured N on either side (costs grow smoothly with N), or beyond the
+    /// largest measured N the last two rows' power law, said as an
+    /// extrapolation. `None` where no row has these knobs (the table is
+    /// CPU f64).
+    pub fn estimate(
+        &self,
+        n: usize,
+        protocol: &Protocol,
+        precision: Precision,
+    ) -> Option<(f64, f64, String)> {
+        if precision != Precision::F64 {
+            return None;
+        }
+        let mut rows: Vec<&CostRow> = self
+            .rows
+            .iter()
+            .filter(|r| same_protocol_knobs(&r.protocol, protocol))
+            .collect();
+        rows.sort_by_key(|r| r.n);
+        rows.dedup_by_key(|r| r.n);
+        let source = |what: String| format!("assets/cost/by-n.json, {what}");
+        if let Some(r) = rows.iter().find(|r| r.n == n) {
+            return Some((
+                r.md_steps_per_start,
+                r.core_s_per_start,
+                source(format!("measured at N = {n}")),
+            ));
+        }
+        let power_law = |a: &CostRow, b: &CostRow| {
+            let t = ((n as f64).ln() - (a.n as f64).ln()) / ((b.n as f64).ln() - (a.n as f64).ln());
+            let mix = |x: f64, y: f64| (x.ln() + t * (y.ln() - x.ln())).exp();
+            (
+                mix(a.md_steps_per_start, b.md_steps_per_start),
+                mix(a.core_s_per_start, b.core_s_per_start),
+            )
+        };
+        let above = rows.iter().position(|r| r.n > n);
+        match above {
+            Some(0) => None,
+            Some(i) => {
+                let (md, s) = power_law(rows[i - 1], rows[i]);
+                Some((
+                    md,
+                    s,
+                    source(format!("between N = {} and {}", rows[i - 1].n, rows[i].n)),
+                ))
+            }
+            None if rows.len() >= 2 => {
+                let (a, b) = (rows[rows.len() - 2], rows[rows.len() - 1]);
+                let (md, s) = power_law(a, b);
+                Some((
+                    md,
+                    s,
+                    source(format!(
+                        "extrapolated beyond N = {} from N = {} and {}",
+                        b.n, a.n, b.n
+                    )),
+                ))
+            }
+            None => None,
+        }
+    }
+}
+
+/// The shipped cost table by N, if it parses.
+pub fn shipped_costs() -> Option<CostTable> {
+    serde_json::from_str(SHIPPED_COSTS).ok()
+}
+
+/// `assets/cost/by-n.json`, made by `scripts/cost-by-n.py` (docs/analysis.md).
+pub const SHIPPED_COSTS: &str = include_str!("../../assets/cost/by-n.json");
+
+#[cfg(test)]
+mod cost_tests {
+    use super::*;
+    use crate::model::Preset;
+
+    fn row(n: usize, md: f64, s: f64) -> CostRow {
+        CostRow {
+            n,
+            sizes: "bi".into(),
+            samples: 10,
+            seed: 1,
+            protocol: Preset::Quick.protocol(),
+            md_steps_per_start: md,
+            core_s_per_start: s,
+            unstable: 0,
+            note: String::new(),
+        }
+    }
+
+    /// The shipped table parses and covers `quick` from N = 2 to the
+    /// largest N the model allows that it measured, growing with N.
+    #[test]
+    fn the_shipped_cost_table_parses_and_grows_with_n() {
+        let table: CostTable = serde_json::from_str(SHIPPED_COSTS).expect("assets/cost/by-n.json");
+        let quick = Preset::Quick.protocol();
+        let mut last = 0.0;
+        for n in [2, 3, 4, 6, 8, 12, 100] {
+            let (md, s, source) = table.estimate(n, &quick, Precision::F64).unwrap();
+            assert!(source.contains(&format!("measured at N = {n}")), "{source}");
+            assert!(
+                md > 0.0 && s > last,
+                "N = {n}: {md} MD steps, {s} s after {last} s"
+            );
+            last = s;
+        }
+    }
+
+    /// Between measured N a power law; beyond the last, the last two rows'
+    /// power law, said as an extrapolation; other knobs and f32 get none.
+    #[test]
+    fn estimates_interpolate_in_log_log_and_say_so() {
+        let table = CostTable {
+            made_by: String::new(),
+            machine: String::new(),
+            rows: vec![row(4, 1e6, 1.0), row(16, 4e6, 16.0)],
+        };
+        let quick = Preset::Quick.protocol();
+        let (md, s, source) = table.estimate(8, &quick, Precision::F64).unwrap();
+        assert!((md - 2e6).abs() < 1e-6 * md, "{md}");
+        assert!((s - 4.0).abs() < 1e-9, "{s}");
+        assert!(source.contains("between N = 4 and 16"), "{source}");
+        let (_, s, source) = table.estimate(64, &quick, Precision::F64).unwrap();
+        assert!((s - 256.0).abs() < 1e-9, "{s}");
+        assert!(source.contains("extrapolated"), "{source}");
+        assert!(table.estimate(2, &quick, Precision::F64).is_none());
+        assert!(table.estimate(8, &quick, Precision::F32).is_none());
+        let reference = Preset::Reference.protocol();
+        assert!(table.estimate(8, &reference, Precision::F64).is_none());
+        // The damping is the physics, not a knob: the table still applies.
+        let weak = Protocol {
+            b_tilde: 0.1,
+            ..quick
+        };
+        assert!(table.estimate(8, &weak, Precision::F64).is_some());
+    }
+
+    /// A census plan at large N no longer uses the N = 3 rates, and a map
+    /// of the N = 3 slice still uses its own table.
+    #[test]
+    fn plans_take_the_measurement_that_fits_the_starts() {
+        let quick = Preset::Quick.protocol();
+        let census =
+            Plan::new("samples", 4, 100, 1, &quick, Precision::F64, Starts::Random).unwrap();
+        let slice = Plan::new("pixels", 4, 3, 1, &quick, Precision::F64, Starts::Slice).unwrap();
+        assert!(
+            census.source.contains("measured at N = 100"),
+            "{}",
+            census.source
+        );
+        assert!(slice.source.contains("accuracy table"), "{}", slice.source);
+        assert!(census.core_seconds.unwrap() > 100.0 * slice.core_seconds.unwrap());
+        assert!(
+            census
+                .to_string()
+                .contains("on one CPU core (assets/cost/by-n.json"),
+            "{census}"
+        );
+    }
+}
+
+/// Two protocols with the same accuracy knobs (`b_tilde` may differ: the
+/// cost tables are at the reference damping).
+fn same_protocol_knobs(a: &Protocol, b: &Protocol) -> bool {
+    Protocol {
+        b_tilde: b.b_tilde,
+        ..*a
+    } == *b
 }
 
 /// The accuracy knobs of `r` are `protocol`'s (`b_tilde` may differ).

@@ -366,6 +366,7 @@ pub fn census_plan(
         per_sample,
         &spec.protocol,
         precision,
+        crate::study::budget::Starts::Random,
     )
 }
 

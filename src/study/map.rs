@@ -87,6 +87,7 @@ pub fn map_plan(
         per_run + per_pixel.div_ceil(runs),
         &scene.protocol,
         precision,
+        crate::study::budget::Starts::Slice,
     )
 }
 

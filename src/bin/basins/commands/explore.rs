@@ -62,8 +62,9 @@ pub fn run_explore(args: ExploreArgs) -> Result<()> {
     basins::output::check_all([(args.screenshot.as_deref(), "--screenshot")])?;
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
     if args.scene.is_none() && args.protocol.preset.is_none() {
-        // Without a file the explorer opens on `quick`, the cheapest
-        // saddle-free preset; a scene file keeps its own protocol.
+        // Without a file the explorer opens on `quick`, the cheapest preset
+        // that leaves no N <= 4 start unstable; a scene file keeps its own
+        // protocol.
         scene.protocol = basins::model::Protocol {
             b_tilde: scene.protocol.b_tilde,
             ..Preset::Quick.protocol()
