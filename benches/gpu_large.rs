@@ -13,7 +13,7 @@
 
 use basins::gpu::KernelLayout;
 use basins::model::sampling::random_starts;
-use basins::model::{Precision, Preset, Protocol, Sizes, System};
+use basins::model::{Precision, Preset, Sizes, System};
 use basins::scene::Scene;
 use basins::study::bench::{BenchOptions, bench};
 
@@ -24,18 +24,12 @@ fn env_usize(name: &str, default: usize) -> usize {
         .unwrap_or(default)
 }
 
-/// Large-N rates in seconds, not physics: big compression steps, loose
-/// tolerances and a 1,500-step relaxation cap, so every run ends within a
-/// few thousand MD steps (tests/common/protocols.rs `bounded`).
-fn bounded() -> Protocol {
-    Protocol {
-        dphi: 5e-2,
-        k_tol: 1e-12,
-        v_tol: 1e-8,
-        max_relax_steps: 1_500,
-        ..Protocol::default()
-    }
-}
+// The named test protocols, one definition: `bounded` is the N = 100
+// protocol of tests/gpu_wide.rs (large-N rates in seconds, not physics).
+#[path = "../tests/common/protocols.rs"]
+#[allow(dead_code)] // the benchmark uses one of them
+mod protocols;
+use protocols::bounded;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let side = env_usize("BASINS_BENCH_SIDE", 256);

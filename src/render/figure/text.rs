@@ -120,6 +120,16 @@ mod tests {
     use super::*;
 
     fn ink(text: &str, size: f64, anchor: (Across, Down)) -> (Vec<u8>, u32, u32) {
+        ink_at(text, (100, 30), size, anchor)
+    }
+
+    /// `text` drawn black at `origin` on a white 200 x 60 canvas.
+    fn ink_at(
+        text: &str,
+        origin: (i32, i32),
+        size: f64,
+        anchor: (Across, Down),
+    ) -> (Vec<u8>, u32, u32) {
         let (w, h) = (200u32, 60u32);
         let mut rgb = vec![255u8; (w * h * 3) as usize];
         let mut canvas = Canvas {
@@ -127,7 +137,7 @@ mod tests {
             width: w,
             height: h,
         };
-        draw(&mut canvas, text, (100, 30), size, anchor, [0, 0, 0]).unwrap();
+        draw(&mut canvas, text, origin, size, anchor, [0, 0, 0]).unwrap();
         (rgb, w, h)
     }
 
@@ -178,22 +188,7 @@ mod tests {
         let (b, _, _) = ink("Fig. 2", 17.0, (Across::Left, Down::Top));
         assert_eq!(a, b);
         // Moved by whole pixels: the same ink, moved.
-        let (w2, h2) = (200u32, 60u32);
-        let mut rgb = vec![255u8; (w2 * h2 * 3) as usize];
-        let mut canvas = Canvas {
-            rgb: &mut rgb,
-            width: w2,
-            height: h2,
-        };
-        draw(
-            &mut canvas,
-            "Fig. 2",
-            (103, 31),
-            17.0,
-            (Across::Left, Down::Top),
-            [0, 0, 0],
-        )
-        .unwrap();
+        let (rgb, _, _) = ink_at("Fig. 2", (103, 31), 17.0, (Across::Left, Down::Top));
         for y in 0..50u32 {
             for x in 0..190u32 {
                 let i = (3 * (y * w + x)) as usize;
