@@ -6,10 +6,11 @@
 //! n = 3                     # 2 <= n <= 100
 //! sizes = "mono"            # mono | bi (or monodisperse | bidisperse)
 //! [protocol]                # optional: the reference protocol
-//! preset = "fast"           # reference | fast | survey | preview | escape | quick; default reference
+//! preset = "fast"           # reference | fast | survey | preview | escape | quick | descent; default reference
 //! b_tilde = 1.0             # any `Protocol` field overrides the preset's value: b_tilde,
 //!                           # dt_tilde, dphi, k_tol, v_tol, max_relax_steps, escape,
-//!                           # confirm_k_tol, saddle_retries, damping_scaled_k_tol
+//!                           # confirm_k_tol, saddle_retries, damping_scaled_k_tol,
+//!                           # saddle_descent
 //! [slice]
 //! free = 0                  # label of the disk whose start runs over the grid
 //! partners = [[0.2, 0.6], [0.45, 0.85]]   # other labels' starts, label order
@@ -280,6 +281,7 @@ struct ProtocolFile {
     confirm_k_tol: Option<Spanned<f64>>,
     saddle_retries: Option<Spanned<i64>>,
     damping_scaled_k_tol: Option<Spanned<bool>>,
+    saddle_descent: Option<Spanned<bool>>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -542,6 +544,10 @@ impl ProtocolFile {
                 .damping_scaled_k_tol
                 .as_ref()
                 .map_or(base.damping_scaled_k_tol, |v| *v.get_ref()),
+            saddle_descent: self
+                .saddle_descent
+                .as_ref()
+                .map_or(base.saddle_descent, |v| *v.get_ref()),
         };
         protocol.validate().map_err(|e| {
             // `Protocol::validate` names the field in its message as
@@ -589,6 +595,7 @@ impl ProtocolFile {
             confirm_k_tol,
             saddle_retries,
             damping_scaled_k_tol,
+            saddle_descent,
         } = *protocol;
         let base = preset.protocol();
         let real = |value: f64, preset_value: f64| {
@@ -612,6 +619,8 @@ impl ProtocolFile {
                 .then(|| unspanned(saddle_retries.into())),
             damping_scaled_k_tol: (damping_scaled_k_tol != base.damping_scaled_k_tol)
                 .then(|| unspanned(damping_scaled_k_tol)),
+            saddle_descent: (saddle_descent != base.saddle_descent)
+                .then(|| unspanned(saddle_descent)),
         }
     }
 

@@ -63,3 +63,44 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
     assert_eq!(row.agree_with_cpu, Some((1, 1)), "{report}");
     assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
 }
+
+/// `basins bench --n 16,20`: one table over N, the SIMD lanes bitwise the
+/// scalar engine at each N and the wide kernel within f64's tolerance of it
+/// with the same MD steps.
+#[test]
+fn scaling_table_has_every_engine_at_every_n() {
+    use basins::model::sampling::random_starts;
+    use basins::study::bench::scaling;
+    use common::protocols::bounded;
+    if test_context(Default::default()).is_none() {
+        return;
+    }
+    let options = BenchOptions {
+        precisions: vec![Precision::F64],
+        layouts: vec![KernelLayout::Workgroup],
+        ..BenchOptions::default()
+    };
+    let table = scaling(
+        &[16, 20],
+        Sizes::Bi,
+        &bounded(),
+        &options,
+        &|n| random_starts(n, 1, 0..2),
+        &|_| {},
+    )
+    .expect("scaling");
+    let text = table.to_string();
+    eprintln!("{text}");
+    assert_eq!(table.rows.len(), 2);
+    for row in &table.rows {
+        let cpu = row.bench.cpu.as_ref().expect("a scalar row");
+        assert_eq!(cpu.throughput.trajectories, 2, "{text}");
+        for simd in &row.bench.simd {
+            assert_eq!(simd.agree_with_cpu, Some((2, 2)), "{text}");
+        }
+        let wide = row.bench.gpu.first().expect("a wide-kernel row");
+        assert_eq!(wide.agree_with_cpu, Some((2, 2)), "{text}");
+        assert_eq!(wide.throughput.md_steps, cpu.throughput.md_steps, "{text}");
+        assert!(text.contains(&format!("{:>4} {}", row.n, cpu.throughput.engine)));
+    }
+}

@@ -462,3 +462,86 @@ fn strong_damping_needs_the_damping_scaled_k_tol() {
     assert!(fixed >= 3, "fixed K_tol: {fixed} of 12 not MS");
     assert!(scaled <= 1, "scaled K_tol: {scaled} of 12 not MS");
 }
+
+/// Saddles at the prestress scale (docs/accuracy.md). N = 100 census start
+/// 1 under `quick` jams in a network of straight force chains: every disk
+/// a rattler by the 3-contact rule, 15 unstable modes between -8e-9 and
+/// -1e-9 of the largest eigenvalue (the prestress of `V_tol = 1e-16`). At
+/// `b_tilde = 1` those modes grow by `e` only every ~1e9 MD steps, and a
+/// descent at the end alone comes back to the same saddle (decompression
+/// straightens the chains again). The state is stored
+/// (`tests/data/n100-chain-saddle.json`) because reaching it costs 1.2e8
+/// MD steps. The `descent` preset must leave it within a fixed `phi` at
+/// once and then reach an MS packing within 6e7 MD steps. CPU only: both
+/// engines run this resolution as the same CPU post-pass
+/// (`finish_on_cpu`).
+#[test]
+fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
+    use basins::model::finder::FinderOptions;
+    use basins::model::saddle::{descend, resolve, unstable_modes};
+    #[derive(serde::Deserialize)]
+    struct Stored {
+        phi: f64,
+        v_per_n: f64,
+        positions: Vec<f64>,
+    }
+    let stored: Stored =
+        serde_json::from_str(include_str!("data/n100-chain-saddle.json")).expect("stored saddle");
+    let system = System::new(100, Sizes::Bi).unwrap();
+    let (x, phi) = (&stored.positions, stored.phi);
+    let a = analyze(&system, x, phi);
+    assert!(a.backbone.is_empty() && !a.stable, "a chain network");
+    let (modes, lowest) = unstable_modes(&system, x, phi).expect("a saddle");
+    let sigma = basins::model::classify::diameters(&system, phi);
+    let all: Vec<usize> = (0..100).collect();
+    let h = basins::model::contact::hessian(x, &sigma, &all);
+    let largest = nalgebra::DMatrix::from_row_slice(200, 200, &h)
+        .symmetric_eigenvalues()
+        .max();
+    let relative = lowest / largest;
+    eprintln!(
+        "{} unstable modes, lowest {relative:.3e} of the largest",
+        modes.len()
+    );
+    assert!(modes.len() >= 10, "{} unstable modes", modes.len());
+    assert!((-1e-8..-1e-9).contains(&relative), "lowest {relative:e}");
+
+    let protocol = Preset::Descent.protocol();
+    let options = FinderOptions::default();
+    // At fixed phi the descent leaves the window: the chains buckle and
+    // every stressed contact opens.
+    let descended = descend(&system, &protocol, options, x, phi, 1);
+    eprintln!(
+        "descent: V/N {:.3e} -> {:.3e} in {} MD steps",
+        stored.v_per_n, descended.v_per_n, descended.md_steps
+    );
+    assert!(!descended.capped);
+    assert!(
+        descended.v_per_n < 1e-3 * protocol.v_tol,
+        "{:e}",
+        descended.v_per_n
+    );
+    assert!(descended.md_steps < 2_000_000, "{}", descended.md_steps);
+
+    let jammed = RunResult {
+        status: Status::Jammed,
+        positions: x.clone(),
+        phi,
+        v_per_n: stored.v_per_n,
+        compression_steps: 0,
+        md_steps: 0,
+    };
+    let start = random_start(100, 1, 1);
+    let r = resolve(&system, &protocol, options, &start, jammed);
+    assert_honest("N = 100 chain saddle", &r, 60_000_000);
+    let a = analyze(&system, &r.positions, r.phi);
+    eprintln!(
+        "resolved: phi {:.9} (saddle {phi:.9}), {} MD steps, {} rattlers",
+        r.phi,
+        r.md_steps,
+        a.n_rattlers()
+    );
+    assert!(is_ms(&system, &r), "{:?} stable {}", r.status, a.stable);
+    // The packing lies above the saddle's phi, within a compression step.
+    assert!(r.phi > phi && r.phi < phi + protocol.dphi, "phi {}", r.phi);
+}

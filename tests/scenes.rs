@@ -265,6 +265,7 @@ fn scene_bits(scene: &Scene) -> Vec<u64> {
         confirm_k_tol,
         saddle_retries,
         damping_scaled_k_tol,
+        saddle_descent,
     } = scene.protocol;
     let reals = [b_tilde, dt_tilde, dphi, k_tol, v_tol, escape, confirm_k_tol];
     let s = &scene.slice;
@@ -277,6 +278,7 @@ fn scene_bits(scene: &Scene) -> Vec<u64> {
             max_relax_steps,
             saddle_retries.into(),
             damping_scaled_k_tol.into(),
+            saddle_descent.into(),
         ])
         .collect()
 }
@@ -497,10 +499,12 @@ fn protocol() -> impl Strategy<Value = Protocol> {
         ]),
         prop::option::of(0..=4 * SADDLE_RETRIES),
         prop::option::of(any::<bool>()),
+        prop::option::of(any::<bool>()),
     );
     (prop::sample::select(Preset::ALL), reals, ints).prop_map(
-        |(preset, (b, dt, dphi, k, v, escape, confirm), (steps, retries, scaled))| {
+        |(preset, (b, dt, dphi, k, v, escape, confirm), (steps, retries, scaled, descent))| {
             let base = preset.protocol();
+            let saddle_retries = retries.unwrap_or(base.saddle_retries);
             Protocol {
                 b_tilde: b.unwrap_or(base.b_tilde),
                 dt_tilde: dt.unwrap_or(base.dt_tilde),
@@ -510,8 +514,10 @@ fn protocol() -> impl Strategy<Value = Protocol> {
                 max_relax_steps: steps.unwrap_or(base.max_relax_steps),
                 escape: escape.unwrap_or(base.escape),
                 confirm_k_tol: confirm.unwrap_or(base.confirm_k_tol),
-                saddle_retries: retries.unwrap_or(base.saddle_retries),
+                saddle_retries,
                 damping_scaled_k_tol: scaled.unwrap_or(base.damping_scaled_k_tol),
+                // Descent needs a round to take (`Protocol::validate`).
+                saddle_descent: descent.unwrap_or(base.saddle_descent) && saddle_retries > 0,
             }
         },
     )

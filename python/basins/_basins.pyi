@@ -39,6 +39,7 @@ class Protocol:
         confirm_k_tol: Optional[float] = None,
         saddle_retries: Optional[int] = None,
         damping_scaled_k_tol: Optional[bool] = None,
+        saddle_descent: Optional[bool] = None,
     ) -> None: ...
     @property
     def b_tilde(self) -> float:
@@ -70,6 +71,9 @@ class Protocol:
     @property
     def damping_scaled_k_tol(self) -> bool:
         """Whether K_tol scales with the damping outside 0.1 <= b_tilde <= 1."""
+    @property
+    def saddle_descent(self) -> bool:
+        """Whether saddles are checked by the dynamical matrix and descended (the `descent` preset)."""
     @property
     def preset(self) -> Optional[str]:
         """The preset whose accuracy knobs these are (`None`: custom)."""
@@ -110,6 +114,7 @@ class Scene:
         confirm_k_tol: Optional[float] = None,
         saddle_retries: Optional[int] = None,
         damping_scaled_k_tol: Optional[bool] = None,
+        saddle_descent: Optional[bool] = None,
         color: Optional[str] = None,
         mark_rattlers: Optional[bool] = None,
         show_filled: Optional[bool] = None,

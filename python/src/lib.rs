@@ -207,6 +207,7 @@ fn protocol_edit(
     confirm_k_tol: Option<f64>,
     saddle_retries: Option<u32>,
     damping_scaled_k_tol: Option<bool>,
+    saddle_descent: Option<bool>,
 ) -> PyResult<ProtocolEdit> {
     Ok(ProtocolEdit {
         preset: preset.map(|p| choice::<Preset>(p, "preset")).transpose()?,
@@ -220,13 +221,14 @@ fn protocol_edit(
         confirm_k_tol,
         saddle_retries,
         damping_scaled_k_tol,
+        saddle_descent,
     })
 }
 
 #[pymethods]
 impl Protocol_ {
     #[new]
-    #[pyo3(signature = (preset=None, *, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None))]
+    #[pyo3(signature = (preset=None, *, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         preset: Option<&str>,
@@ -240,6 +242,7 @@ impl Protocol_ {
         confirm_k_tol: Option<f64>,
         saddle_retries: Option<u32>,
         damping_scaled_k_tol: Option<bool>,
+        saddle_descent: Option<bool>,
     ) -> PyResult<Self> {
         let edit = protocol_edit(
             preset,
@@ -253,6 +256,7 @@ impl Protocol_ {
             confirm_k_tol,
             saddle_retries,
             damping_scaled_k_tol,
+            saddle_descent,
         )?;
         Ok(Protocol_ {
             inner: edit.apply(Protocol::default()).py()?,
@@ -298,6 +302,10 @@ impl Protocol_ {
     fn damping_scaled_k_tol(&self) -> bool {
         self.inner.damping_scaled_k_tol
     }
+    #[getter]
+    fn saddle_descent(&self) -> bool {
+        self.inner.saddle_descent
+    }
     /// The preset whose accuracy knobs these are (`None`: custom).
     #[getter]
     fn preset(&self) -> Option<&'static str> {
@@ -324,6 +332,7 @@ impl Protocol_ {
         kw.set_item("confirm_k_tol", p.confirm_k_tol)?;
         kw.set_item("saddle_retries", p.saddle_retries)?;
         kw.set_item("damping_scaled_k_tol", p.damping_scaled_k_tol)?;
+        kw.set_item("saddle_descent", p.saddle_descent)?;
         Ok((pyo3::types::PyTuple::empty(py).into_any().unbind(), kw))
     }
 }
@@ -340,7 +349,7 @@ pub struct Scene_ {
 impl Scene_ {
     /// `base` (default: the paper's Fig. 2 slice) with the given changes.
     #[new]
-    #[pyo3(signature = (base=None, *, n=None, sizes=None, free=None, partners=None, window=None, width=None, height=None, nudges=None, protocol=None, preset=None, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, color=None, mark_rattlers=None, show_filled=None))]
+    #[pyo3(signature = (base=None, *, n=None, sizes=None, free=None, partners=None, window=None, width=None, height=None, nudges=None, protocol=None, preset=None, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None, color=None, mark_rattlers=None, show_filled=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         base: Option<&Scene_>,
@@ -364,6 +373,7 @@ impl Scene_ {
         confirm_k_tol: Option<f64>,
         saddle_retries: Option<u32>,
         damping_scaled_k_tol: Option<bool>,
+        saddle_descent: Option<bool>,
         color: Option<&str>,
         mark_rattlers: Option<bool>,
         show_filled: Option<bool>,
@@ -397,6 +407,7 @@ impl Scene_ {
                 confirm_k_tol,
                 saddle_retries,
                 damping_scaled_k_tol,
+                saddle_descent,
             )?,
             color: color
                 .map(|c| choice::<ColorMode>(c, "color mode"))

@@ -162,6 +162,9 @@ pub struct Finder {
     neighbours: Option<contact::NeighbourList>,
     /// Hash of the initial position: the saddle-escape kicks' stream.
     seed: u32,
+    /// Descend saddles after every relaxation with contacts (the resumed
+    /// runs of [`Protocol::saddle_descent`]; CPU only, never the first run).
+    descending: Option<Box<System>>,
 }
 
 /// Jam confirmations that may restart the compression per trajectory. Under
@@ -243,6 +246,7 @@ impl Finder {
             neighbours: (options.neighbour_list && n >= contact::NEIGHBOUR_LIST_MIN_N)
                 .then(contact::NeighbourList::default),
             seed: escape_seed(initial),
+            descending: None,
         }
     }
 
@@ -262,6 +266,19 @@ impl Finder {
         finder.phi = phi;
         finder.seed = seed;
         finder
+    }
+
+    /// This run with a saddle check after every relaxation that has
+    /// contacts: a state with an unstable mode is relaxed down it at fixed
+    /// `phi` ([`super::saddle::descend`]) before the bisection reads its
+    /// `V/N`. The bisection then brackets the packing fraction where the
+    /// patiently relaxed state, not a saddle the damped relaxation cannot
+    /// leave, enters the window: from above, decompression straightens
+    /// force chains back into saddles at the prestress scale, so a descent
+    /// at the end alone comes back to the same saddle (docs/accuracy.md).
+    pub fn descending(mut self, system: &System) -> Self {
+        self.descending = Some(Box::new(system.clone()));
+        self
     }
 
     pub fn status(&self) -> Status {
@@ -517,9 +534,42 @@ impl Finder {
         }
     }
 
+    /// A saddle at the end of the relaxation just finished, relaxed down its
+    /// unstable modes ([`Finder::descending`]); the new `V/N`.
+    fn descend_saddle(&mut self, system: &System, v_per_n: f64) -> f64 {
+        let seed = hash32(self.seed ^ self.compression_steps as u32);
+        let descended = super::saddle::descend(
+            system,
+            &self.protocol,
+            self.options,
+            &self.x,
+            self.phi,
+            seed,
+        );
+        if descended.md_steps == 0 {
+            return v_per_n;
+        }
+        self.md_steps += descended.md_steps;
+        self.x = descended.positions;
+        let n = self.n();
+        compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
+        descended.v_per_n
+    }
+
     /// Step 2 and 3 of the finder: bisection on `V/N`, then the failure checks.
     fn finish_relaxation(&mut self, v_per_n: f64) {
         self.v.iter_mut().for_each(|v| *v = 0.0);
+        let v_per_n = match self.descending.take() {
+            Some(system) if v_per_n > 0.0 && v_per_n.is_finite() => {
+                let v = self.descend_saddle(&system, v_per_n);
+                self.descending = Some(system);
+                v
+            }
+            other => {
+                self.descending = other;
+                v_per_n
+            }
+        };
         self.v_per_n = v_per_n;
         if !v_per_n.is_finite() || self.x.iter().any(|x| !x.is_finite()) {
             self.status = Status::NonFinite;
@@ -536,7 +586,7 @@ impl Finder {
                 self.direction = 1.0;
                 self.dphi *= 0.5;
             }
-        } else if self.protocol.confirm_k_tol > 0.0
+        } else if self.protocol.relax_confirm_k_tol() > 0.0
             && !self.confirming
             && self.confirm_restarts < MAX_CONFIRM_RESTARTS
         {

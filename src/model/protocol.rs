@@ -75,6 +75,20 @@ pub struct Protocol {
     /// measurements between 0.1 and 1 it leaves as they were.
     #[serde(default)]
     pub damping_scaled_k_tol: bool,
+    /// Saddle descent ([`super::saddle`], `descent` preset): a jammed state
+    /// is checked by its dynamical matrix instead of by a jam confirmation
+    /// in the finder. A saddle (an unstable mode at the prestress scale,
+    /// ~1e-9 of the largest eigenvalue at `V_tol = 1e-16`, where a
+    /// relaxation at `b_tilde = 1` needs ~1e9 MD steps to see it move) is
+    /// relaxed at the same `phi` with the damping lowered to its own
+    /// curvature, `b = sqrt(|lambda_min|)`, and velocities quenched when
+    /// they run against the force, until it leaves the window; the
+    /// compression then restarts from it with `dphi_0`. A state without an
+    /// unstable mode gets the jam confirmation (`confirm_k_tol`, at the
+    /// protocol's damping) there. Up to `saddle_retries` rounds. Default
+    /// `false` (the reference, and every preset but `descent`).
+    #[serde(default)]
+    pub saddle_descent: bool,
 }
 
 /// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
@@ -87,6 +101,9 @@ pub const ESCAPE_MAX: f64 = 1e-6;
 /// one costs a recompression, and a state still unstable after a few has no
 /// unstable mode a displacement resolves.
 pub const SADDLE_RETRIES: u32 = 4;
+/// Descent rounds of the `descent` preset: each costs a recompression from
+/// `dphi_0`; an N = 100 start meets a saddle one to a few times.
+pub const DESCENT_ROUNDS: u32 = 8;
 /// The finder fails (`overflow`) past this packing fraction.
 pub const PHI_MAX: f64 = 0.95;
 /// The finder fails (`bisection-stalled`) once `dphi` drops below this.
@@ -105,6 +122,7 @@ impl Default for Protocol {
             confirm_k_tol: 0.0,
             saddle_retries: 0,
             damping_scaled_k_tol: false,
+            saddle_descent: false,
         }
     }
 }
@@ -149,6 +167,13 @@ pub enum Preset {
     /// the same 1.5e-9 (docs/accuracy.md); the step stays far inside the
     /// velocity-Verlet limit ([`DT_TILDE_MAX`]).
     Quick,
+    /// `Quick` with saddle descent ([`Protocol::saddle_descent`]) in place
+    /// of the finder's jam confirmation and the mode steps: jammed states
+    /// are checked by their dynamical matrix, saddles relaxed at their own
+    /// curvature's damping. For large N, where `quick`'s confirmation
+    /// creeps for ~1e7 MD steps on saddles at the prestress scale and its
+    /// mode steps do not leave them (docs/accuracy.md).
+    Descent,
 }
 
 impl Preset {
@@ -185,6 +210,11 @@ impl Preset {
                 dt_tilde: 0.2,
                 ..Preset::Escape.protocol()
             },
+            Preset::Descent => Protocol {
+                saddle_retries: DESCENT_ROUNDS,
+                saddle_descent: true,
+                ..Preset::Quick.protocol()
+            },
         }
     }
 
@@ -196,6 +226,7 @@ impl Preset {
             Preset::Preview => "preview",
             Preset::Escape => "escape",
             Preset::Quick => "quick",
+            Preset::Descent => "descent",
         }
     }
 }
@@ -208,6 +239,7 @@ impl crate::Choice for Preset {
         Preset::Preview,
         Preset::Escape,
         Preset::Quick,
+        Preset::Descent,
     ];
     fn name(self) -> &'static str {
         Preset::name(self)
@@ -221,6 +253,9 @@ impl crate::Choice for Preset {
             Preset::Escape => "fast + jam confirmation + saddle resolution",
             Preset::Quick => {
                 "escape at dt_tilde 0.2: the cheapest preset with no unstable start in the N <= 4 censuses"
+            }
+            Preset::Descent => {
+                "quick with saddles checked by the dynamical matrix and descended at their own curvature: for large N"
             }
         }
     }
@@ -243,6 +278,7 @@ pub struct ProtocolEdit {
     pub confirm_k_tol: Option<f64>,
     pub saddle_retries: Option<u32>,
     pub damping_scaled_k_tol: Option<bool>,
+    pub saddle_descent: Option<bool>,
 }
 
 impl ProtocolEdit {
@@ -279,6 +315,9 @@ impl ProtocolEdit {
         if let Some(d) = self.damping_scaled_k_tol {
             protocol.damping_scaled_k_tol = d;
         }
+        if let Some(d) = self.saddle_descent {
+            protocol.saddle_descent = d;
+        }
         protocol.validate()?;
         Ok(protocol)
     }
@@ -311,8 +350,20 @@ impl Protocol {
         self.k_tol * self.k_tol_factor()
     }
 
-    /// The `K/N` below which a jam confirmation ends (0: off), at this damping.
+    /// The `K/N` below which the finder's jam confirmation ends (0: off),
+    /// at this damping. Off under [`Protocol::saddle_descent`], which
+    /// confirms after its check of the dynamical matrix instead
+    /// ([`Protocol::confirm_k_tol_at_damping`]).
     pub fn relax_confirm_k_tol(&self) -> f64 {
+        if self.saddle_descent {
+            0.0
+        } else {
+            self.confirm_k_tol_at_damping()
+        }
+    }
+
+    /// `confirm_k_tol` times [`Protocol::k_tol_factor`].
+    pub fn confirm_k_tol_at_damping(&self) -> f64 {
         self.confirm_k_tol * self.k_tol_factor()
     }
 
@@ -368,6 +419,11 @@ impl Protocol {
                 4 * SADDLE_RETRIES
             )));
         }
+        if self.saddle_descent && self.saddle_retries == 0 {
+            return Err(BasinsError::invalid(
+                "protocol field saddle_descent needs saddle_retries >= 1 (the descent rounds it may take; it replaces the finder's jam confirmation)",
+            ));
+        }
         if self.max_relax_steps == 0 {
             return Err(BasinsError::invalid(
                 "protocol field max_relax_steps must be at least 1",
@@ -386,6 +442,7 @@ impl Protocol {
             Preset::Preview,
             Preset::Escape,
             Preset::Quick,
+            Preset::Descent,
         ]
         .into_iter()
         .find(|p| {
@@ -417,6 +474,7 @@ impl Protocol {
                 self.damping_scaled_k_tol.then(|| {
                     format!(", damping-scaled K_tol (x{:.3e} here)", self.k_tol_factor())
                 }),
+                self.saddle_descent.then(|| ", saddle descent".to_string()),
             ]
             .into_iter()
             .flatten()

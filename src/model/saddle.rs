@@ -13,6 +13,19 @@
 //! buckles in ~1e5 MD steps, and the bisection finds the packing beyond.
 //! CPU and f64 only, and only for the few jammed-but-unstable results, so
 //! both engines run it as a post-pass.
+//!
+//! At large N that is not enough (docs/accuracy.md, "Saddles at the
+//! prestress scale"). N = 100 starts under `quick` jam in networks of
+//! straight force chains (every disk a rattler by the 3-contact rule, 15 and
+//! more unstable modes of -1e-9 to -8e-9 of the largest eigenvalue). At
+//! `b_tilde = 1` such a mode is overdamped by a factor ~1e4, so the jam
+//! confirmation creeps for ~1.6e7 MD steps until the state leaves the
+//! window, and the recompression from `dphi_0` brings it back to the same
+//! saddle, up to the eight confirmation restarts: 1.2e8 MD steps a start.
+//! [`Protocol::saddle_descent`] replaces that confirmation: the finder
+//! stops at the window, and [`Resolution::next`] relaxes a saddle at its
+//! own curvature's damping ([`descend`]) and confirms only states without
+//! an unstable mode.
 
 use nalgebra::DMatrix;
 
@@ -20,6 +33,27 @@ use super::classify::{analyze, diameters};
 use super::contact;
 use super::finder::{Finder, FinderOptions, RunResult, Status, escape_seed, hash32};
 use super::{Protocol, System};
+
+/// Largest MD steps of one descent or confirmation relaxation of
+/// [`Protocol::saddle_descent`] (the protocol's `max_relax_steps` if lower).
+pub const DESCENT_MAX_STEPS: u64 = 100_000_000;
+
+/// Descents within one round: a descent whose relaxation ends still on a
+/// saddle (it met `K_tol` before the mode had grown) is displaced again.
+pub const DESCENTS_PER_ROUND: u32 = 4;
+
+/// A descent follows the modes below `-PRESTRESS_FRACTION sqrt(2 V/N)`
+/// times the largest eigenvalue. `sqrt(2 V/N)` is the overlap of a typical
+/// contact in diameters, which is also the prestress terms' share of the
+/// dynamical matrix: a force chain's buckling mode sits at 0.06-0.5 of it
+/// (N = 100 starts, docs/accuracy.md). Modes 1e-5 to 1e-8 of it (a rattler
+/// resting on a disk, residual forces) are too slow to follow and change
+/// no `V/N` the bisection reads; they are left to the classification.
+pub const PRESTRESS_FRACTION: f64 = 1e-3;
+
+/// A descent relaxation runs at least until the slowest unstable mode has
+/// grown by this factor from [`MODE_STEP`], to a fraction of a diameter.
+pub const DESCENT_GROWTH: f64 = 1e4;
 
 /// Displacement along the unstable mode, in units of `sigma_s`: large enough
 /// that the buckling's kinetic energy exceeds `K_tol = 1e-20` from the first
@@ -69,6 +103,234 @@ pub fn unstable_mode(system: &System, positions: &[f64], phi: f64) -> Option<Vec
         return None;
     }
     Some(eigen.eigenvectors.column(lowest).iter().copied().collect())
+}
+
+/// The unit eigenvectors of every eigenvalue of the all-disk dynamical
+/// matrix below `-NEGATIVE_MODE` times the largest, and the lowest
+/// eigenvalue; `None` when there is none.
+pub fn unstable_modes(
+    system: &System,
+    positions: &[f64],
+    phi: f64,
+) -> Option<(Vec<Vec<f64>>, f64)> {
+    unstable_modes_below(system, positions, phi, NEGATIVE_MODE)
+}
+
+/// [`unstable_modes`] below `-relative` times the largest eigenvalue.
+pub fn unstable_modes_below(
+    system: &System,
+    positions: &[f64],
+    phi: f64,
+    relative: f64,
+) -> Option<(Vec<Vec<f64>>, f64)> {
+    let n = system.n();
+    let sigma = diameters(system, phi);
+    let all: Vec<usize> = (0..n).collect();
+    let h = contact::hessian(positions, &sigma, &all);
+    let eigen = DMatrix::from_row_slice(2 * n, 2 * n, &h).symmetric_eigen();
+    let largest = eigen.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let mut lowest = f64::INFINITY;
+    let mut modes = Vec::new();
+    for (k, &value) in eigen.eigenvalues.iter().enumerate() {
+        if value.is_nan() {
+            return None;
+        }
+        if value < -relative.max(NEGATIVE_MODE) * largest {
+            lowest = lowest.min(value);
+            modes.push(eigen.eigenvectors.column(k).iter().copied().collect());
+        }
+    }
+    (!modes.is_empty()).then_some((modes, lowest))
+}
+
+/// Where a relaxation at fixed `phi` ([`relax_at`]) left the disks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Relaxed {
+    pub positions: Vec<f64>,
+    pub v_per_n: f64,
+    pub md_steps: u64,
+    /// It reached its step limit before `K_tol`.
+    pub capped: bool,
+}
+
+/// How a relaxation at fixed `phi` runs.
+#[derive(Clone, Copy, Debug)]
+pub struct RelaxAt {
+    /// Damping coefficient `b` (not `b_tilde`).
+    pub b: f64,
+    pub k_tol: f64,
+    /// `K_tol` is not checked before this many steps.
+    pub min_steps: u64,
+    pub max_steps: u64,
+    /// Zero every velocity after a step whose power `F . v` is negative
+    /// (the "quick-min" minimiser): oscillations of the stiff modes lose
+    /// their energy at once, the slow unstable mode keeps growing.
+    pub quench: bool,
+    /// Stop as soon as `V/N` falls below this (checked every
+    /// [`ENERGY_CHECK_STEPS`]; 0: never): the state has left the window
+    /// downwards, which is all the bisection reads.
+    pub leave_below: f64,
+}
+
+/// Steps between the energy checks of [`RelaxAt::leave_below`].
+pub const ENERGY_CHECK_STEPS: u64 = 256;
+
+/// A descent ends once `V/N` is below this fraction of `V_tol`: the chains
+/// have buckled well past unjamming. Stopping at `V_tol` itself left them
+/// so near the saddle that the next compression straightened them again
+/// (N = 100 start 5 came back to within 1e-7 in `phi`, round after round).
+pub const DESCENT_LEAVE_FRACTION: f64 = 1e-4;
+
+/// The finder's velocity-Verlet relaxation (implicit damping `b`), from
+/// rest at `phi`, but with its own damping, stopping rule and quench.
+pub fn relax_at(
+    system: &System,
+    dt_tilde: f64,
+    options: FinderOptions,
+    positions: &[f64],
+    phi: f64,
+    how: RelaxAt,
+) -> Relaxed {
+    let n = system.n();
+    let sigma = diameters(system, phi);
+    let dt = dt_tilde * system.scale_for_phi(phi);
+    let hdt = 0.5 * dt;
+    let inv = 1.0 / (1.0 + how.b * hdt);
+    let mut list = (options.neighbour_list && n >= contact::NEIGHBOUR_LIST_MIN_N)
+        .then(contact::NeighbourList::default);
+    let mut forces = |x: &[f64], f: &mut [f64]| match &mut list {
+        Some(list) => contact::forces_listed(n, x, &sigma, f, list),
+        None => contact::forces_n(n, x, &sigma, f),
+    };
+    let mut x = positions.to_vec();
+    let mut v = vec![0.0; 2 * n];
+    let mut f = vec![0.0; 2 * n];
+    forces(&x, &mut f);
+    let mut steps = 0;
+    let capped = loop {
+        if steps >= how.max_steps {
+            break true;
+        }
+        for k in 0..2 * n {
+            v[k] += hdt * (f[k] - how.b * v[k]);
+            x[k] += dt * v[k];
+        }
+        forces(&x, &mut f);
+        let (mut sum_v2, mut power) = (0.0, 0.0);
+        for k in 0..2 * n {
+            v[k] = (v[k] + hdt * f[k]) * inv;
+            sum_v2 += v[k] * v[k];
+            power += f[k] * v[k];
+        }
+        steps += 1;
+        let k_per_n = 0.5 * sum_v2 / n as f64;
+        if !k_per_n.is_finite() {
+            break false;
+        }
+        if how.leave_below > 0.0
+            && steps % ENERGY_CHECK_STEPS == 0
+            && contact::energy(&x, &sigma) / (n as f64) < how.leave_below
+        {
+            break false;
+        }
+        if how.quench && power < 0.0 {
+            v.iter_mut().for_each(|v| *v = 0.0);
+            continue;
+        }
+        if k_per_n < how.k_tol && steps >= how.min_steps {
+            break false;
+        }
+    };
+    let v_per_n = contact::energy(&x, &sigma) / n as f64;
+    Relaxed {
+        positions: x,
+        v_per_n,
+        md_steps: steps,
+        capped,
+    }
+}
+
+/// The relative eigenvalue below which [`descend`] follows a mode at
+/// `V/N = v_per_n` ([`PRESTRESS_FRACTION`]).
+pub fn descent_threshold(v_per_n: f64) -> f64 {
+    PRESTRESS_FRACTION * (2.0 * v_per_n.max(0.0)).sqrt()
+}
+
+/// Relax a saddle at `(positions, phi)` down its unstable modes, at fixed
+/// `phi`: displaced by [`MODE_STEP`] `sigma_s` along a combination of every
+/// mode below [`descent_threshold`] (signs from `seed`), then relaxed with the damping at the
+/// lowest mode's own rate, `b = sqrt(|lambda_min|)` (never above the
+/// protocol's), quenched, at the protocol's `K_tol` once the mode has had
+/// time to grow by [`DESCENT_GROWTH`]. Up to [`DESCENTS_PER_ROUND`] times
+/// while a saddle remains and the state stays in the window.
+pub fn descend(
+    system: &System,
+    protocol: &Protocol,
+    options: FinderOptions,
+    positions: &[f64],
+    phi: f64,
+    seed: u32,
+) -> Relaxed {
+    let sigma_s = diameters(system, phi)[0];
+    let dt = protocol.dt_tilde * system.scale_for_phi(phi);
+    let b_protocol = protocol.b_tilde / system.scale_for_phi(phi);
+    let mut state = Relaxed {
+        positions: positions.to_vec(),
+        v_per_n: contact::energy(positions, &diameters(system, phi)) / system.n() as f64,
+        md_steps: 0,
+        capped: false,
+    };
+    for descent in 0..DESCENTS_PER_ROUND {
+        if state.v_per_n < protocol.v_tol {
+            break;
+        }
+        let threshold = descent_threshold(state.v_per_n);
+        let Some((modes, lowest)) = unstable_modes_below(system, &state.positions, phi, threshold)
+        else {
+            break;
+        };
+        let mut x = state.positions.clone();
+        let scale = MODE_STEP * sigma_s / (modes.len() as f64).sqrt();
+        for (k, mode) in modes.iter().enumerate() {
+            let bits =
+                hash32(seed ^ (descent * modes.len() as u32 + k as u32).wrapping_mul(0x9e37_79b9));
+            let step = if bits & 1 == 0 { scale } else { -scale };
+            for (xi, e) in x.iter_mut().zip(mode) {
+                *xi += step * e;
+            }
+        }
+        for xi in &mut x {
+            *xi = xi.clamp(0.0, 1.0);
+        }
+        let rate = (-lowest).sqrt();
+        let b = rate.min(b_protocol);
+        // Growth rate of the mode under damping b: -b/2 + sqrt(b^2/4 + |lambda|).
+        let growth = -0.5 * b + (0.25 * b * b - lowest).sqrt();
+        let min_steps = (DESCENT_GROWTH.ln() / (growth * dt)).ceil() as u64;
+        let relaxed = relax_at(
+            system,
+            protocol.dt_tilde,
+            options,
+            &x,
+            phi,
+            RelaxAt {
+                b,
+                k_tol: protocol.relax_k_tol(),
+                min_steps,
+                max_steps: protocol.max_relax_steps.min(DESCENT_MAX_STEPS),
+                quench: true,
+                leave_below: DESCENT_LEAVE_FRACTION * protocol.v_tol,
+            },
+        );
+        state = Relaxed {
+            md_steps: state.md_steps + relaxed.md_steps,
+            ..relaxed
+        };
+        if state.capped {
+            break;
+        }
+    }
+    state
 }
 
 /// `result` (a finished trajectory from `initial`), with up to
@@ -139,6 +401,9 @@ impl Resolution {
             md_steps: self.md_steps + result.md_steps,
             ..result
         };
+        if protocol.saddle_descent {
+            return self.next_descent(system, protocol, options, result);
+        }
         if self.attempt >= protocol.saddle_retries
             || result.status != Status::Jammed
             || analyze(system, &result.positions, result.phi).stable
@@ -166,6 +431,71 @@ impl Resolution {
         Next::Retry(Box::new(Finder::resume(
             system, protocol, options, &x, result.phi, self.seed,
         )))
+    }
+
+    /// [`Resolution::next`] under [`Protocol::saddle_descent`]: a jammed
+    /// state with an unstable mode is descended ([`descend`]); one without
+    /// (or a descent that stayed in the window) gets the jam confirmation at
+    /// the protocol's damping. A state in the window after both is the
+    /// result; one below it restarts the compression with `dphi_0`.
+    fn next_descent(
+        &mut self,
+        system: &System,
+        protocol: &Protocol,
+        options: FinderOptions,
+        result: RunResult,
+    ) -> Next {
+        if self.attempt >= protocol.saddle_retries || result.status != Status::Jammed {
+            return Next::Done(result);
+        }
+        let phi = result.phi;
+        let seed = self.seed ^ self.attempt.wrapping_mul(0x85eb_ca6b);
+        let mut state = result;
+        let absorb = |state: &mut RunResult, relaxed: Relaxed| {
+            state.positions = relaxed.positions;
+            state.v_per_n = relaxed.v_per_n;
+            state.md_steps += relaxed.md_steps;
+            if relaxed.capped {
+                state.status = Status::RelaxFailed;
+            }
+        };
+        let descended = descend(system, protocol, options, &state.positions, phi, seed);
+        absorb(&mut state, descended);
+        let threshold = descent_threshold(state.v_per_n);
+        if state.status == Status::Jammed
+            && state.v_per_n >= protocol.v_tol
+            && protocol.confirm_k_tol > 0.0
+            && unstable_modes_below(system, &state.positions, phi, threshold).is_none()
+        {
+            let b = protocol.b_tilde / system.scale_for_phi(phi);
+            let confirmed = relax_at(
+                system,
+                protocol.dt_tilde,
+                options,
+                &state.positions,
+                phi,
+                RelaxAt {
+                    b,
+                    k_tol: protocol.confirm_k_tol_at_damping(),
+                    min_steps: 0,
+                    max_steps: protocol.max_relax_steps.min(DESCENT_MAX_STEPS),
+                    quench: false,
+                    leave_below: 0.0,
+                },
+            );
+            absorb(&mut state, confirmed);
+        }
+        if state.status != Status::Jammed || state.v_per_n >= protocol.v_tol {
+            // In the window (or failed): the classification decides.
+            return Next::Done(state);
+        }
+        self.attempt += 1;
+        self.compression_steps = state.compression_steps;
+        self.md_steps = state.md_steps;
+        Next::Retry(Box::new(
+            Finder::resume(system, protocol, options, &state.positions, phi, self.seed)
+                .descending(system),
+        ))
     }
 }
 
@@ -289,5 +619,101 @@ mod tests {
             resolve(&system, &retries, FinderOptions::default(), &start, stuck),
             resolved
         );
+    }
+
+    /// The `descent` preset on the straight column: the saddle has one
+    /// unstable mode, the descent at fixed phi leaves the window, and the
+    /// resolution reaches the N = 3 MS packing from both buckling signs.
+    #[test]
+    fn descent_buckles_the_column_into_the_ms_packing() {
+        let (system, fast, start) = column();
+        let stuck = crate::model::find_packing(&system, &fast, &start);
+        let (modes, lowest) = unstable_modes(&system, &stuck.positions, stuck.phi).expect("saddle");
+        assert!(!modes.is_empty() && lowest < 0.0);
+        let descent = Protocol {
+            b_tilde: fast.b_tilde,
+            ..Preset::Descent.protocol()
+        };
+        for seed in [1, 2] {
+            let down = descend(
+                &system,
+                &descent,
+                FinderOptions::default(),
+                &stuck.positions,
+                stuck.phi,
+                seed,
+            );
+            assert!(!down.capped);
+            assert!(down.v_per_n < descent.v_tol, "V/N {:e}", down.v_per_n);
+            assert!(down.md_steps > 0);
+        }
+        let resolved = resolve(
+            &system,
+            &descent,
+            FinderOptions::default(),
+            &start,
+            stuck.clone(),
+        );
+        assert_eq!(resolved.status, Status::Jammed);
+        assert!(analyze(&system, &resolved.positions, resolved.phi).stable);
+        assert!((resolved.phi - 0.6096448).abs() < 1e-6, "{}", resolved.phi);
+        assert!(resolved.md_steps > stuck.md_steps);
+    }
+
+    /// The row of two large disks spanning the box (N = 4 start 104), which
+    /// needs `quick`'s growing mode steps: the descent preset resolves it
+    /// from its first run, which has no jam confirmation.
+    #[test]
+    fn descent_resolves_the_row_spanning_the_box() {
+        let system = System::new(4, Sizes::Bi).unwrap();
+        let start = crate::model::sampling::random_start(4, 1, 104);
+        let descent = Preset::Descent.protocol();
+        assert_eq!(
+            descent.relax_confirm_k_tol(),
+            0.0,
+            "no confirmation in the finder"
+        );
+        let first = crate::model::find_packing(&system, &descent, &start);
+        assert!(
+            !analyze(&system, &first.positions, first.phi).stable,
+            "the first run ends on the row: {first:?}"
+        );
+        let r = resolve(&system, &descent, FinderOptions::default(), &start, first);
+        assert_eq!(r.status, Status::Jammed);
+        assert!(analyze(&system, &r.positions, r.phi).stable, "{r:?}");
+    }
+
+    /// A relaxation from a force-balanced minimum stays there: `relax_at`
+    /// ends at once below `K_tol` and moves nothing beyond rounding.
+    #[test]
+    fn relax_at_leaves_a_minimum_in_place() {
+        let system = System::new(3, Sizes::Mono).unwrap();
+        let fast = Preset::Fast.protocol();
+        let ms = crate::model::find_packing(&system, &fast, &[0.7, 0.3, 0.2, 0.6, 0.45, 0.85]);
+        let b = fast.b_tilde / system.scale_for_phi(ms.phi);
+        let r = relax_at(
+            &system,
+            fast.dt_tilde,
+            FinderOptions::default(),
+            &ms.positions,
+            ms.phi,
+            RelaxAt {
+                b,
+                k_tol: 1e-25,
+                min_steps: 0,
+                max_steps: 10_000_000,
+                quench: false,
+                leave_below: 0.0,
+            },
+        );
+        assert!(!r.capped);
+        let dx = r
+            .positions
+            .iter()
+            .zip(&ms.positions)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(dx < 1e-9, "moved {dx:e}");
+        assert!((r.v_per_n - ms.v_per_n).abs() < 1e-2 * ms.v_per_n);
     }
 }

@@ -583,6 +583,84 @@ impl std::fmt::Display for GpuBench {
     }
 }
 
+/// One `basins bench --n` row set: the engines at one N.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScalingRow {
+    pub n: usize,
+    pub bench: GpuBench,
+}
+
+/// The engines over N (`basins bench --n 16,32,64,100`): the same protocol,
+/// engines and options at every N, on each N's census starts.
+#[derive(Clone, Debug, Serialize)]
+pub struct Scaling {
+    pub protocol: String,
+    pub rows: Vec<ScalingRow>,
+}
+
+/// [`bench`] at each N of `ns` on `starts(n)` (flattened initial conditions
+/// of N disks); `progress` hears each N before it runs.
+pub fn scaling(
+    ns: &[usize],
+    sizes: crate::model::Sizes,
+    protocol: &Protocol,
+    options: &BenchOptions,
+    starts: &dyn Fn(usize) -> Vec<f64>,
+    progress: &dyn Fn(usize),
+) -> Result<Scaling, BasinsError> {
+    protocol.validate()?;
+    let mut rows = Vec::new();
+    for &n in ns {
+        let system = System::new(n, sizes)?;
+        progress(n);
+        let bench = bench(&system, protocol, &starts(n), options)?;
+        rows.push(ScalingRow { n, bench });
+    }
+    Ok(Scaling {
+        protocol: protocol.describe(),
+        rows,
+    })
+}
+
+impl std::fmt::Display for Scaling {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "protocol: {}", self.protocol)?;
+        if let Some(adapter) = self.rows.iter().find_map(|r| r.bench.adapter.as_deref()) {
+            writeln!(f, "adapter:  {adapter}")?;
+        }
+        writeln!(
+            f,
+            "{:>4} {:<58} {:>6} {:>8} {:>9} {:>9} {:>8} {:>14}",
+            "N", "engine", "traj", "seconds", "MD/s", "MD/s/core", "x scalar", "same as scalar"
+        )?;
+        for row in &self.rows {
+            let b = &row.bench;
+            for t in b.cpu.iter().chain(&b.simd).chain(&b.gpu) {
+                let or_dash = |s: Option<String>| s.unwrap_or_else(|| "-".into());
+                writeln!(
+                    f,
+                    "{:>4} {:<58} {:>6} {:>8.3} {:>9.3e} {:>9} {:>8} {:>14}",
+                    row.n,
+                    t.throughput.engine,
+                    t.throughput.trajectories,
+                    t.throughput.seconds,
+                    t.throughput.md_steps_per_s,
+                    or_dash(t.md_steps_per_s_per_core.map(|r| format!("{r:.3e}"))),
+                    or_dash(t.vs_cpu_md_steps.map(|r| format!("{r:.2}"))),
+                    or_dash(t.agree_with_cpu.map(|(a, n)| format!("{a}/{n}"))),
+                )?;
+            }
+            for note in &b.notes {
+                writeln!(f, "{:>4} note: {note}", row.n)?;
+            }
+        }
+        writeln!(
+            f,
+            "(\"x scalar\": MD steps/s over the scalar CPU row of the same N; \"same as scalar\": SIMD bit for bit, GPU within the precision's tolerance)"
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -68,6 +68,12 @@ pub struct ProtocolArgs {
     /// reference; see docs/model.md).
     #[arg(long)]
     pub damping_scaled_k_tol: Option<bool>,
+    /// Saddle descent: check jammed states by their dynamical matrix and
+    /// relax saddles at their own curvature's damping, in place of the
+    /// finder's jam confirmation (true in descent, false in the reference
+    /// and the other presets; see docs/accuracy.md).
+    #[arg(long)]
+    pub saddle_descent: Option<bool>,
 }
 
 impl ProtocolArgs {
@@ -84,6 +90,7 @@ impl ProtocolArgs {
             confirm_k_tol: self.confirm_k_tol,
             saddle_retries: self.saddle_retries,
             damping_scaled_k_tol: self.damping_scaled_k_tol,
+            saddle_descent: self.saddle_descent,
         }
     }
 

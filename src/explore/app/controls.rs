@@ -63,6 +63,7 @@ impl ExplorerApp {
                     Preset::Fast,
                     Preset::Escape,
                     Preset::Quick,
+                    Preset::Descent,
                     Preset::Survey,
                     Preset::Preview,
                 ] {

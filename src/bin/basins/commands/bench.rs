@@ -48,9 +48,10 @@ pub struct BenchArgs {
     /// `--seed`) instead of the scene's slice (`--trajectories` of them, or
     /// `--gpu-trajectories` with `--gpu`), e.g. `--n 100 --sizes bi`
     /// with a bounded protocol (`--dphi 5e-2 --k-tol 1e-12 --v-tol 1e-8
-    /// --max-relax-steps 1500`, docs/gpu.md).
-    #[arg(long)]
-    pub n: Option<usize>,
+    /// --max-relax-steps 1500`, docs/gpu.md). Several (`--n 16,32,64,100`):
+    /// one table of the engines over N.
+    #[arg(long, value_delimiter = ',')]
+    pub n: Vec<usize>,
     /// Size classes of `--n`.
     #[arg(long, default_value = "bi")]
     pub sizes: Sizes,
@@ -83,7 +84,7 @@ fn lane_kinds(named: &[CpuLanes]) -> Result<Vec<LaneKind>> {
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<()> {
-    use basins::study::bench::{BenchOptions, ablation, bench, tiled_pixels};
+    use basins::study::bench::{BenchOptions, ablation, bench, scaling, tiled_pixels};
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
     scene.protocol = args.protocol.apply(scene.protocol)?;
     let options = BenchOptions {
@@ -94,8 +95,7 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
         layouts: args.gpu_layouts.clone(),
         ..Default::default()
     };
-    if let Some(n) = args.n {
-        let system = System::new(n, args.sizes)?;
+    if !args.n.is_empty() {
         let (count, options) = if args.gpu {
             (args.gpu_trajectories, options)
         } else {
@@ -105,8 +105,21 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
             };
             (args.trajectories, cpu_only)
         };
-        let initial = random_starts(n, args.seed, 0..count.max(1) as u64);
-        println!("{}", bench(&system, &scene.protocol, &initial, &options)?);
+        let starts = |n| random_starts(n, args.seed, 0..count.max(1) as u64);
+        if let [n] = args.n[..] {
+            let system = System::new(n, args.sizes)?;
+            println!("{}", bench(&system, &scene.protocol, &starts(n), &options)?);
+        } else {
+            let table = scaling(
+                &args.n,
+                args.sizes,
+                &scene.protocol,
+                &options,
+                &starts,
+                &|n| eprintln!("timing N = {n} ..."),
+            )?;
+            println!("{table}");
+        }
         return Ok(());
     }
     if args.ablation {
