@@ -64,9 +64,9 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
     assert_eq!(row.throughput.md_steps, cpu.throughput.md_steps, "{report}");
 }
 
-/// `basins bench --n 16,20`: one table over N, the SIMD lanes bitwise the
-/// scalar engine at each N and the wide kernel within f64's tolerance of it
-/// with the same MD steps.
+/// `basins bench --n 8,16`: one table over N, the SIMD lanes bitwise the
+/// scalar engine where they run (N <= 15; portable lanes run on any CPU) and
+/// the wide kernel within f64's tolerance of it with the same MD steps.
 #[test]
 fn scaling_table_has_every_engine_at_every_n() {
     use basins::model::sampling::random_starts;
@@ -81,7 +81,7 @@ fn scaling_table_has_every_engine_at_every_n() {
         ..BenchOptions::default()
     };
     let table = scaling(
-        &[16, 20],
+        &[8, 16],
         Sizes::Bi,
         &bounded(),
         &options,
@@ -95,6 +95,7 @@ fn scaling_table_has_every_engine_at_every_n() {
     for row in &table.rows {
         let cpu = row.bench.cpu.as_ref().expect("a scalar row");
         assert_eq!(cpu.throughput.trajectories, 2, "{text}");
+        assert_eq!(row.bench.simd.is_empty(), row.n > 15, "{text}");
         for simd in &row.bench.simd {
             assert_eq!(simd.agree_with_cpu, Some((2, 2)), "{text}");
         }

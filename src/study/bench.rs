@@ -613,7 +613,25 @@ pub fn scaling(
     for &n in ns {
         let system = System::new(n, sizes)?;
         progress(n);
-        let bench = bench(&system, protocol, &starts(n), options)?;
+        // Lane kinds that take the scalar path at this N would only add a
+        // note per row.
+        let lanes = options
+            .lanes
+            .iter()
+            .copied()
+            .filter(|&kind| {
+                let engine = CpuEngine {
+                    lanes: Lanes::Simd(kind),
+                    ..CpuEngine::scalar(options.cpu_threads)
+                };
+                engine.lanes_for(n) == Lanes::Simd(kind)
+            })
+            .collect();
+        let at_n = BenchOptions {
+            lanes,
+            ..options.clone()
+        };
+        let bench = bench(&system, protocol, &starts(n), &at_n)?;
         rows.push(ScalingRow { n, bench });
     }
     Ok(Scaling {
@@ -630,7 +648,7 @@ impl std::fmt::Display for Scaling {
         }
         writeln!(
             f,
-            "{:>4} {:<58} {:>6} {:>8} {:>9} {:>9} {:>8} {:>14}",
+            "{:>4} {:<76} {:>6} {:>8} {:>9} {:>9} {:>8} {:>14}",
             "N", "engine", "traj", "seconds", "MD/s", "MD/s/core", "x scalar", "same as scalar"
         )?;
         for row in &self.rows {
@@ -639,7 +657,7 @@ impl std::fmt::Display for Scaling {
                 let or_dash = |s: Option<String>| s.unwrap_or_else(|| "-".into());
                 writeln!(
                     f,
-                    "{:>4} {:<58} {:>6} {:>8.3} {:>9.3e} {:>9} {:>8} {:>14}",
+                    "{:>4} {:<76} {:>6} {:>8.3} {:>9.3e} {:>9} {:>8} {:>14}",
                     row.n,
                     t.throughput.engine,
                     t.throughput.trajectories,
