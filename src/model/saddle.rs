@@ -86,11 +86,7 @@ pub const NEGATIVE_MODE: f64 = 1e-12;
 /// for a minimum (or only zero modes: rattlers, floppy backbones without
 /// prestress, which a displacement would not resolve).
 pub fn unstable_mode(system: &System, positions: &[f64], phi: f64) -> Option<Vec<f64>> {
-    let n = system.n();
-    let sigma = diameters(system, phi);
-    let all: Vec<usize> = (0..n).collect();
-    let h = contact::hessian(positions, &sigma, &all);
-    let eigen = DMatrix::from_row_slice(2 * n, 2 * n, &h).symmetric_eigen();
+    let eigen = all_disk_eigen(system, positions, phi);
     let (lowest, value) = eigen
         .eigenvalues
         .iter()
@@ -103,6 +99,20 @@ pub fn unstable_mode(system: &System, positions: &[f64], phi: f64) -> Option<Vec
         return None;
     }
     Some(eigen.eigenvectors.column(lowest).iter().copied().collect())
+}
+
+/// Eigenvalues and eigenvectors of the dynamical matrix of all disks
+/// (rattlers too: a force chain's disks are rattlers by the 3-contact rule).
+fn all_disk_eigen(
+    system: &System,
+    positions: &[f64],
+    phi: f64,
+) -> nalgebra::SymmetricEigen<f64, nalgebra::Dyn> {
+    let n = system.n();
+    let sigma = diameters(system, phi);
+    let all: Vec<usize> = (0..n).collect();
+    let h = contact::hessian(positions, &sigma, &all);
+    DMatrix::from_row_slice(2 * n, 2 * n, &h).symmetric_eigen()
 }
 
 /// The unit eigenvectors of every eigenvalue of the all-disk dynamical
@@ -123,11 +133,7 @@ pub fn unstable_modes_below(
     phi: f64,
     relative: f64,
 ) -> Option<(Vec<Vec<f64>>, f64)> {
-    let n = system.n();
-    let sigma = diameters(system, phi);
-    let all: Vec<usize> = (0..n).collect();
-    let h = contact::hessian(positions, &sigma, &all);
-    let eigen = DMatrix::from_row_slice(2 * n, 2 * n, &h).symmetric_eigen();
+    let eigen = all_disk_eigen(system, positions, phi);
     let largest = eigen.eigenvalues.iter().copied().fold(0.0, f64::max);
     let mut lowest = f64::INFINITY;
     let mut modes = Vec::new();
@@ -418,19 +424,40 @@ impl Resolution {
         } else {
             -1.0
         };
-        self.attempt += 1;
-        self.compression_steps = result.compression_steps;
-        self.md_steps = result.md_steps;
-        let amplitude = MODE_STEP * MODE_STEP_GROWTH.powi(self.attempt as i32 - 1);
+        let amplitude = MODE_STEP * MODE_STEP_GROWTH.powi(self.attempt as i32);
         let step = sign * amplitude * diameters(system, result.phi)[0];
         let mut x = result.positions;
         for (xi, e) in x.iter_mut().zip(&mode) {
             // A displaced disk stays inside the box (the finder's contract).
             *xi = (*xi + step * e).clamp(0.0, 1.0);
         }
-        Next::Retry(Box::new(Finder::resume(
-            system, protocol, options, &x, result.phi, self.seed,
-        )))
+        let from = RunResult {
+            positions: x,
+            ..result
+        };
+        Next::Retry(Box::new(self.retry(system, protocol, options, &from)))
+    }
+
+    /// The next run of a resolution: the compression restarted from `from`
+    /// with `dphi_0`, its steps counted before the new run's.
+    fn retry(
+        &mut self,
+        system: &System,
+        protocol: &Protocol,
+        options: FinderOptions,
+        from: &RunResult,
+    ) -> Finder {
+        self.attempt += 1;
+        self.compression_steps = from.compression_steps;
+        self.md_steps = from.md_steps;
+        Finder::resume(
+            system,
+            protocol,
+            options,
+            &from.positions,
+            from.phi,
+            self.seed,
+        )
     }
 
     /// [`Resolution::next`] under [`Protocol::saddle_descent`]: a jammed
@@ -489,11 +516,8 @@ impl Resolution {
             // In the window (or failed): the classification decides.
             return Next::Done(state);
         }
-        self.attempt += 1;
-        self.compression_steps = state.compression_steps;
-        self.md_steps = state.md_steps;
         Next::Retry(Box::new(
-            Finder::resume(system, protocol, options, &state.positions, phi, self.seed)
+            self.retry(system, protocol, options, &state)
                 .descending(system),
         ))
     }
