@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
 """The cost table by N that plans read (assets/cost/by-n.json), and its check.
 
-  python3 scripts/cost-by-n.py make  [N:SAMPLES ...]   measure, update the table
-  python3 scripts/cost-by-n.py check [N:SAMPLES ...]   plan against run, another seed
+  python3 scripts/cost-by-n.py make  [--preset P] [N:SAMPLES ...]   measure, update the table
+  python3 scripts/cost-by-n.py check [--preset P] [N:SAMPLES ...]   plan against run, another seed
 
-`make` runs `basins census --preset quick --threads 1` at each N (two at a
-time, one per core) and replaces the table's row of that N; rows of other N
-stay (the N = 100 row comes from a longer run, docs/analysis.md). `check`
+`make` runs `basins census --preset P --threads 1` (default `quick`) at each
+N (two at a time, one per core) and replaces the table's row of that N and
+protocol; other rows stay (the N = 100 rows come from longer runs,
+docs/analysis.md). `check`
 runs the same censuses with seed 2 and prints, for each, the plan's
 estimate beside the time the run took: the plan should be within 2x.
 Uses target/release/basins (or $BASINS). Standard library only.
@@ -32,10 +33,13 @@ def sizes(n):
     return "mono" if n == 3 else "bi"
 
 
+PRESET = "quick"
+
+
 def census(n, samples, seed, workdir):
     out = os.path.join(workdir, f"c{n}-{seed}.json")
     cmd = [BASINS, "census", "--n", str(n), "--sizes", sizes(n), "--samples", str(samples),
-           "--preset", "quick", "--seed", str(seed), "--threads", "1", "--backend", "cpu",
+           "--preset", PRESET, "--seed", str(seed), "--threads", "1", "--backend", "cpu",
            "--json", out]
     started = time.monotonic()
     run = subprocess.run(cmd, capture_output=True, text=True)
@@ -68,10 +72,11 @@ def make(pairs):
     if os.path.exists(TABLE):
         with open(TABLE) as f:
             table = json.load(f)
-    rows = {r["n"]: r for r in table["rows"]}
+    key = lambda r: (r["n"], json.dumps(r["protocol"], sort_keys=True))  # noqa: E731
+    rows = {key(r): r for r in table["rows"]}
     for cmd, report, wall, _ in run_all(pairs, seed=1):
         samples = report["samples"]
-        rows[report["n"]] = {
+        row = {
             "n": report["n"],
             "sizes": report["sizes"],
             "samples": samples,
@@ -82,11 +87,13 @@ def make(pairs):
             "unstable": report["unstable"],
             "note": " ".join(os.path.basename(c) if i == 0 else c for i, c in enumerate(cmd[:-2])),
         }
+        rows[key(row)] = row
         print(f"N = {report['n']:3}: {report['mean_md_steps']:.3e} MD steps, "
               f"{report['elapsed_s'] / samples:.3f} core-s a start ({samples} starts, {wall:.0f} s)")
-    table["made_by"] = "python3 scripts/cost-by-n.py make " + " ".join(f"{n}:{s}" for n, s in pairs)
+    made = f"python3 scripts/cost-by-n.py make --preset {PRESET} " + " ".join(f"{n}:{s}" for n, s in pairs)
+    table["made_by"] = "; ".join(x for x in [table.get("made_by", ""), made] if x)
     table["machine"] = machine()
-    table["rows"] = [rows[n] for n in sorted(rows)]
+    table["rows"] = [rows[k] for k in sorted(rows)]
     os.makedirs(os.path.dirname(TABLE), exist_ok=True)
     with open(TABLE, "w") as f:
         json.dump(table, f, indent=1)
@@ -130,4 +137,7 @@ def machine():
 if __name__ == "__main__":
     if len(sys.argv) < 2 or sys.argv[1] not in ("make", "check"):
         sys.exit(__doc__)
-    {"make": make, "check": check}[sys.argv[1]](parse(sys.argv[2:]))
+    args = sys.argv[2:]
+    if args[:1] == ["--preset"] and len(args) >= 2:
+        PRESET, args = args[1], args[2:]
+    {"make": make, "check": check}[sys.argv[1]](parse(args))

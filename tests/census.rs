@@ -169,3 +169,53 @@ fn a_report_describes_its_unstable_states() {
     assert_eq!(u.lowest_mode, None);
     assert!(format!("{r}").contains("empty backbone"), "{r}");
 }
+
+/// The same runs classified at three spectrum tolerances: every report
+/// states a spread below its tolerance and closest distinct pairs at or
+/// above it; a looser tolerance never finds more packings, and never merges
+/// backbones of different composition.
+#[test]
+fn spectrum_tolerance_sets_what_counts_as_one_packing() {
+    let system = System::new(4, Sizes::Bi).unwrap();
+    let at = |tol: f64| {
+        let mut catalogue = Catalogue::new(&system).with_spectrum_tol(tol).unwrap();
+        let report = with_quiet_control(|control| {
+            run_census(
+                &system,
+                &Preset::Preview.protocol(),
+                150,
+                2,
+                &CpuEngine::default(),
+                &mut catalogue,
+                control,
+            )
+        })
+        .unwrap();
+        (report, catalogue)
+    };
+    let (tight, _) = at(1e-12);
+    let (default, catalogue) = at(basins::model::classify::SPECTRUM_TOL);
+    let (loose, _) = at(0.5);
+    for (report, tol) in [(&tight, 1e-12), (&default, 1e-6), (&loose, 0.5)] {
+        let sep = report.spectra.as_ref().expect("spectra stated");
+        assert_eq!(sep.tolerance, tol);
+        assert!(sep.largest_spread < tol, "{report}");
+        assert!(sep.closest.iter().all(|p| p.distance >= tol), "{report}");
+        assert!(report.to_string().contains("closest distinct pairs"));
+    }
+    // Runs do land on one packing with a measurable spread.
+    assert!(default.spectra.as_ref().unwrap().largest_spread > 0.0);
+    let count = |r: &basins::study::census::CensusReport| r.distinct_packings.len();
+    assert!(count(&tight) >= count(&default) && count(&default) >= count(&loose));
+    let mut compositions: Vec<[usize; 2]> = catalogue
+        .packings
+        .iter()
+        .map(|p| p.backbone_counts)
+        .collect();
+    compositions.sort();
+    compositions.dedup();
+    assert!(count(&loose) >= compositions.len(), "{loose}");
+    // A tolerance that is not a relative difference is refused, by name.
+    let err = Catalogue::new(&system).with_spectrum_tol(2.0).unwrap_err();
+    assert!(err.to_string().contains("--spectrum-tol"), "{err}");
+}

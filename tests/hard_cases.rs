@@ -545,3 +545,59 @@ fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
     // The packing lies above the saddle's phi, within a compression step.
     assert!(r.phi > phi && r.phi < phi + protocol.dphi, "phi {}", r.phi);
 }
+
+/// A creeping end state: N = 8 census start 287 (seed 5). Under `quick`
+/// the bisection comes back eight times (`MAX_CONFIRM_RESTARTS`) to a
+/// state in the jamming window where disk 4 touches the left wall and
+/// disk 2 along lines 27 degrees apart, so it cannot be in force balance:
+/// it slides too slowly for `K/N` to reach `K_tol`, and out of the window
+/// whenever the jam confirmation lets it. The all-disk dynamical matrix is
+/// positive definite, but the 3-contact rule empties the backbone: the
+/// state counts as unstable, and its net force says why. `descent`'s
+/// strict retries (every relaxation of a resumed run at the confirmation's
+/// `K_tol`) let the bisection read relaxed states and reach an MS packing
+/// in force balance (docs/accuracy.md, "Creeping states").
+#[test]
+fn a_creeping_n8_state_is_told_apart_and_descent_resolves_it() {
+    use basins::model::classify::{CREEPING, diameters, force_imbalance};
+    let system = System::new(8, Sizes::Bi).unwrap();
+    let start = random_start(8, 5, 287);
+    // The census's trajectory: the finder, then the saddle resolution.
+    let trajectory = |preset: Preset| {
+        let protocol = preset.protocol();
+        let first = basins::model::find_packing(&system, &protocol, &start);
+        let options = basins::model::finder::FinderOptions::default();
+        basins::model::saddle::resolve(&system, &protocol, options, &start, first)
+    };
+    let quick = trajectory(Preset::Quick);
+    assert_eq!(quick.status, Status::Jammed);
+    let a = analyze(&system, &quick.positions, quick.phi);
+    assert!(!a.stable && a.backbone.is_empty(), "an emptied backbone");
+    let (imbalance, disk) = force_imbalance(&system, &quick.positions, quick.phi).unwrap();
+    eprintln!("quick: net force {imbalance:.3e} of the mean pair force on disk {disk}");
+    assert!(
+        imbalance > 10.0 * CREEPING && disk == 4,
+        "{imbalance:e} on disk {disk}"
+    );
+    // Positive definite all the same: no mode to resolve along.
+    let sigma = diameters(&system, quick.phi);
+    let all: Vec<usize> = (0..8).collect();
+    let h = basins::model::contact::hessian(&quick.positions, &sigma, &all);
+    let eigen = nalgebra::DMatrix::from_row_slice(16, 16, &h).symmetric_eigenvalues();
+    assert!(
+        eigen.min() > 1e-6 * eigen.max(),
+        "lowest {:e}",
+        eigen.min() / eigen.max()
+    );
+
+    let descent = trajectory(Preset::Descent);
+    assert_eq!(descent.status, Status::Jammed);
+    assert!(analyze(&system, &descent.positions, descent.phi).stable);
+    let (balanced, _) = force_imbalance(&system, &descent.positions, descent.phi).unwrap();
+    eprintln!(
+        "descent: MS at phi {:.9} in {} MD steps, net force {balanced:.2e}",
+        descent.phi, descent.md_steps
+    );
+    assert!(balanced < CREEPING, "{balanced:e}");
+    assert!(descent.phi > quick.phi, "jammed above the creeping state");
+}

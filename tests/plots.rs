@@ -579,3 +579,36 @@ fn rattler_figure_shades_the_cavities_the_rattlers_visited() {
     ));
     assert!(!none.exists());
 }
+
+/// The S(l)-over-N figure fits power laws to `k` and `theta` with the
+/// reports' sampling errors: from censuses drawn with the paper's laws
+/// (`k = 6.5 sqrt(N)`, `theta = 0.05 N^(-1/4)`) at its seven N, the 95%
+/// intervals hold the true exponents and exclude `k ~ N`.
+#[test]
+fn sn_fits_the_papers_power_laws_with_intervals() {
+    let ns = [2usize, 4, 6, 8, 10, 12, 100];
+    let reports: Vec<CensusReport> = ns
+        .iter()
+        .map(|&n| {
+            let (k, theta) = (6.5 * (n as f64).sqrt(), 0.05 * (n as f64).powf(-0.25));
+            synthetic(n, 1.0, &[(1.0, k, theta)], 400, 40 + n as u64)
+        })
+        .collect();
+    let path = out("sn-laws.png");
+    let laws = plots::sn(&reports, &path).unwrap();
+    let (k, theta) = (laws.k.expect("a k law"), laws.theta.expect("a theta law"));
+    assert!(k.admits(0.5) && !k.admits(1.0), "k: {k}");
+    assert!(theta.admits(-0.25) && !theta.admits(0.0), "theta: {theta}");
+    assert_eq!(k.points, 7);
+    let (all, _) = inked(&path, plots::PANELS_SIZE, 0..0);
+    assert!(all > 15_000, "{all} inked pixels");
+    // Reports without errors (made before they were kept) plot, unfitted.
+    let mut old = reports.clone();
+    for r in &mut old {
+        if let Some(g) = &mut r.average_profile.gamma {
+            g.log_errors = None;
+        }
+    }
+    let laws = plots::sn(&old, &out("sn-no-errors.png")).unwrap();
+    assert!(laws.k.is_none() && laws.theta.is_none());
+}

@@ -476,11 +476,21 @@ def diff(a: Union[BasinMap, PathLike], b: Union[BasinMap, PathLike]) -> MapDiff:
 
 @dataclass(frozen=True)
 class GammaFit:
-    """The Gamma law fitted to a basin profile: mean, shape ``k`` and scale ``theta``."""
+    """The Gamma law fitted to a basin profile: mean, shape ``k`` and scale
+    ``theta``, and the standard errors of ``ln k`` and ``ln theta`` from the
+    runs' sampling (``None`` with too few runs)."""
 
     mean: float
     k: float
     theta: float
+    log_errors: Optional[Tuple[float, float]] = None
+
+    @staticmethod
+    def _of(d: Dict[str, Any]) -> "GammaFit":
+        e = d.get("log_errors")
+        return GammaFit(
+            mean=d["mean"], k=d["k"], theta=d["theta"], log_errors=None if e is None else (e[0], e[1])
+        )
 
 
 @dataclass(frozen=True)
@@ -513,7 +523,7 @@ class Profile:
             f=arr("f"),
             f_err=arr("f_err"),
             moments=arr("moments"),
-            gamma=None if g is None else GammaFit(**g),
+            gamma=None if g is None else GammaFit._of(g),
         )
 
 
@@ -561,7 +571,10 @@ class CensusReport:
     ``microstates_seen``, ``microstates_by_formula``, ``unstable``,
     ``failed``, ``failed_by_status``, ``average_profile`` (``S(l)``),
     ``richness`` (Chao1), ``undetermined``, ``unstable_states``,
-    ``mean_md_steps``, ``elapsed_s``, ... ``P_n`` is
+    ``creeping`` (end states still creeping, and of them counted MS),
+    ``spectra`` (the spectrum tolerance, the largest spread of one
+    packing and the closest distinct pairs), ``average_profile.gamma``
+    (with ``log_errors``), ``mean_md_steps``, ``elapsed_s``, ... ``P_n`` is
     ``report.probabilities`` (an array in that order).
     """
 
@@ -611,6 +624,11 @@ class CensusReport:
         if r is not None:
             self.richness = Richness(**{**r, "chao1_ci95": tuple(r["chao1_ci95"])})
         self.unstable_states: List[Dict[str, Any]] = d.get("unstable_states", [])
+        # Jammed end states still creeping, and how many of them were
+        # counted as MS packings; the spectrum tolerance and its gap.
+        c = d.get("creeping", [0, 0])
+        self.creeping: Tuple[int, int] = (c[0], c[1])
+        self.spectra: Optional[Dict[str, Any]] = d.get("spectra")
 
     @property
     def probabilities(self) -> np.ndarray:

@@ -32,6 +32,11 @@ def test_a_census_is_basins_censuss_json(cli, tmp_path):
     assert r.microstates_by_formula == want["microstates_by_formula"]
     p = r.distinct_packings[0].profile
     assert len(p.edges) == len(p.s) + 1 and p.centres.shape == p.s.shape
+    # S(l)'s Gamma fit carries its sampling errors, as the JSON does.
+    g = r.average_profile.gamma
+    assert g.log_errors == tuple(want["average_profile"]["gamma"]["log_errors"])
+    assert 0 < g.log_errors[0] < 1 and 0 < g.log_errors[1] < 1
+    assert r.spectra["tolerance"] == 1e-6 and r.creeping == tuple(want["creeping"])
     # P_n add up with the unstable and failed share to 1.
     total = r.probabilities.sum() + (r.unstable + r.failed) / r.samples
     assert abs(total - 1) < 1e-12

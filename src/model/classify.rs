@@ -18,7 +18,9 @@ pub const ZERO_MODE: f64 = 1e-8;
 /// Relative tolerance on sorted spectra for "the same distinct packing".
 /// Tight: the jamming window alone moves a small eigenvalue by ~1e-6 (one
 /// N = 6 packing split at 1.25e-6, while distinct ones differ by > 1e-2;
-/// docs/model.md). Kept because every published count here uses it.
+/// docs/model.md). Kept as the default because every published count here
+/// uses it; [`Catalogue::with_spectrum_tol`] (`--spectrum-tol`) sets another,
+/// and every report states the spread and separations that justify one.
 pub const SPECTRUM_TOL: f64 = 1e-6;
 /// Distance within which two backbone disks are "the same position".
 pub const POSITION_TOL: f64 = 1e-6;
@@ -51,6 +53,43 @@ impl Analysis {
 pub fn diameters(system: &System, phi: f64) -> Vec<f64> {
     let s = system.scale_for_phi(phi);
     system.relative_diameters().iter().map(|a| s * a).collect()
+}
+
+/// A jammed end state whose [`force_imbalance`] exceeds this is still
+/// creeping. Measured on a 300-start N = 8 census (docs/accuracy.md,
+/// "Creeping states"): relaxed end states at most 1.6e-4, creeping ones
+/// 1.0e-2 to 6.8e-2; the threshold sits in the gap.
+pub const CREEPING: f64 = 1e-3;
+
+/// How far a state is from force balance: the largest net force on one disk
+/// over the mean pair-contact force, and that disk. A jammed state that is
+/// still creeping (a disk with two contacts that are not collinear, sliding
+/// too slowly for `K/N` to reach `K_tol`) shows a few percent; a relaxed
+/// packing, rounding. `None` without pair contacts.
+pub fn force_imbalance(system: &System, positions: &[f64], phi: f64) -> Option<(f64, usize)> {
+    let n = system.n();
+    let sigma = diameters(system, phi);
+    let mut f = vec![0.0; 2 * n];
+    contact::forces(positions, &sigma, &mut f);
+    let pair_forces: Vec<f64> = contact::contacts(positions, &sigma)
+        .iter()
+        .filter_map(|c| match *c {
+            Contact::Pair { i, j } => {
+                let d = (positions[2 * i] - positions[2 * j])
+                    .hypot(positions[2 * i + 1] - positions[2 * j + 1]);
+                let c = 0.5 * (sigma[i] + sigma[j]);
+                Some((c - d) / (c * c))
+            }
+            Contact::Wall { .. } => None,
+        })
+        .collect();
+    if pair_forces.is_empty() {
+        return None;
+    }
+    let mean = pair_forces.iter().sum::<f64>() / pair_forces.len() as f64;
+    (0..n)
+        .map(|i| (f[2 * i].hypot(f[2 * i + 1]) / mean, i))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
 }
 
 /// Iterative rattler removal: drop disks with fewer than 3 contacts until none is left.
@@ -155,6 +194,11 @@ pub struct Packing {
     /// Label assignments seen: entry `k` of one permutation is the reference
     /// label whose image disk `k` sits on, or `-1` for a rattler.
     pub permutations: Vec<Vec<i32>>,
+    /// The largest [`spectrum_distance`] from this packing's reference
+    /// spectrum of a state classified into it: how far one packing's
+    /// spectrum moves across its runs (0 in catalogues made before it was kept).
+    #[serde(default)]
+    pub spectrum_spread: f64,
 }
 
 /// A microstate: (packing, polarization, permutation) by number.
@@ -207,13 +251,33 @@ pub struct Catalogue {
     pub sizes: Sizes,
     pub packings: Vec<Packing>,
     pub microstates: Vec<Microstate>,
+    /// Two backbones of the same composition are one packing when their
+    /// [`spectrum_distance`] is below this ([`SPECTRUM_TOL`] by default).
+    #[serde(default = "default_spectrum_tol")]
+    pub spectrum_tol: f64,
 }
 
-fn spectra_match(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .all(|(x, y)| ((x - y) / y).abs() < SPECTRUM_TOL)
+fn default_spectrum_tol() -> f64 {
+    SPECTRUM_TOL
+}
+
+/// The largest relative difference `|x - y| / y` between two sorted spectra,
+/// eigenvalue by eigenvalue; infinite when their lengths differ.
+pub fn spectrum_distance(a: &[f64], b: &[f64]) -> f64 {
+    if a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| ((x - y) / y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Two packings of a catalogue whose spectra are closest, and how close.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SpectrumPair {
+    pub packings: [usize; 2],
+    pub distance: f64,
 }
 
 /// Match the backbone of `state` to the backbone disks of `image`, label class by
@@ -249,7 +313,59 @@ impl Catalogue {
             sizes: system.sizes(),
             packings: Vec::new(),
             microstates: Vec::new(),
+            spectrum_tol: SPECTRUM_TOL,
         }
+    }
+
+    /// This empty catalogue with another tolerance for "the same packing";
+    /// refused unless `0 < tol < 1` (a relative difference), or when the
+    /// catalogue already holds packings classified at another tolerance.
+    pub fn with_spectrum_tol(mut self, tol: f64) -> Result<Self, BasinsError> {
+        if !(tol > 0.0 && tol < 1.0) {
+            return Err(BasinsError::invalid(format!(
+                "--spectrum-tol must be a relative tolerance in (0, 1), got {tol}"
+            )));
+        }
+        if !self.packings.is_empty() && tol != self.spectrum_tol {
+            return Err(BasinsError::invalid(format!(
+                "the catalogue's {} packings were classified at spectrum tolerance {:e}, not {tol:e}: start a new catalogue to classify at another",
+                self.packings.len(),
+                self.spectrum_tol
+            )));
+        }
+        self.spectrum_tol = tol;
+        Ok(self)
+    }
+
+    /// The largest spread of one packing's spectrum across its runs.
+    pub fn largest_spectrum_spread(&self) -> f64 {
+        self.packings
+            .iter()
+            .map(|p| p.spectrum_spread)
+            .fold(0.0, f64::max)
+    }
+
+    /// The `count` closest pairs of packings of the same backbone
+    /// composition, closest first: with [`Catalogue::largest_spectrum_spread`],
+    /// the gap a tolerance must fall in.
+    pub fn closest_spectra(&self, count: usize) -> Vec<SpectrumPair> {
+        let mut pairs = Vec::new();
+        for (a, p) in self.packings.iter().enumerate() {
+            for (b, q) in self.packings.iter().enumerate().skip(a + 1) {
+                if p.backbone_counts == q.backbone_counts {
+                    let distance = spectrum_distance(&p.spectrum, &q.spectrum);
+                    if distance.is_finite() {
+                        pairs.push(SpectrumPair {
+                            packings: [a, b],
+                            distance,
+                        });
+                    }
+                }
+            }
+        }
+        pairs.sort_by(|x, y| x.distance.total_cmp(&y.distance));
+        pairs.truncate(count);
+        pairs
     }
 
     pub fn system(&self) -> System {
@@ -267,9 +383,10 @@ impl Catalogue {
         if !analysis.stable {
             return Outcome::Unstable;
         }
+        let tol = self.spectrum_tol;
         let mut packing = self.packings.iter().position(|p| {
             p.backbone_counts == analysis.backbone_counts
-                && spectra_match(&analysis.spectrum, &p.spectrum)
+                && spectrum_distance(&analysis.spectrum, &p.spectrum) < tol
         });
         if packing.is_none() {
             self.packings
@@ -278,6 +395,9 @@ impl Catalogue {
         }
         let packing = packing.unwrap();
         let entry = &mut self.packings[packing];
+        entry.spectrum_spread = entry
+            .spectrum_spread
+            .max(spectrum_distance(&analysis.spectrum, &entry.spectrum));
         let found = entry.polarizations.iter().enumerate().find_map(|(k, pol)| {
             match_backbone(
                 system,
@@ -399,6 +519,12 @@ impl Catalogue {
     /// JSON path (`packings[2].backbone[1]`).
     pub fn check(&self) -> Result<(), String> {
         let system = System::new(self.n, self.sizes).map_err(|e| e.to_string())?;
+        if !(self.spectrum_tol > 0.0 && self.spectrum_tol < 1.0) {
+            return Err(format!(
+                "spectrum_tol: {} is not a relative tolerance in (0, 1)",
+                self.spectrum_tol
+            ));
+        }
         let n = self.n;
         let coordinates = |field: String, v: &[f64]| -> Result<(), String> {
             if v.len() != 2 * n {
@@ -543,6 +669,7 @@ fn new_packing(system: &System, positions: &[f64], analysis: &Analysis, phi: f64
         reference: positions.to_vec(),
         polarizations,
         permutations: Vec::new(),
+        spectrum_spread: 0.0,
     }
 }
 

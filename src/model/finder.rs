@@ -165,6 +165,9 @@ pub struct Finder {
     /// Descend saddles after every relaxation with contacts (the resumed
     /// runs of [`Protocol::saddle_descent`]; CPU only, never the first run).
     descending: Option<Box<System>>,
+    /// Every relaxation ends at this `K/N` instead of the protocol's
+    /// `K_tol` ([`Finder::strict`]).
+    strict_k_tol: Option<f64>,
 }
 
 /// Jam confirmations that may restart the compression per trajectory. Under
@@ -247,6 +250,7 @@ impl Finder {
                 .then(contact::NeighbourList::default),
             seed: escape_seed(initial),
             descending: None,
+            strict_k_tol: None,
         }
     }
 
@@ -278,6 +282,16 @@ impl Finder {
     /// at the end alone comes back to the same saddle (docs/accuracy.md).
     pub fn descending(mut self, system: &System) -> Self {
         self.descending = Some(Box::new(system.clone()));
+        self
+    }
+
+    /// This run with every relaxation ended at `k_tol` (the confirmation's)
+    /// rather than at `K_tol`: for a trajectory that has shown it creeps, so
+    /// that the bisection reads the `V/N` of relaxed states, not of states
+    /// stopped while one disk still slides (docs/accuracy.md, "Creeping
+    /// states"). CPU only, like [`Finder::descending`].
+    pub fn strict(mut self, k_tol: f64) -> Self {
+        self.strict_k_tol = Some(k_tol);
         self
     }
 
@@ -453,10 +467,10 @@ impl Finder {
             dt: self.dt,
             b: self.b,
             inv: 1.0 / (1.0 + self.b * hdt),
-            k_tol: if self.confirming {
-                self.protocol.relax_confirm_k_tol()
-            } else {
-                self.protocol.relax_k_tol()
+            k_tol: match (self.confirming, self.strict_k_tol) {
+                (true, _) => self.protocol.relax_confirm_k_tol(),
+                (false, Some(k_tol)) => k_tol,
+                (false, None) => self.protocol.relax_k_tol(),
             },
         }
     }

@@ -252,7 +252,9 @@ impl crate::Choice for Preset {
             Preset::Preview => "fast with a 1e7-step relaxation cap: bounded cost",
             Preset::Escape => "fast + jam confirmation + saddle resolution",
             Preset::Quick => {
-                "escape at dt_tilde 0.2: the cheapest preset with no unstable start in the N <= 4 censuses"
+                "escape at dt_tilde 0.2: the cheapest preset with no unstable start in the \
+                 N <= 4 censuses; unstable at N = 6 (1 in 50,000), N = 8 (2-4%) and \
+                 N = 100 (2 of 4 starts: use descent)"
             }
             Preset::Descent => {
                 "quick with saddles checked by the dynamical matrix and descended at their own curvature: for large N"

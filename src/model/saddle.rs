@@ -507,7 +507,9 @@ impl Resolution {
                     min_steps: 0,
                     max_steps: protocol.max_relax_steps.min(DESCENT_MAX_STEPS),
                     quench: false,
-                    leave_below: 0.0,
+                    // Creeping out of the window is all the retry needs
+                    // to know; the rest of the creep can take 1e8 steps.
+                    leave_below: protocol.v_tol,
                 },
             );
             absorb(&mut state, confirmed);
@@ -518,7 +520,8 @@ impl Resolution {
         }
         Next::Retry(Box::new(
             self.retry(system, protocol, options, &state)
-                .descending(system),
+                .descending(system)
+                .strict(protocol.confirm_k_tol_at_damping()),
         ))
     }
 }

@@ -223,17 +223,18 @@ pub(super) enum Mark {
     Circles,
     LineCircles,
     LineSquares,
+    Squares,
 }
 
 impl Mark {
     fn line(self) -> bool {
-        !matches!(self, Mark::Circles)
+        !matches!(self, Mark::Circles | Mark::Squares)
     }
     fn circles(self) -> bool {
         matches!(self, Mark::Circles | Mark::LineCircles)
     }
     fn squares(self) -> bool {
-        matches!(self, Mark::LineSquares)
+        matches!(self, Mark::LineSquares | Mark::Squares)
     }
 }
 

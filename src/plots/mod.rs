@@ -29,8 +29,8 @@ pub use gallery::{
 };
 pub use kit::log_points;
 pub use paper::{
-    FIG4_SIZE, FIGFANDS_SIZE, METHODS_SIZE, PANELS_SIZE, fig3, fig4, fig5, figfands,
-    methods_with_rattlers, sn,
+    FIG4_SIZE, FIGFANDS_SIZE, GammaLaws, METHODS_SIZE, PANELS_SIZE, ReferenceLaws, fig3, fig4,
+    fig5, figfands, methods_with_rattlers, sn,
 };
 pub use pareto::{PARETO_SIZE, pareto};
 pub use rattlers::{RATTLERS_SIZE, rattler_positions};

@@ -12,7 +12,7 @@ use super::kit::{
     nonempty_census, probability, rank_color, render, render_pair, short, shows,
 };
 use crate::error::BasinsError;
-use crate::study::analysis::{GammaFit, Method1, Profile};
+use crate::study::analysis::{GammaFit, Method1, PowerLaw, Profile};
 use crate::study::census::{CensusReport, PackingCount};
 
 /// Pixel size of [`figfands`] (two panels stacked).
@@ -398,8 +398,40 @@ pub fn fig3(census: &CensusReport, path: &Path) -> Result<(), BasinsError> {
     )
 }
 
+/// The power laws of the Gamma parameters against a report parameter:
+/// `k ~ x^a` and `theta ~ x^b`, fitted to the reports' values with their
+/// sampling errors (`None` where fewer than three reports have errors).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GammaLaws {
+    pub k: Option<PowerLaw>,
+    pub theta: Option<PowerLaw>,
+}
+
+/// What sets fig. sn apart from fig. 5: power laws fitted against
+/// `reference`, and profiles normalised to unit area.
+struct FamilyStyle {
+    reference: Option<ReferenceLaws>,
+    normalise: bool,
+}
+
+/// The reference laws' lines: light, under the fits.
+const REFERENCE_GREY: RGBColor = RGBColor(170, 170, 170);
+
+/// A law drawn for comparison: `k ~ x^k` and `theta ~ x^theta`, with the
+/// name it is shown under ("paper").
+pub struct ReferenceLaws {
+    pub name: &'static str,
+    /// The parameter's symbol in the legend ("N").
+    pub variable: &'static str,
+    pub k: f64,
+    pub theta: f64,
+}
+
 /// Figs. sn and 5: the average profile of each report on linear axes (with its
-/// Gamma fit dashed) and the fit's `k` and `100 theta` against `param`.
+/// Gamma fit dashed) and the fit's `k` and `100 theta` against `param`, with
+/// their standard errors; with `reference`, power laws fitted to both (drawn
+/// dashed, exponents with 95% intervals in the legend) and the reference
+/// exponents drawn through the fits' weighted centres.
 fn profile_family(
     reports: &[CensusReport],
     path: &Path,
@@ -407,7 +439,12 @@ fn profile_family(
     label: impl Fn(&CensusReport) -> String,
     titles: [&str; 2],
     param_desc: &str,
-) -> Result<(), BasinsError> {
+    style: FamilyStyle,
+) -> Result<GammaLaws, BasinsError> {
+    let FamilyStyle {
+        reference,
+        normalise,
+    } = style;
     if reports.is_empty() {
         return Err(BasinsError::Format(
             "no census reports: nothing to plot".into(),
@@ -418,17 +455,32 @@ fn profile_family(
     let mut left = Panel::new(
         titles[0],
         "l (distance from the initial state, box units)",
-        "S(l)",
+        if normalise { "S(l) / ∫ S dl" } else { "S(l)" },
         false,
         false,
     );
     let mut right = Panel::new(titles[1], param_desc, "k, 100 θ", true, true);
+    // (x, value, sigma of ln value) of k and of 100 theta.
     let mut ks = Vec::new();
     let mut thetas = Vec::new();
     for (k, r) in order.iter().enumerate() {
         let color = rank_color(k, order.len());
         let prof = &r.average_profile;
-        let s = linear_profile_points(prof, &prof.s);
+        let bins = prof.s.len().min(prof.edges.len().saturating_sub(1));
+        // S(l) integrates to the weight it holds (sum P_n^2).
+        let weight: f64 = (0..bins)
+            .map(|j| prof.s[j] * (prof.edges[j + 1] - prof.edges[j]))
+            .filter(|v| v.is_finite())
+            .sum();
+        // Normalised, every N's profile shows at one scale (sum P_n^2
+        // falls from 1 at N = 2 to 1/samples at N = 100).
+        let scale = if normalise && weight > 0.0 {
+            1.0 / weight
+        } else {
+            1.0
+        };
+        let shown: Vec<f64> = prof.s.iter().map(|v| v * scale).collect();
+        let s = linear_profile_points(prof, &shown);
         let empty = if s.iter().any(|p| p.1.is_finite()) {
             ""
         } else {
@@ -441,12 +493,6 @@ fn profile_family(
             s,
         ));
         if let Some(g) = prof.gamma {
-            let bins = prof.s.len().min(prof.edges.len().saturating_sub(1));
-            // The fit is normalised; S(l) integrates to the weight it holds.
-            let weight: f64 = (0..bins)
-                .map(|j| prof.s[j] * (prof.edges[j + 1] - prof.edges[j]))
-                .filter(|v| v.is_finite())
-                .sum();
             // A smooth curve over the bins that hold runs, not out to sqrt(2N).
             let held: Vec<usize> = (0..bins)
                 .filter(|&j| prof.counts.get(j).is_some_and(|&c| c > 0.0))
@@ -455,13 +501,14 @@ fn profile_family(
                 let (a, b) = (prof.edges[first], prof.edges[last + 1]);
                 let fit = (0..=120)
                     .map(|j| a + (b - a) * j as f64 / 120.0)
-                    .map(|l| (l, weight * g.density(l)))
+                    .map(|l| (l, scale * weight * g.density(l)))
                     .collect();
                 left.series
                     .push(Series::new(None, color, Mark::Dashed, fit));
             }
-            ks.push((param(r), g.k));
-            thetas.push((param(r), 100.0 * g.theta));
+            let [k_err, theta_err] = g.log_errors.unwrap_or([f64::NAN; 2]);
+            ks.push((param(r), g.k, k_err));
+            thetas.push((param(r), 100.0 * g.theta, theta_err));
         }
     }
     left.series.push(Series::legend_only(
@@ -471,16 +518,88 @@ fn profile_family(
     ));
     left.legend = Some(SeriesLabelPosition::UpperRight);
     left.note_if_empty("no bin with runs");
+    let laws = GammaLaws {
+        k: PowerLaw::fit(&ks),
+        theta: PowerLaw::fit(&thetas),
+    };
+    let with_bars = |name: &str, color, mark, points: &[(f64, f64, f64)]| {
+        let mut series = Series::new(
+            Some(name.into()),
+            color,
+            mark,
+            points.iter().map(|p| (p.0, p.1)).collect(),
+        );
+        // sigma(ln y) is a relative error: y sigma in data units.
+        series.errors = points.iter().map(|p| p.1 * p.2).collect();
+        series
+    };
+    if let Some(reference) = &reference {
+        let xs: Vec<f64> = ks.iter().map(|p| p.0).collect();
+        let (lo, hi) = (
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let curve = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
+            (0..=40)
+                .map(|j| lo * (hi / lo).powf(j as f64 / 40.0))
+                .map(|x| (x, f(x)))
+                .collect()
+        };
+        for (law, color, symbol, paper_exponent) in [
+            (laws.k, BLUE, "k", reference.k),
+            (laws.theta, RED, "θ", reference.theta),
+        ] {
+            let Some(law) = law else { continue };
+            // The reference exponent through the fit's value at the
+            // geometric centre of the range: only the slopes differ. Drawn
+            // first and light, so that the fit stays visible on it.
+            let centre = (lo * hi).sqrt();
+            let at_centre = law.at(centre);
+            right.series.push(Series::new(
+                None,
+                REFERENCE_GREY,
+                Mark::Line,
+                curve(&|x| at_centre * (x / centre).powf(paper_exponent)),
+            ));
+            right.series.push(Series::new(
+                Some(format!(
+                    "{symbol} ~ {}^{:.2} [{:.2}, {:.2}]",
+                    reference.variable,
+                    law.exponent,
+                    law.exponent_interval[0],
+                    law.exponent_interval[1]
+                )),
+                color,
+                Mark::Dashed,
+                curve(&|x| law.at(x)),
+            ));
+        }
+        right.series.push(Series::legend_only(
+            &format!(
+                "{}: k ~ {v}^{}, θ ~ {v}^{}",
+                reference.name,
+                short(reference.k),
+                short(reference.theta),
+                v = reference.variable
+            ),
+            REFERENCE_GREY,
+            Mark::Line,
+        ));
+    }
+    // Room around the end points, so that neither sits on the frame.
+    if let (Some(lo), Some(hi)) = (
+        ks.iter().map(|p| p.0).reduce(f64::min),
+        ks.iter().map(|p| p.0).reduce(f64::max),
+    ) {
+        right.x_hold = vec![lo / 1.3, hi * 1.3];
+    }
+    // The points last, over the lines.
+    right.series.push(with_bars("k", BLUE, Mark::Circles, &ks));
     right
         .series
-        .push(Series::new(Some("k".into()), BLUE, Mark::LineCircles, ks));
-    right.series.push(Series::new(
-        Some("100 θ".into()),
-        RED,
-        Mark::LineSquares,
-        thetas,
-    ));
-    right.legend = Some(SeriesLabelPosition::UpperRight);
+        .push(with_bars("100 θ", RED, Mark::Squares, &thetas));
+    // k rises to the right: the upper left stays free.
+    right.legend = Some(SeriesLabelPosition::UpperLeft);
     right.note_if_empty("no report has a Gamma fit");
     render_pair(
         path,
@@ -488,14 +607,18 @@ fn profile_family(
         Split::Left(PANELS_SIZE.0 * 3 / 5),
         &left,
         &right,
-    )
+    )?;
+    Ok(laws)
 }
 
 /// Fig. sn: the average weighted profile `S(l)` of each report (one per
-/// system size, legend `N = 4 bi`) on linear axes, its Gamma fit dashed, and
-/// the fit's `k` and `100 theta` against `N` on log-log axes. [`PANELS_SIZE`]
-/// pixels; an error when `reports` is empty.
-pub fn sn(reports: &[CensusReport], path: &Path) -> Result<(), BasinsError> {
+/// system size, legend `N = 4 bi`), normalised to unit area so that every N
+/// shows, on linear axes, its Gamma fit dashed, and
+/// the fit's `k` and `100 theta` against `N` on log-log axes with their
+/// errors, power laws fitted to both and the paper's `k ~ sqrt(N)` and
+/// `theta ~ N^(-1/4)` drawn through them. [`PANELS_SIZE`] pixels; an error
+/// when `reports` is empty. Returns the fitted laws.
+pub fn sn(reports: &[CensusReport], path: &Path) -> Result<GammaLaws, BasinsError> {
     let b: Vec<String> = reports.iter().map(|r| short(r.protocol.b_tilde)).collect();
     let mut bs = b.clone();
     bs.dedup();
@@ -511,6 +634,15 @@ pub fn sn(reports: &[CensusReport], path: &Path) -> Result<(), BasinsError> {
         |r| format!("N = {} {}", r.n, r.sizes),
         [&title, "(b) Gamma fit of S(l) against N"],
         "N (disks)",
+        FamilyStyle {
+            reference: Some(ReferenceLaws {
+                name: "paper",
+                variable: "N",
+                k: 0.5,
+                theta: -0.25,
+            }),
+            normalise: true,
+        },
     )
 }
 
@@ -532,7 +664,12 @@ pub fn fig5(reports: &[CensusReport], path: &Path) -> Result<(), BasinsError> {
         |r| format!("b = {}", short(r.protocol.b_tilde)),
         [&title, "(b) Gamma fit of S(l) against damping"],
         "b (dimensionless damping)",
+        FamilyStyle {
+            reference: None,
+            normalise: false,
+        },
     )
+    .map(|_| ())
 }
 
 /// Pixel size of [`methods_with_rattlers`] (two panels stacked).
@@ -681,6 +818,7 @@ mod tests {
             mean: 0.27,
             k: 9.0,
             theta: 0.03,
+            log_errors: None,
         };
         let options = crate::study::analysis::ProfileOptions::default();
         let mut profile = Profile::method2(&[0.2, 0.3], 100, 4, 8, 1.0, &options);

@@ -36,6 +36,15 @@ pub fn ball_volume(dims: usize, l: f64) -> f64 {
     sphere_area(dims) * l.powi(dims as i32) / dims as f64
 }
 
+/// `ln` of the volume between the spheres of radii `lo < hi` in `R^dims`,
+/// finite where [`ball_volume`] underflows.
+pub fn ln_shell_volume(dims: usize, lo: f64, hi: f64) -> f64 {
+    let d = dims as f64;
+    let ln_area =
+        std::f64::consts::LN_2 + 0.5 * d * std::f64::consts::PI.ln() - libm::lgamma(0.5 * d);
+    ln_area + d * hi.ln() - d.ln() + (-(lo / hi).powi(dims as i32)).ln_1p()
+}
+
 /// Volume of the ball of radius `l` in `R^(2N)`: `pi^N l^(2N) / Gamma(N + 1)`.
 pub fn core_volume(n: usize, l: f64) -> f64 {
     (n as f64 * std::f64::consts::PI.ln() + 2.0 * n as f64 * l.ln() - libm::lgamma(n as f64 + 1.0))
@@ -73,6 +82,11 @@ pub struct GammaFit {
     pub mean: f64,
     pub k: f64,
     pub theta: f64,
+    /// Standard errors of `ln k` and `ln theta` from the runs' sampling
+    /// ([`GammaFit::with_errors`]); `None` in reports made before they were
+    /// kept, or with too few runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log_errors: Option<[f64; 2]>,
 }
 
 impl GammaFit {
@@ -91,14 +105,51 @@ impl GammaFit {
             mean,
             k: mean / theta,
             theta,
+            log_errors: None,
         })
     }
 
+    /// The fit of [`GammaFit::from_moments`] with the sampling errors of
+    /// `ln k` and `ln theta`. `error_sums` are `sum w^2 l^j`, `j = 0..4`,
+    /// over the same runs and weights: the runs are independent draws, and
+    /// the mean and variance are ratio estimators whose linearised errors are
+    /// `sum w^2 g(l)^2 / (sum w)^2` (`g` the influence of one run: `l - <l>`
+    /// for the mean, `(l - <l>)^2 - var` for the variance). The weights
+    /// (`P_n` in `S(l)`) count as fixed. Needs at least 3 runs' worth of
+    /// weight (`(sum w)^2 / sum w^2 >= 3`).
+    pub fn with_errors(moments: [f64; 3], error_sums: [f64; 5]) -> Option<GammaFit> {
+        let mut fit = Self::from_moments(moments)?;
+        let w = moments[0];
+        let effective_runs = w * w / error_sums[0];
+        if effective_runs.is_nan() || effective_runs < 3.0 {
+            return Some(fit);
+        }
+        let (m, v) = (fit.mean, fit.theta * fit.mean);
+        // Central sums a_j = sum w^2 (l - m)^j from the raw ones.
+        let binomial = |j: usize, i: usize| -> f64 {
+            (0..i).fold(1.0, |c, t| c * (j - t) as f64 / (t + 1) as f64)
+        };
+        let central: Vec<f64> = (0..5)
+            .map(|j| {
+                (0..=j)
+                    .map(|i| binomial(j, i) * error_sums[i] * (-m).powi((j - i) as i32))
+                    .sum()
+            })
+            .collect();
+        let var_m = central[2] / (w * w);
+        let var_v = (central[4] - 2.0 * v * central[2] + v * v * central[0]) / (w * w);
+        let cov = (central[3] - v * central[1]) / (w * w);
+        let var_ln_k = 4.0 * var_m / (m * m) + var_v / (v * v) - 4.0 * cov / (m * v);
+        let var_ln_theta = var_v / (v * v) + var_m / (m * m) - 2.0 * cov / (m * v);
+        if var_ln_k.is_finite() && var_ln_theta.is_finite() {
+            fit.log_errors = Some([var_ln_k.max(0.0).sqrt(), var_ln_theta.max(0.0).sqrt()]);
+        }
+        Some(fit)
+    }
+
+    /// The fit of equally weighted samples, with its errors.
     pub fn from_samples(l: &[f64]) -> Option<GammaFit> {
-        let m = l
-            .iter()
-            .fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
-        Self::from_moments(m)
+        Self::with_errors(power_sums(l, 1.0), error_sums(l, 1.0))
     }
 
     /// The Gamma density at `l`.
@@ -135,6 +186,121 @@ impl Default for ProfileOptions {
     }
 }
 
+/// A power law `y = prefactor x^exponent` fitted by weighted least squares
+/// to `ln y` against `ln x`, each point weighted by its `1 / sigma(ln y)^2`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PowerLaw {
+    pub exponent: f64,
+    /// 95% interval of the exponent: Student's t with `points - 2` degrees
+    /// of freedom, on a standard error scaled up by `sqrt(reduced_chi2)`
+    /// when the points scatter more than their errors say.
+    pub exponent_interval: [f64; 2],
+    pub prefactor: f64,
+    /// `chi^2 / (points - 2)` with the points' own errors.
+    pub reduced_chi2: f64,
+    pub points: usize,
+}
+
+impl PowerLaw {
+    /// The fit through `(x, y, sigma of ln y)`; `None` with fewer than three
+    /// usable points (positive, finite, `sigma > 0`) or all at one `x`.
+    pub fn fit(points: &[(f64, f64, f64)]) -> Option<PowerLaw> {
+        let usable: Vec<(f64, f64, f64)> = points
+            .iter()
+            .filter(|(x, y, e)| *x > 0.0 && *y > 0.0 && e.is_finite() && *e > 0.0 && y.is_finite())
+            .map(|&(x, y, e)| (x.ln(), y.ln(), 1.0 / (e * e)))
+            .collect();
+        if usable.len() < 3 {
+            return None;
+        }
+        let sum = |f: &dyn Fn(&(f64, f64, f64)) -> f64| usable.iter().map(f).sum::<f64>();
+        let s = sum(&|p| p.2);
+        let sx = sum(&|p| p.2 * p.0);
+        let sy = sum(&|p| p.2 * p.1);
+        let sxx = sum(&|p| p.2 * p.0 * p.0);
+        let sxy = sum(&|p| p.2 * p.0 * p.1);
+        let det = s * sxx - sx * sx;
+        if det.is_nan() || det <= 0.0 {
+            return None;
+        }
+        let exponent = (s * sxy - sx * sy) / det;
+        let intercept = (sxx * sy - sx * sxy) / det;
+        let dof = usable.len() - 2;
+        let chi2 = sum(&|p| p.2 * (p.1 - intercept - exponent * p.0).powi(2));
+        let reduced_chi2 = chi2 / dof as f64;
+        let error = (s / det * reduced_chi2.max(1.0)).sqrt();
+        let half = student_t_975(dof) * error;
+        Some(PowerLaw {
+            exponent,
+            exponent_interval: [exponent - half, exponent + half],
+            prefactor: intercept.exp(),
+            reduced_chi2,
+            points: usable.len(),
+        })
+    }
+
+    pub fn at(&self, x: f64) -> f64 {
+        self.prefactor * x.powf(self.exponent)
+    }
+
+    /// Whether the 95% interval holds `exponent`.
+    pub fn admits(&self, exponent: f64) -> bool {
+        (self.exponent_interval[0]..=self.exponent_interval[1]).contains(&exponent)
+    }
+}
+
+impl std::fmt::Display for PowerLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "exponent {:.3} (95% interval {:.3} to {:.3}; {} points, chi2/dof {:.2})",
+            self.exponent,
+            self.exponent_interval[0],
+            self.exponent_interval[1],
+            self.points,
+            self.reduced_chi2
+        )
+    }
+}
+
+/// The 97.5% quantile of Student's t with `dof` degrees of freedom: the
+/// table to 30, then the Cornish-Fisher expansion about the normal's 1.96.
+pub fn student_t_975(dof: usize) -> f64 {
+    const TABLE: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match dof {
+        0 => f64::INFINITY,
+        1..=30 => TABLE[dof - 1],
+        _ => {
+            let (z, nu) = (1.959_964_f64, dof as f64);
+            z + (z.powi(3) + z) / (4.0 * nu)
+                + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * nu * nu)
+        }
+    }
+}
+
+/// `(sum w, sum w l, sum w l^2)` of samples of equal weight `w`.
+fn power_sums(l: &[f64], w: f64) -> [f64; 3] {
+    l.iter()
+        .fold([0.0; 3], |m, &x| [m[0] + w, m[1] + w * x, m[2] + w * x * x])
+}
+
+/// `sum w^2 l^j`, `j = 0..4`, of samples of equal weight `w`.
+fn error_sums(l: &[f64], w: f64) -> [f64; 5] {
+    let mut sums = [0.0; 5];
+    for &x in l {
+        let mut power = w * w;
+        for sum in &mut sums {
+            *sum += power;
+            power *= x;
+        }
+    }
+    sums
+}
+
 /// A basin profile on logarithmic bins of `l`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Profile {
@@ -143,6 +309,7 @@ pub struct Profile {
     /// Runs per bin.
     pub counts: Vec<f64>,
     /// `S_n(l)`: a density with `int S_n dl = P_n`.
+    #[serde(deserialize_with = "super::records::nullable_reals")]
     pub s: Vec<f64>,
     /// `f_n(l)` of each bin: its runs over the starts its shell can hold,
     /// `samples P_pol_n N_s! N_l! (V(l_hi) - V(l_lo))` with `V` the ball
@@ -152,11 +319,17 @@ pub struct Profile {
     /// where the shell holds less than one start, `f = 1` expecting
     /// `< 1` run, shows `f > 1` whenever it holds one; its error bar,
     /// `sqrt(runs)`, then reaches down to 0.)
+    #[serde(deserialize_with = "super::records::nullable_reals")]
     pub f: Vec<f64>,
     /// Poisson error of `f` per bin.
+    #[serde(deserialize_with = "super::records::nullable_reals")]
     pub f_err: Vec<f64>,
     /// `(sum w, sum w l, sum w l^2)` of the runs (weights 1, or `P_n` in `S(l)`).
     pub moments: [f64; 3],
+    /// `sum w^2 l^j`, `j = 0..4`: the sampling errors of the Gamma fit
+    /// (zero in reports made before they were kept).
+    #[serde(default)]
+    pub error_sums: [f64; 5],
     pub gamma: Option<GammaFit>,
 }
 
@@ -205,12 +378,29 @@ impl Profile {
             // Starts expected in the bin if every one returned (f = 1).
             let shell = ball_volume(dims, edges[k + 1]) - ball_volume(dims, edges[k]);
             let capacity = samples as f64 * microstates * shell;
-            f.push(counts[k] / capacity);
-            f_err.push(counts[k].sqrt() / capacity);
+            if capacity.is_normal() {
+                f.push(counts[k] / capacity);
+                f_err.push(counts[k].sqrt() / capacity);
+            } else {
+                // At N = 100, l^(2N) underflows at small l (and the
+                // microstates' count can overflow): the same ratio in logs,
+                // and an empty bin is f = 0 rather than 0 / 0.
+                let ln_capacity = (samples as f64).ln()
+                    + microstates.ln()
+                    + ln_shell_volume(dims, edges[k], edges[k + 1]);
+                let ratio = |runs: f64| {
+                    if counts[k] == 0.0 {
+                        0.0
+                    } else {
+                        (runs.ln() - ln_capacity).exp().min(f64::MAX)
+                    }
+                };
+                f.push(ratio(counts[k]));
+                f_err.push(ratio(counts[k].sqrt()));
+            }
         }
-        let moments = distances
-            .iter()
-            .fold([0.0; 3], |m, &x| [m[0] + 1.0, m[1] + x, m[2] + x * x]);
+        let moments = power_sums(distances, 1.0);
+        let error_sums = error_sums(distances, 1.0);
         Profile {
             edges,
             counts,
@@ -218,7 +408,8 @@ impl Profile {
             f,
             f_err,
             moments,
-            gamma: GammaFit::from_moments(moments),
+            error_sums,
+            gamma: GammaFit::with_errors(moments, error_sums),
         }
     }
 
@@ -238,6 +429,7 @@ impl Profile {
             f: Vec::new(),
             f_err: Vec::new(),
             moments: [0.0; 3],
+            error_sums: [0.0; 5],
             gamma: None,
         };
         for (p, prof) in parts {
@@ -248,8 +440,12 @@ impl Profile {
             for j in 0..3 {
                 out.moments[j] += p * prof.moments[j];
             }
+            // Every run of packing n weighs P_n.
+            for j in 0..5 {
+                out.error_sums[j] += p * p * prof.error_sums[j];
+            }
         }
-        out.gamma = GammaFit::from_moments(out.moments);
+        out.gamma = GammaFit::with_errors(out.moments, out.error_sums);
         out
     }
 }
@@ -589,5 +785,161 @@ mod tests {
         assert!((fit.mean - mean).abs() < 1e-12, "{} vs {mean}", fit.mean);
         let area: f64 = (1..4000).map(|k| fit.density(k as f64 * 1e-3) * 1e-3).sum();
         assert!((area - 1.0).abs() < 1e-3, "int Gamma = {area}");
+    }
+
+    /// Gamma draws with integer shape `k`: sums of `k` exponentials.
+    fn gamma_draws(k: usize, theta: f64, n: usize, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
+        (0..n)
+            .map(|_| {
+                -theta
+                    * (0..k)
+                        .map(|_| (1.0 - rng.random::<f64>()).ln())
+                        .sum::<f64>()
+            })
+            .collect()
+    }
+
+    /// The standard deviation of `values`.
+    fn spread(values: &[f64]) -> f64 {
+        let m = values.iter().sum::<f64>() / values.len() as f64;
+        (values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (values.len() - 1) as f64).sqrt()
+    }
+
+    /// The errors of `ln k` and `ln theta` are the spread of the fit over
+    /// replicate samples: 60 equally weighted runs (the size of an N = 100
+    /// census), and an `S(l)` of two packings with weights `P_n` through
+    /// `Profile::average`, the path every census takes.
+    #[test]
+    fn gamma_fit_errors_match_the_spread_over_replicates() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let options = ProfileOptions::default();
+        let replicates = 1500;
+        let (mut single, mut averaged) = (Vec::new(), Vec::new());
+        let (mut single_err, mut averaged_err) = ([0.0; 2], [0.0; 2]);
+        for _ in 0..replicates {
+            let l = gamma_draws(20, 0.02, 60, &mut rng);
+            let fit = GammaFit::from_samples(&l).unwrap();
+            let e = fit.log_errors.expect("errors with 60 runs");
+            single.push((fit.k.ln(), fit.theta.ln()));
+            single_err = [single_err[0] + e[0], single_err[1] + e[1]];
+            let a = Profile::method2(
+                &gamma_draws(16, 0.03, 40, &mut rng),
+                70,
+                6,
+                12,
+                1.0,
+                &options,
+            );
+            let b = Profile::method2(
+                &gamma_draws(30, 0.025, 30, &mut rng),
+                70,
+                6,
+                12,
+                1.0,
+                &options,
+            );
+            let avg = Profile::average([(0.6, &a), (0.4, &b)].into_iter(), 6, &options);
+            let fit = avg.gamma.unwrap();
+            let e = fit.log_errors.expect("errors of the average");
+            averaged.push((fit.k.ln(), fit.theta.ln()));
+            averaged_err = [averaged_err[0] + e[0], averaged_err[1] + e[1]];
+        }
+        for (what, fits, err) in [
+            ("single", &single, single_err),
+            ("averaged", &averaged, averaged_err),
+        ] {
+            for (j, name) in ["ln k", "ln theta"].iter().enumerate() {
+                let observed = spread(
+                    &fits
+                        .iter()
+                        .map(|f| if j == 0 { f.0 } else { f.1 })
+                        .collect::<Vec<_>>(),
+                );
+                let predicted = err[j] / replicates as f64;
+                assert!(
+                    (predicted / observed - 1.0).abs() < 0.15,
+                    "{what} {name}: predicted {predicted:.4}, observed {observed:.4}"
+                );
+            }
+        }
+        // Two runs' worth of weight give no error.
+        assert!(
+            GammaFit::from_samples(&[0.5, 0.6])
+                .unwrap()
+                .log_errors
+                .is_none()
+        );
+    }
+
+    /// A power law is recovered exactly from exact points, and on noisy
+    /// points its 95% interval holds the true exponent in about 95% of
+    /// replicates (seven points, as in the S(l)-over-N figure).
+    #[test]
+    fn power_law_fit_recovers_the_exponent_and_its_interval_covers() {
+        let xs = [2.0_f64, 4.0, 6.0, 8.0, 10.0, 12.0, 100.0];
+        let exact: Vec<(f64, f64, f64)> = xs.iter().map(|&x| (x, 6.5 * x.powf(0.5), 0.1)).collect();
+        let law = PowerLaw::fit(&exact).unwrap();
+        assert!((law.exponent - 0.5).abs() < 1e-12 && (law.prefactor - 6.5).abs() < 1e-9);
+        assert!(law.reduced_chi2 < 1e-20 && law.admits(0.5) && !law.admits(1.0));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let replicates = 2000;
+        let covered = (0..replicates)
+            .filter(|_| {
+                let points: Vec<(f64, f64, f64)> = xs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &x)| {
+                        let sigma = 0.05 + 0.02 * i as f64;
+                        // A normal draw from twelve uniforms.
+                        let z = (0..12).map(|_| rng.random::<f64>()).sum::<f64>() - 6.0;
+                        (x, 6.5 * x.powf(-0.25) * (sigma * z).exp(), sigma)
+                    })
+                    .collect();
+                PowerLaw::fit(&points).unwrap().admits(-0.25)
+            })
+            .count();
+        let coverage = covered as f64 / replicates as f64;
+        assert!((0.93..=0.995).contains(&coverage), "coverage {coverage}");
+        assert!(PowerLaw::fit(&exact[..2]).is_none());
+        // Student's t: the table meets the expansion at 30 and falls to 1.96.
+        assert!((student_t_975(30) - student_t_975(31)).abs() < 3e-3);
+        assert!(
+            student_t_975(5) > student_t_975(6) && (student_t_975(100_000) - 1.96).abs() < 1e-3
+        );
+    }
+
+    /// At N = 100, `l^(2N)` underflows in the small-`l` bins and the
+    /// microstate count is ~1e131: `f_n(l)` stays a number (0 where no run
+    /// is), the log-space shell volume agrees with the direct one where
+    /// both are finite, and the profile's JSON reads back.
+    #[test]
+    fn f_of_l_stays_finite_at_n100() {
+        for (dims, lo, hi) in [(12, 0.3, 0.4), (40, 0.9, 1.1), (200, 0.95, 1.0)] {
+            let direct = (ball_volume(dims, hi) - ball_volume(dims, lo)).ln();
+            let logs = ln_shell_volume(dims, lo, hi);
+            assert!(
+                (direct - logs).abs() < 1e-9 * direct.abs().max(1.0),
+                "{dims}: {direct} vs {logs}"
+            );
+        }
+        let options = ProfileOptions::default();
+        let distances: Vec<f64> = (0..40).map(|k| 0.8 + 0.01 * k as f64).collect();
+        let profile = Profile::method2(&distances, 40, 100, 200, 1.6e131, &options);
+        assert!(
+            profile
+                .f
+                .iter()
+                .chain(&profile.f_err)
+                .all(|v| v.is_finite())
+        );
+        assert_eq!(profile.f[0], 0.0);
+        assert!(profile.f.iter().any(|&v| v > 0.0));
+        let json = serde_json::to_string(&profile).unwrap();
+        let back: Profile = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, profile);
+        // A report written before this kept NaN as null: it still reads.
+        let with_null = json.replacen("\"f\":[0.0", "\"f\":[null", 1);
+        let old: Profile = serde_json::from_str(&with_null).unwrap();
+        assert!(old.f[0].is_nan());
     }
 }

@@ -18,7 +18,8 @@ use super::richness::{Richness, richness};
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
-use crate::model::classify::{Catalogue, Outcome, analyze};
+use crate::model::classify::{CREEPING, Catalogue, Outcome, analyze, force_imbalance};
+use crate::model::finder::Status;
 use crate::model::{Precision, Protocol, RunResult, Sizes, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::study::determinacy::{self, Nudging, Share};
@@ -324,7 +325,29 @@ pub struct CensusReport {
     /// remaining unstable share says which states it is.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub unstable_states: Vec<UnstableState>,
+    /// Jammed end states still creeping (`classify::CREEPING`), and how many
+    /// of them the classification counted as MS packings.
+    #[serde(default)]
+    pub creeping: [usize; 2],
+    /// How the packings were told apart: the tolerance, and the measured
+    /// gap it must fall in (`None` in reports made before it was kept).
+    #[serde(default)]
+    pub spectra: Option<SpectrumSeparation>,
 }
+
+/// The tolerance of "the same packing" beside what justifies it: how far one
+/// packing's spectrum moves across its runs, and how close two distinct
+/// packings' spectra come (the catalogue's, after the census).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct SpectrumSeparation {
+    pub tolerance: f64,
+    pub largest_spread: f64,
+    /// The [`SPECTRUM_PAIRS_LISTED`] closest pairs, closest first.
+    pub closest: Vec<crate::model::classify::SpectrumPair>,
+}
+
+/// Closest packing pairs a report lists.
+pub const SPECTRUM_PAIRS_LISTED: usize = 5;
 
 /// At most this many unstable states are described in a report.
 pub const UNSTABLE_LISTED: usize = 20;
@@ -344,6 +367,11 @@ pub struct UnstableState {
     /// Lowest eigenvalue of the backbone's dynamical matrix over its largest
     /// (`None`: empty backbone).
     pub lowest_mode: Option<f64>,
+    /// The largest net force on one disk over the mean pair force
+    /// (`classify::force_imbalance`): a few percent marks a state still
+    /// creeping when the run stopped, not a saddle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_imbalance: Option<f64>,
 }
 
 /// The plan of a census shard: refused when its records would not fit in
@@ -592,9 +620,17 @@ pub fn report_at(
     let mut unstable_states = Vec::new();
     let mut failed_by_status = BTreeMap::new();
     let (mut md, mut comp) = (0f64, 0f64);
+    let mut creeping = [0, 0];
     for ((record, outcome), &undetermined) in records.iter().zip(&outcomes).zip(&undetermined) {
         md += record.md_steps as f64;
         comp += record.compression_steps as f64;
+        if record.status == Status::Jammed
+            && force_imbalance(&system, &record.positions, record.phi)
+                .is_some_and(|(f, _)| f > CREEPING)
+        {
+            creeping[0] += 1;
+            creeping[1] += usize::from(matches!(outcome, Outcome::Stable { .. }));
+        }
         match *outcome {
             Outcome::Stable { microstate, id } => {
                 let start = random_start(spec.n, spec.seed, record.index);
@@ -626,6 +662,8 @@ pub fn report_at(
                             (Some(lo), Some(hi)) if *hi > 0.0 => Some(lo / hi),
                             _ => None,
                         },
+                        force_imbalance: force_imbalance(&system, &record.positions, record.phi)
+                            .map(|(f, _)| f),
                     });
                 }
             }
@@ -718,6 +756,12 @@ pub fn report_at(
             .then(|| Share::of(undetermined.iter().filter(|u| **u).count(), samples)),
         richness,
         unstable_states,
+        creeping,
+        spectra: Some(SpectrumSeparation {
+            tolerance: catalogue.spectrum_tol,
+            largest_spread: catalogue.largest_spectrum_spread(),
+            closest: catalogue.closest_spectra(SPECTRUM_PAIRS_LISTED),
+        }),
     })
 }
 
@@ -770,6 +814,29 @@ impl std::fmt::Display for CensusReport {
         if let Some(r) = &self.richness {
             writeln!(f, "{r}")?;
         }
+        if let Some(sep) = &self.spectra {
+            let pairs: Vec<String> = sep
+                .closest
+                .iter()
+                .map(|p| {
+                    format!(
+                        "{} and {} at {:.2e}",
+                        p.packings[0], p.packings[1], p.distance
+                    )
+                })
+                .collect();
+            writeln!(
+                f,
+                "spectra: one packing below a relative difference of {:.0e}; largest spread of one packing across its runs {:.2e}; closest distinct pairs: {}",
+                sep.tolerance,
+                sep.largest_spread,
+                if pairs.is_empty() {
+                    "none".to_string()
+                } else {
+                    pairs.join(", ")
+                }
+            )?;
+        }
         writeln!(
             f,
             "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta"
@@ -811,10 +878,21 @@ impl std::fmt::Display for CensusReport {
                 Some(m) => format!("lowest mode {m:.1e} of the largest"),
                 None => "empty backbone".into(),
             };
+            let balance = match u.force_imbalance {
+                Some(x) => format!(", largest net force {x:.1e} of the mean pair force"),
+                None => String::new(),
+            };
             writeln!(
                 f,
-                "  sample {}: phi {:.6}, {} contacts, backbone {} disks, {} rattlers, {mode}",
+                "  sample {}: phi {:.6}, {} contacts, backbone {} disks, {} rattlers, {mode}{balance}",
                 u.index, u.phi, u.contacts, u.backbone, u.rattlers
+            )?;
+        }
+        if self.creeping[0] > 0 {
+            writeln!(
+                f,
+                "creeping end states (a net force above {CREEPING:.0e} of the mean pair force): {}, of them counted as MS packings: {}",
+                self.creeping[0], self.creeping[1]
             )?;
         }
         if let Some(u) = self.undetermined {

@@ -93,6 +93,14 @@ mod real {
     pub struct Element(#[serde(with = "super::real")] pub f64);
 }
 
+/// A list of numbers in which `null` (how serde_json writes a NaN) reads back
+/// as NaN: report fields such as `f_n(l)`, NaN where a shell's volume
+/// overflows at N = 100.
+pub(crate) fn nullable_reals<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    let v: Vec<real::Element> = serde::Deserialize::deserialize(d)?;
+    Ok(v.into_iter().map(|e| e.0).collect())
+}
+
 /// A list of [`real`]s.
 mod reals {
     use super::real::Element;

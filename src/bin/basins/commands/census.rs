@@ -60,6 +60,12 @@ pub struct ReportOutputs {
     /// Packing catalogue (JSON) to load if present and save after.
     #[arg(long)]
     pub catalogue: Option<PathBuf>,
+    /// Relative spectrum difference below which two backbones are one
+    /// packing (default 1e-6, the published counts'). The report prints the
+    /// largest spread of one packing and the closest distinct pairs: the gap
+    /// a tolerance should fall in.
+    #[arg(long, value_name = "TOL")]
+    pub spectrum_tol: Option<f64>,
 }
 
 impl ReportOutputs {
@@ -71,7 +77,11 @@ impl ReportOutputs {
     }
 
     fn load_catalogue(&self, spec: &CensusSpec) -> Result<Catalogue> {
-        load_catalogue(self.catalogue.as_deref(), &spec.system()?)
+        let catalogue = load_catalogue(self.catalogue.as_deref(), &spec.system()?)?;
+        Ok(match self.spectrum_tol {
+            Some(tol) => catalogue.with_spectrum_tol(tol)?,
+            None => catalogue,
+        })
     }
 
     /// Print the report and write the files asked for.

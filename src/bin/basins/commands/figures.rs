@@ -91,7 +91,30 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
             }
         }
         FigureKind::Fig3 => basins::plots::fig3(first, &args.output)?,
-        FigureKind::Sn => basins::plots::sn(&reports, &args.output)?,
+        FigureKind::Sn => {
+            let laws = basins::plots::sn(&reports, &args.output)?;
+            for r in &reports {
+                if let Some(g) = r.average_profile.gamma {
+                    let [ek, et] = g.log_errors.unwrap_or([f64::NAN; 2]);
+                    println!(
+                        "N = {:>3}: k = {:.2} (+-{:.1}%), 100 theta = {:.3} (+-{:.1}%), <l> = {:.3}",
+                        r.n,
+                        g.k,
+                        100.0 * ek,
+                        100.0 * g.theta,
+                        100.0 * et,
+                        g.mean
+                    );
+                }
+            }
+            match laws.k {
+                Some(law) => println!("k ~ N^a: {law}"),
+                None => println!("k ~ N^a: not fitted (fewer than 3 reports with errors)"),
+            }
+            if let Some(law) = laws.theta {
+                println!("theta ~ N^b: {law}");
+            }
+        }
         FigureKind::Fig5 => basins::plots::fig5(&reports, &args.output)?,
         FigureKind::Rattlers => rattlers(&args, first)?,
         FigureKind::Methods => {
