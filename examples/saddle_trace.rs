@@ -11,13 +11,12 @@
 //! per start.
 
 use basins::Choice;
-use basins::model::classify::{analyze, diameters, force_imbalance};
-use basins::model::contact::{self, Contact};
+use basins::model::classify::{analyze, force_imbalance};
+use basins::model::contact::Contact;
 use basins::model::finder::{Finder, FinderOptions};
-use basins::model::saddle::{Next, Resolution, unstable_modes};
+use basins::model::saddle::{Next, Resolution, all_disk_spectrum, unstable_modes};
 use basins::model::sampling::random_start;
 use basins::model::{Preset, RunResult, Sizes, System};
-use nalgebra::DMatrix;
 
 fn describe(system: &System, r: &RunResult) -> String {
     let a = analyze(system, &r.positions, r.phi);
@@ -52,21 +51,8 @@ fn anatomy(system: &System, r: &RunResult) -> String {
             Contact::Wall { i, wall } => touching[i].push(format!("{wall:?}")),
         }
     }
-    let sigma = diameters(system, r.phi);
-    let all: Vec<usize> = (0..n).collect();
-    let h = contact::hessian(&r.positions, &sigma, &all);
-    let mut values: Vec<f64> = DMatrix::from_row_slice(2 * n, 2 * n, &h)
-        .symmetric_eigenvalues()
-        .iter()
-        .copied()
-        .collect();
-    values.sort_by(f64::total_cmp);
-    let largest = values.last().copied().unwrap_or(1.0);
-    let lowest: Vec<String> = values
-        .iter()
-        .take(6)
-        .map(|v| format!("{:.2e}", v / largest))
-        .collect();
+    let values = all_disk_spectrum(system, &r.positions, r.phi);
+    let lowest: Vec<String> = values.iter().take(6).map(|v| format!("{v:.2e}")).collect();
     let (imbalance, worst) = force_imbalance(system, &r.positions, r.phi).unwrap_or((0.0, 0));
     let disks: Vec<String> = touching
         .iter()

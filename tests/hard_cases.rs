@@ -559,7 +559,7 @@ fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
 /// in force balance (docs/accuracy.md, "Creeping states").
 #[test]
 fn a_creeping_n8_state_is_told_apart_and_descent_resolves_it() {
-    use basins::model::classify::{CREEPING, diameters, force_imbalance};
+    use basins::model::classify::{CREEPING, force_imbalance};
     let system = System::new(8, Sizes::Bi).unwrap();
     let start = random_start(8, 5, 287);
     // The census's trajectory: the finder, then the saddle resolution.
@@ -580,14 +580,11 @@ fn a_creeping_n8_state_is_told_apart_and_descent_resolves_it() {
         "{imbalance:e} on disk {disk}"
     );
     // Positive definite all the same: no mode to resolve along.
-    let sigma = diameters(&system, quick.phi);
-    let all: Vec<usize> = (0..8).collect();
-    let h = basins::model::contact::hessian(&quick.positions, &sigma, &all);
-    let eigen = nalgebra::DMatrix::from_row_slice(16, 16, &h).symmetric_eigenvalues();
+    let spectrum = basins::model::saddle::all_disk_spectrum(&system, &quick.positions, quick.phi);
     assert!(
-        eigen.min() > 1e-6 * eigen.max(),
-        "lowest {:e}",
-        eigen.min() / eigen.max()
+        spectrum[0] > 1e-6,
+        "lowest {:e} of the largest",
+        spectrum[0]
     );
 
     let descent = trajectory(Preset::Descent);

@@ -115,6 +115,20 @@ fn all_disk_eigen(
     DMatrix::from_row_slice(2 * n, 2 * n, &h).symmetric_eigen()
 }
 
+/// The eigenvalues of the all-disk dynamical matrix, ascending, over the
+/// largest: how an end state curves (a creeping state is positive
+/// definite; a saddle has negative ones).
+pub fn all_disk_spectrum(system: &System, positions: &[f64], phi: f64) -> Vec<f64> {
+    let mut values: Vec<f64> = all_disk_eigen(system, positions, phi)
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
+    values.sort_by(f64::total_cmp);
+    let largest = values.last().copied().unwrap_or(1.0);
+    values.iter().map(|v| v / largest).collect()
+}
+
 /// The unit eigenvectors of every eigenvalue of the all-disk dynamical
 /// matrix below `-NEGATIVE_MODE` times the largest, and the lowest
 /// eigenvalue; `None` when there is none.

@@ -431,7 +431,7 @@ pub struct ReferenceLaws {
 /// Gamma fit dashed) and the fit's `k` and `100 theta` against `param`, with
 /// their standard errors; with `reference`, power laws fitted to both (drawn
 /// dashed, exponents with 95% intervals in the legend) and the reference
-/// exponents drawn through the fits' weighted centres.
+/// exponents drawn through the fits' values at the range's geometric centre.
 fn profile_family(
     reports: &[CensusReport],
     path: &Path,
@@ -533,12 +533,14 @@ fn profile_family(
         series.errors = points.iter().map(|p| p.1 * p.2).collect();
         series
     };
-    if let Some(reference) = &reference {
-        let xs: Vec<f64> = ks.iter().map(|p| p.0).collect();
-        let (lo, hi) = (
-            xs.iter().copied().fold(f64::INFINITY, f64::min),
-            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        );
+    let range = ks
+        .iter()
+        .map(|p| p.0)
+        .fold(None, |r: Option<(f64, f64)>, x| match r {
+            Some((lo, hi)) => Some((lo.min(x), hi.max(x))),
+            None => Some((x, x)),
+        });
+    if let (Some(reference), Some((lo, hi))) = (&reference, range) {
         let curve = |f: &dyn Fn(f64) -> f64| -> Vec<(f64, f64)> {
             (0..=40)
                 .map(|j| lo * (hi / lo).powf(j as f64 / 40.0))
@@ -587,10 +589,7 @@ fn profile_family(
         ));
     }
     // Room around the end points, so that neither sits on the frame.
-    if let (Some(lo), Some(hi)) = (
-        ks.iter().map(|p| p.0).reduce(f64::min),
-        ks.iter().map(|p| p.0).reduce(f64::max),
-    ) {
+    if let Some((lo, hi)) = range {
         right.x_hold = vec![lo / 1.3, hi * 1.3];
     }
     // The points last, over the lines.

@@ -822,22 +822,17 @@ mod tests {
             let e = fit.log_errors.expect("errors with 60 runs");
             single.push((fit.k.ln(), fit.theta.ln()));
             single_err = [single_err[0] + e[0], single_err[1] + e[1]];
-            let a = Profile::method2(
-                &gamma_draws(16, 0.03, 40, &mut rng),
-                70,
-                6,
-                12,
-                1.0,
-                &options,
-            );
-            let b = Profile::method2(
-                &gamma_draws(30, 0.025, 30, &mut rng),
-                70,
-                6,
-                12,
-                1.0,
-                &options,
-            );
+            let mut packing = |k, theta, runs| {
+                Profile::method2(
+                    &gamma_draws(k, theta, runs, &mut rng),
+                    70,
+                    6,
+                    12,
+                    1.0,
+                    &options,
+                )
+            };
+            let (a, b) = (packing(16, 0.03, 40), packing(30, 0.025, 30));
             let avg = Profile::average([(0.6, &a), (0.4, &b)].into_iter(), 6, &options);
             let fit = avg.gamma.unwrap();
             let e = fit.log_errors.expect("errors of the average");
