@@ -582,3 +582,166 @@ fn runs_carried_into_the_reference_frame_put_the_backbone_on_the_reference() {
         assert_eq!(inverse(s).after(s), Symmetry::Identity);
     }
 }
+
+/// The neighbour search, from a census too short to see every N = 4
+/// packing, reaches all six of Table I by crossing basin edges, and then
+/// stops on its own: the last round finds nothing new.
+#[test]
+fn the_neighbour_search_finds_every_n4_packing_from_a_short_census() {
+    use basins::study::neighbours::{NeighbourOptions, neighbour_search};
+    let protocol = Preset::Descent.protocol();
+    let spec = CensusSpec {
+        protocol,
+        ..spec(4, Sizes::Bi, 6, 1)
+    };
+    let (census, mut catalogue) = full_census(&spec);
+    let seen = census.distinct_packings.len();
+    assert!(seen < 6, "the census already saw {seen} packings");
+    let (cancel, progress) = quiet();
+    let control = Control {
+        progress: &progress,
+        cancel: &cancel,
+    };
+    let options = NeighbourOptions {
+        points: 64,
+        beyond: 4,
+        ..NeighbourOptions::default()
+    };
+    let mut rounds_seen = 0;
+    let report = neighbour_search(
+        &mut catalogue,
+        &[],
+        &options,
+        &protocol,
+        &CpuEngine::default(),
+        &control,
+        &mut |round, catalogue| {
+            rounds_seen += 1;
+            assert_eq!(round.packings, catalogue.packings.len());
+            Ok(())
+        },
+    )
+    .unwrap();
+    assert_eq!(report.packings_before, seen);
+    assert_eq!(report.packings_after, 6, "Table I: N_s = 6 at N = 4");
+    assert!(report.converged && report.rounds.last().unwrap().new_packings.is_empty());
+    assert_eq!(rounds_seen, report.rounds.len());
+    for round in &report.rounds {
+        for climb in &round.climbs {
+            // A start a hair from a packing returns to it: a core exists.
+            assert!(climb.l_c.is_some(), "packing {} has no core", climb.packing);
+            assert!(climb.reached.contains(&climb.packing));
+        }
+    }
+    // Every packing found was reached from one searched before it.
+    for p in seen..6 {
+        assert!(
+            report
+                .rounds
+                .iter()
+                .flat_map(|r| &r.climbs)
+                .any(|c| c.packing != p && c.reached.contains(&p)),
+            "packing {p} came from nowhere"
+        );
+    }
+    // An interrupt is an error, not a short report.
+    cancel.store(true, Ordering::Relaxed);
+    let interrupted = neighbour_search(
+        &mut catalogue,
+        &[0],
+        &options,
+        &protocol,
+        &CpuEngine::default(),
+        &control,
+        &mut |_, _| Ok(()),
+    );
+    assert!(matches!(interrupted, Err(basins::BasinsError::Interrupted)));
+}
+
+/// `basins sweep --catalogue`: every damping classifies into one catalogue,
+/// so one packing keeps one number across the sweep and the union is
+/// counted; `basins neighbours` then searches from that catalogue and saves
+/// what it adds.
+#[test]
+fn cli_sweep_shares_one_catalogue_and_neighbours_extend_it() {
+    let dir = tempdir("cli-union");
+    let p = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let (out, union) = (p("sweep"), p("union.json"));
+    let printed = basins_cli(&[
+        "sweep",
+        "--n",
+        "4",
+        "--sizes",
+        "bi",
+        "--b-tilde",
+        "0.3,3",
+        "--samples",
+        "24",
+        "--preset",
+        "descent",
+        "--backend",
+        "cpu",
+        "--out",
+        &out,
+        "--catalogue",
+        &union,
+    ]);
+    let read = |path: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let catalogue = read(&union);
+    let packings = catalogue["packings"].as_array().unwrap();
+    let mut ids = BTreeSet::new();
+    for b in ["0.3", "3"] {
+        let report = read(&format!("{out}/census-b{b}.json"));
+        for packing in report["distinct_packings"].as_array().unwrap() {
+            let id = packing["id"].as_u64().unwrap() as usize;
+            // The report's phi_J is the catalogue entry's: one numbering.
+            assert!(
+                (packing["phi_j"].as_f64().unwrap() - packings[id]["phi_j"].as_f64().unwrap())
+                    .abs()
+                    < 1e-6
+            );
+            ids.insert(id);
+        }
+    }
+    assert_eq!(
+        ids.len(),
+        packings.len(),
+        "the union is what the dampings reached"
+    );
+    assert!(packings.len() <= 6, "Table I: N = 4 has 6 packings");
+    assert!(
+        printed.contains(&format!(
+            "union over 2 dampings: {} distinct packings",
+            ids.len()
+        )),
+        "{printed}"
+    );
+    let report = p("neighbours.json");
+    basins_cli(&[
+        "neighbours",
+        "--catalogue",
+        &union,
+        "--preset",
+        "descent",
+        "--backend",
+        "cpu",
+        "--radii",
+        "0.05,0.2",
+        "--points",
+        "8",
+        "--rounds",
+        "1",
+        "--json",
+        &report,
+    ]);
+    let search = read(&report);
+    let after = read(&union)["packings"].as_array().unwrap().len();
+    assert_eq!(
+        search["packings_before"].as_u64().unwrap() as usize,
+        ids.len()
+    );
+    assert_eq!(search["packings_after"].as_u64().unwrap() as usize, after);
+    assert_eq!(search["rounds"].as_array().unwrap().len(), 1);
+}

@@ -505,7 +505,7 @@ pub fn shell_point(centre: &[f64], l: f64, seed: u64, shell: u64, index: u64) ->
 
 /// The reference state of `packing` and the microstate it classifies as:
 /// what Method 1's runs must return to.
-fn method1_target(
+pub(crate) fn method1_target(
     catalogue: &mut Catalogue,
     packing: usize,
 ) -> Result<(Vec<f64>, Microstate), BasinsError> {
@@ -536,7 +536,13 @@ fn check_radii(radii: &[f64]) -> Result<(), BasinsError> {
 
 /// The `points` starts of shell number `shell` (radius `l`) that lie in the
 /// box, flattened; the rest count as not returning and are never run.
-fn shell_starts(reference: &[f64], l: f64, seed: u64, shell: usize, points: usize) -> Vec<f64> {
+pub(crate) fn shell_starts(
+    reference: &[f64],
+    l: f64,
+    seed: u64,
+    shell: usize,
+    points: usize,
+) -> Vec<f64> {
     (0..points as u64)
         .map(|i| shell_point(reference, l, seed, shell as u64, i))
         .filter(|p| p.iter().all(|c| (0.0..=1.0).contains(c)))

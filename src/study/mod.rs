@@ -10,6 +10,7 @@
 //! - [`determinacy`]: starts run beside their nudged copies; [`measures`]:
 //!   boundary fraction, basin entropies, uncertainty exponent; [`diff`]:
 //!   two maps of one slice compared without labels.
+//! - [`neighbours`]: the neighbour search, packing to packing across basin edges.
 //! - [`rattlers`]: the runs of one packing carried into its reference frame.
 //! - [`records`]: the JSON-lines files censuses and maps append to and resume from.
 
@@ -22,6 +23,7 @@ pub mod determinacy;
 pub mod diff;
 pub mod map;
 pub mod measures;
+pub mod neighbours;
 pub mod rattlers;
 pub mod records;
 pub mod refine;

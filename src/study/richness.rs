@@ -202,4 +202,78 @@ mod tests {
             "Good-Turing / truly missed mass = {ratio}"
         );
     }
+
+    /// Probabilities of `species` packings falling geometrically over `decades`.
+    fn falling(species: usize, decades: f64) -> Vec<f64> {
+        let weights: Vec<f64> = (0..species)
+            .map(|k| 10f64.powf(-decades * k as f64 / (species - 1) as f64))
+            .collect();
+        let total: f64 = weights.iter().sum();
+        weights.iter().map(|w| w / total).collect()
+    }
+
+    /// The N = 12 census's shape: the paper's ~12,000 packings, sampled 920
+    /// times (the census so far: 836 seen, 765 once, 63 twice) and 5,000
+    /// times, with probabilities falling over 2 and over 4 decades. Most
+    /// seen packings are seen once. Chao1 then says more exist than were
+    /// seen, but its whole 95% interval lies below the truth: at this
+    /// coverage it is a floor, not an estimate. Good-Turing's unseen mass
+    /// stays right.
+    #[test]
+    fn at_the_n12_coverage_chao1_is_a_floor_and_good_turing_holds() {
+        let species = 12_000;
+        let mut rng = ChaCha8Rng::seed_from_u64(12);
+        for decades in [2.0, 4.0] {
+            let p = falling(species, decades);
+            for samples in [920, 5_000] {
+                let counts = draw(&p, samples, &mut rng);
+                let r = richness(&counts).unwrap();
+                let missed: f64 = counts
+                    .iter()
+                    .zip(&p)
+                    .filter(|(c, _)| **c == 0)
+                    .map(|(_, q)| q)
+                    .sum();
+                eprintln!(
+                    "{decades} decades, {samples} samples: {} seen ({} once, {} twice), Chao1 {:.0} ({:.0}-{:.0}), unseen mass {:.3} (truly missed {missed:.3})",
+                    r.observed,
+                    r.singletons,
+                    r.doubletons,
+                    r.chao1,
+                    r.chao1_ci95[0],
+                    r.chao1_ci95[1],
+                    r.unseen_mass
+                );
+                assert!(
+                    r.singletons * 2 > r.observed,
+                    "most seen packings are seen once"
+                );
+                assert!(r.chao1 > 1.2 * r.observed as f64, "Chao1 says more exist");
+                assert!(
+                    r.chao1_ci95[1] < species as f64,
+                    "the interval reaches the truth: {:?}",
+                    r.chao1_ci95
+                );
+                assert!(
+                    (r.unseen_mass / missed - 1.0).abs() < 0.15,
+                    "Good-Turing {} against {missed}",
+                    r.unseen_mass
+                );
+            }
+        }
+    }
+
+    /// What 920 samples cannot tell apart: 12,000 packings over 2 decades
+    /// and 30,000 over 4 give samples of the same shape, and Chao1
+    /// intervals that overlap, so the census so far cannot choose between
+    /// the paper's 12,000 and 2.5 times more.
+    #[test]
+    fn at_920_samples_12000_and_30000_packings_look_alike() {
+        let mut rng = ChaCha8Rng::seed_from_u64(920);
+        let a = richness(&draw(&falling(12_000, 2.0), 920, &mut rng)).unwrap();
+        let b = richness(&draw(&falling(30_000, 4.0), 920, &mut rng)).unwrap();
+        eprintln!("12,000: {a:?}\n30,000: {b:?}");
+        assert!(a.chao1_ci95[0] < b.chao1_ci95[1] && b.chao1_ci95[0] < a.chao1_ci95[1]);
+        assert!((a.observed as f64 / b.observed as f64 - 1.0).abs() < 0.1);
+    }
 }

@@ -42,6 +42,10 @@ enum Command {
     /// Method 1: f_n(l) on hyperspherical shells around a packing of a catalogue,
     /// its core size l_c and core volume V_c.
     Profile(commands::profile::ProfileArgs),
+    /// The neighbour search: Method 1 shells just beyond each packing's core,
+    /// which land in the basins next to it, repeated from every new packing
+    /// until a round finds none.
+    Neighbours(commands::neighbours::NeighboursArgs),
     /// Draw the paper's figures from census and Method 1 results (PNG).
     Figure(commands::figures::FigureArgs),
     /// Draw the distinct packings of a census, most probable first (PNG).
@@ -87,6 +91,7 @@ fn main() {
         Command::Census(a) => census::run_census(a),
         Command::Merge(a) => census::run_merge(a),
         Command::Profile(a) => profile::run_profile(a),
+        Command::Neighbours(a) => neighbours::run_neighbours(a),
         Command::Figure(a) => figures::run_figure(a),
         Command::Gallery(a) => figures::run_gallery(a),
         Command::Sweep(a) => census::run_sweep(a),

@@ -145,6 +145,11 @@ pub struct SweepArgs {
     /// Folder for one records file and one report per b_tilde, and fig5.png.
     #[arg(long, default_value = "sweep")]
     pub out: PathBuf,
+    /// One packing catalogue for every b_tilde (loaded if present, saved after
+    /// each): packing numbers are shared across the sweep and the union of
+    /// what all dampings reached is counted (default: one per b_tilde).
+    #[arg(long)]
+    pub catalogue: Option<PathBuf>,
 }
 
 pub fn run_census(args: CensusArgs) -> Result<()> {
@@ -274,6 +279,12 @@ pub fn run_sweep(args: SweepArgs) -> Result<()> {
     let engine = args.engine.select()?.engine;
     eprintln!("engine: {}", engine.describe());
     basins::output::check_writable(&args.out.join("fig5.png"), "--out")?;
+    basins::output::check_all([(args.catalogue.as_deref(), "--catalogue")])?;
+    let system = basins::model::System::new(args.n, args.sizes)?;
+    let mut union = match &args.catalogue {
+        Some(path) => Some(load_catalogue(Some(path), &system)?),
+        None => None,
+    };
     let mut reports = Vec::new();
     for &b in &args.b_tilde {
         let spec = CensusSpec {
@@ -301,11 +312,12 @@ pub fn run_sweep(args: SweepArgs) -> Result<()> {
         };
         let started = std::time::Instant::now();
         let records = run_with_progress(&run, engine.as_ref(), &format!("b_tilde {b}"))?;
-        let mut catalogue = Catalogue::new(&spec.system()?);
+        let mut own = Catalogue::new(&system);
+        let catalogue = union.as_mut().unwrap_or(&mut own);
         let mut report = census::finish(
             &spec,
             &records,
-            &mut catalogue,
+            catalogue,
             &args.profile.options(),
             engine.describe(),
             args.engine.precision,
@@ -325,10 +337,37 @@ pub fn run_sweep(args: SweepArgs) -> Result<()> {
                 .unwrap_or_else(|| "-".into()),
             path.display()
         );
+        if let (Some(path), Some(union)) = (&args.catalogue, &union) {
+            union.save(path)?;
+        }
         reports.push(report);
+    }
+    if let Some(union) = &union {
+        print_union(union, &reports, &args.b_tilde);
     }
     let fig = args.out.join("fig5.png");
     basins::plots::fig5(&reports, &fig)?;
     println!("wrote {}", fig.display());
     Ok(())
+}
+
+/// What a shared catalogue holds after a sweep: the union, and how many
+/// packings only one damping reached.
+fn print_union(union: &Catalogue, reports: &[CensusReport], dampings: &[f64]) {
+    let mut reached_by = vec![Vec::new(); union.packings.len()];
+    for (report, &b) in reports.iter().zip(dampings) {
+        for p in &report.distinct_packings {
+            reached_by[p.id].push(b);
+        }
+    }
+    println!(
+        "union over {} dampings: {} distinct packings in the catalogue, {} reached in this sweep",
+        dampings.len(),
+        union.packings.len(),
+        reached_by.iter().filter(|b| !b.is_empty()).count()
+    );
+    for &b in dampings {
+        let only = reached_by.iter().filter(|by| by.as_slice() == [b]).count();
+        println!("  reached only at b_tilde = {b}: {only}");
+    }
 }

@@ -9,4 +9,5 @@ pub mod explore;
 pub mod figures;
 pub mod map;
 pub mod measure;
+pub mod neighbours;
 pub mod profile;
