@@ -130,7 +130,7 @@ pub fn run_neighbours(args: NeighboursArgs) -> Result<()> {
         report.md_steps as f64,
         report.elapsed_s
     );
-    let cores: Vec<f64> = report
+    let mut cores: Vec<f64> = report
         .rounds
         .iter()
         .flat_map(|r| r.climbs.iter().filter_map(|c| c.l_c))
@@ -142,8 +142,8 @@ pub fn run_neighbours(args: NeighboursArgs) -> Result<()> {
         .filter(|c| c.l_c.is_none())
         .count();
     if !cores.is_empty() {
-        let mut sorted = cores.clone();
-        sorted.sort_by(f64::total_cmp);
+        cores.sort_by(f64::total_cmp);
+        let sorted = &cores;
         println!(
             "core sizes l_c on the ladder: median {:.4}, from {:.4} to {:.4}; {} packings with no core at the smallest shell",
             sorted[sorted.len() / 2],
