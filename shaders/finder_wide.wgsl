@@ -36,7 +36,8 @@
 // Needs from the prelude (src/gpu/shader.rs): `real`, N, N2, WG (a power of
 // two), DPT (= ceil(N / WG)), DPT2 (= 2 DPT), ESCAPE, COMPENSATED,
 // COINCIDENT, REAL_MAX, FREE_MARGIN, `opaque`, SLOT_REALS, OUT_REALS, EMPTY,
-// plus `shaders/shared/common.wgsl`, `buffers.wgsl`, `forces.wgsl` and
+// LISTED, NB_CAP, NB_LEN (= DPT NB_CAP), LIST_SKIN, A_MAX (the larger
+// relative diameter), plus `shaders/shared/common.wgsl`, `buffers.wgsl`, `forces.wgsl` and
 // `state.wgsl`.
 
 // Positions of the slot's trajectory, written by their owners only and read
@@ -56,6 +57,22 @@ var<private> v: array<real, DPT2>;
 var<private> f: array<real, DPT2>;
 var<private> xc: array<real, DPT2>;
 var<private> lid: u32;
+
+// The exact Verlet list of the owned disks (LISTED: `FinderOptions::
+// neighbour_list` from N = 16, the CPU's `NeighbourList` rule): owned disk
+// k's partners j != i, ascending, in nb[k NB_CAP ..]; nb_len[k] > NB_CAP
+// marks an overflow, and that disk runs the full loop. A pair left out was
+// more than the skin apart at the build, and the list is rebuilt before
+// twice the largest displacement plus the diameters' growth can use up 90%
+// of the skin, so every pair that overlaps is listed. A pair that does not
+// overlap adds nothing to a force, so the listed forces are bitwise those of
+// the pair loop. Private, so each dispatch starts with a build.
+var<private> nb: array<u32, NB_LEN>;
+var<private> nb_len: array<u32, DPT>;
+var<private> x_built: array<real, DPT2>;
+var<private> scale_built: real;
+var<private> skin_built: real;
+var<private> list_built: bool = false;
 
 // Label of owned disk `k` (may be >= N: idle).
 fn owned(k: u32) -> u32 {
@@ -136,34 +153,48 @@ fn kick() {
     workgroupBarrier();
 }
 
+// Add the contact of disk `j` to the force `fi` on disk `i` (centre `xi`,
+// `yi`, diameter `si`), in the CPU's terms (see the header).
+fn add_pair_force(fi: DiskForce, i: u32, xi: real, yi: real, si: real, j: u32) -> DiskForce {
+    var out = fi;
+    // Offsets from j to i. The CPU's pair (lo, hi) uses x_lo - x_hi, which
+    // is exactly -dx when i is hi (IEEE subtraction is antisymmetric), so
+    // r2, r, delta and |n| are the CPU's, and its `f_lo += mag n`,
+    // `f_hi -= mag n` both equal `f_i += mag (dx / r)` bit for bit.
+    let p = pair_contact(xi, yi, si, j);
+    if p.delta > 0.0 {
+        out.touching = true;
+        let mag = p.delta / (p.sij * p.sij);
+        if p.r < COINCIDENT * p.sij {
+            // `pair_normal`: +x on the lower label, so -x on the higher.
+            out.fx += select(-mag, mag, i < j);
+        } else {
+            out.fx += mag * (p.dx / p.r);
+            out.fy += mag * (p.dy / p.r);
+        }
+    }
+    return out;
+}
+
 // Force on owned disk `k` into f[2k], f[2k + 1]; whether it touches
-// anything. The CPU's order of additions (see the header).
+// anything. The CPU's order of additions (see the header): j ascending,
+// from the list where there is one.
 fn force_on(k: u32) -> bool {
     let i = owned(k);
     let xi = x[2u * i];
     let yi = x[2u * i + 1u];
     let si = diameter(i);
     var fi = DiskForce(0.0, 0.0, false);
-    for (var j = 0u; j < N; j++) {
-        if j == i {
-            continue;
+    if LISTED && nb_len[k] <= NB_CAP {
+        for (var c = 0u; c < nb_len[k]; c++) {
+            fi = add_pair_force(fi, i, xi, yi, si, nb[k * NB_CAP + c]);
         }
-        // Offsets from j to i. The CPU's pair (lo, hi) uses x_lo - x_hi,
-        // which is exactly -dx when i is hi (IEEE subtraction is
-        // antisymmetric), so r2, r, delta and |n| are the CPU's, and its
-        // `f_lo += mag n`, `f_hi -= mag n` both equal `f_i += mag (dx / r)`
-        // bit for bit. j is the same in every invocation: the loads of x_j
-        // are broadcasts, not gathers.
-        let p = pair_contact(xi, yi, si, j);
-        if p.delta > 0.0 {
-            fi.touching = true;
-            let mag = p.delta / (p.sij * p.sij);
-            if p.r < COINCIDENT * p.sij {
-                // `pair_normal`: +x on the lower label, so -x on the higher.
-                fi.fx += select(-mag, mag, i < j);
-            } else {
-                fi.fx += mag * (p.dx / p.r);
-                fi.fy += mag * (p.dy / p.r);
+    } else {
+        // Without a list, j is the same in every invocation: the loads of
+        // x_j are broadcasts, not gathers.
+        for (var j = 0u; j < N; j++) {
+            if j != i {
+                fi = add_pair_force(fi, i, xi, yi, si, j);
             }
         }
     }
@@ -173,10 +204,66 @@ fn force_on(k: u32) -> bool {
     return fi.touching;
 }
 
+// Rebuild the list of the owned disks at the current positions and scale
+// (`NeighbourList::rebuild`, skin `LIST_SKIN` of the largest diameter).
+fn build_list() {
+    let skin = LIST_SKIN * (scale * A_MAX);
+    for (var k = 0u; k < DPT; k++) {
+        let i = owned(k);
+        var count = 0u;
+        if i < N {
+            let xi = x[2u * i];
+            let yi = x[2u * i + 1u];
+            let si = diameter(i);
+            for (var j = 0u; j < N; j++) {
+                let dx = xi - x[2u * j];
+                let dy = yi - x[2u * j + 1u];
+                let reach = 0.5 * (si + diameter(j)) + skin;
+                if j != i && dx * dx + dy * dy < reach * reach {
+                    if count < NB_CAP {
+                        nb[k * NB_CAP + count] = j;
+                    }
+                    count += 1u;
+                }
+            }
+            x_built[2u * k] = xi;
+            x_built[2u * k + 1u] = yi;
+        }
+        nb_len[k] = count;
+    }
+    scale_built = scale;
+    skin_built = skin;
+    list_built = true;
+}
+
+// Rebuild the list unless it still covers every pair that can touch
+// (`NeighbourList::covers`): the displacement test per owned disk, then an
+// any over the workgroup, so every invocation rebuilds or none. A NaN fails
+// the test and forces a rebuild.
+fn ensure_list() {
+    let growth = max((scale - scale_built) * A_MAX, 0.0);
+    let half = 0.5 * (0.9 * skin_built - growth);
+    var covered = list_built && half > 0.0;
+    for (var k = 0u; k < DPT; k++) {
+        let i = owned(k);
+        if i < N {
+            let dx = x[2u * i] - x_built[2u * k];
+            let dy = x[2u * i + 1u] - x_built[2u * k + 1u];
+            covered = covered && dx * dx + dy * dy < half * half;
+        }
+    }
+    if slot_any(!covered) {
+        build_list();
+    }
+}
+
 // Forces on the owned disks; whether any of them touches (this invocation
 // only: state.wgsl reduces it where the protocol needs it). The caller has
 // made the positions visible with a barrier.
 fn forces() -> bool {
+    if LISTED {
+        ensure_list();
+    }
     var touching = false;
     for (var k = 0u; k < DPT; k++) {
         if owned(k) < N {

@@ -99,6 +99,16 @@ fn scaling_table_has_every_engine_at_every_n() {
         for simd in &row.bench.simd {
             assert_eq!(simd.agree_with_cpu, Some((2, 2)), "{text}");
         }
+        // From N = 16 the reference runs on its neighbour list; the pair
+        // loop beside it must be bitwise the same.
+        assert_eq!(row.bench.pair_loop.is_some(), row.n >= 16, "{text}");
+        if let Some(pair_loop) = &row.bench.pair_loop {
+            assert_eq!(pair_loop.agree_with_cpu, Some((2, 2)), "{text}");
+            assert_eq!(
+                pair_loop.throughput.md_steps, cpu.throughput.md_steps,
+                "{text}"
+            );
+        }
         let wide = row.bench.gpu.first().expect("a wide-kernel row");
         assert_eq!(wide.agree_with_cpu, Some((2, 2)), "{text}");
         assert_eq!(wide.throughput.md_steps, cpu.throughput.md_steps, "{text}");

@@ -170,6 +170,85 @@ fn wide_layout_runs_the_escape_options_like_the_cpu() {
     }
 }
 
+/// The wide kernel's exact Verlet list (from `WIDE_LIST_MIN_N = 32` disks)
+/// against its own pair loop: bitwise the same runs (positions, `phi`, V/N,
+/// statuses and MD steps), through compressions, bisections and jamming,
+/// with one disk per invocation and with four (workgroups of 8), at 89 MD
+/// steps per dispatch so every dispatch rebuilds the list mid-run; and both
+/// within the workgroup parity of the CPU.
+#[test]
+fn wide_neighbour_list_is_bitwise_its_pair_loop_at_n32() {
+    use basins::gpu::shader::WIDE_LIST_MIN_N;
+    use basins::model::finder::FinderOptions;
+    let Some(ctx) = context() else { return };
+    let n = WIDE_LIST_MIN_N;
+    let system = System::new(n, Sizes::Bi).unwrap();
+    let protocol = bounded_n16();
+    let initial = random_starts(n, 2, 0..2);
+    let batch = Batch {
+        system: &system,
+        protocol: &protocol,
+        initial: &initial,
+    };
+    let cpu = run_quiet(&CpuEngine::default(), &batch);
+    assert!(
+        cpu.iter().flatten().any(|r| r.status == Status::Jammed),
+        "no start jams: the list would not be tried near contact"
+    );
+    for wg in [None, Some(8)] {
+        let run = |neighbour_list: bool| {
+            let engine = wide(
+                &ctx,
+                GpuOptions {
+                    wide_workgroup: wg,
+                    steps_per_dispatch: Some(89),
+                    finder: FinderOptions {
+                        neighbour_list,
+                        ..FinderOptions::default()
+                    },
+                    ..Default::default()
+                },
+            );
+            let spec = engine.spec(&system, &protocol);
+            assert_eq!(spec.listed(), neighbour_list);
+            assert!(
+                spec.prelude()
+                    .contains(&format!("const LISTED: bool = {neighbour_list};"))
+            );
+            run_quiet(&engine, &batch)
+        };
+        let (listed, looped) = (run(true), run(false));
+        for (k, (a, b)) in listed.iter().zip(&looped).enumerate() {
+            let (a, b) = (
+                a.as_ref().expect("listed run"),
+                b.as_ref().expect("looped run"),
+            );
+            assert_eq!(
+                (a.status, a.md_steps),
+                (b.status, b.md_steps),
+                "start {k}, workgroup {wg:?}"
+            );
+            assert_eq!(
+                a.phi.to_bits(),
+                b.phi.to_bits(),
+                "start {k}, workgroup {wg:?}: phi"
+            );
+            assert_eq!(a.v_per_n.to_bits(), b.v_per_n.to_bits(), "start {k}: V/N");
+            let same = a
+                .positions
+                .iter()
+                .zip(&b.positions)
+                .all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same, "start {k}, workgroup {wg:?}: positions differ");
+        }
+        assert_parity(
+            &format!("N = {n} bi, listed, workgroup {wg:?}"),
+            &cpu,
+            &listed,
+        );
+    }
+}
+
 #[test]
 fn wide_matches_cpu_at_n100_on_a_bounded_protocol() {
     let Some(ctx) = context() else { return };

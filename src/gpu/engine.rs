@@ -151,7 +151,11 @@ impl GpuEngine {
 
     fn shape_in(&self, layout: KernelLayout, n: usize, batch_len: usize) -> RunShape {
         let safe = match layout {
-            KernelLayout::Workgroup => wide_steps_per_dispatch(n, self.wide_workgroup(n)),
+            KernelLayout::Workgroup => {
+                let listed =
+                    self.options.finder.neighbour_list && n >= super::shader::WIDE_LIST_MIN_N;
+                wide_steps_per_dispatch(n, self.wide_workgroup(n), listed)
+            }
             _ => default_steps_per_dispatch(n),
         };
         let steps = match self.options.steps_per_dispatch {

@@ -61,38 +61,56 @@ pub fn default_steps_per_dispatch(n: usize) -> u32 {
     steps.clamp(1, 1 << 16) as u32
 }
 
+/// Worst-case loop iterations of one `forces()` of the wide kernel per
+/// invocation: the owned disks' j-loops (`d (n + 1)`); with the neighbour
+/// list also the coverage test (d, an any) and a rebuild (another
+/// `d (n + 1)`), and the forces counted as the full loop an overflowing
+/// disk falls back to.
+fn wide_forces_iterations(n: usize, wg: u32, listed: bool) -> usize {
+    let d = n.div_ceil(wg as usize);
+    let levels = wg.max(1).ilog2() as usize;
+    let pair_loops = d * (n + 1);
+    if listed {
+        2 * pair_loops + d + levels
+    } else {
+        pair_loops
+    }
+}
+
 /// Worst-case loop iterations of one MD step of the wide kernel
 /// (`shaders/finder_wide.wgsl`) for `n` disks in workgroups of `wg`, per
 /// invocation: `d = ceil(n / wg)` owned disks, each with a j-loop of `n`
 /// (forces, energy, contact-free scale) and `log2(wg)` levels per tree
-/// reduction. A relaxation step: drift (d), forces (d (n + 1)), kick (d), a
-/// sum; plus what can happen at most once per step: energy (a sum), the
-/// bisection (d, an any), a new relaxation's forces (an any), the
-/// shortcut's contact-free scale (a min), and with `Protocol::escape` a kick
-/// (2d) and a second forces (counted always, as in the thread layout).
-pub fn wide_loop_iterations_per_step(n: usize, wg: u32) -> usize {
+/// reduction. A relaxation step: drift (d), forces, kick (d), a sum; plus
+/// what can happen at most once per step: energy (a sum), the bisection (d,
+/// an any), a new relaxation's forces (an any), the shortcut's contact-free
+/// scale (a min), and with `Protocol::escape` a kick (2d) and a second
+/// forces (counted always, as in the thread layout). `listed`: the kernel
+/// runs the neighbour list ([`FinderSpec::listed`]).
+pub fn wide_loop_iterations_per_step(n: usize, wg: u32, listed: bool) -> usize {
     let d = n.div_ceil(wg as usize);
     let levels = wg.max(1).ilog2() as usize;
     let pair_loops = d * (n + 1);
-    5 * pair_loops + 6 * d + 5 * levels + 8
+    2 * pair_loops + 3 * wide_forces_iterations(n, wg, listed) + 6 * d + 5 * levels + 8
 }
 
 /// [`default_steps_per_dispatch`] of the wide kernel: 1,016 for N = 3
-/// (workgroups of 32), 107 for N = 100 (128).
-pub fn wide_steps_per_dispatch(n: usize, wg: u32) -> u32 {
+/// (workgroups of 32), 107 for N = 100 (128), 67 with the neighbour list.
+pub fn wide_steps_per_dispatch(n: usize, wg: u32, listed: bool) -> u32 {
     let d = n.div_ceil(wg as usize);
     let levels = wg.max(1).ilog2() as usize;
     // Once per dispatch and trajectory: load/store, start, record, forces,
     // the claim and record places, the escape seed (a loop of 2n).
-    let fixed = d * (n + 1) + 9 * d + 2 * levels + 16 + 2 * n;
-    let steps = LOOP_ITERATION_BUDGET.saturating_sub(fixed) / wide_loop_iterations_per_step(n, wg);
+    let fixed = wide_forces_iterations(n, wg, listed) + 9 * d + 2 * levels + 16 + 2 * n;
+    let steps =
+        LOOP_ITERATION_BUDGET.saturating_sub(fixed) / wide_loop_iterations_per_step(n, wg, listed);
     steps.clamp(1, 1 << 16) as u32
 }
 
 /// The lavapipe-safe MD steps per dispatch of `spec`'s kernel.
 pub fn safe_steps_per_dispatch(spec: &FinderSpec) -> u32 {
     match spec.layout {
-        KernelLayout::Workgroup => wide_steps_per_dispatch(spec.n, spec.workgroup),
+        KernelLayout::Workgroup => wide_steps_per_dispatch(spec.n, spec.workgroup, spec.listed()),
         _ => default_steps_per_dispatch(spec.n),
     }
 }
@@ -669,22 +687,28 @@ mod tests {
     #[test]
     fn dispatch_budgets_stay_under_lavapipes_loop_cap() {
         assert_eq!(default_steps_per_dispatch(3), 631);
-        assert_eq!(wide_steps_per_dispatch(3, 32), 1016);
-        assert_eq!(wide_steps_per_dispatch(100, 128), 107);
+        assert_eq!(wide_steps_per_dispatch(3, 32, false), 1016);
+        assert_eq!(wide_steps_per_dispatch(100, 128, false), 107);
+        assert_eq!(wide_steps_per_dispatch(100, 128, true), 67);
         // The thread layout at N = 100 gets 1 step per dispatch: why the
         // workgroup layout exists on lavapipe too.
         assert_eq!(default_steps_per_dispatch(100), 1);
         for (n, wg) in [(2, 32), (16, 32), (16, 4), (100, 128), (100, 32), (100, 1)] {
-            let steps = wide_steps_per_dispatch(n, wg) as usize;
-            assert!(steps >= 1);
-            let d = n.div_ceil(wg as usize);
-            let fixed = d * (n + 1) + 9 * d + 2 * (wg.ilog2() as usize) + 16 + 2 * n;
-            assert!(
-                steps == 1
-                    || fixed + steps * wide_loop_iterations_per_step(n, wg)
-                        <= LOOP_ITERATION_BUDGET,
-                "N = {n}, workgroup {wg}: {steps} steps"
-            );
+            for listed in [false, true] {
+                let steps = wide_steps_per_dispatch(n, wg, listed) as usize;
+                assert!(steps >= 1);
+                let d = n.div_ceil(wg as usize);
+                let levels = wg.ilog2() as usize;
+                let forces =
+                    d * (n + 1) * if listed { 2 } else { 1 } + if listed { d + levels } else { 0 };
+                let fixed = forces + 9 * d + 2 * levels + 16 + 2 * n;
+                assert!(
+                    steps == 1
+                        || fixed + steps * wide_loop_iterations_per_step(n, wg, listed)
+                            <= LOOP_ITERATION_BUDGET,
+                    "N = {n}, workgroup {wg}, listed {listed}: {steps} steps"
+                );
+            }
         }
     }
 }

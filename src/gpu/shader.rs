@@ -139,7 +139,23 @@ pub struct FinderSpec {
     /// ship; the same packings, though not bit for bit (the compiler may round
     /// run-time expressions differently). Thread layout only.
     pub specialised: bool,
+    /// The wide kernel evaluates forces through an exact Verlet list
+    /// (`FinderOptions::neighbour_list`, from [`WIDE_LIST_MIN_N`] disks;
+    /// bitwise the pair loop's forces). Workgroup layout only.
+    pub neighbour_list: bool,
 }
+
+/// From this many disks on the wide kernel runs its neighbour list.
+/// Measured on lavapipe (`basins bench --n 16,24,32,48,64,100 --gpu`,
+/// docs/gpu.md), list against pair loop: 0.5-0.7x at N = 16, 0.8x at 24,
+/// 1.5-2.2x at 32, 3.5x at 100; below 32 the coverage test's reduction costs
+/// more than the pairs it skips.
+pub const WIDE_LIST_MIN_N: usize = 32;
+
+/// Partners a disk's list holds in the wide kernel; a disk with more runs
+/// the full pair loop (exact either way). Jammed bidisperse disks have at
+/// most ~10 within the skin.
+pub const WIDE_LIST_CAPACITY: usize = 24;
 
 /// Disks the private arrays of the unspecialised kernel hold (more when the
 /// scene has more): the explorer's range of N.
@@ -175,6 +191,7 @@ impl FinderSpec {
             layout: KernelLayout::Thread,
             workgroup: FINDER_WORKGROUP,
             specialised: true,
+            neighbour_list: options.neighbour_list,
         }
     }
 
@@ -186,6 +203,11 @@ impl FinderSpec {
             _ => FINDER_WORKGROUP,
         };
         self
+    }
+
+    /// Whether the kernel of this spec runs the neighbour list.
+    pub fn listed(&self) -> bool {
+        self.layout == KernelLayout::Workgroup && self.neighbour_list && self.n >= WIDE_LIST_MIN_N
     }
 
     /// Disks per invocation of the wide kernel (1 up to N = 128).
@@ -320,6 +342,18 @@ impl FinderSpec {
             let dpt = self.disks_per_invocation();
             line(format!("const DPT: u32 = {dpt}u;"));
             line(format!("const DPT2: u32 = {}u;", 2 * dpt));
+            let cap = if self.listed() { WIDE_LIST_CAPACITY } else { 1 };
+            line(format!("const LISTED: bool = {};", self.listed()));
+            line(format!("const NB_CAP: u32 = {cap}u;"));
+            line(format!("const NB_LEN: u32 = {}u;", dpt * cap));
+            line(format!(
+                "const LIST_SKIN: real = {};",
+                lit(crate::model::contact::NeighbourList::SKIN)
+            ));
+            line(format!(
+                "const A_MAX: real = {};",
+                lit(self.a_small.max(self.a_large))
+            ));
         }
         line(format!("const EMPTY: u32 = {EMPTY}u;"));
         for status in Status::ALL {

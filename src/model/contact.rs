@@ -127,9 +127,10 @@ fn add_wall_forces(x: &[f64], sigma: &[f64], f: &mut [f64], i: usize) -> bool {
 }
 
 /// From this many disks on, the CPU finder evaluates forces through a
-/// [`NeighbourList`]. Measured CPU time per MD step (survey protocol, one
-/// core), list against full loop: 0.88x at N = 16, 0.64x at N = 32, 0.23x at
-/// N = 100; below 16 the list's bookkeeping costs what it saves.
+/// [`NeighbourList`]. Measured MD steps/s of the full loop over the list's
+/// (`basins bench --n 16,32,64,100`, one core, docs/gpu.md): 0.65x to 1.3x at
+/// N = 16 (noise), 0.44x at N = 32, 0.22x at 64, 0.25x at 100; below 16 the
+/// list's bookkeeping costs what it saves.
 pub const NEIGHBOUR_LIST_MIN_N: usize = 16;
 
 /// A Verlet list of the pairs that can touch, for large N.

@@ -17,7 +17,10 @@ use crate::engine::cpu::{CpuEngine, Lanes};
 use crate::engine::lanes::LaneKind;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
+use crate::gpu::shader::WIDE_LIST_MIN_N;
 use crate::gpu::{DeviceRequest, GpuContext, GpuOptions, KernelLayout};
+use crate::model::contact::NEIGHBOUR_LIST_MIN_N;
+use crate::model::finder::FinderOptions;
 use crate::model::{F32Protocol, Precision, Protocol, RunResult, Status, System};
 use crate::scene::Scene;
 
@@ -180,6 +183,10 @@ pub struct GpuBench {
     pub cores: usize,
     /// The scalar CPU engine: the reference every ratio is taken against.
     pub cpu: Option<EngineTiming>,
+    /// The scalar engine without its neighbour list (N >= 16, where the
+    /// reference row uses one), on the same trajectories: what the list
+    /// buys, bitwise the same results.
+    pub pair_loop: Option<EngineTiming>,
     /// The CPU engine in SIMD lanes, on the scalar row's trajectories.
     pub simd: Vec<EngineTiming>,
     pub gpu: Vec<EngineTiming>,
@@ -265,6 +272,7 @@ pub fn bench(
         adapter: None,
         cores: 1,
         cpu: None,
+        pair_loop: None,
         simd: Vec::new(),
         gpu: Vec::new(),
         notes: Vec::new(),
@@ -282,16 +290,36 @@ pub fn bench(
             protocol,
             initial: &initial[..cpu_count * w],
         };
+        let listed = system.n() >= NEIGHBOUR_LIST_MIN_N;
         let timed = |engine: &CpuEngine| -> Result<_, BasinsError> {
             let start = Instant::now();
             let runs = engine.run(&batch, &control)?;
-            let mut t = timing(engine.describe(), &runs, start.elapsed().as_secs_f64());
+            let mut describe = engine.describe();
+            if listed && engine.lanes == Lanes::Scalar {
+                describe += match engine.options.neighbour_list {
+                    true => ", neighbour list",
+                    false => ", pair loop",
+                };
+            }
+            let mut t = timing(describe, &runs, start.elapsed().as_secs_f64());
             t.md_steps_per_s_per_core = Some(t.throughput.md_steps_per_s / cores as f64);
             Ok((t, runs))
         };
         let (scalar, runs) = timed(&CpuEngine::scalar(options.cpu_threads))?;
         report.cpu = Some(scalar);
         cpu_runs = runs;
+        if listed {
+            let pair_loop = CpuEngine {
+                options: FinderOptions {
+                    neighbour_list: false,
+                    ..FinderOptions::default()
+                },
+                ..CpuEngine::scalar(options.cpu_threads)
+            };
+            let (mut t, runs) = timed(&pair_loop)?;
+            t.agree_with_cpu = Some(agreement(&cpu_runs, &runs, 0.0));
+            report.pair_loop = Some(t);
+        }
         for &kind in &options.lanes {
             let engine = CpuEngine {
                 lanes: Lanes::Simd(kind),
@@ -310,7 +338,7 @@ pub fn bench(
             report.simd.push(t);
         }
         let scalar = report.cpu.clone().unwrap();
-        for t in &mut report.simd {
+        for t in report.pair_loop.iter_mut().chain(&mut report.simd) {
             t.ratios_against(&scalar);
         }
     }
@@ -331,13 +359,17 @@ pub fn bench(
         protocol,
         initial,
     };
-    let runs_of = |precision: Precision, layout: KernelLayout| {
+    let runs_of = |precision: Precision, layout: KernelLayout, neighbour_list: bool| {
         let what = format!("gpu {precision} {layout}");
         let engine = gpu_engine(
             Some(&ctx),
             GpuOptions {
                 precision,
                 layout,
+                finder: FinderOptions {
+                    neighbour_list,
+                    ..options.gpu.finder
+                },
                 ..options.gpu
             },
         )
@@ -351,18 +383,44 @@ pub fn bench(
             .map_err(|e| format!("{what}: {e}"))?;
         Ok::<_, String>((engine.describe(), runs, start.elapsed().as_secs_f64()))
     };
-    let combos = options
-        .precisions
-        .iter()
-        .flat_map(|&p| options.layouts.iter().map(move |&l| (p, l)));
-    for (precision, layout) in combos {
-        let (describe, runs, seconds) = match runs_of(precision, layout) {
+    // From N = 32 the workgroup layout runs its neighbour list; its pair
+    // loop is timed beside it (the same results bit for bit, checked).
+    let listed = system.n() >= WIDE_LIST_MIN_N && options.gpu.finder.neighbour_list;
+    let combos = options.precisions.iter().flat_map(|&p| {
+        options.layouts.iter().flat_map(move |&l| {
+            let variants: &[bool] = match (l.resolve(system.n()), listed) {
+                (KernelLayout::Workgroup, true) => &[true, false],
+                _ => &[false],
+            };
+            variants.iter().map(move |&list| (p, l, list))
+        })
+    });
+    let mut listed_runs: Option<Vec<Option<RunResult>>> = None;
+    for (precision, layout, list) in combos {
+        let (mut describe, runs, seconds) = match runs_of(precision, layout, list) {
             Ok(r) => r,
             Err(note) => {
                 report.notes.push(note);
                 continue;
             }
         };
+        if listed && layout.resolve(system.n()) == KernelLayout::Workgroup {
+            describe += if list {
+                ", neighbour list"
+            } else {
+                ", pair loop"
+            };
+            match (&listed_runs, list) {
+                (_, true) => listed_runs = Some(runs.clone()),
+                (Some(list_runs), false) => {
+                    let (same, of) = agreement(list_runs, &runs, 0.0);
+                    report.notes.push(format!(
+                        "{describe}: bit for bit the neighbour list's on {same} of {of} (steps included)"
+                    ));
+                }
+                (None, false) => {}
+            }
+        }
         let mut t = timing(describe, &runs, seconds);
         if let Some(cpu) = &report.cpu {
             t.ratios_against(cpu);
@@ -558,7 +616,13 @@ impl std::fmt::Display for GpuBench {
                 agree
             )
         };
-        for t in self.cpu.iter().chain(&self.simd).chain(&self.gpu) {
+        for t in self
+            .cpu
+            .iter()
+            .chain(&self.pair_loop)
+            .chain(&self.simd)
+            .chain(&self.gpu)
+        {
             row(f, t)?;
         }
         if let (Some(cpu), Some(g)) = (&self.cpu, self.gpu.first())
@@ -570,10 +634,10 @@ impl std::fmt::Display for GpuBench {
                 cpu.throughput.trajectories, g.throughput.trajectories
             )?;
         }
-        if !self.simd.is_empty() {
+        if !self.simd.is_empty() || self.pair_loop.is_some() {
             writeln!(
                 f,
-                "(\"same as scalar\": SIMD rows bit for bit, steps included; GPU rows within the precision's tolerance)"
+                "(\"same as scalar\": SIMD and pair-loop rows bit for bit, steps included; GPU rows within the precision's tolerance)"
             )?;
         }
         for note in &self.notes {
@@ -646,18 +710,38 @@ impl std::fmt::Display for Scaling {
         if let Some(adapter) = self.rows.iter().find_map(|r| r.bench.adapter.as_deref()) {
             writeln!(f, "adapter:  {adapter}")?;
         }
+        let timings = || {
+            self.rows.iter().flat_map(|r| {
+                let b = &r.bench;
+                b.cpu
+                    .iter()
+                    .chain(&b.pair_loop)
+                    .chain(&b.simd)
+                    .chain(&b.gpu)
+            })
+        };
+        let width = timings()
+            .map(|t| t.throughput.engine.len())
+            .max()
+            .unwrap_or(0);
         writeln!(
             f,
-            "{:>4} {:<76} {:>6} {:>8} {:>9} {:>9} {:>8} {:>14}",
+            "{:>4} {:<width$} {:>6} {:>8} {:>9} {:>9} {:>8} {:>14}",
             "N", "engine", "traj", "seconds", "MD/s", "MD/s/core", "x scalar", "same as scalar"
         )?;
         for row in &self.rows {
             let b = &row.bench;
-            for t in b.cpu.iter().chain(&b.simd).chain(&b.gpu) {
+            for t in b
+                .cpu
+                .iter()
+                .chain(&b.pair_loop)
+                .chain(&b.simd)
+                .chain(&b.gpu)
+            {
                 let or_dash = |s: Option<String>| s.unwrap_or_else(|| "-".into());
                 writeln!(
                     f,
-                    "{:>4} {:<76} {:>6} {:>8.3} {:>9.3e} {:>9} {:>8} {:>14}",
+                    "{:>4} {:<width$} {:>6} {:>8.3} {:>9.3e} {:>9} {:>8} {:>14}",
                     row.n,
                     t.throughput.engine,
                     t.throughput.trajectories,
@@ -674,7 +758,7 @@ impl std::fmt::Display for Scaling {
         }
         writeln!(
             f,
-            "(\"x scalar\": MD steps/s over the scalar CPU row of the same N; \"same as scalar\": SIMD bit for bit, GPU within the precision's tolerance)"
+            "(\"x scalar\": MD steps/s over the scalar CPU row of the same N; \"same as scalar\": SIMD and pair loop bit for bit, GPU within the precision's tolerance)"
         )
     }
 }
@@ -700,6 +784,7 @@ mod tests {
             adapter: None,
             cores: 2,
             cpu: Some(t.clone()),
+            pair_loop: None,
             simd: vec![],
             gpu: vec![EngineTiming {
                 throughput: Throughput {

@@ -32,9 +32,10 @@ pub struct FigureArgs {
     /// Census reports (`basins census --json`); several for sn and fig5.
     #[arg(long, required = true, num_args = 1..)]
     pub census: Vec<PathBuf>,
-    /// Method 1 results (`basins profile --json`).
-    #[arg(long)]
-    pub method1: Option<PathBuf>,
+    /// Method 1 results (`basins profile --json`); several files (runs over
+    /// groups of packings of one catalogue) are joined, each packing once.
+    #[arg(long, num_args = 1..)]
+    pub method1: Vec<PathBuf>,
     /// Census records (`basins census --records`), for rattlers.
     #[arg(long)]
     pub records: Vec<PathBuf>,
@@ -69,18 +70,39 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
         .map(|p| basins::study::census::CensusReport::load(p))
         .collect::<Result<Vec<_>, _>>()?;
     let method1 = |required: bool| -> Result<Vec<basins::study::analysis::Method1>> {
-        match &args.method1 {
-            Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .with_context(|| format!("reading {}", p.display()))?;
-                serde_json::from_str(&text)
-                    .with_context(|| format!("{}: not a `basins profile --json` file", p.display()))
-            }
-            None if required => {
-                bail!("this figure needs --method1 FILE (from `basins profile --json`)")
-            }
-            None => Ok(Vec::new()),
+        if required && args.method1.is_empty() {
+            bail!("this figure needs --method1 FILE (from `basins profile --json`)")
         }
+        let mut joined: Vec<basins::study::analysis::Method1> = Vec::new();
+        for p in &args.method1 {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            let part: Vec<basins::study::analysis::Method1> = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not a `basins profile --json` file", p.display()))?;
+            for m in part {
+                let points =
+                    |m: &basins::study::analysis::Method1| m.shells.first().map(|s| s.points);
+                if let Some(o) = joined.first()
+                    && (o.protocol != m.protocol || points(o) != points(&m))
+                {
+                    bail!(
+                        "{}: packing {} ran another protocol or point count than packing {}; join runs of one setting",
+                        p.display(),
+                        m.packing,
+                        o.packing
+                    );
+                }
+                if joined.iter().any(|o| o.packing == m.packing) {
+                    bail!(
+                        "packing {} is in more than one --method1 file ({})",
+                        m.packing,
+                        p.display()
+                    );
+                }
+                joined.push(m);
+            }
+        }
+        Ok(joined)
     };
     let first = &reports[0];
     match args.kind {
