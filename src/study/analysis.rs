@@ -482,6 +482,36 @@ pub struct Method1 {
     pub v_c: Option<f64>,
 }
 
+/// Method 1 results of several runs (`basins profile --json`, each over a
+/// group of one catalogue's packings, so that a long run is kept group by
+/// group), joined for one figure: each packing once, and every run at one
+/// setting (N, protocol, points a shell), since a fit across settings would
+/// mix biases. `parts` are (where it came from, its results).
+pub fn join_method1(parts: Vec<(String, Vec<Method1>)>) -> Result<Vec<Method1>, BasinsError> {
+    let setting = |m: &Method1| (m.n, m.protocol, m.shells.first().map(|s| s.points));
+    let mut joined: Vec<Method1> = Vec::new();
+    for (source, part) in parts {
+        for m in part {
+            if let Some(first) = joined.first()
+                && setting(first) != setting(&m)
+            {
+                return Err(BasinsError::invalid(format!(
+                    "{source}: packing {} ran at another N, protocol or point count than packing {}; join runs of one setting",
+                    m.packing, first.packing
+                )));
+            }
+            if joined.iter().any(|o| o.packing == m.packing) {
+                return Err(BasinsError::invalid(format!(
+                    "packing {} is in more than one Method 1 file ({source})",
+                    m.packing
+                )));
+            }
+            joined.push(m);
+        }
+    }
+    Ok(joined)
+}
+
 /// A point uniform on the sphere of radius `l` about `centre` (Gaussian
 /// direction, normalised); stream `(seed, shell, index)`.
 pub fn shell_point(centre: &[f64], l: f64, seed: u64, shell: u64, index: u64) -> Vec<f64> {
@@ -727,6 +757,61 @@ pub fn distinct(values: impl Iterator<Item = usize>) -> usize {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    fn method1_of(packing: usize, points: usize) -> Method1 {
+        Method1 {
+            packing,
+            microstate: Microstate {
+                packing,
+                polarization: 0,
+                permutation: 0,
+            },
+            n: 6,
+            protocol: Protocol::default(),
+            seed: 1,
+            backend: "cpu".into(),
+            shells: vec![Shell {
+                l: 0.01,
+                points,
+                inside: points,
+                returned: points,
+                f: 1.0,
+                f_err: 0.0,
+            }],
+            l_c: Some(0.01),
+            v_c: Some(1e-20),
+        }
+    }
+
+    /// Groups of packings join into one set; a packing in two groups, or
+    /// groups run at different point counts, are refused by name.
+    #[test]
+    fn method1_groups_join_once_each_at_one_setting() {
+        let a = vec![method1_of(0, 400), method1_of(1, 400)];
+        let b = vec![method1_of(2, 400)];
+        let joined = join_method1(vec![("a".into(), a.clone()), ("b".into(), b)]).unwrap();
+        assert_eq!(
+            joined.iter().map(|m| m.packing).collect::<Vec<_>>(),
+            [0, 1, 2]
+        );
+        let twice = join_method1(vec![
+            ("a".into(), a.clone()),
+            ("c".into(), vec![method1_of(1, 400)]),
+        ])
+        .unwrap_err()
+        .to_string();
+        assert!(
+            twice.contains("packing 1") && twice.contains("(c)"),
+            "{twice}"
+        );
+        let mixed = join_method1(vec![("a".into(), a), ("d".into(), vec![method1_of(3, 40)])])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            mixed.contains("d: packing 3") && mixed.contains("point count"),
+            "{mixed}"
+        );
+    }
 
     /// Method 2 on synthetic runs where every start returns: uniform starts
     /// in the unit cube of `R^dims`, each run's `l` its distance to the

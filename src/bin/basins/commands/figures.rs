@@ -73,36 +73,15 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
         if required && args.method1.is_empty() {
             bail!("this figure needs --method1 FILE (from `basins profile --json`)")
         }
-        let mut joined: Vec<basins::study::analysis::Method1> = Vec::new();
+        let mut parts = Vec::new();
         for p in &args.method1 {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            let part: Vec<basins::study::analysis::Method1> = serde_json::from_str(&text)
+            let part = serde_json::from_str(&text)
                 .with_context(|| format!("{}: not a `basins profile --json` file", p.display()))?;
-            for m in part {
-                let points =
-                    |m: &basins::study::analysis::Method1| m.shells.first().map(|s| s.points);
-                if let Some(o) = joined.first()
-                    && (o.protocol != m.protocol || points(o) != points(&m))
-                {
-                    bail!(
-                        "{}: packing {} ran another protocol or point count than packing {}; join runs of one setting",
-                        p.display(),
-                        m.packing,
-                        o.packing
-                    );
-                }
-                if joined.iter().any(|o| o.packing == m.packing) {
-                    bail!(
-                        "packing {} is in more than one --method1 file ({})",
-                        m.packing,
-                        p.display()
-                    );
-                }
-                joined.push(m);
-            }
+            parts.push((p.display().to_string(), part));
         }
-        Ok(joined)
+        Ok(basins::study::analysis::join_method1(parts)?)
     };
     let first = &reports[0];
     match args.kind {
