@@ -27,8 +27,8 @@ pub struct GpuOptions {
     /// latency; each costs `(4N + 4)` reals of state.
     pub slots: Option<usize>,
     /// MD steps per slot and dispatch. Default
-    /// [`super::finder::safe_steps_per_dispatch`] (631 for N = 3 in the thread layout, 107
-    /// for N = 100 in the workgroup layout). On a CPU adapter it is
+    /// [`super::finder::safe_steps_per_dispatch`] (631 for N = 3 in the thread layout, 67
+    /// for N = 100 in the workgroup layout, 107 without its neighbour list). On a CPU adapter it is
     /// capped there, because lavapipe silently ends invocations after 65,535
     /// loop iterations; a real GPU takes any value (larger: fewer dispatches,
     /// longer ones).
@@ -152,8 +152,7 @@ impl GpuEngine {
     fn shape_in(&self, layout: KernelLayout, n: usize, batch_len: usize) -> RunShape {
         let safe = match layout {
             KernelLayout::Workgroup => {
-                let listed =
-                    self.options.finder.neighbour_list && n >= super::shader::WIDE_LIST_MIN_N;
+                let listed = super::shader::wide_lists(n, self.options.finder);
                 wide_steps_per_dispatch(n, self.wide_workgroup(n), listed)
             }
             _ => default_steps_per_dispatch(n),

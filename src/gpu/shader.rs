@@ -146,11 +146,17 @@ pub struct FinderSpec {
 }
 
 /// From this many disks on the wide kernel runs its neighbour list.
-/// Measured on lavapipe (`basins bench --n 16,24,32,48,64,100 --gpu`,
-/// docs/gpu.md), list against pair loop: 0.5-0.7x at N = 16, 0.8x at 24,
-/// 1.5-2.2x at 32, 3.5x at 100; below 32 the coverage test's reduction costs
+/// Measured on lavapipe (`basins bench --n 16,32,64,100 --gpu`, docs/gpu.md,
+/// "The neighbour list"), list against pair loop: 0.74x at N = 16, 0.82x at
+/// 24, 2.0x at 32, 4.6x at 100; below 32 the coverage test's reduction costs
 /// more than the pairs it skips.
 pub const WIDE_LIST_MIN_N: usize = 32;
+
+/// Whether the wide kernel runs its neighbour list for `n` disks under
+/// `options`: the one rule the spec, the loop model and the bench share.
+pub fn wide_lists(n: usize, options: FinderOptions) -> bool {
+    options.neighbour_list && n >= WIDE_LIST_MIN_N
+}
 
 /// Partners a disk's list holds in the wide kernel; a disk with more runs
 /// the full pair loop (exact either way). Jammed bidisperse disks have at
@@ -207,7 +213,14 @@ impl FinderSpec {
 
     /// Whether the kernel of this spec runs the neighbour list.
     pub fn listed(&self) -> bool {
-        self.layout == KernelLayout::Workgroup && self.neighbour_list && self.n >= WIDE_LIST_MIN_N
+        self.layout == KernelLayout::Workgroup
+            && wide_lists(
+                self.n,
+                FinderOptions {
+                    neighbour_list: self.neighbour_list,
+                    ..FinderOptions::default()
+                },
+            )
     }
 
     /// Disks per invocation of the wide kernel (1 up to N = 128).

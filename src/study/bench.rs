@@ -17,7 +17,7 @@ use crate::engine::cpu::{CpuEngine, Lanes};
 use crate::engine::lanes::LaneKind;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
-use crate::gpu::shader::WIDE_LIST_MIN_N;
+use crate::gpu::shader::wide_lists;
 use crate::gpu::{DeviceRequest, GpuContext, GpuOptions, KernelLayout};
 use crate::model::contact::NEIGHBOUR_LIST_MIN_N;
 use crate::model::finder::FinderOptions;
@@ -192,6 +192,18 @@ pub struct GpuBench {
     pub gpu: Vec<EngineTiming>,
     /// Engines that could not run, and why.
     pub notes: Vec<String>,
+}
+
+impl GpuBench {
+    /// Every timed row, in table order: the scalar reference, its pair loop,
+    /// the SIMD lanes, the GPU rows.
+    pub fn timings(&self) -> impl Iterator<Item = &EngineTiming> {
+        self.cpu
+            .iter()
+            .chain(&self.pair_loop)
+            .chain(&self.simd)
+            .chain(&self.gpu)
+    }
 }
 
 fn timing(engine: String, runs: &[Option<RunResult>], seconds: f64) -> EngineTiming {
@@ -385,7 +397,7 @@ pub fn bench(
     };
     // From N = 32 the workgroup layout runs its neighbour list; its pair
     // loop is timed beside it (the same results bit for bit, checked).
-    let listed = system.n() >= WIDE_LIST_MIN_N && options.gpu.finder.neighbour_list;
+    let listed = wide_lists(system.n(), options.gpu.finder);
     let combos = options.precisions.iter().flat_map(|&p| {
         options.layouts.iter().flat_map(move |&l| {
             let variants: &[bool] = match (l.resolve(system.n()), listed) {
@@ -616,13 +628,7 @@ impl std::fmt::Display for GpuBench {
                 agree
             )
         };
-        for t in self
-            .cpu
-            .iter()
-            .chain(&self.pair_loop)
-            .chain(&self.simd)
-            .chain(&self.gpu)
-        {
+        for t in self.timings() {
             row(f, t)?;
         }
         if let (Some(cpu), Some(g)) = (&self.cpu, self.gpu.first())
@@ -710,17 +716,10 @@ impl std::fmt::Display for Scaling {
         if let Some(adapter) = self.rows.iter().find_map(|r| r.bench.adapter.as_deref()) {
             writeln!(f, "adapter:  {adapter}")?;
         }
-        let timings = || {
-            self.rows.iter().flat_map(|r| {
-                let b = &r.bench;
-                b.cpu
-                    .iter()
-                    .chain(&b.pair_loop)
-                    .chain(&b.simd)
-                    .chain(&b.gpu)
-            })
-        };
-        let width = timings()
+        let width = self
+            .rows
+            .iter()
+            .flat_map(|r| r.bench.timings())
             .map(|t| t.throughput.engine.len())
             .max()
             .unwrap_or(0);
@@ -731,13 +730,7 @@ impl std::fmt::Display for Scaling {
         )?;
         for row in &self.rows {
             let b = &row.bench;
-            for t in b
-                .cpu
-                .iter()
-                .chain(&b.pair_loop)
-                .chain(&b.simd)
-                .chain(&b.gpu)
-            {
+            for t in b.timings() {
                 let or_dash = |s: Option<String>| s.unwrap_or_else(|| "-".into());
                 writeln!(
                     f,
