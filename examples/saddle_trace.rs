@@ -8,7 +8,8 @@
 //!
 //! Arguments: N (bidisperse), preset, comma-separated census sample indices,
 //! and optionally the census seed (default 1, the census default). One core
-//! per start.
+//! per start. `SADDLE_TRACE_ROUNDS=1` prints each round's end,
+//! `SADDLE_TRACE_CHUNK=STEPS` the state every STEPS MD steps of a round.
 
 use basins::Choice;
 use basins::model::classify::{analyze, force_imbalance};
@@ -100,7 +101,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             match resolution.next(&system, &protocol, options, result) {
                 Next::Done(done) => break done,
                 Next::Retry(mut finder) => {
-                    finder.advance(u64::MAX);
+                    // SADDLE_TRACE_CHUNK=STEPS: where the round's steps go,
+                    // a line per STEPS MD steps.
+                    match std::env::var("SADDLE_TRACE_CHUNK") {
+                        Ok(chunk) => {
+                            let chunk: u64 = chunk.parse()?;
+                            while finder.advance(chunk) > 0 {
+                                let r = finder.result();
+                                println!(
+                                    "    {:.3e} MD steps, {} compression steps: phi {:.12} V/N {:.3e}",
+                                    r.md_steps as f64, r.compression_steps, r.phi, r.v_per_n
+                                );
+                            }
+                        }
+                        Err(_) => {
+                            finder.advance(u64::MAX);
+                        }
+                    }
                     result = finder.result();
                     round += 1;
                     if std::env::var_os("SADDLE_TRACE_ROUNDS").is_some() {

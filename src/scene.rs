@@ -6,11 +6,12 @@
 //! n = 3                     # 2 <= n <= 100
 //! sizes = "mono"            # mono | bi (or monodisperse | bidisperse)
 //! [protocol]                # optional: the reference protocol
-//! preset = "fast"           # reference | fast | survey | preview | escape | quick | descent; default reference
+//! preset = "fast"           # reference | fast | survey | preview | escape | quick | descent |
+//!                           # descent-fire; default reference
 //! b_tilde = 1.0             # any `Protocol` field overrides the preset's value: b_tilde,
 //!                           # dt_tilde, dphi, k_tol, v_tol, max_relax_steps, escape,
 //!                           # confirm_k_tol, saddle_retries, damping_scaled_k_tol,
-//!                           # saddle_descent
+//!                           # saddle_descent, fire_resolution
 //! [slice]
 //! free = 0                  # label of the disk whose start runs over the grid
 //! partners = [[0.2, 0.6], [0.45, 0.85]]   # other labels' starts, label order
@@ -282,6 +283,7 @@ struct ProtocolFile {
     saddle_retries: Option<Spanned<i64>>,
     damping_scaled_k_tol: Option<Spanned<bool>>,
     saddle_descent: Option<Spanned<bool>>,
+    fire_resolution: Option<Spanned<bool>>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -468,9 +470,10 @@ impl SystemFile {
 
 impl ProtocolFile {
     /// Where each field was given (`None`: left to the preset), by its name.
-    fn spans(&self) -> [(&'static str, Option<Range<usize>>); 9] {
+    fn spans(&self) -> [(&'static str, Option<Range<usize>>); 12] {
         let real = |v: &Option<Spanned<f64>>| v.as_ref().map(Spanned::span);
         let int = |v: &Option<Spanned<i64>>| v.as_ref().map(Spanned::span);
+        let flag = |v: &Option<Spanned<bool>>| v.as_ref().map(Spanned::span);
         [
             ("b_tilde", real(&self.b_tilde)),
             ("dt_tilde", real(&self.dt_tilde)),
@@ -481,6 +484,9 @@ impl ProtocolFile {
             ("escape", real(&self.escape)),
             ("confirm_k_tol", real(&self.confirm_k_tol)),
             ("saddle_retries", int(&self.saddle_retries)),
+            ("damping_scaled_k_tol", flag(&self.damping_scaled_k_tol)),
+            ("saddle_descent", flag(&self.saddle_descent)),
+            ("fire_resolution", flag(&self.fire_resolution)),
         ]
     }
 
@@ -548,6 +554,10 @@ impl ProtocolFile {
                 .saddle_descent
                 .as_ref()
                 .map_or(base.saddle_descent, |v| *v.get_ref()),
+            fire_resolution: self
+                .fire_resolution
+                .as_ref()
+                .map_or(base.fire_resolution, |v| *v.get_ref()),
         };
         protocol.validate().map_err(|e| {
             // `Protocol::validate` names the field in its message as
@@ -596,6 +606,7 @@ impl ProtocolFile {
             saddle_retries,
             damping_scaled_k_tol,
             saddle_descent,
+            fire_resolution,
         } = *protocol;
         let base = preset.protocol();
         let real = |value: f64, preset_value: f64| {
@@ -621,6 +632,8 @@ impl ProtocolFile {
                 .then(|| unspanned(damping_scaled_k_tol)),
             saddle_descent: (saddle_descent != base.saddle_descent)
                 .then(|| unspanned(saddle_descent)),
+            fire_resolution: (fire_resolution != base.fire_resolution)
+                .then(|| unspanned(fire_resolution)),
         }
     }
 

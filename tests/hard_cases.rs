@@ -472,7 +472,8 @@ fn strong_damping_needs_the_damping_scaled_k_tol() {
 /// straightens the chains again). The state is stored
 /// (`tests/data/n100-chain-saddle.json`) because reaching it costs 1.2e8
 /// MD steps. The `descent` preset must leave it within a fixed `phi` at
-/// once and then reach an MS packing within 6e7 MD steps. CPU only: both
+/// once and then reach an MS packing within 6e7 MD steps, and
+/// `descent-fire` must reach one in a quarter of those steps. CPU only: both
 /// engines run this resolution as the same CPU post-pass
 /// (`finish_on_cpu`).
 #[test]
@@ -523,16 +524,22 @@ fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
     );
     assert!(descended.md_steps < 2_000_000, "{}", descended.md_steps);
 
-    let jammed = RunResult {
+    let jammed_at_saddle = |stored: &Stored| RunResult {
         status: Status::Jammed,
-        positions: x.clone(),
-        phi,
+        positions: stored.positions.clone(),
+        phi: stored.phi,
         v_per_n: stored.v_per_n,
         compression_steps: 0,
         md_steps: 0,
     };
     let start = random_start(100, 1, 1);
-    let r = resolve(&system, &protocol, options, &start, jammed);
+    let r = resolve(
+        &system,
+        &protocol,
+        options,
+        &start,
+        jammed_at_saddle(&stored),
+    );
     assert_honest("N = 100 chain saddle", &r, 60_000_000);
     let a = analyze(&system, &r.positions, r.phi);
     eprintln!(
@@ -544,6 +551,78 @@ fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
     assert!(is_ms(&system, &r), "{:?} stable {}", r.status, a.stable);
     // The packing lies above the saddle's phi, within a compression step.
     assert!(r.phi > phi && r.phi < phi + protocol.dphi, "phi {}", r.phi);
+
+    // `descent-fire` leaves the same saddle by FIRE: MS, above it, and in
+    // a quarter of the damped resolution's MD steps or fewer (measured:
+    // 5.17e6 against 3.43e7, the same phi to 1e-9).
+    let fire = Preset::DescentFire.protocol();
+    let f = resolve(&system, &fire, options, &start, jammed_at_saddle(&stored));
+    assert_honest("N = 100 chain saddle, FIRE", &f, 60_000_000);
+    eprintln!(
+        "by FIRE: phi {:.9}, {} MD steps (damped: {})",
+        f.phi, f.md_steps, r.md_steps
+    );
+    assert!(is_ms(&system, &f), "{:?}", f.status);
+    assert!(f.phi > phi && f.phi < phi + fire.dphi, "phi {}", f.phi);
+    assert!(
+        4 * f.md_steps < r.md_steps,
+        "{} vs {}",
+        f.md_steps,
+        r.md_steps
+    );
+}
+
+/// A flat valley: N = 10 census starts 791 and 393 (seed 1), under the
+/// `descent` census 5.3e8 MD steps and `relax-failed` at 1e8
+/// (docs/analysis.md). 791 first jams with an empty backbone, one unstable
+/// mode and a net force of 4.4e-2 of the mean pair force; 393 as an MS
+/// state still creeping (2.7e-2). A damped relaxation at `b_tilde = 1`
+/// slides down such a valley at the speed of its softest curvature; FIRE
+/// gathers momentum along it, once a relaxation has run `FIRE_AFTER_STEPS`
+/// damped steps. `descent-fire` must keep the first runs bit for bit and
+/// end both in force-balanced MS packings above their first jams within
+/// 1e7 MD steps of resolution (measured: 1.53e6 and 1.2e5).
+#[test]
+fn fire_crosses_the_flat_valleys_of_n10() {
+    use basins::model::classify::{CREEPING, force_imbalance};
+    use basins::model::finder::FinderOptions;
+    let system = System::new(10, Sizes::Bi).unwrap();
+    let descent = Preset::Descent.protocol();
+    let fire = Preset::DescentFire.protocol();
+    for sample in [791, 393] {
+        let start = random_start(10, 1, sample);
+        let first = basins::model::find_packing(&system, &fire, &start);
+        assert_eq!(
+            first,
+            basins::model::find_packing(&system, &descent, &start),
+            "sample {sample}: the first run is the protocol's"
+        );
+        let (creep, _) = force_imbalance(&system, &first.positions, first.phi).unwrap();
+        assert!(creep > 10.0 * CREEPING, "sample {sample}: {creep:e}");
+        let r = basins::model::saddle::resolve(
+            &system,
+            &fire,
+            FinderOptions::default(),
+            &start,
+            first.clone(),
+        );
+        assert_honest("N = 10 flat valley", &r, first.md_steps + 10_000_000);
+        let (balanced, _) = force_imbalance(&system, &r.positions, r.phi).unwrap();
+        eprintln!(
+            "sample {sample}: MS at phi {:.9} (first jam {:.9}), {} MD steps of resolution, net force {balanced:.2e}",
+            r.phi,
+            first.phi,
+            r.md_steps - first.md_steps
+        );
+        assert!(is_ms(&system, &r), "sample {sample}: {:?}", r.status);
+        assert!(balanced < CREEPING, "sample {sample}: {balanced:e}");
+        assert!(
+            r.phi >= first.phi && r.phi < first.phi + fire.dphi,
+            "sample {sample}: phi {} from {}",
+            r.phi,
+            first.phi
+        );
+    }
 }
 
 /// A creeping end state: N = 8 census start 287 (seed 5). Under `quick`

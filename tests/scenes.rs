@@ -266,6 +266,7 @@ fn scene_bits(scene: &Scene) -> Vec<u64> {
         saddle_retries,
         damping_scaled_k_tol,
         saddle_descent,
+        fire_resolution,
     } = scene.protocol;
     let reals = [b_tilde, dt_tilde, dphi, k_tol, v_tol, escape, confirm_k_tol];
     let s = &scene.slice;
@@ -279,6 +280,7 @@ fn scene_bits(scene: &Scene) -> Vec<u64> {
             saddle_retries.into(),
             damping_scaled_k_tol.into(),
             saddle_descent.into(),
+            fire_resolution.into(),
         ])
         .collect()
 }
@@ -500,11 +502,17 @@ fn protocol() -> impl Strategy<Value = Protocol> {
         prop::option::of(0..=4 * SADDLE_RETRIES),
         prop::option::of(any::<bool>()),
         prop::option::of(any::<bool>()),
+        prop::option::of(any::<bool>()),
     );
     (prop::sample::select(Preset::ALL), reals, ints).prop_map(
-        |(preset, (b, dt, dphi, k, v, escape, confirm), (steps, retries, scaled, descent))| {
+        |(
+            preset,
+            (b, dt, dphi, k, v, escape, confirm),
+            (steps, retries, scaled, descent, fire),
+        )| {
             let base = preset.protocol();
             let saddle_retries = retries.unwrap_or(base.saddle_retries);
+            let saddle_descent = descent.unwrap_or(base.saddle_descent) && saddle_retries > 0;
             Protocol {
                 b_tilde: b.unwrap_or(base.b_tilde),
                 dt_tilde: dt.unwrap_or(base.dt_tilde),
@@ -516,8 +524,10 @@ fn protocol() -> impl Strategy<Value = Protocol> {
                 confirm_k_tol: confirm.unwrap_or(base.confirm_k_tol),
                 saddle_retries,
                 damping_scaled_k_tol: scaled.unwrap_or(base.damping_scaled_k_tol),
-                // Descent needs a round to take (`Protocol::validate`).
-                saddle_descent: descent.unwrap_or(base.saddle_descent) && saddle_retries > 0,
+                // Descent needs a round to take, FIRE a descent
+                // (`Protocol::validate`).
+                saddle_descent,
+                fire_resolution: fire.unwrap_or(base.fire_resolution) && saddle_descent,
             }
         },
     )

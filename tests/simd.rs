@@ -136,7 +136,13 @@ fn hard_cases_are_bitwise_the_scalar_finder() {
         vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0],
     ]
     .concat();
-    for preset in [Preset::Preview, Preset::Escape, Preset::Quick] {
+    for preset in [
+        Preset::Preview,
+        Preset::Escape,
+        Preset::Quick,
+        Preset::Descent,
+        Preset::DescentFire,
+    ] {
         let protocol = Protocol {
             max_relax_steps: 2_000_000,
             ..preset.protocol()
@@ -147,6 +153,25 @@ fn hard_cases_are_bitwise_the_scalar_finder() {
             assert!(runs.iter().all(|r| r.status == Status::Jammed), "{runs:?}");
         }
     }
+}
+
+/// `descent-fire` hands its FIRE relaxations (the resolution's resumed
+/// runs) to the scalar finder inside a lane's refill: N = 10 starts 791 and
+/// 393, whose resolutions cross flat valleys (tests/hard_cases.rs), and two
+/// ordinary ones, end bit for bit where the scalar engine ends them.
+#[test]
+fn fire_resolutions_in_the_lanes_are_bitwise_the_scalar_finder() {
+    let system = System::new(10, Sizes::Bi).unwrap();
+    let initial = [791, 393, 0, 1]
+        .map(|k| basins::model::sampling::random_start(10, 1, k))
+        .concat();
+    let runs = assert_lanes_are_scalar(
+        "descent-fire N = 10",
+        &system,
+        &Preset::DescentFire.protocol(),
+        &initial,
+    );
+    assert!(runs.iter().all(|r| r.status == Status::Jammed), "{runs:?}");
 }
 
 /// Damping from tiny to huge, and a step cap so low that relaxations fail:

@@ -40,6 +40,7 @@ class Protocol:
         saddle_retries: Optional[int] = None,
         damping_scaled_k_tol: Optional[bool] = None,
         saddle_descent: Optional[bool] = None,
+        fire_resolution: Optional[bool] = None,
     ) -> None: ...
     @property
     def b_tilde(self) -> float:
@@ -73,7 +74,10 @@ class Protocol:
         """Whether K_tol scales with the damping outside 0.1 <= b_tilde <= 1."""
     @property
     def saddle_descent(self) -> bool:
-        """Whether saddles are checked by the dynamical matrix and descended (the `descent` preset)."""
+        """Whether saddles are checked by the dynamical matrix and descended (the `descent` presets)."""
+    @property
+    def fire_resolution(self) -> bool:
+        """Whether the saddle resolution's relaxations run by FIRE (the `descent-fire` preset)."""
     @property
     def preset(self) -> Optional[str]:
         """The preset whose accuracy knobs these are (`None`: custom)."""
@@ -115,6 +119,7 @@ class Scene:
         saddle_retries: Optional[int] = None,
         damping_scaled_k_tol: Optional[bool] = None,
         saddle_descent: Optional[bool] = None,
+        fire_resolution: Optional[bool] = None,
         color: Optional[str] = None,
         mark_rattlers: Optional[bool] = None,
         show_filled: Optional[bool] = None,

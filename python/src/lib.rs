@@ -208,6 +208,7 @@ fn protocol_edit(
     saddle_retries: Option<u32>,
     damping_scaled_k_tol: Option<bool>,
     saddle_descent: Option<bool>,
+    fire_resolution: Option<bool>,
 ) -> PyResult<ProtocolEdit> {
     Ok(ProtocolEdit {
         preset: preset.map(|p| choice::<Preset>(p, "preset")).transpose()?,
@@ -222,13 +223,14 @@ fn protocol_edit(
         saddle_retries,
         damping_scaled_k_tol,
         saddle_descent,
+        fire_resolution,
     })
 }
 
 #[pymethods]
 impl Protocol_ {
     #[new]
-    #[pyo3(signature = (preset=None, *, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None))]
+    #[pyo3(signature = (preset=None, *, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None, fire_resolution=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         preset: Option<&str>,
@@ -243,6 +245,7 @@ impl Protocol_ {
         saddle_retries: Option<u32>,
         damping_scaled_k_tol: Option<bool>,
         saddle_descent: Option<bool>,
+        fire_resolution: Option<bool>,
     ) -> PyResult<Self> {
         let edit = protocol_edit(
             preset,
@@ -257,6 +260,7 @@ impl Protocol_ {
             saddle_retries,
             damping_scaled_k_tol,
             saddle_descent,
+            fire_resolution,
         )?;
         Ok(Protocol_ {
             inner: edit.apply(Protocol::default()).py()?,
@@ -306,6 +310,10 @@ impl Protocol_ {
     fn saddle_descent(&self) -> bool {
         self.inner.saddle_descent
     }
+    #[getter]
+    fn fire_resolution(&self) -> bool {
+        self.inner.fire_resolution
+    }
     /// The preset whose accuracy knobs these are (`None`: custom).
     #[getter]
     fn preset(&self) -> Option<&'static str> {
@@ -333,6 +341,7 @@ impl Protocol_ {
         kw.set_item("saddle_retries", p.saddle_retries)?;
         kw.set_item("damping_scaled_k_tol", p.damping_scaled_k_tol)?;
         kw.set_item("saddle_descent", p.saddle_descent)?;
+        kw.set_item("fire_resolution", p.fire_resolution)?;
         Ok((pyo3::types::PyTuple::empty(py).into_any().unbind(), kw))
     }
 }
@@ -349,7 +358,7 @@ pub struct Scene_ {
 impl Scene_ {
     /// `base` (default: the paper's Fig. 2 slice) with the given changes.
     #[new]
-    #[pyo3(signature = (base=None, *, n=None, sizes=None, free=None, partners=None, window=None, width=None, height=None, nudges=None, protocol=None, preset=None, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None, color=None, mark_rattlers=None, show_filled=None))]
+    #[pyo3(signature = (base=None, *, n=None, sizes=None, free=None, partners=None, window=None, width=None, height=None, nudges=None, protocol=None, preset=None, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None, fire_resolution=None, color=None, mark_rattlers=None, show_filled=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         base: Option<&Scene_>,
@@ -374,6 +383,7 @@ impl Scene_ {
         saddle_retries: Option<u32>,
         damping_scaled_k_tol: Option<bool>,
         saddle_descent: Option<bool>,
+        fire_resolution: Option<bool>,
         color: Option<&str>,
         mark_rattlers: Option<bool>,
         show_filled: Option<bool>,
@@ -408,6 +418,7 @@ impl Scene_ {
                 saddle_retries,
                 damping_scaled_k_tol,
                 saddle_descent,
+                fire_resolution,
             )?,
             color: color
                 .map(|c| choice::<ColorMode>(c, "color mode"))

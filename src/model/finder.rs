@@ -10,6 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::contact::{self, Wall};
+use super::fire::{self, FIRE_AFTER_STEPS, Fire};
 use super::protocol::{DPHI_MIN, PHI_MAX, Protocol};
 use super::system::System;
 
@@ -168,6 +169,9 @@ pub struct Finder {
     /// Every relaxation ends at this `K/N` instead of the protocol's
     /// `K_tol` ([`Finder::strict`]).
     strict_k_tol: Option<f64>,
+    /// Relaxations minimise by FIRE ([`Finder::by_fire`]); its state,
+    /// reset at the start of each.
+    fire: Option<Fire>,
 }
 
 /// Jam confirmations that may restart the compression per trajectory. Under
@@ -251,6 +255,7 @@ impl Finder {
             seed: escape_seed(initial),
             descending: None,
             strict_k_tol: None,
+            fire: None,
         }
     }
 
@@ -292,6 +297,17 @@ impl Finder {
     /// states"). CPU only, like [`Finder::descending`].
     pub fn strict(mut self, k_tol: f64) -> Self {
         self.strict_k_tol = Some(k_tol);
+        self
+    }
+
+    /// This run with every relaxation that is still running after
+    /// [`FIRE_AFTER_STEPS`] damped steps handed to FIRE ([`super::fire`]),
+    /// which stops where the damped one would, at the `K/N` of creep at the
+    /// forces left ([`fire::creep_k_per_n`]): for the resumed runs of
+    /// [`Protocol::fire_resolution`]. CPU only, and run on the scalar path
+    /// (the SIMD lanes take only the relaxations of plain runs).
+    pub fn by_fire(mut self) -> Self {
+        self.fire = Some(Fire::new(self.dt));
         self
     }
 
@@ -399,15 +415,20 @@ impl Finder {
     /// (its MD steps are the caller's: [`Finder::relaxation`]) or the run
     /// ends. The SIMD engine's lanes call this between relaxations; it does
     /// exactly what [`Finder::advance`] does there.
+    /// FIRE relaxations ([`Finder::by_fire`]) are run here, to their end.
     pub(crate) fn advance_to_relaxation(&mut self) {
-        while self.status == Status::Running && !self.relaxing {
-            self.between_relaxations(u64::MAX);
+        while self.status == Status::Running && !self.is_relaxing() {
+            if self.relaxing {
+                self.relax(u64::MAX);
+            } else {
+                self.between_relaxations(u64::MAX);
+            }
         }
     }
 
-    /// Whether a relaxation is under way (its MD steps are next).
+    /// Whether a damped relaxation is under way (its MD steps are next).
     pub(crate) fn is_relaxing(&self) -> bool {
-        self.status == Status::Running && self.relaxing
+        self.status == Status::Running && self.relaxing && self.fire.is_none()
     }
 
     /// The constants and state of the relaxation under way, for a caller
@@ -441,8 +462,17 @@ impl Finder {
             self.kick();
             compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
         }
+        self.start_relaxation();
+    }
+
+    /// A relaxation from the current state begins (with a fresh FIRE state
+    /// at this `phi`'s time step, for a hand-over).
+    fn start_relaxation(&mut self) {
         self.relaxing = true;
         self.relax_steps = 0;
+        if let Some(fire) = &mut self.fire {
+            *fire = Fire::new(self.dt);
+        }
     }
 
     /// The saddle-escape kick (see [`Protocol::escape`]): a straight column
@@ -477,6 +507,12 @@ impl Finder {
 
     /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
     fn relax(&mut self, budget: u64) {
+        let budget = match self.fire {
+            Some(_) if self.relax_steps >= FIRE_AFTER_STEPS => return self.relax_by_fire(budget),
+            // Damped up to the hand-over (then `advance` calls again).
+            Some(_) => budget.min(FIRE_AFTER_STEPS - self.relax_steps),
+            None => budget,
+        };
         let n = self.n();
         let RelaxConstants {
             hdt,
@@ -511,6 +547,39 @@ impl Finder {
             k_per_n = 0.5 * sum_v2 / n as f64;
             // NaN ends the loop too: it is reported as non-finite below.
             if k_per_n.is_nan() || k_per_n < k_tol || self.relax_steps + steps >= max {
+                break;
+            }
+        }
+        self.relaxed(steps, k_per_n);
+    }
+
+    /// FIRE steps, from the damped steps' velocities, until the creep `K/N`
+    /// at the forces left is below `K_tol`.
+    fn relax_by_fire(&mut self, budget: u64) {
+        let n = self.n();
+        let RelaxConstants { b, k_tol, .. } = self.relax_constants();
+        let max = self.protocol.max_relax_steps;
+        let Finder {
+            sigma,
+            x,
+            v,
+            f,
+            neighbours,
+            fire,
+            relax_steps,
+            ..
+        } = self;
+        let fire = fire.as_mut().expect("a FIRE relaxation");
+        let sigma = &sigma[..n];
+        let mut steps = 0;
+        let mut k_per_n = f64::INFINITY;
+        while steps < budget {
+            let sum_f2 = fire.step(x, v, f, |x, f| {
+                compute_forces(n, x, sigma, f, neighbours);
+            });
+            steps += 1;
+            k_per_n = fire::creep_k_per_n(sum_f2, b, n);
+            if k_per_n.is_nan() || k_per_n < k_tol || *relax_steps + steps >= max {
                 break;
             }
         }
@@ -607,8 +676,7 @@ impl Finder {
             // Relax once more from rest at this phi; `f` holds the forces of
             // the current positions and diameters.
             self.confirming = true;
-            self.relaxing = true;
-            self.relax_steps = 0;
+            self.start_relaxation();
             return;
         } else {
             self.status = Status::Jammed;

@@ -5,6 +5,7 @@ pub mod classify;
 pub mod contact;
 pub mod finder;
 pub mod finish;
+pub mod fire;
 pub mod nudge;
 pub mod precision;
 pub mod protocol;

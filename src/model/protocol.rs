@@ -89,6 +89,16 @@ pub struct Protocol {
     /// `false` (the reference, and every preset but `descent`).
     #[serde(default)]
     pub saddle_descent: bool,
+    /// The saddle resolution's relaxations (the descents, their jam
+    /// confirmations and every relaxation of the resumed compressions)
+    /// minimise by FIRE ([`super::fire`]) instead of damped MD, stopping at
+    /// the same residual force: the `K/N` a damped relaxation would creep at,
+    /// `sum F^2 / (2 b^2 N) < K_tol`. The first run, which decides the basin,
+    /// is unchanged. Needs [`Protocol::saddle_descent`]. Default `false`
+    /// (every preset but `descent-fire`): at N = 100 a damped relaxation in a
+    /// flat valley took 3.5e8 MD steps of one start (docs/accuracy.md).
+    #[serde(default)]
+    pub fire_resolution: bool,
 }
 
 /// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
@@ -123,6 +133,7 @@ impl Default for Protocol {
             saddle_retries: 0,
             damping_scaled_k_tol: false,
             saddle_descent: false,
+            fire_resolution: false,
         }
     }
 }
@@ -174,6 +185,11 @@ pub enum Preset {
     /// creeps for ~1e7 MD steps on saddles at the prestress scale and its
     /// mode steps do not leave them (docs/accuracy.md).
     Descent,
+    /// `Descent` with the resolution's relaxations by FIRE
+    /// ([`Protocol::fire_resolution`]): the same first runs, so the same
+    /// saddles met, left in fewer MD steps along flat valleys.
+    #[serde(rename = "descent-fire")]
+    DescentFire,
 }
 
 impl Preset {
@@ -215,6 +231,10 @@ impl Preset {
                 saddle_descent: true,
                 ..Preset::Quick.protocol()
             },
+            Preset::DescentFire => Protocol {
+                fire_resolution: true,
+                ..Preset::Descent.protocol()
+            },
         }
     }
 
@@ -227,6 +247,7 @@ impl Preset {
             Preset::Escape => "escape",
             Preset::Quick => "quick",
             Preset::Descent => "descent",
+            Preset::DescentFire => "descent-fire",
         }
     }
 }
@@ -240,6 +261,7 @@ impl crate::Choice for Preset {
         Preset::Escape,
         Preset::Quick,
         Preset::Descent,
+        Preset::DescentFire,
     ];
     fn name(self) -> &'static str {
         Preset::name(self)
@@ -258,6 +280,9 @@ impl crate::Choice for Preset {
             }
             Preset::Descent => {
                 "quick with saddles checked by the dynamical matrix and descended at their own curvature: for large N"
+            }
+            Preset::DescentFire => {
+                "descent with the saddle resolution's relaxations by FIRE: the same first runs, faster out of flat valleys"
             }
         }
     }
@@ -281,6 +306,7 @@ pub struct ProtocolEdit {
     pub saddle_retries: Option<u32>,
     pub damping_scaled_k_tol: Option<bool>,
     pub saddle_descent: Option<bool>,
+    pub fire_resolution: Option<bool>,
 }
 
 impl ProtocolEdit {
@@ -319,6 +345,9 @@ impl ProtocolEdit {
         }
         if let Some(d) = self.saddle_descent {
             protocol.saddle_descent = d;
+        }
+        if let Some(f) = self.fire_resolution {
+            protocol.fire_resolution = f;
         }
         protocol.validate()?;
         Ok(protocol)
@@ -426,6 +455,11 @@ impl Protocol {
                 "protocol field saddle_descent needs saddle_retries >= 1 (the descent rounds it may take; it replaces the finder's jam confirmation)",
             ));
         }
+        if self.fire_resolution && !self.saddle_descent {
+            return Err(BasinsError::invalid(
+                "protocol field fire_resolution needs saddle_descent (FIRE replaces the descent's relaxations)",
+            ));
+        }
         if self.max_relax_steps == 0 {
             return Err(BasinsError::invalid(
                 "protocol field max_relax_steps must be at least 1",
@@ -437,23 +471,16 @@ impl Protocol {
     /// The preset whose accuracy knobs these are, if any. `b_tilde` is the
     /// physics being studied, not an accuracy knob, so it may differ.
     pub fn preset_name(&self) -> Option<&'static str> {
-        [
-            Preset::Reference,
-            Preset::Fast,
-            Preset::Survey,
-            Preset::Preview,
-            Preset::Escape,
-            Preset::Quick,
-            Preset::Descent,
-        ]
-        .into_iter()
-        .find(|p| {
-            Protocol {
-                b_tilde: self.b_tilde,
-                ..p.protocol()
-            } == *self
-        })
-        .map(Preset::name)
+        <Preset as crate::Choice>::ALL
+            .iter()
+            .copied()
+            .find(|p| {
+                Protocol {
+                    b_tilde: self.b_tilde,
+                    ..p.protocol()
+                } == *self
+            })
+            .map(Preset::name)
     }
 
     /// One line for reports: preset name (or "custom") and every value.
@@ -477,6 +504,8 @@ impl Protocol {
                     format!(", damping-scaled K_tol (x{:.3e} here)", self.k_tol_factor())
                 }),
                 self.saddle_descent.then(|| ", saddle descent".to_string()),
+                self.fire_resolution
+                    .then(|| ", resolution by FIRE".to_string()),
             ]
             .into_iter()
             .flatten()

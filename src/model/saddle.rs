@@ -32,6 +32,7 @@ use nalgebra::DMatrix;
 use super::classify::{analyze, diameters};
 use super::contact;
 use super::finder::{Finder, FinderOptions, RunResult, Status, escape_seed, hash32};
+use super::fire::{self, FIRE_AFTER_STEPS, Fire};
 use super::{Protocol, System};
 
 /// Largest MD steps of one descent or confirmation relaxation of
@@ -190,6 +191,10 @@ pub struct RelaxAt {
     /// [`ENERGY_CHECK_STEPS`]; 0: never): the state has left the window
     /// downwards, which is all the bisection reads.
     pub leave_below: f64,
+    /// Hand a relaxation still running after [`FIRE_AFTER_STEPS`] to FIRE
+    /// ([`super::fire`]), which then stops by the creep `K/N` at the forces
+    /// left (damping `b`) and quenches by its own rule.
+    pub by_fire: bool,
 }
 
 /// Steps between the energy checks of [`RelaxAt::leave_below`].
@@ -227,9 +232,32 @@ pub fn relax_at(
     let mut f = vec![0.0; 2 * n];
     forces(&x, &mut f);
     let mut steps = 0;
+    let left_window = |steps: u64, x: &[f64]| {
+        how.leave_below > 0.0
+            && steps % ENERGY_CHECK_STEPS == 0
+            && contact::energy(x, &sigma) / (n as f64) < how.leave_below
+    };
+    // Under `by_fire`, FIRE takes over once the damped steps have run for
+    // FIRE_AFTER_STEPS (from the velocities they reached).
+    let mut fire: Option<Fire> = None;
     let capped = loop {
         if steps >= how.max_steps {
             break true;
+        }
+        if how.by_fire && steps >= FIRE_AFTER_STEPS {
+            let fire = fire.get_or_insert_with(|| Fire::new(dt));
+            let sum_f2 = fire.step(&mut x, &mut v, &mut f, |x, f| {
+                forces(x, f);
+            });
+            steps += 1;
+            let k_per_n = fire::creep_k_per_n(sum_f2, how.b, n);
+            if !k_per_n.is_finite()
+                || left_window(steps, &x)
+                || (k_per_n < how.k_tol && steps >= how.min_steps)
+            {
+                break false;
+            }
+            continue;
         }
         for k in 0..2 * n {
             v[k] += hdt * (f[k] - how.b * v[k]);
@@ -247,10 +275,7 @@ pub fn relax_at(
         if !k_per_n.is_finite() {
             break false;
         }
-        if how.leave_below > 0.0
-            && steps % ENERGY_CHECK_STEPS == 0
-            && contact::energy(&x, &sigma) / (n as f64) < how.leave_below
-        {
+        if left_window(steps, &x) {
             break false;
         }
         if how.quench && power < 0.0 {
@@ -324,7 +349,8 @@ pub fn descend(
         }
         let rate = (-lowest).sqrt();
         let b = rate.min(b_protocol);
-        // Growth rate of the mode under damping b: -b/2 + sqrt(b^2/4 + |lambda|).
+        // Growth rate of the mode under damping b: -b/2 + sqrt(b^2/4 + |lambda|)
+        // (FIRE, if it takes over, grows it faster: a bound either way).
         let growth = -0.5 * b + (0.25 * b * b - lowest).sqrt();
         let min_steps = (DESCENT_GROWTH.ln() / (growth * dt)).ceil() as u64;
         let relaxed = relax_at(
@@ -340,6 +366,7 @@ pub fn descend(
                 max_steps: protocol.max_relax_steps.min(DESCENT_MAX_STEPS),
                 quench: true,
                 leave_below: DESCENT_LEAVE_FRACTION * protocol.v_tol,
+                by_fire: protocol.fire_resolution,
             },
         );
         state = Relaxed {
@@ -524,6 +551,7 @@ impl Resolution {
                     // Creeping out of the window is all the retry needs
                     // to know; the rest of the creep can take 1e8 steps.
                     leave_below: protocol.v_tol,
+                    by_fire: protocol.fire_resolution,
                 },
             );
             absorb(&mut state, confirmed);
@@ -532,11 +560,15 @@ impl Resolution {
             // In the window (or failed): the classification decides.
             return Next::Done(state);
         }
-        Next::Retry(Box::new(
-            self.retry(system, protocol, options, &state)
-                .descending(system)
-                .strict(protocol.confirm_k_tol_at_damping()),
-        ))
+        let retry = self
+            .retry(system, protocol, options, &state)
+            .descending(system)
+            .strict(protocol.confirm_k_tol_at_damping());
+        Next::Retry(Box::new(if protocol.fire_resolution {
+            retry.by_fire()
+        } else {
+            retry
+        }))
     }
 }
 
@@ -719,42 +751,60 @@ mod tests {
             !analyze(&system, &first.positions, first.phi).stable,
             "the first run ends on the row: {first:?}"
         );
-        let r = resolve(&system, &descent, FinderOptions::default(), &start, first);
+        let r = resolve(
+            &system,
+            &descent,
+            FinderOptions::default(),
+            &start,
+            first.clone(),
+        );
         assert_eq!(r.status, Status::Jammed);
         assert!(analyze(&system, &r.positions, r.phi).stable, "{r:?}");
+        // FIRE in the resolution: the same first run, the same packing.
+        let fire = Preset::DescentFire.protocol();
+        let first_fire = crate::model::find_packing(&system, &fire, &start);
+        assert_eq!(first_fire, first, "FIRE never touches the first run");
+        let f = resolve(&system, &fire, FinderOptions::default(), &start, first);
+        assert_eq!(f.status, Status::Jammed);
+        assert!(analyze(&system, &f.positions, f.phi).stable, "{f:?}");
+        assert!((f.phi - r.phi).abs() < 1e-9, "{} vs {}", f.phi, r.phi);
     }
 
     /// A relaxation from a force-balanced minimum stays there: `relax_at`
-    /// ends at once below `K_tol` and moves nothing beyond rounding.
+    /// ends at once below `K_tol` and moves nothing beyond rounding, by
+    /// damped MD and by FIRE.
     #[test]
     fn relax_at_leaves_a_minimum_in_place() {
         let system = System::new(3, Sizes::Mono).unwrap();
         let fast = Preset::Fast.protocol();
         let ms = crate::model::find_packing(&system, &fast, &[0.7, 0.3, 0.2, 0.6, 0.45, 0.85]);
         let b = fast.b_tilde / system.scale_for_phi(ms.phi);
-        let r = relax_at(
-            &system,
-            fast.dt_tilde,
-            FinderOptions::default(),
-            &ms.positions,
-            ms.phi,
-            RelaxAt {
-                b,
-                k_tol: 1e-25,
-                min_steps: 0,
-                max_steps: 10_000_000,
-                quench: false,
-                leave_below: 0.0,
-            },
-        );
-        assert!(!r.capped);
-        let dx = r
-            .positions
-            .iter()
-            .zip(&ms.positions)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(dx < 1e-9, "moved {dx:e}");
-        assert!((r.v_per_n - ms.v_per_n).abs() < 1e-2 * ms.v_per_n);
+        for by_fire in [false, true] {
+            let r = relax_at(
+                &system,
+                fast.dt_tilde,
+                FinderOptions::default(),
+                &ms.positions,
+                ms.phi,
+                RelaxAt {
+                    b,
+                    k_tol: 1e-25,
+                    min_steps: 0,
+                    max_steps: 10_000_000,
+                    quench: false,
+                    leave_below: 0.0,
+                    by_fire,
+                },
+            );
+            assert!(!r.capped);
+            let dx = r
+                .positions
+                .iter()
+                .zip(&ms.positions)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(dx < 1e-9, "FIRE {by_fire}: moved {dx:e}");
+            assert!((r.v_per_n - ms.v_per_n).abs() < 1e-2 * ms.v_per_n);
+        }
     }
 }

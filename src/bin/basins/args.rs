@@ -74,6 +74,11 @@ pub struct ProtocolArgs {
     /// and the other presets; see docs/accuracy.md).
     #[arg(long)]
     pub saddle_descent: Option<bool>,
+    /// Run the saddle resolution's relaxations by FIRE, stopping at the same
+    /// residual force (needs saddle descent; true in descent-fire, false
+    /// elsewhere; see docs/accuracy.md).
+    #[arg(long)]
+    pub fire_resolution: Option<bool>,
 }
 
 impl ProtocolArgs {
@@ -91,6 +96,7 @@ impl ProtocolArgs {
             saddle_retries: self.saddle_retries,
             damping_scaled_k_tol: self.damping_scaled_k_tol,
             saddle_descent: self.saddle_descent,
+            fire_resolution: self.fire_resolution,
         }
     }
 

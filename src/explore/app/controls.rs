@@ -64,6 +64,7 @@ impl ExplorerApp {
                     Preset::Escape,
                     Preset::Quick,
                     Preset::Descent,
+                    Preset::DescentFire,
                     Preset::Survey,
                     Preset::Preview,
                 ] {
