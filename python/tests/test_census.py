@@ -49,3 +49,13 @@ def test_a_census_with_nudges_reports_its_undetermined_share():
     r = basins.census(3, "mono", 12, preset="fast", nudges=2, backend="cpu")
     assert r.nudges == 2 and r.undetermined is not None
     assert r.undetermined.of == sum(p.count for p in r.distinct_packings)
+
+
+def test_the_descent_fire_preset_is_descent_with_fire_and_pickles():
+    fire = basins.Protocol("descent-fire")
+    assert fire.preset == "descent-fire" and fire.fire_resolution and fire.saddle_descent
+    descent = basins.Protocol("descent")
+    assert not descent.fire_resolution
+    assert basins.Protocol("descent", fire_resolution=True) == fire
+    assert pickle.loads(pickle.dumps(fire)) == fire
+    assert "resolution by FIRE" in fire.describe()

@@ -27,6 +27,8 @@ def test_bad_keywords_raise_value_errors_naming_the_field():
         basins.Scene(b_tilde=float("nan"))
     with pytest.raises(ValueError, match="dt_tilde"):
         basins.Protocol(dt_tilde=0.9)
+    with pytest.raises(ValueError, match="fire_resolution needs saddle_descent"):
+        basins.Protocol("quick", fire_resolution=True)
     with pytest.raises(ValueError, match="unknown preset 'speedy'"):
         basins.Scene(preset="speedy")
     with pytest.raises(ValueError, match="outside the box"):

@@ -89,14 +89,16 @@ pub struct Protocol {
     /// `false` (the reference, and every preset but `descent`).
     #[serde(default)]
     pub saddle_descent: bool,
-    /// The saddle resolution's relaxations (the descents, their jam
-    /// confirmations and every relaxation of the resumed compressions)
-    /// minimise by FIRE ([`super::fire`]) instead of damped MD, stopping at
-    /// the same residual force: the `K/N` a damped relaxation would creep at,
-    /// `sum F^2 / (2 b^2 N) < K_tol`. The first run, which decides the basin,
-    /// is unchanged. Needs [`Protocol::saddle_descent`]. Default `false`
-    /// (every preset but `descent-fire`): at N = 100 a damped relaxation in a
-    /// flat valley took 3.5e8 MD steps of one start (docs/accuracy.md).
+    /// A relaxation of the saddle resolution (a descent, its jam
+    /// confirmation, or any relaxation of a resumed compression) that is
+    /// still running after [`super::fire::FIRE_AFTER_STEPS`] damped MD steps
+    /// goes on as a FIRE minimisation ([`super::fire`]), stopping at the
+    /// same residual force: the `K/N` a damped relaxation would creep at,
+    /// `sum F^2 / (2 b^2 N) < K_tol`. The first run, which decides the
+    /// basin, is unchanged, and so is every relaxation that ends sooner.
+    /// Needs [`Protocol::saddle_descent`]. Default `false` (every preset but
+    /// `descent-fire`): at N = 100 one damped relaxation down a flat valley
+    /// took 3.5e8 MD steps of a start (docs/accuracy.md).
     #[serde(default)]
     pub fire_resolution: bool,
 }
@@ -185,9 +187,11 @@ pub enum Preset {
     /// creeps for ~1e7 MD steps on saddles at the prestress scale and its
     /// mode steps do not leave them (docs/accuracy.md).
     Descent,
-    /// `Descent` with the resolution's relaxations by FIRE
+    /// `Descent` with the resolution's long relaxations finished by FIRE
     /// ([`Protocol::fire_resolution`]): the same first runs, so the same
-    /// saddles met, left in fewer MD steps along flat valleys.
+    /// saddles met, left in fewer MD steps along flat valleys (N = 100:
+    /// 6.0e6 MD steps a start against 3.5e7). Not `descent` bit for bit: a
+    /// saddle may be left down another valley (1 of 300 N = 10 starts).
     #[serde(rename = "descent-fire")]
     DescentFire,
 }
@@ -276,13 +280,13 @@ impl crate::Choice for Preset {
             Preset::Quick => {
                 "escape at dt_tilde 0.2: the cheapest preset with no unstable start in the \
                  N <= 4 censuses; unstable at N = 6 (1 in 50,000), N = 8 (2-4%) and \
-                 N = 100 (2 of 4 starts: use descent)"
+                 N = 100 (2 of 4 starts: use descent or descent-fire)"
             }
             Preset::Descent => {
                 "quick with saddles checked by the dynamical matrix and descended at their own curvature: for large N"
             }
             Preset::DescentFire => {
-                "descent with the saddle resolution's relaxations by FIRE: the same first runs, faster out of flat valleys"
+                "descent with the resolution's relaxations finished by FIRE after 1e5 damped steps: the same first runs, N = 100 at 6e6 MD steps a start"
             }
         }
     }
