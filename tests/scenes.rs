@@ -224,6 +224,15 @@ fn a_protocol_error_points_at_its_own_line() {
         "preset = \"fast\"\nk_tol = 1e-20\nconfirm_k_tol = -1.0",
     ));
     assert!(e.contains("line 9") && e.contains("confirm_k_tol"), "{e}");
+    // A flag that needs another points at itself, not at the preset.
+    let e = error_of(&GOOD.replace(
+        "preset = \"fast\"",
+        "preset = \"fast\"\nk_tol = 1e-20\nfire_resolution = true",
+    ));
+    assert!(
+        e.contains("line 9") && e.contains("fire_resolution needs saddle_descent"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -461,7 +461,7 @@ impl Protocol {
         }
         if self.fire_resolution && !self.saddle_descent {
             return Err(BasinsError::invalid(
-                "protocol field fire_resolution needs saddle_descent (FIRE replaces the descent's relaxations)",
+                "protocol field fire_resolution needs saddle_descent (FIRE finishes the long relaxations of the saddle descent's resolution)",
             ));
         }
         if self.max_relax_steps == 0 {
