@@ -19,8 +19,8 @@
 
 /// A relaxation of the resolution runs the protocol's damped dynamics for
 /// this many MD steps before FIRE takes over. An ordinary relaxation ends
-/// far sooner (N = 10 and 100 censuses: ~4e3 to 6e3 MD steps a
-/// relaxation on average), so it stays the protocol's, bit for bit; only
+/// far sooner (N = 10 and 100 censuses: ~4e3 to 6e3 MD steps per
+/// compression step on average), so it stays the protocol's, bit for bit; only
 /// the crawl down a flat valley is accelerated. FIRE from the start of
 /// every relaxation left 3 of 300 N = 10 starts in other packings than
 /// `descent` and the reference protocol reach (docs/accuracy.md): its

@@ -191,10 +191,11 @@ pub struct RelaxAt {
     /// [`ENERGY_CHECK_STEPS`]; 0: never): the state has left the window
     /// downwards, which is all the bisection reads.
     pub leave_below: f64,
-    /// Hand a relaxation still running after [`FIRE_AFTER_STEPS`] to FIRE
+    /// Hand the relaxation, once it has run this many damped steps, to FIRE
     /// ([`super::fire`]), which then stops by the creep `K/N` at the forces
-    /// left (damping `b`) and quenches by its own rule.
-    pub by_fire: bool,
+    /// left (damping `b`) and quenches by its own rule (`None`: never; the
+    /// resolution uses [`FIRE_AFTER_STEPS`]).
+    pub fire_after: Option<u64>,
 }
 
 /// Steps between the energy checks of [`RelaxAt::leave_below`].
@@ -237,14 +238,14 @@ pub fn relax_at(
             && steps % ENERGY_CHECK_STEPS == 0
             && contact::energy(x, &sigma) / (n as f64) < how.leave_below
     };
-    // Under `by_fire`, FIRE takes over once the damped steps have run for
-    // FIRE_AFTER_STEPS (from the velocities they reached).
+    // FIRE takes over after `fire_after` damped steps, from the velocities
+    // they reached.
     let mut fire: Option<Fire> = None;
     let capped = loop {
         if steps >= how.max_steps {
             break true;
         }
-        if how.by_fire && steps >= FIRE_AFTER_STEPS {
+        if how.fire_after.is_some_and(|after| steps >= after) {
             let fire = fire.get_or_insert_with(|| Fire::new(dt));
             let sum_f2 = fire.step(&mut x, &mut v, &mut f, |x, f| {
                 forces(x, f);
@@ -366,7 +367,7 @@ pub fn descend(
                 max_steps: protocol.max_relax_steps.min(DESCENT_MAX_STEPS),
                 quench: true,
                 leave_below: DESCENT_LEAVE_FRACTION * protocol.v_tol,
-                by_fire: protocol.fire_resolution,
+                fire_after: protocol.fire_resolution.then_some(FIRE_AFTER_STEPS),
             },
         );
         state = Relaxed {
@@ -551,7 +552,7 @@ impl Resolution {
                     // Creeping out of the window is all the retry needs
                     // to know; the rest of the creep can take 1e8 steps.
                     leave_below: protocol.v_tol,
-                    by_fire: protocol.fire_resolution,
+                    fire_after: protocol.fire_resolution.then_some(FIRE_AFTER_STEPS),
                 },
             );
             absorb(&mut state, confirmed);
@@ -768,18 +769,21 @@ mod tests {
         assert_eq!(f.status, Status::Jammed);
         assert!(analyze(&system, &f.positions, f.phi).stable, "{f:?}");
         assert!((f.phi - r.phi).abs() < 1e-9, "{} vs {}", f.phi, r.phi);
+        // FIRE did take over a long relaxation (measured: 1.28e6 MD steps
+        // against 2.10e6), so the agreement above is not vacuous.
+        assert!(f.md_steps < r.md_steps, "{} vs {}", f.md_steps, r.md_steps);
     }
 
     /// A relaxation from a force-balanced minimum stays there: `relax_at`
     /// ends at once below `K_tol` and moves nothing beyond rounding, by
-    /// damped MD and by FIRE.
+    /// damped MD and by FIRE from the first step.
     #[test]
     fn relax_at_leaves_a_minimum_in_place() {
         let system = System::new(3, Sizes::Mono).unwrap();
         let fast = Preset::Fast.protocol();
         let ms = crate::model::find_packing(&system, &fast, &[0.7, 0.3, 0.2, 0.6, 0.45, 0.85]);
         let b = fast.b_tilde / system.scale_for_phi(ms.phi);
-        for by_fire in [false, true] {
+        for fire_after in [None, Some(0)] {
             let r = relax_at(
                 &system,
                 fast.dt_tilde,
@@ -793,7 +797,7 @@ mod tests {
                     max_steps: 10_000_000,
                     quench: false,
                     leave_below: 0.0,
-                    by_fire,
+                    fire_after,
                 },
             );
             assert!(!r.capped);
@@ -803,7 +807,7 @@ mod tests {
                 .zip(&ms.positions)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
-            assert!(dx < 1e-9, "FIRE {by_fire}: moved {dx:e}");
+            assert!(dx < 1e-9, "FIRE after {fire_after:?}: moved {dx:e}");
             assert!((r.v_per_n - ms.v_per_n).abs() < 1e-2 * ms.v_per_n);
         }
     }
