@@ -16,6 +16,16 @@ import basins
 SLOW = dict(width=40, height=40)
 
 
+@pytest.fixture(autouse=True)
+def ctrl_c_raises():
+    """Python's own Ctrl-C handler for each test. A process started in the
+    background by a non-interactive shell (`cmd &`) inherits SIGINT ignored,
+    and Python then leaves it ignored, so the interrupts below would vanish."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 def interrupt_in(seconds: float):
     """SIGINT to this process after `seconds`, as Ctrl-C would; returns when it was sent."""
     sent = {}
