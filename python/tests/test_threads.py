@@ -11,7 +11,7 @@ import pytest
 
 import basins
 
-# About 11 s on 2 cores (12 x 12 takes 1 s, too close to the interrupt at
+# About 9.5 s on 2 cores (12 x 12 takes 1 s, too close to the interrupt at
 # 1 s): long enough to be interrupted and to watch.
 SLOW = dict(width=40, height=40)
 
@@ -83,7 +83,7 @@ def test_the_gil_is_released_while_a_map_computes():
     t = threading.Thread(target=other_python_thread)
     t.start()
     started = time.monotonic()
-    basins.map(basins.Scene(width=24, height=24, preset="fast"), backend="cpu")  # ~4 s
+    basins.map(basins.Scene(width=24, height=24, preset="fast"), backend="cpu")  # 3.4 s
     elapsed = time.monotonic() - started
     stop.set()
     t.join()
