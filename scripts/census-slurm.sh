@@ -10,7 +10,7 @@
 # merged report is bit-identical to one uninterrupted run of the same census.
 #
 # Knobs (environment; sbatch passes it to the tasks): N, SIZES, SAMPLES, SEED,
-# PRESET, BACKEND, BATCH (samples per checkpoint), BASINS (the binary),
+# PRESET (default: none, the default protocol, standard), BACKEND, BATCH (samples per checkpoint), BASINS (the binary),
 # SHARDS (the census is cut into this many parts: keep it equal to the array's
 # size, 0-15 for 16), RUNS (records folder; move the logs with sbatch --output).
 # sbatch's own flags override the #SBATCH lines below, e.g.
@@ -38,7 +38,7 @@ N=${N:-6}
 SIZES=${SIZES:-bi}
 SAMPLES=${SAMPLES:-1000000}
 SEED=${SEED:-1}
-PRESET=${PRESET:-reference}
+PRESET=${PRESET:-}             # empty: the default protocol, as `basins census` runs
 BACKEND=${BACKEND:-auto}       # a GPU node runs the GPU engine; others the CPU engine
 BATCH=${BATCH:-256}
 BASINS=${BASINS:-basins}
@@ -47,8 +47,8 @@ RUNS=${RUNS:-runs}
 mkdir -p "$RUNS"
 RECORDS="$RUNS/n$N-$TASK.jsonl"
 echo "$(date -Is) ${SLURM_JOB_ID:-?} on $(hostname): shard $TASK/$SHARDS of N=$N $SIZES," \
-  "$SAMPLES samples, seed $SEED, $PRESET, restart ${SLURM_RESTART_COUNT:-0}, records $RECORDS"
+  "$SAMPLES samples, seed $SEED, ${PRESET:-the default protocol}, restart ${SLURM_RESTART_COUNT:-0}, records $RECORDS"
 # exec: basins itself receives SLURM's SIGTERM and its exit status is the task's.
 exec "$BASINS" census --n "$N" --sizes "$SIZES" --samples "$SAMPLES" --seed "$SEED" \
-  --preset "$PRESET" --backend "$BACKEND" --threads "${SLURM_CPUS_PER_TASK:-1}" \
+  ${PRESET:+--preset "$PRESET"} --backend "$BACKEND" --threads "${SLURM_CPUS_PER_TASK:-1}" \
   --batch "$BATCH" --shard "$TASK/$SHARDS" --records "$RECORDS"

@@ -14,6 +14,11 @@ pub trait Choice: Copy + Sized + 'static {
     fn help(self) -> &'static str {
         ""
     }
+    /// Whether help shows it among the first few: a choice that is not is
+    /// still accepted, and its help names where the rest are listed.
+    fn primary(self) -> bool {
+        true
+    }
     /// The value named `name` (case-insensitive).
     fn from_name(name: &str) -> Option<Self> {
         Self::ALL

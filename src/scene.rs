@@ -5,13 +5,11 @@
 //! [system]
 //! n = 3                     # 2 <= n <= 100
 //! sizes = "mono"            # mono | bi (or monodisperse | bidisperse)
-//! [protocol]                # optional: the reference protocol
-//! preset = "fast"           # reference | fast | survey | preview | escape | quick | descent |
-//!                           # descent-fire; default reference
-//! b_tilde = 1.0             # any `Protocol` field overrides the preset's value: b_tilde,
-//!                           # dt_tilde, dphi, k_tol, v_tol, max_relax_steps, escape,
-//!                           # confirm_k_tol, saddle_retries, damping_scaled_k_tol,
-//!                           # saddle_descent, fire_resolution
+//! [protocol]                # optional: the default protocol, standard
+//! preset = "reference"      # optional: standard (default) | reference | the others of
+//!                           # docs/model.md, "Presets"
+//! b_tilde = 1.0             # any field of the protocol's table (model::protocol::fields,
+//!                           # `basins protocol` lists them) overrides the preset's value
 //! [slice]
 //! free = 0                  # label of the disk whose start runs over the grid
 //! partners = [[0.2, 0.6], [0.45, 0.85]]   # other labels' starts, label order
@@ -46,6 +44,7 @@ use serde_path_to_error::Segment;
 use toml::Spanned;
 
 use crate::error::BasinsError;
+use crate::model::protocol::{FIELDS, Kind, Value};
 use crate::model::{Preset, Protocol, Sizes, System};
 use crate::paint::ColorMode;
 
@@ -250,7 +249,7 @@ struct SceneFile {
     /// Without one, the file's path.
     title: Option<String>,
     system: SystemFile,
-    /// Without one, the reference protocol.
+    /// Without one, the default protocol (`standard`).
     #[serde(default)]
     protocol: ProtocolFile,
     slice: SliceFile,
@@ -265,25 +264,54 @@ struct SystemFile {
     sizes: Spanned<String>,
 }
 
-/// A preset and the fields that override it; every field of [`Protocol`]
-/// (`ProtocolFile::relative_to` destructures it, so a new one does not
-/// compile until it is here).
-#[derive(Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+/// A preset and the fields that override it, one key per row of
+/// [`FIELDS`] (read and written through the table, so a new field needs no
+/// edit here). Parsed keys keep their value's span for errors; keys made
+/// for saving have none.
+#[derive(Default)]
 struct ProtocolFile {
     preset: Option<Spanned<String>>,
-    b_tilde: Option<Spanned<f64>>,
-    dt_tilde: Option<Spanned<f64>>,
-    dphi: Option<Spanned<f64>>,
-    k_tol: Option<Spanned<f64>>,
-    v_tol: Option<Spanned<f64>>,
-    max_relax_steps: Option<Spanned<i64>>,
-    escape: Option<Spanned<f64>>,
-    confirm_k_tol: Option<Spanned<f64>>,
-    saddle_retries: Option<Spanned<i64>>,
-    damping_scaled_k_tol: Option<Spanned<bool>>,
-    saddle_descent: Option<Spanned<bool>>,
-    fire_resolution: Option<Spanned<bool>>,
+    /// The field keys in [`FIELDS`]' order of the file's keys (as read:
+    /// unchecked; [`ProtocolFile::protocol`] checks them).
+    fields: Vec<(String, Spanned<toml::Value>)>,
+}
+
+impl<'de> Deserialize<'de> for ProtocolFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let table = std::collections::BTreeMap::<String, Spanned<toml::Value>>::deserialize(d)?;
+        let mut file = ProtocolFile::default();
+        for (key, value) in table {
+            if key == "preset" {
+                let span = value.span();
+                match value.into_inner() {
+                    toml::Value::String(name) => file.preset = Some(Spanned::new(span, name)),
+                    other => {
+                        return Err(serde::de::Error::custom(format!(
+                            "field `protocol.preset`: expected a preset name, found {}",
+                            other.type_str()
+                        )));
+                    }
+                }
+            } else {
+                file.fields.push((key, value));
+            }
+        }
+        Ok(file)
+    }
+}
+
+impl Serialize for ProtocolFile {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = s.serialize_map(Some(self.fields.len() + 1))?;
+        if let Some(preset) = &self.preset {
+            map.serialize_entry("preset", preset.get_ref())?;
+        }
+        for (key, value) in &self.fields {
+            map.serialize_entry(key, value.get_ref())?;
+        }
+        map.end()
+    }
 }
 
 #[derive(Serialize, Deserialize)]
@@ -389,15 +417,6 @@ fn field_path(path: &serde_path_to_error::Path) -> Option<String> {
     (!out.is_empty()).then_some(out)
 }
 
-fn finite(src: &Source, value: &Spanned<f64>, field: &str) -> Result<f64, BasinsError> {
-    let v = *value.get_ref();
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(src.error(&value.span(), field, format!("{v} is not a finite number")))
-    }
-}
-
 impl SceneFile {
     fn read(src: &Source) -> Result<SceneFile, BasinsError> {
         let document = toml::Deserializer::parse(src.text).map_err(|e| src.toml_error(&e, None))?;
@@ -469,30 +488,13 @@ impl SystemFile {
 }
 
 impl ProtocolFile {
-    /// Where each field was given (`None`: left to the preset), by its name.
-    fn spans(&self) -> [(&'static str, Option<Range<usize>>); 12] {
-        let real = |v: &Option<Spanned<f64>>| v.as_ref().map(Spanned::span);
-        let int = |v: &Option<Spanned<i64>>| v.as_ref().map(Spanned::span);
-        let flag = |v: &Option<Spanned<bool>>| v.as_ref().map(Spanned::span);
-        [
-            ("b_tilde", real(&self.b_tilde)),
-            ("dt_tilde", real(&self.dt_tilde)),
-            ("dphi", real(&self.dphi)),
-            ("k_tol", real(&self.k_tol)),
-            ("v_tol", real(&self.v_tol)),
-            ("max_relax_steps", int(&self.max_relax_steps)),
-            ("escape", real(&self.escape)),
-            ("confirm_k_tol", real(&self.confirm_k_tol)),
-            ("saddle_retries", int(&self.saddle_retries)),
-            ("damping_scaled_k_tol", flag(&self.damping_scaled_k_tol)),
-            ("saddle_descent", flag(&self.saddle_descent)),
-            ("fire_resolution", flag(&self.fire_resolution)),
-        ]
-    }
-
+    /// The protocol the file names: its preset (default: `standard`, the
+    /// default protocol), then every field it sets. An unknown key, a
+    /// value of the wrong kind or out of range, and a combination the
+    /// protocol refuses are each named with their line.
     fn protocol(&self, src: &Source) -> Result<Protocol, BasinsError> {
         let preset = match &self.preset {
-            None => Preset::Reference,
+            None => Preset::Standard,
             Some(name) => Preset::from_name(name.get_ref()).ok_or(()).map_err(|_| {
                 src.error(
                     &name.span(),
@@ -505,72 +507,64 @@ impl ProtocolFile {
                 )
             })?,
         };
-        let base = preset.protocol();
-        let real = |value: &Option<Spanned<f64>>, field: &str, preset_value: f64| match value {
-            None => Ok(preset_value),
-            Some(value) => finite(src, value, field),
-        };
-        // A struct literal without `..`: a new `Protocol` field must be read here.
-        let protocol = Protocol {
-            b_tilde: real(&self.b_tilde, "protocol.b_tilde", base.b_tilde)?,
-            dt_tilde: real(&self.dt_tilde, "protocol.dt_tilde", base.dt_tilde)?,
-            dphi: real(&self.dphi, "protocol.dphi", base.dphi)?,
-            k_tol: real(&self.k_tol, "protocol.k_tol", base.k_tol)?,
-            v_tol: real(&self.v_tol, "protocol.v_tol", base.v_tol)?,
-            max_relax_steps: match &self.max_relax_steps {
-                None => base.max_relax_steps,
-                Some(steps) => u64::try_from(*steps.get_ref())
-                    .ok()
-                    .filter(|&s| s > 0)
-                    .ok_or_else(|| {
-                        src.error(
-                            &steps.span(),
-                            "protocol.max_relax_steps",
-                            "must be a positive integer",
-                        )
-                    })?,
-            },
-            escape: real(&self.escape, "protocol.escape", base.escape)?,
-            confirm_k_tol: real(
-                &self.confirm_k_tol,
-                "protocol.confirm_k_tol",
-                base.confirm_k_tol,
-            )?,
-            saddle_retries: match &self.saddle_retries {
-                None => base.saddle_retries,
-                Some(retries) => u32::try_from(*retries.get_ref()).map_err(|_| {
-                    src.error(
-                        &retries.span(),
-                        "protocol.saddle_retries",
-                        "must be a non-negative integer",
-                    )
-                })?,
-            },
-            damping_scaled_k_tol: self
-                .damping_scaled_k_tol
-                .as_ref()
-                .map_or(base.damping_scaled_k_tol, |v| *v.get_ref()),
-            saddle_descent: self
-                .saddle_descent
-                .as_ref()
-                .map_or(base.saddle_descent, |v| *v.get_ref()),
-            fire_resolution: self
-                .fire_resolution
-                .as_ref()
-                .map_or(base.fire_resolution, |v| *v.get_ref()),
-        };
+        let mut protocol = preset.protocol();
+        for (key, value) in &self.fields {
+            let at = |message: String| src.error(&value.span(), &format!("protocol.{key}"), message);
+            let field = FIELDS.iter().find(|f| f.name == key).ok_or_else(|| {
+                at(format!(
+                    "unknown protocol field: expected preset or one of {}",
+                    one_of(FIELDS.iter().map(|f| f.name))
+                ))
+            })?;
+            let wrong = |found: &toml::Value| {
+                at(format!(
+                    "expected {}, found {}",
+                    match field.kind() {
+                        Kind::Real => "a number",
+                        Kind::Count => "an integer",
+                        Kind::Switch => "true or false",
+                    },
+                    found.type_str()
+                ))
+            };
+            let parsed = match (field.kind(), value.get_ref()) {
+                (Kind::Real, toml::Value::Float(v)) => Value::Real(*v),
+                (Kind::Real, toml::Value::Integer(v)) => Value::Real(*v as f64),
+                (Kind::Count, toml::Value::Integer(v)) => Value::Count(
+                    u64::try_from(*v).map_err(|_| at(format!("{v} must be {}", field.range)))?,
+                ),
+                (Kind::Switch, toml::Value::Boolean(v)) => Value::Switch(*v),
+                (_, other) => return Err(wrong(other)),
+            };
+            field
+                .check(parsed)
+                .map_err(|why| at(format!("{parsed} {}", why.0)))?;
+            (field.set)(&mut protocol, parsed);
+        }
         protocol.validate().map_err(|e| {
             // `Protocol::validate` names the field in its message as
             // `protocol field NAME ...`; the whole word, so that an error in
             // confirm_k_tol does not point at k_tol. A field left to the
             // preset has no line: then the preset's line, else line 1.
-            let message = e.to_string();
-            let given = self.spans().into_iter().find_map(|(name, span)| {
-                span.filter(|_| message.contains(&format!("field {name} ")))
-                    .map(|span| (name, span))
+            let mut message = e.to_string();
+            // A rule between fields (`X needs Y`) broken by what the preset
+            // sets, not by a field given here: say which preset.
+            let needed = message
+                .split_once(" needs ")
+                .and_then(|(_, rest)| rest.split(' ').next())
+                .map(str::to_string);
+            if let (Some(named), Some(needed)) = (&self.preset, needed)
+                && !self.fields.iter().any(|(name, _)| *name == needed)
+            {
+                message.push_str(&format!(", which preset {} leaves off", named.get_ref()));
+            }
+            let given = self.fields.iter().find(|(name, _)| {
+                message.contains(&format!("field {name} "))
             });
             match given {
-                Some((name, span)) => src.error(&span, &format!("protocol.{name}"), message),
+                Some((name, value)) => {
+                    src.error(&value.span(), &format!("protocol.{name}"), message)
+                }
                 None => src.error(
                     &self.preset.as_ref().map_or(0..0, Spanned::span),
                     "protocol",
@@ -593,47 +587,24 @@ impl ProtocolFile {
     /// written: it is the physics studied, not an accuracy knob
     /// ([`Protocol::preset_name`] ignores it too).
     fn relative_to(protocol: &Protocol, preset: Preset) -> ProtocolFile {
-        // Destructured without `..`: a new `Protocol` field must be saved here.
-        let Protocol {
-            b_tilde,
-            dt_tilde,
-            dphi,
-            k_tol,
-            v_tol,
-            max_relax_steps,
-            escape,
-            confirm_k_tol,
-            saddle_retries,
-            damping_scaled_k_tol,
-            saddle_descent,
-            fire_resolution,
-        } = *protocol;
         let base = preset.protocol();
-        let real = |value: f64, preset_value: f64| {
-            (value.to_bits() != preset_value.to_bits()).then(|| unspanned(value))
-        };
-        // `Scene::check` refuses a cap above i64::MAX; saturating keeps an
-        // unchecked one saveable.
-        let steps = |s: u64| i64::try_from(s).unwrap_or(i64::MAX);
+        let fields = FIELDS
+            .iter()
+            .filter(|f| f.name == "b_tilde" || !(f.get)(protocol).same_as((f.get)(&base)))
+            .map(|f| {
+                let value = match (f.get)(protocol) {
+                    Value::Real(v) => toml::Value::Float(v),
+                    // `Scene::check` refuses a cap above i64::MAX;
+                    // saturating keeps an unchecked one saveable.
+                    Value::Count(v) => toml::Value::Integer(i64::try_from(v).unwrap_or(i64::MAX)),
+                    Value::Switch(v) => toml::Value::Boolean(v),
+                };
+                (f.name.to_string(), unspanned(value))
+            })
+            .collect();
         ProtocolFile {
             preset: Some(unspanned(preset.name().to_string())),
-            b_tilde: Some(unspanned(b_tilde)),
-            dt_tilde: real(dt_tilde, base.dt_tilde),
-            dphi: real(dphi, base.dphi),
-            k_tol: real(k_tol, base.k_tol),
-            v_tol: real(v_tol, base.v_tol),
-            max_relax_steps: (max_relax_steps != base.max_relax_steps)
-                .then(|| unspanned(steps(max_relax_steps))),
-            escape: real(escape, base.escape),
-            confirm_k_tol: real(confirm_k_tol, base.confirm_k_tol),
-            saddle_retries: (saddle_retries != base.saddle_retries)
-                .then(|| unspanned(saddle_retries.into())),
-            damping_scaled_k_tol: (damping_scaled_k_tol != base.damping_scaled_k_tol)
-                .then(|| unspanned(damping_scaled_k_tol)),
-            saddle_descent: (saddle_descent != base.saddle_descent)
-                .then(|| unspanned(saddle_descent)),
-            fire_resolution: (fire_resolution != base.fire_resolution)
-                .then(|| unspanned(fire_resolution)),
+            fields,
         }
     }
 
@@ -643,7 +614,7 @@ impl ProtocolFile {
         Preset::ALL
             .iter()
             .map(|&preset| Self::relative_to(protocol, preset))
-            .min_by_key(|file| file.spans().iter().filter(|(_, s)| s.is_some()).count())
+            .min_by_key(|file| file.fields.len())
             .expect("there are presets")
     }
 }

@@ -566,6 +566,7 @@ fn runs_carried_into_the_reference_frame_put_the_backbone_on_the_reference() {
             compression_steps: 0,
             md_steps: 0,
             positions: s.transform(&reference),
+            effects: Default::default(),
             nudged: Vec::new(),
         })
         .collect();

@@ -138,6 +138,7 @@ fn a_report_describes_its_unstable_states() {
         nudges: 0,
     };
     let chain = SampleRecord {
+        effects: Default::default(),
         index: 0,
         status: Status::Jammed,
         phi: 0.6708364639282225,

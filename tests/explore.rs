@@ -497,3 +497,60 @@ fn compare_b_tilde_pins_the_first_map_and_moves_to_the_other_damping() {
     assert_eq!(d.compared, 9);
     assert_eq!(d.unchanged.count + d.changed.count, 9);
 }
+
+/// The side panel's protocol fields are the protocol's table: a control
+/// per row, an accepted edit reaches the engine, a refused one says why
+/// and changes nothing.
+#[test]
+fn the_protocol_fields_are_controls_made_from_the_table() {
+    use basins::model::protocol::{FIELDS, Kind};
+    let (mut harness, log) = harness(fig2(4));
+    harness.step();
+    harness.get_by_label("protocol fields").click_accesskit();
+    harness.step();
+    harness.step();
+    for field in FIELDS {
+        let role = match field.kind() {
+            Kind::Switch => egui::Role::CheckBox,
+            _ => egui::Role::TextInput,
+        };
+        harness.get_by_role_and_label(role, field.name);
+    }
+    let edit = |harness: &mut Harness<'static, ExplorerApp>, name: &str, text: &str| {
+        harness
+            .get_by_role_and_label(egui::Role::TextInput, name)
+            .focus();
+        harness.step();
+        harness.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+        harness.step();
+        harness
+            .get_by_role_and_label(egui::Role::TextInput, name)
+            .type_text(text);
+        harness.step();
+        harness.key_press(egui::Key::Enter);
+        harness.step();
+        harness.step();
+    };
+    edit(&mut harness, "k_tol", "3e-21");
+    let protocol = harness.state().session.scene().protocol;
+    assert_eq!(protocol.k_tol, 3e-21);
+    assert_eq!(protocol.preset_name(), None, "an edited field: custom");
+    wait_for(&mut harness, "a batch at k_tol 3e-21", |_| {
+        log.lock()
+            .unwrap()
+            .iter()
+            .any(|batch| batch.protocol.k_tol == 3e-21)
+    });
+    edit(&mut harness, "dt_tilde", "0.7");
+    assert_eq!(
+        harness.state().session.scene().protocol.dt_tilde,
+        protocol.dt_tilde
+    );
+    harness.get_by_label_contains("dt_tilde = 0.7 is above 0.5");
+    harness
+        .get_by_role_and_label(egui::Role::CheckBox, "settle")
+        .click_accesskit();
+    harness.step();
+    harness.step();
+    assert!(!harness.state().session.scene().protocol.settle);
+}

@@ -19,7 +19,7 @@ fn bench_reports_cpu_and_both_precisions_in_both_layouts() {
     let system = System::new(3, Sizes::Mono).unwrap();
     // `coarse` without its relaxation cap (the default's).
     let protocol = Protocol {
-        max_relax_steps: Protocol::default().max_relax_steps,
+        max_relax_steps: Protocol::reference().max_relax_steps,
         ..coarse()
     };
     let initial = paper_slice(3, 3);

@@ -146,7 +146,7 @@ fn wide_layout_runs_the_escape_options_like_the_cpu() {
         dphi: 1e-2,
         k_tol: 1e-12,
         v_tol: 1e-8,
-        ..Protocol::default()
+        ..Protocol::reference()
     };
     let initial = random_starts(8, 1, 1..3);
     let batch = Batch {

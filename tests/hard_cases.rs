@@ -330,7 +330,7 @@ fn n100_bounded_run() {
         k_tol: 1e-14,
         v_tol: 1e-10,
         max_relax_steps: 2_000,
-        ..Protocol::default()
+        ..Protocol::reference()
     };
     both("N = 100", &system, &protocol, &[start], 400_000);
 }
@@ -531,6 +531,7 @@ fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
         v_per_n: stored.v_per_n,
         compression_steps: 0,
         md_steps: 0,
+        effects: Default::default(),
     };
     let start = random_start(100, 1, 1);
     let r = resolve(

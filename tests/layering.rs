@@ -1,6 +1,6 @@
 //! The folders are the architecture: every `crate::` path in a library
 //! module must lead to the same layer or a lower one, and the layers within
-//! one level import each other without circles. The README's "Layout"
+//! one level import each other without circles. docs/layout.md
 //! section states the same order; this test is what keeps it true.
 //!
 //! It reads the sources as text (every `crate::a::b` and `use crate::{a, ...}`

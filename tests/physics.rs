@@ -303,7 +303,7 @@ fn hard_starts_finish_without_nan() {
             Protocol {
                 b_tilde: 10.0,
                 dphi: 1e-3,
-                ..Protocol::default()
+                ..Protocol::reference()
             },
         ),
     ];
@@ -362,7 +362,7 @@ fn neighbour_list_leaves_runs_bitwise_unchanged() {
         dphi: 1e-2,
         k_tol: 1e-16,
         max_relax_steps: 20_000,
-        ..Protocol::default()
+        ..Protocol::reference()
     };
     let start = random_start(n, 24, 0);
     let run = |neighbour_list, budget| {

@@ -211,7 +211,7 @@ fn saddle_retries_parse_and_bad_values_are_named() {
         "preset = \"fast\"\nsaddle_retries = 99",
     ));
     assert!(
-        e.contains("line 8") && e.contains("saddle_retries = 99"),
+        e.contains("line 8") && e.contains("99 must be 0 to 16"),
         "{e}"
     );
 }
@@ -230,7 +230,18 @@ fn a_protocol_error_points_at_its_own_line() {
         "preset = \"fast\"\nk_tol = 1e-20\nfire_resolution = true",
     ));
     assert!(
-        e.contains("line 9") && e.contains("fire_resolution needs saddle_descent"),
+        e.contains("line 9")
+            && e.contains("fire_resolution needs saddle_descent")
+            && e.contains("which preset fast leaves off"),
+        "{e}"
+    );
+    // Switched off here, not by the preset: the preset is not blamed.
+    let e = error_of(&GOOD.replace(
+        "preset = \"fast\"",
+        "preset = \"standard\"\nsaddle_descent = false",
+    ));
+    assert!(
+        e.contains("needs saddle_descent") && !e.contains("leaves off"),
         "{e}"
     );
 }
@@ -260,37 +271,28 @@ fn errors_name_the_field_by_serde_path() {
     );
 }
 
-/// Every number of a scene as bits, so that `-0.0` and `0.0` differ.
+/// Every number of a scene as bits, so that `-0.0` and `0.0` differ; the
+/// protocol's through its table, so that a new field is compared too.
 fn scene_bits(scene: &Scene) -> Vec<u64> {
-    // Without `..`: a new protocol field must be compared here too.
-    let Protocol {
-        b_tilde,
-        dt_tilde,
-        dphi,
-        k_tol,
-        v_tol,
-        max_relax_steps,
-        escape,
-        confirm_k_tol,
-        saddle_retries,
-        damping_scaled_k_tol,
-        saddle_descent,
-        fire_resolution,
-    } = scene.protocol;
-    let reals = [b_tilde, dt_tilde, dphi, k_tol, v_tol, escape, confirm_k_tol];
+    use basins::model::protocol::Value;
     let s = &scene.slice;
-    reals
+    scene
+        .protocol
+        .values()
         .into_iter()
-        .chain(s.partners.iter().flatten().copied())
-        .chain(s.window)
-        .map(f64::to_bits)
-        .chain([
-            max_relax_steps,
-            saddle_retries.into(),
-            damping_scaled_k_tol.into(),
-            saddle_descent.into(),
-            fire_resolution.into(),
-        ])
+        .map(|v| match v {
+            Value::Real(x) => x.to_bits(),
+            Value::Count(c) => c,
+            Value::Switch(b) => b.into(),
+        })
+        .chain(
+            s.partners
+                .iter()
+                .flatten()
+                .copied()
+                .chain(s.window)
+                .map(f64::to_bits),
+        )
         .collect()
 }
 
@@ -334,10 +336,11 @@ fn fig2_slice(width: u32) -> Slice {
 }
 
 #[test]
-fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
-    let fast = |b_tilde| Protocol {
+fn shipped_scenes_load_to_exactly_these_scenes() {
+    // The shipped scenes name no preset: the default protocol.
+    let standard = |b_tilde| Protocol {
         b_tilde,
-        ..Preset::Fast.protocol()
+        ..Preset::Standard.protocol()
     };
     let expected = [
         (
@@ -345,7 +348,7 @@ fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
             Scene {
                 title: "Fig. 2(a): N = 3 mono, b_tilde = 1".into(),
                 system: System::new(3, Sizes::Mono).unwrap(),
-                protocol: fast(1.0),
+                protocol: standard(1.0),
                 slice: fig2_slice(32),
                 view: View::default(),
             },
@@ -355,7 +358,7 @@ fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
             Scene {
                 title: "Fig. 2(b): N = 3 mono, b_tilde = 0.1".into(),
                 system: System::new(3, Sizes::Mono).unwrap(),
-                protocol: fast(0.1),
+                protocol: standard(0.1),
                 slice: fig2_slice(32),
                 view: View::default(),
             },
@@ -365,7 +368,7 @@ fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
             Scene {
                 title: "N = 4 bidisperse, free small disk, b_tilde = 1".into(),
                 system: System::new(4, Sizes::Bi).unwrap(),
-                protocol: fast(1.0),
+                protocol: standard(1.0),
                 slice: Slice {
                     free: 0,
                     partners: vec![[0.7, 0.3], [0.3, 0.7], [0.75, 0.75]],
@@ -393,10 +396,10 @@ fn shipped_scenes_load_to_exactly_the_scenes_they_always_did() {
     for (name, scene) in &expected {
         let loaded = Scene::load(&shipped_scenes_dir().join(name)).unwrap();
         assert_same_scene(&loaded, scene);
-        assert_eq!(loaded.protocol.preset_name(), Some("fast"), "{name}");
+        assert_eq!(loaded.protocol.preset_name(), Some("standard"), "{name}");
         let (text, again) = save_and_reload(&loaded);
         assert_same_scene(&again, scene);
-        assert!(text.contains("preset = \"fast\""), "{name}:\n{text}");
+        assert!(text.contains("preset = \"standard\""), "{name}:\n{text}");
     }
 }
 
@@ -414,7 +417,7 @@ n = 3
 sizes = "mono"
 
 [protocol]
-preset = "fast"
+preset = "standard"
 b_tilde = 0.1
 
 [slice]
@@ -512,12 +515,13 @@ fn protocol() -> impl Strategy<Value = Protocol> {
         prop::option::of(any::<bool>()),
         prop::option::of(any::<bool>()),
         prop::option::of(any::<bool>()),
+        prop::option::of(any::<bool>()),
     );
     (prop::sample::select(Preset::ALL), reals, ints).prop_map(
         |(
             preset,
             (b, dt, dphi, k, v, escape, confirm),
-            (steps, retries, scaled, descent, fire),
+            (steps, retries, scaled, descent, fire, settle),
         )| {
             let base = preset.protocol();
             let saddle_retries = retries.unwrap_or(base.saddle_retries);
@@ -537,6 +541,7 @@ fn protocol() -> impl Strategy<Value = Protocol> {
                 // (`Protocol::validate`).
                 saddle_descent,
                 fire_resolution: fire.unwrap_or(base.fire_resolution) && saddle_descent,
+                settle: settle.unwrap_or(base.settle) && saddle_descent,
             }
         },
     )

@@ -27,7 +27,7 @@ fn validate(name: &str, source: &str) -> Result<(), String> {
 fn finder_specs() -> Vec<(String, FinderSpec)> {
     let mut specs = Vec::new();
     let protocols = [
-        ("reference", Protocol::default()),
+        ("reference", Protocol::reference()),
         ("preview", Preset::Preview.protocol()),
     ];
     for (n, sizes) in [
@@ -98,7 +98,7 @@ fn a_broken_shader_is_reported_with_its_span() {
     let system = System::new(3, Sizes::Mono).unwrap();
     let spec = FinderSpec::new(
         &system,
-        &Protocol::default(),
+        &Protocol::reference(),
         Precision::F64,
         FinderOptions::default(),
     );
@@ -132,7 +132,7 @@ fn the_buffers_are_declared_once_with_the_host_layout() {
     for layout in [KernelLayout::Thread, KernelLayout::Workgroup] {
         let spec = FinderSpec::new(
             &system,
-            &Protocol::default(),
+            &Protocol::reference(),
             Precision::F64,
             FinderOptions::default(),
         )
@@ -220,7 +220,7 @@ fn the_state_machine_and_the_interaction_rows_are_written_once() {
     for layout in [KernelLayout::Thread, KernelLayout::Workgroup] {
         let source = FinderSpec::new(
             &system,
-            &Protocol::default(),
+            &Protocol::reference(),
             Precision::F64,
             FinderOptions::default(),
         )

@@ -104,7 +104,7 @@ fn every_n_the_lanes_run_is_bitwise_the_scalar_finder() {
         k_tol: 1e-14,
         v_tol: 1e-10,
         max_relax_steps: 200_000,
-        ..Protocol::default()
+        ..Protocol::reference()
     };
     for n in 2..=15 {
         for sizes in [Sizes::Mono, Sizes::Bi] {

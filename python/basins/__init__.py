@@ -4,7 +4,7 @@ The same library as the ``basins`` command line and the explorer (a Rust
 crate), called directly, with numpy arrays in and out:
 
 >>> import basins
->>> scene = basins.Scene(width=16, height=16, preset="fast")   # the paper's Fig. 2 slice
+>>> scene = basins.Scene(width=16, height=16)   # the paper's Fig. 2 slice, default protocol
 >>> m = basins.map(scene, backend="cpu")
 >>> m.microstate.shape
 (16, 16)
@@ -668,7 +668,6 @@ def census(
     seed: int = 1,
     protocol: Optional[Protocol] = None,
     preset: Optional[str] = None,
-    b_tilde: Optional[float] = None,
     nudges: int = 0,
     records: Optional[PathLike] = None,
     batch: int = 256,
@@ -680,6 +679,7 @@ def census(
     threads: Optional[int] = None,
     cpu_lanes: str = "auto",
     progress: Progress = None,
+    **fields: Any,
 ) -> CensusReport:
     """Count distinct packings and microstates from uniform random starts
     (Method 2), as ``basins census`` does.
@@ -689,8 +689,9 @@ def census(
         samples: starts; every one has its own random stream, so the first
             K of a census are the census of K.
         seed: the streams' seed (the CLI's default, 1).
-        protocol: a :class:`Protocol` (default: the reference);
-            ``preset`` and ``b_tilde`` apply on top of it.
+        protocol: a :class:`Protocol` (default: ``standard``, the default
+            protocol); ``preset`` and any protocol field of
+            ``Protocol.fields()`` (``b_tilde=0.1``, ...) apply on top of it.
         nudges: K nudged copies of every start, to report the share
             round-off decides.
         records: a JSON-lines file every finished batch is appended to; the
@@ -711,7 +712,6 @@ def census(
                 seed=seed,
                 protocol=protocol,
                 preset=preset,
-                b_tilde=b_tilde,
                 nudges=nudges,
                 records=_path(records),
                 batch=batch,
@@ -723,6 +723,7 @@ def census(
                 threads=threads,
                 cpu_lanes=cpu_lanes,
                 progress=tick,
+                **fields,
             ),
         )
     )
@@ -776,7 +777,7 @@ def run(
     Args:
         starts: positions of shape (M, N, 2) in the unit box, by label
             (small disks first with ``sizes="bi"``).
-        protocol: a :class:`Protocol` (default: the reference).
+        protocol: a :class:`Protocol` (default: ``standard``, the default protocol).
         sizes: ``"mono"`` or ``"bi"``.
         classify: also number the final packings in a fresh catalogue.
     """

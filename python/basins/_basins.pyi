@@ -19,16 +19,19 @@ class GpuError(RuntimeError):
     """The GPU engine cannot run: no adapter, a missing feature or a lost device."""
 
 class Protocol:
-    """The packing-finder protocol (docs/model.md): the reference protocol,
-    or a named preset (`"reference"`, `"fast"`, `"survey"`, `"preview"`,
-    `"escape"`, `"quick"`), with any field overridden. A preset keeps
-    `b_tilde` (the damping is the physics under study, not an accuracy knob).
-    A value the finder cannot run with raises `ValueError` naming the field."""
+    """The packing-finder protocol (docs/model.md): the default protocol
+    (`standard`), or a named preset (`Protocol("reference")`, the contract;
+    the others in docs/model.md, "Presets"), with any field overridden by
+    keyword. A preset keeps `b_tilde` (the damping is the physics under
+    study, not an accuracy knob). The fields are the rows of
+    `Protocol.fields()`; a value the finder cannot run with raises
+    `ValueError` naming the field, an unknown keyword `TypeError`."""
 
     def __init__(
         self,
         preset: Optional[str] = None,
         *,
+        # <protocol-keywords> generated from the protocol's table: BASINS_BLESS=1 cargo test --test fields
         b_tilde: Optional[float] = None,
         dt_tilde: Optional[float] = None,
         dphi: Optional[float] = None,
@@ -41,43 +44,54 @@ class Protocol:
         damping_scaled_k_tol: Optional[bool] = None,
         saddle_descent: Optional[bool] = None,
         fire_resolution: Optional[bool] = None,
+        settle: Optional[bool] = None,
+        # </protocol-keywords>
     ) -> None: ...
+    # <protocol-properties> generated from the protocol's table: BASINS_BLESS=1 cargo test --test fields
     @property
     def b_tilde(self) -> float:
-        """Damping `b_tilde = b sigma_s` (0.01 inertial ... 10 overdamped)."""
+        """Damping b_tilde = b sigma_s: 0.01 inertial ... 10 overdamped; the physics under study, kept when a preset is named [positive; standard 1, reference 1; effect: dynamics]"""
     @property
     def dt_tilde(self) -> float:
-        """Time step in units of the small diameter."""
+        """MD time step in units of the small diameter [positive, at most 0.5; standard 0.2, reference 0.05; effect: dynamics]"""
     @property
     def dphi(self) -> float:
-        """First compression step in packing fraction."""
+        """First compression step in packing fraction, halved at every reversal of the bisection [positive, at most 0.1; standard 0.001, reference 1e-4; effect: compression]"""
     @property
     def k_tol(self) -> float:
-        """Kinetic energy per disk that ends a relaxation."""
+        """Kinetic energy per disk K/N that ends a relaxation [positive; standard 1e-20, reference 1e-25; effect: stopping]"""
     @property
     def v_tol(self) -> float:
-        """Jamming window `V_tol <= V/N <= 2 V_tol`."""
+        """Jamming window V_tol <= V/N <= 2 V_tol that ends the compression [positive; standard 1e-16, reference 1e-16; effect: compression]"""
     @property
     def max_relax_steps(self) -> int:
-        """MD steps after which a relaxation fails."""
+        """MD steps after which a relaxation fails (relax-failed) [an integer from 1; standard 1e9, reference 1e9; effect: stopping]"""
     @property
     def escape(self) -> float:
-        """Saddle-escape kick per relaxation in units of sigma_s (0: off)."""
+        """Seeded kick at the start of every relaxation with contacts, in units of sigma_s [0 (off) or positive, at most 1e-6; standard 0, reference 0; effect: kick]"""
     @property
     def confirm_k_tol(self) -> float:
-        """K_tol of the jam confirmation (0: off)."""
+        """K/N of the jam confirmation: one more relaxation before a state counts as jammed [0 (off) or positive; standard 1e-25, reference 0; effect: confirmation]"""
     @property
     def saddle_retries(self) -> int:
-        """Saddle resolutions along the unstable mode (0: off)."""
+        """Rounds of saddle resolution: a jammed state that is not MS is displaced or descended and compressed again [0 to 16; standard 8, reference 0; effect: retry]"""
     @property
     def damping_scaled_k_tol(self) -> bool:
-        """Whether K_tol scales with the damping outside 0.1 <= b_tilde <= 1."""
+        """Scale k_tol and confirm_k_tol with the damping: b_tilde^-4 above 1, (b_tilde / 0.1)^2 below 0.1 [true or false; standard true, reference false; effect: stopping]"""
     @property
     def saddle_descent(self) -> bool:
-        """Whether saddles are checked by the dynamical matrix and descended (the `descent` presets)."""
+        """Check jammed states by their dynamical matrix and relax saddles down their unstable modes at their own curvature's damping [true or false; standard true, reference false; effect: descent]"""
     @property
     def fire_resolution(self) -> bool:
-        """Whether the saddle resolution's relaxations run by FIRE (the `descent-fire` preset)."""
+        """Finish the resolution's relaxations still running after 1e5 damped MD steps by FIRE, at the same residual force [true or false; standard true, reference false; effect: fire]"""
+    @property
+    def settle(self) -> bool:
+        """Settle every jammed state: check it again after each relaxation, confirm only a creeping one, step a floppy one along its soft modes [true or false; standard true, reference false; effect: soft-modes]"""
+    # </protocol-properties>
+    @staticmethod
+    def fields() -> List[Dict[str, Any]]:
+        """The protocol's table: one dict per field (`name`, `kind`, `range`,
+        `standard`, `reference`, `effect`, `help`)."""
     @property
     def preset(self) -> Optional[str]:
         """The preset whose accuracy knobs these are (`None`: custom)."""
@@ -108,6 +122,10 @@ class Scene:
         nudges: Optional[int] = None,
         protocol: Optional[Protocol] = None,
         preset: Optional[str] = None,
+        color: Optional[str] = None,
+        mark_rattlers: Optional[bool] = None,
+        show_filled: Optional[bool] = None,
+        # <protocol-keywords> generated from the protocol's table: BASINS_BLESS=1 cargo test --test fields
         b_tilde: Optional[float] = None,
         dt_tilde: Optional[float] = None,
         dphi: Optional[float] = None,
@@ -120,9 +138,8 @@ class Scene:
         damping_scaled_k_tol: Optional[bool] = None,
         saddle_descent: Optional[bool] = None,
         fire_resolution: Optional[bool] = None,
-        color: Optional[str] = None,
-        mark_rattlers: Optional[bool] = None,
-        show_filled: Optional[bool] = None,
+        settle: Optional[bool] = None,
+        # </protocol-keywords>
     ) -> None: ...
     @staticmethod
     def load(path: _Path) -> Scene:
@@ -217,7 +234,6 @@ def census(
     seed: int = 1,
     protocol: Optional[Protocol] = None,
     preset: Optional[str] = None,
-    b_tilde: Optional[float] = None,
     nudges: int = 0,
     records: Optional[str] = None,
     batch: int = 256,
@@ -229,6 +245,21 @@ def census(
     threads: Optional[int] = None,
     cpu_lanes: str = "auto",
     progress: _Tick = None,
+    # <protocol-keywords> generated from the protocol's table: BASINS_BLESS=1 cargo test --test fields
+    b_tilde: Optional[float] = None,
+    dt_tilde: Optional[float] = None,
+    dphi: Optional[float] = None,
+    k_tol: Optional[float] = None,
+    v_tol: Optional[float] = None,
+    max_relax_steps: Optional[int] = None,
+    escape: Optional[float] = None,
+    confirm_k_tol: Optional[float] = None,
+    saddle_retries: Optional[int] = None,
+    damping_scaled_k_tol: Optional[bool] = None,
+    saddle_descent: Optional[bool] = None,
+    fire_resolution: Optional[bool] = None,
+    settle: Optional[bool] = None,
+    # </protocol-keywords>
 ) -> Census: ...
 def diff(a: Union[Map, str], b: Union[Map, str]) -> Diff: ...
 def uncertainty(
@@ -258,3 +289,4 @@ def run(
 def _map_from_state(state: bytes) -> Map: ...
 def _census_from_state(state: bytes) -> Census: ...
 def _choices(kind: str) -> List[str]: ...
+def _protocol_fields() -> List[Dict[str, Any]]: ...

@@ -29,6 +29,7 @@ use basins::backend::{BackendChoice, EngineRequest};
 use basins::engine::cpu::CpuLanes;
 use basins::engine::{Batch, Control};
 use basins::model::classify::{Catalogue, classify_runs};
+use basins::model::protocol::{FIELDS, Field, Kind, Value};
 use basins::model::{Precision, Preset, Protocol, ProtocolEdit, Sizes, System};
 use basins::output::{check_all, save_png_atomic};
 use basins::paint::{ColorMode, CpuPainter};
@@ -186,164 +187,165 @@ fn engine_request(
     })
 }
 
-/// The packing-finder protocol (docs/model.md): the reference protocol, or
-/// a named preset, with any field overridden.
+/// The packing-finder protocol (docs/model.md): the default protocol
+/// (`standard`), or a named preset, with any field of the protocol's table
+/// overridden by keyword.
 #[pyclass(name = "Protocol", module = "basins", frozen, eq)]
 #[derive(Clone, PartialEq)]
 pub struct Protocol_ {
     inner: Protocol,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// A field's value as Python sees it: `float`, `int` or `bool`.
+fn field_value<'py>(py: Python<'py>, value: Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        Value::Real(v) => v.into_pyobject(py)?.into_any(),
+        Value::Count(v) => v.into_pyobject(py)?.into_any(),
+        Value::Switch(v) => pyo3::types::PyBool::new(py, v).to_owned().into_any(),
+    })
+}
+
+/// A Python value for `field`: a number for a real field (an `int` too), an
+/// `int` for an integer field, a `bool` for a switch (a `bool` is refused
+/// where a number is meant, and the other way round).
+fn field_from_py(field: &Field, value: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let is_bool = value.is_instance_of::<pyo3::types::PyBool>();
+    let wrong = || {
+        pyo3::exceptions::PyTypeError::new_err(format!(
+            "protocol field {} takes {}, not {}",
+            field.name,
+            match field.kind() {
+                Kind::Real => "a number",
+                Kind::Count => "an integer",
+                Kind::Switch => "True or False",
+            },
+            value
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "this".into())
+        ))
+    };
+    Ok(match field.kind() {
+        Kind::Real if !is_bool => Value::Real(value.extract().map_err(|_| wrong())?),
+        Kind::Count if !is_bool => {
+            if value.extract::<i64>().is_ok_and(|v| v < 0) {
+                return Err(PyValueError::new_err(format!(
+                    "protocol field {} = {value} must be {}",
+                    field.name, field.range
+                )));
+            }
+            Value::Count(value.extract().map_err(|_| wrong())?)
+        }
+        Kind::Switch if is_bool => Value::Switch(value.extract().map_err(|_| wrong())?),
+        _ => return Err(wrong()),
+    })
+}
+
+/// The edit that a preset name and protocol keywords make: every key must
+/// be a row of the protocol's table (`None` values are left to the preset).
 fn protocol_edit(
     preset: Option<&str>,
-    b_tilde: Option<f64>,
-    dt_tilde: Option<f64>,
-    dphi: Option<f64>,
-    k_tol: Option<f64>,
-    v_tol: Option<f64>,
-    max_relax_steps: Option<u64>,
-    escape: Option<f64>,
-    confirm_k_tol: Option<f64>,
-    saddle_retries: Option<u32>,
-    damping_scaled_k_tol: Option<bool>,
-    saddle_descent: Option<bool>,
-    fire_resolution: Option<bool>,
+    fields: Option<&Bound<'_, PyDict>>,
+    caller: &str,
 ) -> PyResult<ProtocolEdit> {
-    Ok(ProtocolEdit {
-        preset: preset.map(|p| choice::<Preset>(p, "preset")).transpose()?,
-        b_tilde,
-        dt_tilde,
-        dphi,
-        k_tol,
-        v_tol,
-        max_relax_steps,
-        escape,
-        confirm_k_tol,
-        saddle_retries,
-        damping_scaled_k_tol,
-        saddle_descent,
-        fire_resolution,
-    })
+    let mut edit = ProtocolEdit::default();
+    edit.preset = preset.map(|p| choice::<Preset>(p, "preset")).transpose()?;
+    for (key, value) in fields.into_iter().flat_map(|d| d.iter()) {
+        let key: String = key.extract()?;
+        let field = FIELDS.iter().find(|f| f.name == key).ok_or_else(|| {
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "{caller}() got an unexpected keyword argument '{key}' (the protocol fields: {})",
+                basins::model::protocol::fields::names()
+            ))
+        })?;
+        if value.is_none() {
+            continue;
+        }
+        edit.set(field.name, field_from_py(field, &value)?).py()?;
+    }
+    Ok(edit)
 }
 
 #[pymethods]
 impl Protocol_ {
+    /// `Protocol(preset=None, **fields)`: the preset (default: `standard`)
+    /// with every given field of `Protocol.fields()` overridden.
     #[new]
-    #[pyo3(signature = (preset=None, *, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None, fire_resolution=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        preset: Option<&str>,
-        b_tilde: Option<f64>,
-        dt_tilde: Option<f64>,
-        dphi: Option<f64>,
-        k_tol: Option<f64>,
-        v_tol: Option<f64>,
-        max_relax_steps: Option<u64>,
-        escape: Option<f64>,
-        confirm_k_tol: Option<f64>,
-        saddle_retries: Option<u32>,
-        damping_scaled_k_tol: Option<bool>,
-        saddle_descent: Option<bool>,
-        fire_resolution: Option<bool>,
-    ) -> PyResult<Self> {
-        let edit = protocol_edit(
-            preset,
-            b_tilde,
-            dt_tilde,
-            dphi,
-            k_tol,
-            v_tol,
-            max_relax_steps,
-            escape,
-            confirm_k_tol,
-            saddle_retries,
-            damping_scaled_k_tol,
-            saddle_descent,
-            fire_resolution,
-        )?;
+    #[pyo3(signature = (preset=None, **fields))]
+    fn new(preset: Option<&str>, fields: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let edit = protocol_edit(preset, fields, "Protocol")?;
         Ok(Protocol_ {
-            inner: edit.apply(Protocol::default()).py()?,
+            inner: edit.apply(Protocol::standard()).py()?,
         })
     }
-    #[getter]
-    fn b_tilde(&self) -> f64 {
-        self.inner.b_tilde
+    /// Every field's value by name (`protocol.b_tilde`, ...), from the
+    /// protocol's table.
+    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+        match FIELDS.iter().find(|f| f.name == name) {
+            Some(field) => field_value(py, (field.get)(&self.inner)),
+            None => Err(pyo3::exceptions::PyAttributeError::new_err(format!(
+                "'Protocol' has no attribute '{name}' (its fields: {})",
+                basins::model::protocol::fields::names()
+            ))),
+        }
     }
-    #[getter]
-    fn dt_tilde(&self) -> f64 {
-        self.inner.dt_tilde
+    fn __dir__(slf: &Bound<'_, Self>) -> PyResult<Vec<String>> {
+        let mut names: Vec<String> = slf
+            .py()
+            .get_type::<pyo3::types::PyAny>()
+            .call_method1("__dir__", (slf,))?
+            .extract()?;
+        names.extend(FIELDS.iter().map(|f| f.name.to_string()));
+        names.sort();
+        names.dedup();
+        Ok(names)
     }
-    #[getter]
-    fn dphi(&self) -> f64 {
-        self.inner.dphi
-    }
-    #[getter]
-    fn k_tol(&self) -> f64 {
-        self.inner.k_tol
-    }
-    #[getter]
-    fn v_tol(&self) -> f64 {
-        self.inner.v_tol
-    }
-    #[getter]
-    fn max_relax_steps(&self) -> u64 {
-        self.inner.max_relax_steps
-    }
-    #[getter]
-    fn escape(&self) -> f64 {
-        self.inner.escape
-    }
-    #[getter]
-    fn confirm_k_tol(&self) -> f64 {
-        self.inner.confirm_k_tol
-    }
-    #[getter]
-    fn saddle_retries(&self) -> u32 {
-        self.inner.saddle_retries
-    }
-    #[getter]
-    fn damping_scaled_k_tol(&self) -> bool {
-        self.inner.damping_scaled_k_tol
-    }
-    #[getter]
-    fn saddle_descent(&self) -> bool {
-        self.inner.saddle_descent
-    }
-    #[getter]
-    fn fire_resolution(&self) -> bool {
-        self.inner.fire_resolution
+    /// The protocol's table: one dict per field (`name`, `kind`, `range`,
+    /// `standard`, `reference`, `effect`, `help`).
+    #[staticmethod]
+    fn fields<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        protocol_fields(py)
     }
     /// The preset whose accuracy knobs these are (`None`: custom).
     #[getter]
     fn preset(&self) -> Option<&'static str> {
         self.inner.preset_name()
     }
-    /// One line: the preset (or "custom") and every value.
+    /// One line: the preset (or "custom") and every field whose effect is on.
     fn describe(&self) -> String {
         self.inner.describe()
     }
     fn __repr__(&self) -> String {
         format!("basins.Protocol({})", self.inner.describe())
     }
-    /// Pickled as its fields: `Protocol(**fields)` rebuilds it exactly.
+    /// Pickled as its fields, every row of the table: `Protocol(**fields)`
+    /// rebuilds it exactly.
     fn __getnewargs_ex__<'py>(&self, py: Python<'py>) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
-        let p = &self.inner;
         let kw = PyDict::new(py);
-        kw.set_item("b_tilde", p.b_tilde)?;
-        kw.set_item("dt_tilde", p.dt_tilde)?;
-        kw.set_item("dphi", p.dphi)?;
-        kw.set_item("k_tol", p.k_tol)?;
-        kw.set_item("v_tol", p.v_tol)?;
-        kw.set_item("max_relax_steps", p.max_relax_steps)?;
-        kw.set_item("escape", p.escape)?;
-        kw.set_item("confirm_k_tol", p.confirm_k_tol)?;
-        kw.set_item("saddle_retries", p.saddle_retries)?;
-        kw.set_item("damping_scaled_k_tol", p.damping_scaled_k_tol)?;
-        kw.set_item("saddle_descent", p.saddle_descent)?;
-        kw.set_item("fire_resolution", p.fire_resolution)?;
+        for field in FIELDS {
+            kw.set_item(field.name, field_value(py, (field.get)(&self.inner))?)?;
+        }
         Ok((pyo3::types::PyTuple::empty(py).into_any().unbind(), kw))
     }
+}
+
+/// The protocol's table as Python dicts (`Protocol.fields()`).
+fn protocol_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    FIELDS
+        .iter()
+        .map(|field| {
+            let d = PyDict::new(py);
+            d.set_item("name", field.name)?;
+            d.set_item("kind", field.kind().name())?;
+            d.set_item("range", field.range.to_string())?;
+            d.set_item("standard", field_value(py, field.standard())?)?;
+            d.set_item("reference", field_value(py, field.reference())?)?;
+            d.set_item("effect", field.effect.name())?;
+            d.set_item("help", field.help)?;
+            Ok(d)
+        })
+        .collect()
 }
 
 /// A basin slice (docs/model.md): the system, the protocol, the fixed
@@ -356,9 +358,10 @@ pub struct Scene_ {
 
 #[pymethods]
 impl Scene_ {
-    /// `base` (default: the paper's Fig. 2 slice) with the given changes.
+    /// `base` (default: the paper's Fig. 2 slice) with the given changes;
+    /// every protocol field of `Protocol.fields()` is a keyword too.
     #[new]
-    #[pyo3(signature = (base=None, *, n=None, sizes=None, free=None, partners=None, window=None, width=None, height=None, nudges=None, protocol=None, preset=None, b_tilde=None, dt_tilde=None, dphi=None, k_tol=None, v_tol=None, max_relax_steps=None, escape=None, confirm_k_tol=None, saddle_retries=None, damping_scaled_k_tol=None, saddle_descent=None, fire_resolution=None, color=None, mark_rattlers=None, show_filled=None))]
+    #[pyo3(signature = (base=None, *, n=None, sizes=None, free=None, partners=None, window=None, width=None, height=None, nudges=None, protocol=None, preset=None, color=None, mark_rattlers=None, show_filled=None, **fields))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         base: Option<&Scene_>,
@@ -372,21 +375,10 @@ impl Scene_ {
         nudges: Option<u32>,
         protocol: Option<&Protocol_>,
         preset: Option<&str>,
-        b_tilde: Option<f64>,
-        dt_tilde: Option<f64>,
-        dphi: Option<f64>,
-        k_tol: Option<f64>,
-        v_tol: Option<f64>,
-        max_relax_steps: Option<u64>,
-        escape: Option<f64>,
-        confirm_k_tol: Option<f64>,
-        saddle_retries: Option<u32>,
-        damping_scaled_k_tol: Option<bool>,
-        saddle_descent: Option<bool>,
-        fire_resolution: Option<bool>,
         color: Option<&str>,
         mark_rattlers: Option<bool>,
         show_filled: Option<bool>,
+        fields: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let mut base = base.map(|s| s.inner.clone()).unwrap_or_else(Scene::paper);
         if let Some(p) = protocol {
@@ -405,21 +397,7 @@ impl Scene_ {
             height,
             window: window.map(|(a, b, c, d)| [a, b, c, d]),
             nudges,
-            protocol: protocol_edit(
-                preset,
-                b_tilde,
-                dt_tilde,
-                dphi,
-                k_tol,
-                v_tol,
-                max_relax_steps,
-                escape,
-                confirm_k_tol,
-                saddle_retries,
-                damping_scaled_k_tol,
-                saddle_descent,
-                fire_resolution,
-            )?,
+            protocol: protocol_edit(preset, fields, "Scene")?,
             color: color
                 .map(|c| choice::<ColorMode>(c, "color mode"))
                 .transpose()?,
@@ -892,7 +870,7 @@ fn _census_from_state(state: &[u8]) -> PyResult<Census> {
 
 /// `basins census`: Method 2 on uniform random starts.
 #[pyfunction]
-#[pyo3(signature = (n, sizes, samples, *, seed=1, protocol=None, preset=None, b_tilde=None, nudges=0, records=None, batch=256, catalogue=None, bins=40, exclude_rattlers=false, backend="auto", precision="f64", threads=None, cpu_lanes="auto", progress=None))]
+#[pyo3(signature = (n, sizes, samples, *, seed=1, protocol=None, preset=None, nudges=0, records=None, batch=256, catalogue=None, bins=40, exclude_rattlers=false, backend="auto", precision="f64", threads=None, cpu_lanes="auto", progress=None, **fields))]
 #[allow(clippy::too_many_arguments)]
 fn census(
     py: Python<'_>,
@@ -902,7 +880,6 @@ fn census(
     seed: u64,
     protocol: Option<&Protocol_>,
     preset: Option<&str>,
-    b_tilde: Option<f64>,
     nudges: u32,
     records: Option<PathBuf>,
     batch: usize,
@@ -914,13 +891,10 @@ fn census(
     threads: Option<usize>,
     cpu_lanes: &str,
     progress: Option<Py<PyAny>>,
+    fields: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Census> {
-    let edit = ProtocolEdit {
-        preset: preset.map(|p| choice::<Preset>(p, "preset")).transpose()?,
-        b_tilde,
-        ..Default::default()
-    };
-    let base = protocol.map(|p| p.inner).unwrap_or_default();
+    let edit = protocol_edit(preset, fields, "census")?;
+    let base = protocol.map_or_else(Protocol::standard, |p| p.inner);
     let spec = CensusSpec {
         n,
         sizes: self::sizes(sizes)?,
@@ -1192,6 +1166,13 @@ fn run<'py>(
     Ok(d)
 }
 
+/// The protocol's table (what `Protocol.fields()` returns), for the
+/// Python layer's keyword checks and the stubs' test.
+#[pyfunction]
+fn _protocol_fields(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    protocol_fields(py)
+}
+
 /// The names a choice takes, for the Python layer's docstrings and checks.
 #[pyfunction]
 fn _choices(kind: &str) -> PyResult<Vec<&'static str>> {
@@ -1224,6 +1205,7 @@ fn _basins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_map_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_census_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_choices, m)?)?;
+    m.add_function(wrap_pyfunction!(_protocol_fields, m)?)?;
     m.add("GpuError", m.py().get_type::<GpuError>())?;
     m.add("VERSION", env!("CARGO_PKG_VERSION"))?;
     Ok(())

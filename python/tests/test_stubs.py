@@ -9,6 +9,7 @@ import basins
 from basins import _basins
 
 STUB = Path(basins.__file__).with_name("_basins.pyi")
+FIELD_NAMES = [row["name"] for row in _basins.Protocol.fields()]
 
 
 def stub_signatures():
@@ -52,6 +53,10 @@ def test_every_export_has_a_stub_with_the_runtime_parameters():
         runtime_pos = [p.name for p in sig.parameters.values()
                        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
         runtime_kw = [p.name for p in sig.parameters.values() if p.kind == p.KEYWORD_ONLY]
+        if any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
+            # `**fields`: the protocol's fields, which the stub spells out
+            # (generated from the same table) after the named keywords.
+            runtime_kw += FIELD_NAMES
         assert (pos, kw) == (runtime_pos, runtime_kw), name
         checked += 1
     assert checked >= 8

@@ -11,9 +11,10 @@ import pytest
 
 import basins
 
-# About 9.5 s on 2 cores (12 x 12 takes 1 s, too close to the interrupt at
-# 1 s): long enough to be interrupted and to watch.
-SLOW = dict(width=40, height=40)
+# Several seconds on 2 cores under the default protocol (40 x 40 took 9.5 s
+# under `fast`, which costs 4x more a pixel): long enough to be interrupted
+# at 1 s and to watch.
+SLOW = dict(width=80, height=80)
 
 
 @pytest.fixture(autouse=True)
@@ -43,7 +44,7 @@ def test_ctrl_c_raises_keyboard_interrupt_within_a_second():
     timer, sent = interrupt_in(1.0)
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
-        basins.map(basins.Scene(**SLOW), backend="cpu")  # the reference protocol
+        basins.map(basins.Scene(**SLOW), backend="cpu")  # the default protocol
     raised = time.monotonic()
     timer.join()
     assert raised - started < 10, "the map finished before the interrupt"

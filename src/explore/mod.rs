@@ -99,7 +99,7 @@ fn cpu_chunk(threads: usize) -> usize {
 /// stays responsive anyway: the engine's threads run at the OS's normal
 /// priority in chunks of a few pixels per thread, and the UI thread needs
 /// a few ms per frame (frame times with compute on every core:
-/// `basins explore --frame-stats`, README).
+/// `basins explore --frame-stats`, docs/explorer.md).
 pub fn default_cpu_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }

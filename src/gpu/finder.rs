@@ -651,6 +651,9 @@ impl FinderPipeline {
                         v_per_n: reals[n2 + 1],
                         compression_steps: meta.compression_steps(),
                         md_steps: meta.md_steps(),
+                        // The kernels run no tallied effect; the CPU
+                        // post-passes add theirs.
+                        effects: Default::default(),
                     });
                 }
                 received += finished;

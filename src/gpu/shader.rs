@@ -445,7 +445,7 @@ mod tests {
         let sys = System::new(100, Sizes::Mono).unwrap();
         let spec = FinderSpec::new(
             &sys,
-            &Protocol::default(),
+            &Protocol::reference(),
             Precision::F64,
             FinderOptions::default(),
         )
@@ -461,7 +461,7 @@ mod tests {
         let sys = System::new(3, Sizes::Mono).unwrap();
         let spec = FinderSpec::new(
             &sys,
-            &Protocol::default(),
+            &Protocol::reference(),
             Precision::F64,
             FinderOptions::default(),
         );
@@ -493,7 +493,7 @@ mod tests {
         let sys = System::new(4, Sizes::Bi).unwrap();
         let spec = FinderSpec::new(
             &sys,
-            &Protocol::default(),
+            &Protocol::reference(),
             Precision::F64,
             FinderOptions::default(),
         );

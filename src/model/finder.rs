@@ -10,6 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::contact::{self, Wall};
+use super::effects::{Effect, Effects};
 use super::fire::{self, FIRE_AFTER_STEPS, Fire};
 use super::protocol::{DPHI_MIN, PHI_MAX, Protocol};
 use super::system::System;
@@ -81,6 +82,10 @@ pub struct RunResult {
     pub v_per_n: f64,
     pub compression_steps: u64,
     pub md_steps: u64,
+    /// What the protocol's effects did on the way ([`Effects`]); empty for
+    /// a run that needed none.
+    #[serde(default, skip_serializing_if = "Effects::is_empty")]
+    pub effects: Effects,
 }
 
 /// Options that change how the finder works but never what it computes.
@@ -172,6 +177,10 @@ pub struct Finder {
     /// Relaxations minimise by FIRE ([`Finder::by_fire`]); its state,
     /// reset at the start of each.
     fire: Option<Fire>,
+    /// The relaxation under way has been handed to FIRE.
+    fire_counted: bool,
+    /// What the effects did in this run.
+    effects: Effects,
 }
 
 /// Jam confirmations that may restart the compression per trajectory. Under
@@ -256,6 +265,8 @@ impl Finder {
             descending: None,
             strict_k_tol: None,
             fire: None,
+            fire_counted: false,
+            effects: Effects::default(),
         }
     }
 
@@ -470,6 +481,7 @@ impl Finder {
     fn start_relaxation(&mut self) {
         self.relaxing = true;
         self.relax_steps = 0;
+        self.fire_counted = false;
         if let Some(fire) = &mut self.fire {
             *fire = Fire::new(self.dt);
         }
@@ -556,6 +568,9 @@ impl Finder {
     /// FIRE steps, from the damped steps' velocities, until the creep `K/N`
     /// at the forces left is below `K_tol`.
     fn relax_by_fire(&mut self, budget: u64) {
+        if !std::mem::replace(&mut self.fire_counted, true) {
+            self.effects.count(Effect::Fire, 1, 0);
+        }
         let n = self.n();
         let RelaxConstants { b, k_tol, .. } = self.relax_constants();
         let max = self.protocol.max_relax_steps;
@@ -583,6 +598,7 @@ impl Finder {
                 break;
             }
         }
+        self.effects.count(Effect::Fire, 0, steps);
         self.relaxed(steps, k_per_n);
     }
 
@@ -592,6 +608,9 @@ impl Finder {
     pub(crate) fn count_relax_steps(&mut self, steps: u64) {
         self.relax_steps += steps;
         self.md_steps += steps;
+        if self.confirming {
+            self.effects.count(Effect::Confirmation, 0, steps);
+        }
     }
 
     /// After `steps` MD steps of the relaxation under way, the last of
@@ -603,6 +622,9 @@ impl Finder {
         let max = self.protocol.max_relax_steps;
         self.relax_steps += steps;
         self.md_steps += steps;
+        if self.confirming {
+            self.effects.count(Effect::Confirmation, 0, steps);
+        }
         if !k_per_n.is_finite() {
             self.relaxing = false;
             self.status = Status::NonFinite;
@@ -629,6 +651,7 @@ impl Finder {
             self.phi,
             seed,
         );
+        self.effects += descended.effects;
         if descended.md_steps == 0 {
             return v_per_n;
         }
@@ -676,6 +699,7 @@ impl Finder {
             // Relax once more from rest at this phi; `f` holds the forces of
             // the current positions and diameters.
             self.confirming = true;
+            self.effects.count(Effect::Confirmation, 1, 0);
             self.start_relaxation();
             return;
         } else {
@@ -703,6 +727,7 @@ impl Finder {
             v_per_n: self.v_per_n,
             compression_steps: self.compression_steps,
             md_steps: self.md_steps,
+            effects: self.effects,
         }
     }
 }

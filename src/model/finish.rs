@@ -130,10 +130,11 @@ mod tests {
             v_per_n: f64::NAN,
             compression_steps: 3,
             md_steps: 7,
+            effects: Default::default(),
         };
         let out = f64_finish(
             &system,
-            &Protocol::default(),
+            &Protocol::reference(),
             FinderOptions::default(),
             &[0.5; 6],
             bad.clone(),

@@ -3,6 +3,7 @@
 
 pub mod classify;
 pub mod contact;
+pub mod effects;
 pub mod finder;
 pub mod finish;
 pub mod fire;
@@ -14,6 +15,7 @@ pub mod sampling;
 pub mod symmetry;
 pub mod system;
 
+pub use effects::{Effect, Effects};
 pub use finder::{FinderOptions, RunResult, Status, find_packing};
 pub use precision::{F32Protocol, Precision};
 pub use protocol::{Preset, Protocol, ProtocolEdit};

@@ -155,13 +155,13 @@ mod tests {
 
     #[test]
     fn f32_protocol_raises_tolerances_to_floors() {
-        let p = F32Protocol::from_protocol(&Protocol::default());
+        let p = F32Protocol::from_protocol(&Protocol::reference());
         assert_eq!(p.kernel.v_tol, F32Protocol::V_TOL_FLOOR);
         assert_eq!(p.kernel.k_tol, F32Protocol::K_TOL_FLOOR);
         assert_eq!(p.kernel.dphi, 1e-4);
         let under = Protocol {
             b_tilde: 0.1,
-            ..Protocol::default()
+            ..Protocol::reference()
         };
         let p = F32Protocol::from_protocol(&under);
         assert!((p.kernel.k_tol - 1e-14).abs() < 1e-27);
@@ -172,7 +172,7 @@ mod tests {
         let loose = Protocol {
             v_tol: 1e-8,
             k_tol: 1e-10,
-            ..Protocol::default()
+            ..Protocol::reference()
         };
         let p = F32Protocol::from_protocol(&loose);
         assert_eq!(p.kernel.v_tol, 1e-8);

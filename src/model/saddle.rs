@@ -29,8 +29,9 @@
 
 use nalgebra::DMatrix;
 
-use super::classify::{analyze, diameters};
+use super::classify::{CREEPING, analyze, diameters, force_imbalance};
 use super::contact;
+use super::effects::{Effect, Effects};
 use super::finder::{Finder, FinderOptions, RunResult, Status, escape_seed, hash32};
 use super::fire::{self, FIRE_AFTER_STEPS, Fire};
 use super::{Protocol, System};
@@ -172,6 +173,8 @@ pub struct Relaxed {
     pub md_steps: u64,
     /// It reached its step limit before `K_tol`.
     pub capped: bool,
+    /// What it ran: FIRE's share; a descent's checks and descents.
+    pub effects: Effects,
 }
 
 /// How a relaxation at fixed `phi` runs.
@@ -241,12 +244,17 @@ pub fn relax_at(
     // FIRE takes over after `fire_after` damped steps, from the velocities
     // they reached.
     let mut fire: Option<Fire> = None;
+    let mut effects = Effects::default();
     let capped = loop {
         if steps >= how.max_steps {
             break true;
         }
         if how.fire_after.is_some_and(|after| steps >= after) {
-            let fire = fire.get_or_insert_with(|| Fire::new(dt));
+            let fire = fire.get_or_insert_with(|| {
+                effects.count(Effect::Fire, 1, 0);
+                Fire::new(dt)
+            });
+            effects.count(Effect::Fire, 0, 1);
             let sum_f2 = fire.step(&mut x, &mut v, &mut f, |x, f| {
                 forces(x, f);
             });
@@ -293,6 +301,7 @@ pub fn relax_at(
         v_per_n,
         md_steps: steps,
         capped,
+        effects,
     }
 }
 
@@ -325,12 +334,14 @@ pub fn descend(
         v_per_n: contact::energy(positions, &diameters(system, phi)) / system.n() as f64,
         md_steps: 0,
         capped: false,
+        effects: Effects::default(),
     };
     for descent in 0..DESCENTS_PER_ROUND {
         if state.v_per_n < protocol.v_tol {
             break;
         }
         let threshold = descent_threshold(state.v_per_n);
+        state.effects.count(Effect::MatrixCheck, 1, 0);
         let Some((modes, lowest)) = unstable_modes_below(system, &state.positions, phi, threshold)
         else {
             break;
@@ -370,8 +381,12 @@ pub fn descend(
                 fire_after: protocol.fire_resolution.then_some(FIRE_AFTER_STEPS),
             },
         );
+        let mut effects = state.effects;
+        effects += relaxed.effects;
+        effects.count(Effect::Descent, 1, relaxed.md_steps);
         state = Relaxed {
             md_steps: state.md_steps + relaxed.md_steps,
+            effects,
             ..relaxed
         };
         if state.capped {
@@ -379,6 +394,63 @@ pub fn descend(
         }
     }
     state
+}
+
+/// Checks of one settling round ([`Protocol::settle`]): each is a
+/// dynamical-matrix check and at most one relaxation.
+pub const SETTLE_STEPS: u32 = 6;
+
+/// `positions` displaced by `amplitude sigma_s` along a combination (signs
+/// from `seed`) of the soft modes: eigenvectors of the dynamical matrix of
+/// the disks that touch anything, with eigenvalues below
+/// `classify::ZERO_MODE` times the largest. `None` without one.
+pub fn soft_mode_step(
+    system: &System,
+    positions: &[f64],
+    phi: f64,
+    seed: u32,
+    amplitude: f64,
+) -> Option<Vec<f64>> {
+    let sigma = diameters(system, phi);
+    let contacts = contact::contacts(positions, &sigma);
+    let mut touching = vec![false; system.n()];
+    for c in &contacts {
+        match *c {
+            contact::Contact::Pair { i, j } => {
+                touching[i] = true;
+                touching[j] = true;
+            }
+            contact::Contact::Wall { i, .. } => touching[i] = true,
+        }
+    }
+    let members: Vec<usize> = (0..system.n()).filter(|&i| touching[i]).collect();
+    let dim = 2 * members.len();
+    if dim == 0 {
+        return None;
+    }
+    let h = contact::hessian(positions, &sigma, &members);
+    let eigen = DMatrix::from_row_slice(dim, dim, &h).symmetric_eigen();
+    let largest = eigen.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let soft: Vec<usize> = (0..dim)
+        .filter(|&k| eigen.eigenvalues[k] < super::classify::ZERO_MODE * largest)
+        .collect();
+    if soft.is_empty() {
+        return None;
+    }
+    let scale = amplitude * sigma[0] / (soft.len() as f64).sqrt();
+    let mut x = positions.to_vec();
+    for (k, &mode) in soft.iter().enumerate() {
+        let bits = hash32(seed ^ (k as u32).wrapping_mul(0x9e37_79b9));
+        let step = if bits & 1 == 0 { scale } else { -scale };
+        for (slot, &i) in members.iter().enumerate() {
+            x[2 * i] += step * eigen.eigenvectors[(2 * slot, mode)];
+            x[2 * i + 1] += step * eigen.eigenvectors[(2 * slot + 1, mode)];
+        }
+    }
+    for xi in &mut x {
+        *xi = xi.clamp(0.0, 1.0);
+    }
+    Some(x)
 }
 
 /// `result` (a finished trajectory from `initial`), with up to
@@ -412,9 +484,14 @@ pub fn resolve(
 pub struct Resolution {
     seed: u32,
     attempt: u32,
+    /// Soft-mode steps taken ([`Protocol::settle`]): each is
+    /// [`MODE_STEP_GROWTH`] times the last, up to 1000x the first.
+    soft_steps: u32,
     /// Steps of the runs before the one under way.
     compression_steps: u64,
     md_steps: u64,
+    /// What the effects did before the run under way.
+    effects: Effects,
 }
 
 /// What to do with a finished run.
@@ -430,8 +507,10 @@ impl Resolution {
         Resolution {
             seed: escape_seed(initial),
             attempt: 0,
+            soft_steps: 0,
             compression_steps: 0,
             md_steps: 0,
+            effects: Effects::default(),
         }
     }
 
@@ -444,11 +523,23 @@ impl Resolution {
         options: FinderOptions,
         result: RunResult,
     ) -> Next {
-        let result = RunResult {
+        let mut own = result.effects;
+        if self.attempt > 0 {
+            // A resumed run: its compression, beside the descents in it.
+            let compression = result.md_steps.saturating_sub(result.effects.md_steps());
+            own.count(Effect::Retry, 1, compression);
+        }
+        let mut effects = self.effects;
+        effects += own;
+        let mut result = RunResult {
             compression_steps: self.compression_steps + result.compression_steps,
             md_steps: self.md_steps + result.md_steps,
+            effects,
             ..result
         };
+        if protocol.settle {
+            return self.next_settle(system, protocol, options, result);
+        }
         if protocol.saddle_descent {
             return self.next_descent(system, protocol, options, result);
         }
@@ -458,6 +549,7 @@ impl Resolution {
         {
             return Next::Done(result);
         }
+        result.effects.count(Effect::MatrixCheck, 1, 0);
         let Some(mode) = unstable_mode(system, &result.positions, result.phi) else {
             return Next::Done(result);
         };
@@ -492,6 +584,7 @@ impl Resolution {
         self.attempt += 1;
         self.compression_steps = from.compression_steps;
         self.md_steps = from.md_steps;
+        self.effects = from.effects;
         Finder::resume(
             system,
             protocol,
@@ -500,6 +593,108 @@ impl Resolution {
             from.phi,
             self.seed,
         )
+    }
+
+    /// [`Resolution::next`] under [`Protocol::settle`]: the state is checked
+    /// by its dynamical matrix after every relaxation that moved it, and
+    /// gets what it calls for: a descent if it is a saddle, the jam
+    /// confirmation if it still creeps, a step along its soft modes if it
+    /// is at rest but floppy, nothing if it is MS. Once it has left the
+    /// window the compression restarts from it with `dphi_0`.
+    fn next_settle(
+        &mut self,
+        system: &System,
+        protocol: &Protocol,
+        options: FinderOptions,
+        result: RunResult,
+    ) -> Next {
+        if self.attempt >= protocol.saddle_retries || result.status != Status::Jammed {
+            return Next::Done(result);
+        }
+        let phi = result.phi;
+        let b = protocol.b_tilde / system.scale_for_phi(phi);
+        let mut state = result;
+        let absorb = |state: &mut RunResult, relaxed: Relaxed| {
+            state.positions = relaxed.positions;
+            state.v_per_n = relaxed.v_per_n;
+            state.md_steps += relaxed.md_steps;
+            state.effects += relaxed.effects;
+            if relaxed.capped {
+                state.status = Status::RelaxFailed;
+            }
+        };
+        let in_window =
+            |state: &RunResult| (protocol.v_tol..=2.0 * protocol.v_tol).contains(&state.v_per_n);
+        let mut kicked = false;
+        for step in 0..SETTLE_STEPS {
+            if state.status != Status::Jammed || !in_window(&state) {
+                break;
+            }
+            let seed = self.seed
+                ^ (self.attempt * SETTLE_STEPS + step).wrapping_mul(0x85eb_ca6b);
+            // The check: `descend` runs only on a saddle.
+            let descended = descend(system, protocol, options, &state.positions, phi, seed);
+            if descended.effects.descent.runs > 0 {
+                absorb(&mut state, descended);
+                continue;
+            }
+            state.effects += descended.effects;
+            let k_tol = protocol.confirm_k_tol_at_damping();
+            let creeping = force_imbalance(system, &state.positions, phi)
+                .is_some_and(|(imbalance, _)| imbalance > CREEPING);
+            if k_tol > 0.0 && creeping {
+                let confirmed = relax_at(
+                    system,
+                    protocol.dt_tilde,
+                    options,
+                    &state.positions,
+                    phi,
+                    RelaxAt {
+                        b,
+                        k_tol,
+                        min_steps: 0,
+                        max_steps: protocol.max_relax_steps.min(DESCENT_MAX_STEPS),
+                        quench: false,
+                        leave_below: protocol.v_tol,
+                        fire_after: protocol.fire_resolution.then_some(FIRE_AFTER_STEPS),
+                    },
+                );
+                let steps = confirmed.md_steps;
+                absorb(&mut state, confirmed);
+                state.effects.count(Effect::Confirmation, 1, steps);
+                continue;
+            }
+            if analyze(system, &state.positions, phi).stable {
+                return Next::Done(state);
+            }
+            // At rest, no saddle mode to follow, not MS: a floppy network.
+            // Seed its soft modes and compress again, as the mode steps
+            // of `escape` do for a column: the overshoot loads the floppy
+            // mechanism until it buckles.
+            let amplitude = MODE_STEP * MODE_STEP_GROWTH.powi(self.soft_steps.min(3) as i32);
+            self.soft_steps += 1;
+            state.effects.count(Effect::MatrixCheck, 1, 0);
+            let Some(stepped) = soft_mode_step(system, &state.positions, phi, seed, amplitude)
+            else {
+                return Next::Done(state);
+            };
+            state.effects.count(Effect::SoftModes, 1, 0);
+            state.positions = stepped;
+            kicked = true;
+            break;
+        }
+        if state.status != Status::Jammed || (!kicked && in_window(&state)) {
+            return Next::Done(state);
+        }
+        let retry = self
+            .retry(system, protocol, options, &state)
+            .descending(system)
+            .strict(protocol.confirm_k_tol_at_damping());
+        Next::Retry(Box::new(if protocol.fire_resolution {
+            retry.by_fire()
+        } else {
+            retry
+        }))
     }
 
     /// [`Resolution::next`] under [`Protocol::saddle_descent`]: a jammed
@@ -524,6 +719,7 @@ impl Resolution {
             state.positions = relaxed.positions;
             state.v_per_n = relaxed.v_per_n;
             state.md_steps += relaxed.md_steps;
+            state.effects += relaxed.effects;
             if relaxed.capped {
                 state.status = Status::RelaxFailed;
             }
@@ -555,7 +751,9 @@ impl Resolution {
                     fire_after: protocol.fire_resolution.then_some(FIRE_AFTER_STEPS),
                 },
             );
+            let steps = confirmed.md_steps;
             absorb(&mut state, confirmed);
+            state.effects.count(Effect::Confirmation, 1, steps);
         }
         if state.status != Status::Jammed || state.v_per_n >= protocol.v_tol {
             // In the window (or failed): the classification decides.

@@ -52,7 +52,7 @@ pub fn default_grid(base: &Protocol, with_f32: bool) -> Vec<Setting> {
     let b_tilde = base.b_tilde;
     let reference = Protocol {
         b_tilde,
-        ..Protocol::default()
+        ..Protocol::reference()
     };
     let preset = |p: Preset| Protocol {
         b_tilde,
@@ -60,6 +60,9 @@ pub fn default_grid(base: &Protocol, with_f32: bool) -> Vec<Setting> {
     };
     let mut grid = vec![];
     for p in [
+        Preset::Standard,
+        Preset::DescentFire,
+        Preset::Descent,
         Preset::Fast,
         Preset::Escape,
         Preset::Quick,
@@ -201,6 +204,10 @@ pub struct Row {
     pub confirm_k_tol: f64,
     #[serde(default)]
     pub saddle_retries: u32,
+    /// The whole protocol of the row (`None` in tables made before it was
+    /// kept, whose rows name only the knobs above).
+    #[serde(default)]
+    pub settings: Option<Protocol>,
     /// Starts compared (all of them, or the subsample of the halving check).
     pub starts: usize,
     /// Wall time of the whole batch on the report's engine.
@@ -235,6 +242,23 @@ pub struct Row {
     pub p_n_err: f64,
     /// Distinct MS packings reached.
     pub packings: usize,
+    /// Of the starts on which the reference ends MS, the fraction on which
+    /// this setting does not end in the same state: the error where the
+    /// reference has an answer (NaN in tables made before it was kept).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub differ_where_ref_ms: f64,
+    /// Packings the reference reaches and this setting does not, and the
+    /// other way round (catalogue numbers).
+    #[serde(default)]
+    pub packings_only_ref: Vec<usize>,
+    #[serde(default)]
+    pub packings_only_here: Vec<usize>,
+    /// Packings whose probability among this setting's MS ends lies outside
+    /// the 95% Wilson interval of the reference's among its MS ends
+    /// (probabilities over the MS ends, so that the reference's saddles
+    /// do not count against a setting that resolves them).
+    #[serde(default)]
+    pub outside_ref_interval: Vec<usize>,
     /// Indices (into all the starts, row-major for a slice) of the starts
     /// whose final state differs from the reference's.
     #[serde(default)]
@@ -385,6 +409,33 @@ fn compare(
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     let packings = pc.iter().filter(|&&p| p > 0.0).count();
+    let counts = |finals: &[&Final]| {
+        let mut counts = vec![0usize; catalogue_packings];
+        for p in finals.iter().filter_map(|f| f.packing) {
+            counts[p] += 1;
+        }
+        counts
+    };
+    let (cr, cc) = (counts(reference), counts(&cand_refs));
+    let (ms_r, ms_c) = (cr.iter().sum::<usize>(), cc.iter().sum::<usize>());
+    let outside_ref_interval = (0..catalogue_packings)
+        .filter(|&k| {
+            let [lo, hi] = crate::study::analysis::wilson_interval(cr[k], ms_r.max(1));
+            let here = cc[k] as f64 / ms_c.max(1) as f64;
+            (cr[k] > 0 || cc[k] > 0) && !(lo..=hi).contains(&here)
+        })
+        .collect();
+    let where_ref_ms = reference.iter().filter(|r| r.end.ms.is_some()).count();
+    let differ_where_ref_ms = differing
+        .iter()
+        .filter(|&&k| {
+            index
+                .iter()
+                .position(|&i| i == k)
+                .is_some_and(|at| reference[at].end.ms.is_some())
+        })
+        .count() as f64
+        / where_ref_ms.max(1) as f64;
     let p = &setting.protocol;
     Row {
         name: setting.name.clone(),
@@ -401,6 +452,7 @@ fn compare(
         escape: p.escape,
         confirm_k_tol: p.confirm_k_tol,
         saddle_retries: p.saddle_retries,
+        settings: Some(*p),
         starts: cand.len(),
         wall_s: wall,
         md_steps_mean: cand.iter().map(|c| c.md_steps as f64).sum::<f64>() / n,
@@ -417,6 +469,14 @@ fn compare(
         },
         p_n_err,
         packings,
+        differ_where_ref_ms,
+        packings_only_ref: (0..catalogue_packings)
+            .filter(|&k| cr[k] > 0 && cc[k] == 0)
+            .collect(),
+        packings_only_here: (0..catalogue_packings)
+            .filter(|&k| cr[k] == 0 && cc[k] > 0)
+            .collect(),
+        outside_ref_interval,
         differing,
         not_jammed,
     }

@@ -767,7 +767,7 @@ mod tests {
                 permutation: 0,
             },
             n: 6,
-            protocol: Protocol::default(),
+            protocol: Protocol::reference(),
             seed: 1,
             backend: "cpu".into(),
             shells: vec![Shell {

@@ -763,7 +763,7 @@ mod tests {
     #[test]
     fn bad_batches_are_refused() {
         let system = System::new(3, crate::model::Sizes::Mono).unwrap();
-        let p = Protocol::default();
+        let p = Protocol::reference();
         assert!(bench(&system, &p, &[0.5; 5], &BenchOptions::default()).is_err());
         assert!(bench(&system, &p, &[], &BenchOptions::default()).is_err());
     }

@@ -427,7 +427,24 @@ fn same_protocol_knobs(a: &Protocol, b: &Protocol) -> bool {
 
 /// The accuracy knobs of `r` are `protocol`'s (`b_tilde` may differ).
 fn same_knobs(r: &Row, protocol: &Protocol, precision: Precision) -> bool {
-    r.precision == precision
+    if let Some(settings) = &r.settings {
+        // Every field of the table but the damping, which the table's
+        // `b_tilde` holds.
+        return r.precision == precision
+            && !r.name.contains("halved")
+            && Protocol {
+                b_tilde: protocol.b_tilde,
+                ..*settings
+            } == *protocol;
+    }
+    // A row of an older table names only these knobs: the fields it does
+    // not name must be off, or it says nothing about this protocol.
+    let unnamed_off = !protocol.damping_scaled_k_tol_matters()
+        && !protocol.saddle_descent
+        && !protocol.fire_resolution
+        && !protocol.settle;
+    unnamed_off
+        && r.precision == precision
         && r.dt_tilde == protocol.dt_tilde
         && r.dphi == protocol.dphi
         && r.k_tol == protocol.k_tol

@@ -20,6 +20,7 @@ use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{CREEPING, Catalogue, Outcome, analyze, force_imbalance};
 use crate::model::finder::Status;
+use crate::model::effects::EffectLine;
 use crate::model::{Precision, Protocol, RunResult, Sizes, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::study::determinacy::{self, Nudging, Share};
@@ -333,6 +334,11 @@ pub struct CensusReport {
     /// gap it must fall in (`None` in reports made before it was kept).
     #[serde(default)]
     pub spectra: Option<SpectrumSeparation>,
+    /// A line per effect of the protocol that runs only where a state calls
+    /// for it: on how many starts it ran and what it cost (empty in
+    /// reports made before they were tallied).
+    #[serde(default)]
+    pub effects: Vec<EffectLine>,
 }
 
 /// The tolerance of "the same packing" beside what justifies it: how far one
@@ -762,6 +768,7 @@ pub fn report_at(
             largest_spread: catalogue.largest_spectrum_spread(),
             closest: catalogue.closest_spectra(SPECTRUM_PAIRS_LISTED),
         }),
+        effects: EffectLine::report(records.iter().map(|r| (&r.effects, r.md_steps))),
     })
 }
 
@@ -924,6 +931,12 @@ impl std::fmt::Display for CensusReport {
                 "S(l): <l> = {:.4}, Gamma fit k = {:.3}, theta = {:.4}",
                 g.mean, g.k, g.theta
             )?;
+        }
+        if self.effects.iter().any(|l| l.runs > 0) {
+            writeln!(f, "effects (each runs only on the states that call for it):")?;
+            for line in &self.effects {
+                writeln!(f, "  {}", line.describe())?;
+            }
         }
         write!(
             f,

@@ -69,6 +69,12 @@ pub struct MapDiff {
     pub changed_unknown: Share,
     /// Pixels determined in both maps (`None` when either has no nudges).
     pub determined_in_both: Option<usize>,
+    /// The pixels where the first map ends mechanically stable and both are
+    /// determined, and how many of them changed: the agreement a protocol
+    /// owes the reference where the reference has an answer (`None` without
+    /// nudges in both).
+    #[serde(default)]
+    pub where_a_ms_determined: Option<Share>,
     /// Row-major, one per pixel.
     #[serde(skip)]
     pub classes: Vec<DiffClass>,
@@ -323,6 +329,28 @@ pub fn diff_unchecked(a: &DiffSide, b: &DiffSide) -> MapDiff {
         changed_determined: count(DiffClass::ChangedDetermined),
         changed_undetermined: count(DiffClass::ChangedUndetermined),
         changed_unknown: count(DiffClass::ChangedUnknown),
+        where_a_ms_determined: both_judged.then(|| {
+            let judged: Vec<&DiffClass> = a
+                .pixels
+                .iter()
+                .zip(&b.pixels)
+                .zip(&classes)
+                .filter(|((p, q), _)| {
+                    p.end.as_ref().is_some_and(|e| e.ms.is_some())
+                        && q.end.is_some()
+                        && p.determined == Some(true)
+                        && q.determined == Some(true)
+                })
+                .map(|(_, c)| c)
+                .collect();
+            Share::of(
+                judged
+                    .iter()
+                    .filter(|c| ***c == DiffClass::ChangedDetermined)
+                    .count(),
+                judged.len(),
+            )
+        }),
         determined_in_both: both_judged.then(|| {
             a.pixels
                 .iter()
@@ -385,6 +413,13 @@ impl std::fmt::Display for MapDiff {
             "  changed where either is undetermined (round-off): {}",
             self.changed_undetermined
         )?;
+        if let Some(share) = &self.where_a_ms_determined {
+            writeln!(
+                f,
+                "  changed where {} is mechanically stable and both are determined: {} of {}",
+                self.a, share.count, share.of
+            )?;
+        }
         if self.changed_unknown.count > 0 || self.determined_in_both.is_none() {
             writeln!(
                 f,

@@ -398,6 +398,9 @@ pub struct MapSummary {
     pub undetermined: Option<Share>,
     /// Pixels run (the rest of `finished` filled by boundary refinement).
     pub computed: usize,
+    /// A line per effect of the protocol that runs only where a state
+    /// calls for it, over the pixels run (their own runs, not the nudged).
+    pub effects: Vec<crate::model::effects::EffectLine>,
 }
 
 impl BasinMap {
@@ -430,6 +433,13 @@ impl BasinMap {
         }
         s.microstates = microstates.len();
         s.packings = packings.len();
+        s.effects = crate::model::effects::EffectLine::report(
+            self.pixels
+                .iter()
+                .filter(|p| !p.filled)
+                .filter_map(|p| p.run.as_ref())
+                .map(|r| (&r.effects, r.md_steps)),
+        );
         let judged: Vec<&Determinacy> = self
             .pixels
             .iter()

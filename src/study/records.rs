@@ -35,6 +35,10 @@ pub struct SampleRecord {
     /// Final positions.
     #[serde(with = "reals")]
     pub positions: Vec<f64>,
+    /// What the protocol's effects did (absent: none, or a record written
+    /// before they were tallied).
+    #[serde(default, skip_serializing_if = "crate::model::Effects::is_empty")]
+    pub effects: crate::model::Effects,
     /// The runs of the start's nudged copies (docs/determinacy.md), their
     /// `index` the nudge number `1..=K`; empty without nudges.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -126,6 +130,7 @@ impl SampleRecord {
             compression_steps: r.compression_steps,
             md_steps: r.md_steps,
             positions: r.positions,
+            effects: r.effects,
             nudged: Vec::new(),
         }
     }
@@ -154,6 +159,7 @@ impl SampleRecord {
             v_per_n: self.v_per_n,
             compression_steps: self.compression_steps,
             md_steps: self.md_steps,
+            effects: self.effects,
         }
     }
 }

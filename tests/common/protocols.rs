@@ -20,7 +20,7 @@ pub fn coarse() -> Protocol {
         k_tol: 1e-16,
         v_tol: 1e-12,
         max_relax_steps: 1_000_000,
-        ..Protocol::default()
+        ..Protocol::reference()
     }
 }
 
@@ -46,7 +46,7 @@ pub fn bounded_n16() -> Protocol {
         k_tol: 1e-10,
         v_tol: 1e-7,
         max_relax_steps: 100_000,
-        ..Protocol::default()
+        ..Protocol::reference()
     }
 }
 
@@ -61,7 +61,7 @@ pub fn bounded() -> Protocol {
         k_tol: 1e-12,
         v_tol: 1e-8,
         max_relax_steps: 1_500,
-        ..Protocol::default()
+        ..Protocol::reference()
     }
 }
 

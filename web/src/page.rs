@@ -1,5 +1,5 @@
 //! Start-up of the page and `window.basins`, the contract that tests and
-//! outside scripts rely on (README, "The web explorer"):
+//! outside scripts rely on (docs/web.md, docs/explorer.md):
 //! - `basins.state()`: `{finished, computed, filled, total, backend, error,
 //!   status}`: `finished` true once every pixel is known; `computed` pixels
 //!   run, `filled` pixels filled by boundary refinement, `total` pixels;

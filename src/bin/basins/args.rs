@@ -3,105 +3,116 @@
 use std::path::Path;
 
 use anyhow::Result;
-use clap::Args;
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{Arg, ArgMatches, Args};
 
 use basins::Choice;
 use basins::backend::{BackendChoice, EngineRequest, Selected};
 use basins::engine::cpu::CpuLanes;
 use basins::gpu::KernelLayout;
 use basins::model::classify::Catalogue;
+use basins::model::protocol::{FIELDS, Value};
 use basins::model::{Precision, Preset, Protocol, ProtocolEdit, Sizes, System};
 use basins::scene::{Scene, SceneEdit};
 
-/// The parser of a library [`Choice`]: its names, each with its help line.
+/// The parser of a library [`Choice`]: its names, each with its help line;
+/// the choices that are not [`Choice::primary`] are accepted but left out
+/// of the list (the flag's help says where they are).
 pub fn choice<T: Choice + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
-    PossibleValuesParser::new(
-        T::ALL
-            .iter()
-            .map(|c| PossibleValue::new(c.name()).help(c.help())),
-    )
+    PossibleValuesParser::new(T::ALL.iter().map(|c| {
+        PossibleValue::new(c.name())
+            .help(c.help())
+            .hide(!c.primary())
+    }))
     .map(|name| T::from_name(&name).expect("clap offers only listed names"))
 }
 
-/// Protocol flags shared by every command; each overrides the preset.
-#[derive(Args, Clone)]
+/// Protocol flags shared by every command: `--preset` and one flag per row
+/// of the protocol's field table ([`FIELDS`]), each overriding the preset.
+/// Built from the table, so a new field is a new flag with its help, range
+/// and defaults.
+#[derive(Clone, Debug, Default)]
 pub struct ProtocolArgs {
-    /// Named protocol (the reference is docs/model.md's defaults; each preset's
-    /// price and error: docs/accuracy.md).
-    #[arg(long, value_parser = choice::<Preset>())]
-    pub preset: Option<Preset>,
-    /// Damping b_tilde = b sigma_s (0.01 inertial ... 10 overdamped).
-    #[arg(long)]
-    pub b_tilde: Option<f64>,
-    /// Time step in units of the small diameter.
-    #[arg(long)]
-    pub dt_tilde: Option<f64>,
-    /// First compression step in packing fraction.
-    #[arg(long)]
-    pub dphi: Option<f64>,
-    /// Kinetic energy per disk that ends a relaxation.
-    #[arg(long)]
-    pub k_tol: Option<f64>,
-    /// Jamming window V_tol <= V/N <= 2 V_tol.
-    #[arg(long)]
-    pub v_tol: Option<f64>,
-    /// MD steps after which a relaxation fails.
-    #[arg(long)]
-    pub max_relax_steps: Option<u64>,
-    /// Saddle-escape kick per relaxation, in units of sigma_s (0 = off, the
-    /// reference and every preset; 1e-9 breaks exact symmetries; see
-    /// docs/accuracy.md).
-    #[arg(long)]
-    pub escape: Option<f64>,
-    /// Jam confirmation: K_tol of one more relaxation before a state counts
-    /// as jammed (0 = off, the reference; see docs/accuracy.md).
-    #[arg(long)]
-    pub confirm_k_tol: Option<f64>,
-    /// Saddle resolutions: how often a jammed state with an unstable mode is
-    /// displaced along it and compressed again (0 = off, the reference; the
-    /// escape preset uses 4; see docs/accuracy.md).
-    #[arg(long)]
-    pub saddle_retries: Option<u32>,
-    /// Scale K_tol and confirm_k_tol with the damping: b_tilde^-4 above 1,
-    /// (b_tilde / 0.1)^2 below 0.1 (true in escape and quick, false in the
-    /// reference; see docs/model.md).
-    #[arg(long)]
-    pub damping_scaled_k_tol: Option<bool>,
-    /// Saddle descent: check jammed states by their dynamical matrix and
-    /// relax saddles at their own curvature's damping, in place of the
-    /// finder's jam confirmation (true in descent, false in the reference
-    /// and the other presets; see docs/accuracy.md).
-    #[arg(long)]
-    pub saddle_descent: Option<bool>,
-    /// Run the saddle resolution's relaxations by FIRE, stopping at the same
-    /// residual force (needs saddle descent; true in descent-fire, false
-    /// elsewhere; see docs/accuracy.md).
-    #[arg(long)]
-    pub fire_resolution: Option<bool>,
+    edit: ProtocolEdit,
 }
 
 impl ProtocolArgs {
     pub fn edit(&self) -> ProtocolEdit {
-        ProtocolEdit {
-            preset: self.preset,
-            b_tilde: self.b_tilde,
-            dt_tilde: self.dt_tilde,
-            dphi: self.dphi,
-            k_tol: self.k_tol,
-            v_tol: self.v_tol,
-            max_relax_steps: self.max_relax_steps,
-            escape: self.escape,
-            confirm_k_tol: self.confirm_k_tol,
-            saddle_retries: self.saddle_retries,
-            damping_scaled_k_tol: self.damping_scaled_k_tol,
-            saddle_descent: self.saddle_descent,
-            fire_resolution: self.fire_resolution,
-        }
+        self.edit
     }
 
     pub fn apply(&self, protocol: Protocol) -> Result<Protocol> {
-        Ok(self.edit().apply(protocol)?)
+        Ok(self.edit.apply(protocol)?)
+    }
+}
+
+impl clap::FromArgMatches for ProtocolArgs {
+    fn from_arg_matches(matches: &ArgMatches) -> Result<Self, clap::Error> {
+        let mut edit = ProtocolEdit::default();
+        edit.preset = matches.get_one::<Preset>("preset").copied();
+        for field in FIELDS {
+            if let Some(&value) = matches.get_one::<Value>(field.name) {
+                edit.set(field.name, value).map_err(|e| {
+                    clap::Error::raw(clap::error::ErrorKind::ValueValidation, e.to_string())
+                })?;
+            }
+        }
+        Ok(ProtocolArgs { edit })
+    }
+
+    fn update_from_arg_matches(&mut self, matches: &ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(matches)?;
+        Ok(())
+    }
+}
+
+impl clap::Args for ProtocolArgs {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        let primary: Vec<String> = Preset::PRIMARY
+            .iter()
+            .map(|p| format!("{} ({})", p.name(), Choice::help(*p)))
+            .collect();
+        let mut cmd = cmd.arg(
+            Arg::new("preset")
+                .long("preset")
+                .value_name("NAME")
+                // Every name is accepted and an unknown one is refused with
+                // all of them; the help shows the two a newcomer needs.
+                .value_parser(|name: &str| {
+                    Preset::from_name(name).ok_or_else(|| {
+                        format!("unknown preset '{name}': expected one of {}", Preset::names())
+                    })
+                })
+                .help("Named protocol: standard (the default) or reference")
+                .long_help(format!(
+                    "Named protocol; the fields below override it.\n{}\n{}",
+                    primary.join("\n"),
+                    Preset::MORE
+                ))
+                .help_heading("Protocol"),
+        );
+        for field in FIELDS {
+            // clap keeps flag names for the life of the program.
+            let flag: &'static str = Box::leak(field.flag().into_boxed_str());
+            cmd = cmd.arg(
+                Arg::new(field.name)
+                    .long(flag)
+                    .value_name(field.kind().placeholder())
+                    .help(field.help)
+                    .long_help(field.long_help())
+                    .help_heading("Protocol")
+                    .value_parser(move |text: &str| {
+                        field
+                            .parse(text)
+                            .map_err(|why| format!("{} = {text} {}", field.name, why.0))
+                    }),
+            );
+        }
+        cmd
+    }
+
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
     }
 }
 
@@ -118,7 +129,7 @@ pub struct EngineArgs {
     #[arg(long, value_parser = choice::<CpuLanes>(), default_value = "auto")]
     pub cpu_lanes: CpuLanes,
     /// GPU kernel precision: f64 (docs/model.md's protocol, the CPU engine's results)
-    /// or f32 (its own looser tolerances, see the README).
+    /// or f32 (its own looser tolerances: docs/model.md, "Precision").
     #[arg(long, value_parser = choice::<Precision>(), default_value = "f64")]
     pub precision: Precision,
     /// GPU kernel layout: thread (one invocation per trajectory, small N),

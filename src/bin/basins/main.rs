@@ -57,6 +57,9 @@ enum Command {
     Explore(commands::explore::ExploreArgs),
     /// Measure the CPU engine's throughput (trajectories/s, MD steps/s) on a scene's slice.
     Bench(commands::bench::BenchArgs),
+    /// The protocol's fields (range, defaults, effect) and the presets, and the
+    /// protocol that a preset and field flags make: what the other commands run.
+    Protocol(commands::protocol::ProtocolCmdArgs),
     /// What accuracy costs in time: the reference and a grid of cheaper settings on
     /// the same starts (a scene's slice or census starts), as a table and a Pareto plot.
     Accuracy(commands::accuracy::AccuracyArgs),
@@ -98,6 +101,7 @@ fn main() {
         Command::Bench(a) => bench::run_bench(a),
         Command::Explore(a) => explore::run_explore(a),
         Command::Accuracy(a) => accuracy::run_accuracy(a),
+        Command::Protocol(a) => protocol::run_protocol(a),
     };
     if let Err(e) = result {
         if matches!(

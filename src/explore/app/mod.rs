@@ -204,6 +204,8 @@ pub struct ExplorerApp {
     determinacy: determinacy::DeterminacyView,
     /// The browser's executors and files; `None` in a native window.
     front: Option<FrontEnd>,
+    /// The protocol fields' text boxes while edited, and the last refusal.
+    protocol_text: controls::ProtocolText,
 }
 
 impl ExplorerApp {
@@ -372,6 +374,7 @@ impl ExplorerApp {
             spare_partners: Vec::new(),
             determinacy: Default::default(),
             front: None,
+            protocol_text: Default::default(),
         };
         if let Some([c, r]) = replay {
             app.start_replay(c, r);

@@ -14,7 +14,7 @@ pub struct AccuracyArgs {
     /// Scene whose slice gives the starts; without one, the paper's Fig. 2 slice.
     pub scene: Option<PathBuf>,
     /// Slice width and height (override the scene's; 12 x 12 fits a few CPU minutes
-    /// per setting, the reference costs ~1.9e7 MD steps per N = 3 start).
+    /// per setting, the reference costs 2.96e7 MD steps per Fig. 2 start).
     #[arg(long)]
     pub width: Option<u32>,
     #[arg(long)]
@@ -103,7 +103,7 @@ pub fn run_accuracy(args: AccuracyArgs) -> Result<()> {
     let b_tilde = args.b_tilde.unwrap_or(scene.protocol.b_tilde);
     let reference = Protocol {
         b_tilde,
-        ..Protocol::default()
+        ..Protocol::reference()
     };
     reference.validate()?;
     let source = match args.census_n {

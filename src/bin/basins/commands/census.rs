@@ -135,8 +135,9 @@ pub struct SweepArgs {
     /// 1e-6 in f32; docs/determinacy.md) and report the undetermined share.
     #[arg(long, value_name = "K", default_value_t = 0)]
     pub nudges: u32,
-    /// Protocol preset (b_tilde comes from --b-tilde).
-    #[arg(long, value_parser = choice::<Preset>(), default_value = "survey")]
+    /// Protocol preset (b_tilde comes from --b-tilde): standard (the
+    /// default) or reference; the others in docs/model.md, "Presets".
+    #[arg(long, value_parser = choice::<Preset>(), default_value = "standard")]
     pub preset: Preset,
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -156,7 +157,7 @@ pub fn run_census(args: CensusArgs) -> Result<()> {
     let spec = CensusSpec {
         n: args.n,
         sizes: args.sizes,
-        protocol: args.protocol.apply(Protocol::default())?,
+        protocol: args.protocol.apply(Protocol::standard())?,
         samples: args.samples,
         seed: args.seed,
         nudges: args.nudges,

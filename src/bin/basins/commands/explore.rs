@@ -6,7 +6,6 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use crate::args::*;
-use basins::model::Preset;
 use basins::paint::ColorMode;
 use basins::scene::Scene;
 use basins::study::refine::Refine;
@@ -61,15 +60,6 @@ pub struct ExploreArgs {
 pub fn run_explore(args: ExploreArgs) -> Result<()> {
     basins::output::check_all([(args.screenshot.as_deref(), "--screenshot")])?;
     let mut scene = Scene::load_or_paper(args.scene.as_deref())?;
-    if args.scene.is_none() && args.protocol.preset.is_none() {
-        // Without a file the explorer opens on `quick`, the cheapest preset
-        // that leaves no N <= 4 start unstable; a scene file keeps its own
-        // protocol.
-        scene.protocol = basins::model::Protocol {
-            b_tilde: scene.protocol.b_tilde,
-            ..Preset::Quick.protocol()
-        };
-    }
     scene = Scene {
         title: scene.title.clone(),
         ..edit_scene(&scene, &args.slice, &args.protocol)?

@@ -159,6 +159,12 @@ pub fn run_map(args: MapArgs) -> Result<()> {
         map.elapsed.as_secs_f64(),
         map.engine
     );
+    if summary.effects.iter().any(|l| l.runs > 0) {
+        println!("effects (each runs only on the states that call for it):");
+        for line in &summary.effects {
+            println!("  {}", line.describe().replace(" starts", " pixels"));
+        }
+    }
     let entropy = basins::study::measures::map_entropy(&map, basins::study::measures::DEFAULT_BOX);
     println!(
         "boundaries: {:.3} of {} boxes of {} px on a boundary, S_b = {:.4}, S_bb = {:.4}",

@@ -11,3 +11,4 @@ pub mod map;
 pub mod measure;
 pub mod neighbours;
 pub mod profile;
+pub mod protocol;

@@ -53,7 +53,7 @@ pub fn run_neighbours(args: NeighboursArgs) -> Result<()> {
         (args.json.as_deref(), "--json"),
     ])?;
     let mut catalogue = Catalogue::load(&args.catalogue)?;
-    let protocol = args.protocol.apply(Protocol::default())?;
+    let protocol = args.protocol.apply(Protocol::standard())?;
     let options = NeighbourOptions {
         radii: if args.radii.is_empty() {
             NeighbourOptions::default_radii()

@@ -49,7 +49,7 @@ pub fn run_profile(args: ProfileArgs) -> Result<()> {
         (args.json.as_deref(), "--json"),
     ])?;
     let mut catalogue = Catalogue::load(&args.catalogue)?;
-    let protocol = args.protocol.apply(Protocol::default())?;
+    let protocol = args.protocol.apply(Protocol::standard())?;
     let radii = if args.radii.is_empty() {
         (0..12)
             .map(|k| 0.005 * 100f64.powf(k as f64 / 11.0))

@@ -1,15 +1,23 @@
-//! The packing-finder protocol: every knob of docs/model.md with its reference default.
+//! The packing-finder protocol: every knob of docs/model.md, the reference
+//! protocol that is the contract, the default protocol (`standard`) and the
+//! other named presets. The fields are declared once, in [`fields`].
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::BasinsError;
 
+pub mod fields;
+
+pub use fields::{FIELD_COUNT, FIELDS, Field, Kind, Range, Value};
+
 /// Parameters of the packing finder (docs/model.md, "Dynamics" and "The packing finder").
 ///
-/// `Protocol::default()` is the reference protocol: two independent
-/// implementations with these values reach the same final packing from the same
-/// initial point. Looser settings are named presets ([`Preset`]), never silent
-/// changes of these defaults.
+/// There is no `Default`: a caller names the protocol it means.
+/// [`Protocol::reference`] is the contract: two independent implementations
+/// with its values reach the same final packing from the same initial
+/// point. [`Protocol::standard`] is what a user who names no protocol gets.
+/// Other settings are named presets ([`Preset`]), never silent changes of
+/// either. Every field has its row in [`fields::FIELDS`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Protocol {
@@ -101,6 +109,16 @@ pub struct Protocol {
     /// took 3.5e8 MD steps of a start (docs/accuracy.md).
     #[serde(default)]
     pub fire_resolution: bool,
+    /// Settle every jammed state of the saddle descent's resolution before
+    /// the classification reads it: the dynamical-matrix check runs again
+    /// after every relaxation that moved the state, the jam confirmation
+    /// runs only on a state that still creeps (a net force on one disk
+    /// above [`super::classify::CREEPING`] of the mean pair force), and a state at
+    /// rest that is neither MS nor a saddle (a zero mode, an empty
+    /// backbone: a floppy network) is displaced along its soft modes and
+    /// relaxed again. Needs [`Protocol::saddle_descent`].
+    #[serde(default)]
+    pub settle: bool,
 }
 
 /// Largest accepted `dt_tilde`: velocity Verlet on a disk pressed by several
@@ -121,8 +139,9 @@ pub const PHI_MAX: f64 = 0.95;
 /// The finder fails (`bisection-stalled`) once `dphi` drops below this.
 pub const DPHI_MIN: f64 = 1e-15;
 
-impl Default for Protocol {
-    fn default() -> Self {
+impl Protocol {
+    /// The reference protocol: docs/model.md's defaults, bit for bit.
+    pub const fn reference() -> Self {
         Protocol {
             b_tilde: 1.0,
             dt_tilde: 0.05,
@@ -136,33 +155,54 @@ impl Default for Protocol {
             damping_scaled_k_tol: false,
             saddle_descent: false,
             fire_resolution: false,
+            settle: false,
         }
+    }
+
+    /// The default protocol ([`Preset::Standard`]), at `b_tilde = 1`.
+    pub fn standard() -> Self {
+        Preset::Standard.protocol()
     }
 }
 
-/// Named protocols. `Reference` is docs/model.md's default; the others trade
-/// accuracy for time, and their looseness is stated here.
+/// Named protocols: `standard` (what a user who names none gets) and
+/// `reference` (the contract of docs/model.md) first; the others trade
+/// accuracy for time or were steps on the way to `standard`, and their
+/// looseness is stated here and measured in docs/accuracy.md. docs/model.md
+/// has the one table of all of them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Preset {
-    /// The reference protocol of docs/model.md (~1.9e7 MD steps per N = 3 trajectory).
+    /// The default: `descent-fire` with every jammed state settled
+    /// ([`Protocol::settle`]). Saddle-free at every N measured (N = 2 to
+    /// 12 and 100, `b_tilde` 0.01 to 10 at N = 4 and 6), the reference's
+    /// packing wherever the reference reaches one, at `quick`'s cost on
+    /// N = 3 maps and `descent-fire`'s at N >= 8 (docs/accuracy.md).
+    Standard,
+    /// The reference protocol of docs/model.md: the contract, bit for bit.
+    /// It stops on saddles (9.4% of N = 3 census starts on straight columns).
     Reference,
-    /// `dphi = 1e-3`, `K_tol = 1e-20`: ~14x cheaper than the reference. On the
-    /// Fig. 2 slice it reaches the reference's packing (within 1e-6) at every
-    /// pixel the reference jams, but it stops on more wall saddles (N >= 4:
-    /// up to a third of a slice `unstable`), so it undercounts rare packings.
-    Fast,
-    /// `dphi = 1e-2`, `K_tol = 1e-21`, cap 10^7: for censuses. Measured on N = 4
-    /// bidisperse (1,000 starts): all 6 distinct packings and the paper's 136
-    /// microstates, 4.2% unstable, ~3.2e5 MD steps per trajectory (~60x cheaper
-    /// than the reference). The lower `K_tol` lets relaxations outlast the slow
-    /// buckling of wall saddles that stops `fast`; the 10x coarser compression
-    /// moves basin boundaries, so maps made with it differ near boundaries.
-    Survey,
-    /// `Fast` with the relaxation cap at 10^7 MD steps: bounded cost per
-    /// trajectory for tests and previews; saddle trajectories end
-    /// `relax-failed` instead of escaping.
-    Preview,
+    /// `Descent` with the resolution's long relaxations finished by FIRE
+    /// ([`Protocol::fire_resolution`]): the same first runs, so the same
+    /// saddles met, left in fewer MD steps along flat valleys (N = 100:
+    /// 6.0e6 MD steps a start against 3.5e7). Not `descent` bit for bit: a
+    /// saddle may be left down another valley (1 of 300 N = 10 starts).
+    #[serde(rename = "descent-fire")]
+    DescentFire,
+    /// `Quick` with saddle descent ([`Protocol::saddle_descent`]) in place
+    /// of the finder's jam confirmation and the mode steps: jammed states
+    /// are checked by their dynamical matrix, saddles relaxed at their own
+    /// curvature's damping. For large N, where `quick`'s confirmation
+    /// creeps for ~1e7 MD steps on saddles at the prestress scale and its
+    /// mode steps do not leave them (docs/accuracy.md).
+    Descent,
+    /// `Escape` at `dt_tilde = 0.2` (4x the reference's step): ~4x cheaper
+    /// than `escape`, 92x than the reference on the Fig. 2 slice. There (at
+    /// `b_tilde` 1, 0.1 and 0.01) and on the N = 4 slice (at 1) no more
+    /// starts differ from the reference than with `escape`, `phi_J` within
+    /// the same 1.5e-9 (docs/accuracy.md); the step stays far inside the
+    /// velocity-Verlet limit ([`DT_TILDE_MAX`]). Not saddle-free from N = 6.
+    Quick,
     /// `Fast` with jam confirmation (`confirm_k_tol = 1e-25`, the reference's
     /// `K_tol`): a state is jammed only if it stays in the jamming window
     /// through one more relaxation at the reference tolerance; this catches
@@ -171,34 +211,26 @@ pub enum Preset {
     /// mode (a straight column) is displaced along it and compressed again.
     /// Outside `0.1 <= b_tilde <= 1` both tolerances shrink with the
     /// damping ([`Protocol::damping_scaled_k_tol`]).
-    /// docs/accuracy.md has the measured price and error.
     Escape,
-    /// `Escape` at `dt_tilde = 0.2` (4x the reference's step): ~4x cheaper
-    /// than `escape`, 92x than the reference on the Fig. 2 slice. There (at
-    /// `b_tilde` 1, 0.1 and 0.01) and on the N = 4 slice (at 1) no more
-    /// starts differ from the reference than with `escape`, `phi_J` within
-    /// the same 1.5e-9 (docs/accuracy.md); the step stays far inside the
-    /// velocity-Verlet limit ([`DT_TILDE_MAX`]).
-    Quick,
-    /// `Quick` with saddle descent ([`Protocol::saddle_descent`]) in place
-    /// of the finder's jam confirmation and the mode steps: jammed states
-    /// are checked by their dynamical matrix, saddles relaxed at their own
-    /// curvature's damping. For large N, where `quick`'s confirmation
-    /// creeps for ~1e7 MD steps on saddles at the prestress scale and its
-    /// mode steps do not leave them (docs/accuracy.md).
-    Descent,
-    /// `Descent` with the resolution's long relaxations finished by FIRE
-    /// ([`Protocol::fire_resolution`]): the same first runs, so the same
-    /// saddles met, left in fewer MD steps along flat valleys (N = 100:
-    /// 6.0e6 MD steps a start against 3.5e7). Not `descent` bit for bit: a
-    /// saddle may be left down another valley (1 of 300 N = 10 starts).
-    #[serde(rename = "descent-fire")]
-    DescentFire,
+    /// `dphi = 1e-3`, `K_tol = 1e-20`: 23x cheaper than the reference on the
+    /// Fig. 2 slice, where it reaches the reference's packing (within 1e-6)
+    /// at every pixel the reference jams, but it stops on more wall saddles
+    /// (N >= 4: up to a third of a slice `unstable`).
+    Fast,
+    /// `dphi = 1e-2`, `K_tol = 1e-21`, cap 10^7: an early census preset.
+    /// It stops on saddles (1.7% of N = 6 starts) and loses packings (65 of
+    /// N = 6's 80 in 17,000 starts); the 10x coarser compression moves basin
+    /// boundaries.
+    Survey,
+    /// `Fast` with the relaxation cap at 10^7 MD steps: bounded cost per
+    /// trajectory for tests and previews; saddle trajectories end
+    /// `relax-failed` instead of escaping.
+    Preview,
 }
 
 impl Preset {
     pub fn protocol(self) -> Protocol {
-        let reference = Protocol::default();
+        let reference = Protocol::reference();
         match self {
             Preset::Reference => reference,
             Preset::Fast => Protocol {
@@ -239,81 +271,143 @@ impl Preset {
                 fire_resolution: true,
                 ..Preset::Descent.protocol()
             },
+            Preset::Standard => Protocol {
+                settle: true,
+                ..Preset::DescentFire.protocol()
+            },
         }
     }
 
     pub fn name(self) -> &'static str {
         match self {
+            Preset::Standard => "standard",
             Preset::Reference => "reference",
+            Preset::DescentFire => "descent-fire",
+            Preset::Descent => "descent",
+            Preset::Quick => "quick",
+            Preset::Escape => "escape",
             Preset::Fast => "fast",
             Preset::Survey => "survey",
             Preset::Preview => "preview",
-            Preset::Escape => "escape",
-            Preset::Quick => "quick",
-            Preset::Descent => "descent",
-            Preset::DescentFire => "descent-fire",
         }
     }
+
+    /// The presets a newcomer is shown: the default and the contract.
+    pub const PRIMARY: [Preset; 2] = [Preset::Standard, Preset::Reference];
+
+    /// Where the whole list lives, for help lines that show only
+    /// [`Preset::PRIMARY`].
+    pub const MORE: &'static str =
+        "more presets (descent-fire, descent, quick, escape, fast, survey, preview): docs/model.md, \"Presets\"";
 }
 
 impl crate::Choice for Preset {
     const ALL: &'static [Self] = &[
+        Preset::Standard,
         Preset::Reference,
+        Preset::DescentFire,
+        Preset::Descent,
+        Preset::Quick,
+        Preset::Escape,
         Preset::Fast,
         Preset::Survey,
         Preset::Preview,
-        Preset::Escape,
-        Preset::Quick,
-        Preset::Descent,
-        Preset::DescentFire,
     ];
     fn name(self) -> &'static str {
         Preset::name(self)
     }
     fn help(self) -> &'static str {
         match self {
-            Preset::Reference => "the reference protocol (docs/model.md's defaults)",
-            Preset::Fast => "dphi 1e-3, K_tol 1e-20: ~14x cheaper, stops on more wall saddles",
-            Preset::Survey => "dphi 1e-2, K_tol 1e-21, cap 1e7: for censuses",
-            Preset::Preview => "fast with a 1e7-step relaxation cap: bounded cost",
+            Preset::Standard => {
+                "the default: saddle-free at every N, the reference's packings where it has them, at the cost of the cheapest preset that is"
+            }
+            Preset::Reference => {
+                "docs/model.md's protocol, the contract; stops on saddles (9.4% of N = 3 census starts)"
+            }
+            Preset::DescentFire => "standard without settling: unstable at N = 12 (2 of 600)",
+            Preset::Descent => "descent-fire without FIRE: 6x its cost at N = 100",
+            Preset::Quick => "escape at dt_tilde 0.2: unstable from N = 6 (N = 8: 2%)",
             Preset::Escape => "fast + jam confirmation + saddle resolution",
-            Preset::Quick => {
-                "escape at dt_tilde 0.2: the cheapest preset with no unstable start in the \
-                 N <= 4 censuses; unstable at N = 6 (1 in 50,000), N = 8 (2-4%) and \
-                 N = 100 (2 of 4 starts: use descent or descent-fire)"
-            }
-            Preset::Descent => {
-                "quick with saddles checked by the dynamical matrix and descended at their own curvature: for large N"
-            }
-            Preset::DescentFire => {
-                "descent with the resolution's relaxations finished by FIRE after 1e5 damped steps: the same first runs, N = 100 at 6e6 MD steps a start"
-            }
+            Preset::Fast => "dphi 1e-3, K_tol 1e-20: stops on wall saddles from N = 4",
+            Preset::Survey => "dphi 1e-2, K_tol 1e-21, cap 1e7: loses packings (N = 6: 65 of 80)",
+            Preset::Preview => "fast with a 1e7-step relaxation cap: bounded cost",
         }
+    }
+    fn primary(self) -> bool {
+        Preset::PRIMARY.contains(&self)
     }
 }
 
 /// A preset and the fields that override it: what the CLI's protocol flags,
-/// the Python keywords and a scene's `[protocol]` table each say.
+/// the Python keywords and a scene's `[protocol]` table each say, one
+/// optional value per row of [`FIELDS`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ProtocolEdit {
     /// Replaces every accuracy knob; `b_tilde` stays the protocol's own
     /// (the damping is the physics under study, not an accuracy knob).
     pub preset: Option<Preset>,
-    pub b_tilde: Option<f64>,
-    pub dt_tilde: Option<f64>,
-    pub dphi: Option<f64>,
-    pub k_tol: Option<f64>,
-    pub v_tol: Option<f64>,
-    pub max_relax_steps: Option<u64>,
-    pub escape: Option<f64>,
-    pub confirm_k_tol: Option<f64>,
-    pub saddle_retries: Option<u32>,
-    pub damping_scaled_k_tol: Option<bool>,
-    pub saddle_descent: Option<bool>,
-    pub fire_resolution: Option<bool>,
+    values: [Option<Value>; FIELD_COUNT],
 }
 
 impl ProtocolEdit {
+    /// An edit that names `preset` and changes nothing else.
+    pub fn preset(preset: Preset) -> Self {
+        ProtocolEdit {
+            preset: Some(preset),
+            ..Default::default()
+        }
+    }
+
+    /// Set the field `name` (a flag's spelling too) to `value`, checked
+    /// against its row; an unknown name lists the fields.
+    pub fn set(&mut self, name: &str, value: Value) -> Result<(), BasinsError> {
+        let k = FIELDS
+            .iter()
+            .position(|f| Some(f) == fields::field(name))
+            .ok_or_else(|| {
+                BasinsError::invalid(format!(
+                    "no protocol field named '{name}' (the fields: {})",
+                    fields::names()
+                ))
+            })?;
+        FIELDS[k].check(value).map_err(|why| {
+            BasinsError::invalid(format!(
+                "protocol field {} = {value} {}",
+                FIELDS[k].name, why.0
+            ))
+        })?;
+        self.values[k] = Some(value);
+        Ok(())
+    }
+
+    /// This edit with `name` set to `value` ([`ProtocolEdit::set`]).
+    pub fn with(mut self, name: &str, value: Value) -> Result<Self, BasinsError> {
+        self.set(name, value)?;
+        Ok(self)
+    }
+
+    /// The value given for `name`, if any.
+    pub fn get(&self, name: &str) -> Option<Value> {
+        let field = fields::field(name)?;
+        FIELDS
+            .iter()
+            .position(|f| f == field)
+            .and_then(|k| self.values[k])
+    }
+
+    /// The fields given, with their values, in [`FIELDS`]' order.
+    pub fn given(&self) -> impl Iterator<Item = (&'static Field, Value)> + '_ {
+        FIELDS
+            .iter()
+            .zip(&self.values)
+            .filter_map(|(f, v)| v.map(|v| (f, v)))
+    }
+
+    /// Whether it names no preset and sets no field.
+    pub fn is_empty(&self) -> bool {
+        self.preset.is_none() && self.values.iter().all(Option::is_none)
+    }
+
     /// `protocol` with the preset, then every given field, applied; refused
     /// (naming the field) when the result cannot run.
     pub fn apply(&self, protocol: Protocol) -> Result<Protocol, BasinsError> {
@@ -326,32 +420,8 @@ impl ProtocolEdit {
             },
             None => protocol,
         };
-        let set = |v: Option<f64>, t: &mut f64| {
-            if let Some(v) = v {
-                *t = v;
-            }
-        };
-        set(self.b_tilde, &mut protocol.b_tilde);
-        set(self.dt_tilde, &mut protocol.dt_tilde);
-        set(self.dphi, &mut protocol.dphi);
-        set(self.k_tol, &mut protocol.k_tol);
-        set(self.v_tol, &mut protocol.v_tol);
-        set(self.escape, &mut protocol.escape);
-        set(self.confirm_k_tol, &mut protocol.confirm_k_tol);
-        if let Some(m) = self.max_relax_steps {
-            protocol.max_relax_steps = m;
-        }
-        if let Some(r) = self.saddle_retries {
-            protocol.saddle_retries = r;
-        }
-        if let Some(d) = self.damping_scaled_k_tol {
-            protocol.damping_scaled_k_tol = d;
-        }
-        if let Some(d) = self.saddle_descent {
-            protocol.saddle_descent = d;
-        }
-        if let Some(f) = self.fire_resolution {
-            protocol.fire_resolution = f;
+        for (field, value) in self.given() {
+            (field.set)(&mut protocol, value);
         }
         protocol.validate()?;
         Ok(protocol)
@@ -397,6 +467,12 @@ impl Protocol {
         }
     }
 
+    /// Whether [`Protocol::damping_scaled_k_tol`] changes anything at this
+    /// damping.
+    pub fn damping_scaled_k_tol_matters(&self) -> bool {
+        self.k_tol_factor() != 1.0
+    }
+
     /// `confirm_k_tol` times [`Protocol::k_tol_factor`].
     pub fn confirm_k_tol_at_damping(&self) -> f64 {
         self.confirm_k_tol * self.k_tol_factor()
@@ -404,56 +480,13 @@ impl Protocol {
 
     /// Refuse values the finder cannot run with, naming the field.
     pub fn validate(&self) -> Result<(), BasinsError> {
-        let positive = [
-            ("b_tilde", self.b_tilde),
-            ("dt_tilde", self.dt_tilde),
-            ("dphi", self.dphi),
-            ("k_tol", self.k_tol),
-            ("v_tol", self.v_tol),
-        ];
-        for (name, value) in positive {
-            if !value.is_finite() {
-                return Err(BasinsError::invalid(format!(
-                    "protocol field {name} = {value} is not a finite number"
-                )));
-            }
-            if value <= 0.0 {
-                return Err(BasinsError::invalid(format!(
-                    "protocol field {name} = {value} must be positive"
-                )));
-            }
+        for field in FIELDS {
+            let value = (field.get)(self);
+            field.check(value).map_err(|why| {
+                BasinsError::invalid(format!("protocol field {} = {value} {}", field.name, why.0))
+            })?;
         }
-        if self.dt_tilde > DT_TILDE_MAX {
-            return Err(BasinsError::invalid(format!(
-                "protocol field dt_tilde = {} is above the stability limit {DT_TILDE_MAX} of the velocity-Verlet step",
-                self.dt_tilde
-            )));
-        }
-        if self.dphi > 0.1 {
-            return Err(BasinsError::invalid(format!(
-                "protocol field dphi = {} is too large (at most 0.1)",
-                self.dphi
-            )));
-        }
-        if !(self.escape.is_finite() && (0.0..=ESCAPE_MAX).contains(&self.escape)) {
-            return Err(BasinsError::invalid(format!(
-                "protocol field escape = {} must be in [0, {ESCAPE_MAX:e}] (a seed for buckling, far below the overlaps of V_tol)",
-                self.escape
-            )));
-        }
-        if !(self.confirm_k_tol.is_finite() && self.confirm_k_tol >= 0.0) {
-            return Err(BasinsError::invalid(format!(
-                "protocol field confirm_k_tol = {} must be 0 (off) or positive",
-                self.confirm_k_tol
-            )));
-        }
-        if self.saddle_retries > 4 * SADDLE_RETRIES {
-            return Err(BasinsError::invalid(format!(
-                "protocol field saddle_retries = {} is above {}",
-                self.saddle_retries,
-                4 * SADDLE_RETRIES
-            )));
-        }
+        // The rules between fields: each effect that builds on another.
         if self.saddle_descent && self.saddle_retries == 0 {
             return Err(BasinsError::invalid(
                 "protocol field saddle_descent needs saddle_retries >= 1 (the descent rounds it may take; it replaces the finder's jam confirmation)",
@@ -464,9 +497,9 @@ impl Protocol {
                 "protocol field fire_resolution needs saddle_descent (FIRE finishes the long relaxations of the saddle descent's resolution)",
             ));
         }
-        if self.max_relax_steps == 0 {
+        if self.settle && !self.saddle_descent {
             return Err(BasinsError::invalid(
-                "protocol field max_relax_steps must be at least 1",
+                "protocol field settle needs saddle_descent (it settles the states of the saddle descent's resolution)",
             ));
         }
         Ok(())
@@ -475,45 +508,32 @@ impl Protocol {
     /// The preset whose accuracy knobs these are, if any. `b_tilde` is the
     /// physics being studied, not an accuracy knob, so it may differ.
     pub fn preset_name(&self) -> Option<&'static str> {
-        <Preset as crate::Choice>::ALL
-            .iter()
-            .copied()
-            .find(|p| {
-                Protocol {
-                    b_tilde: self.b_tilde,
-                    ..p.protocol()
-                } == *self
-            })
-            .map(Preset::name)
+        self.preset().map(Preset::name)
     }
 
-    /// One line for reports: preset name (or "custom") and every value.
+    /// [`Protocol::preset_name`]'s preset.
+    pub fn preset(&self) -> Option<Preset> {
+        <Preset as crate::Choice>::ALL.iter().copied().find(|p| {
+            Protocol {
+                b_tilde: self.b_tilde,
+                ..p.protocol()
+            } == *self
+        })
+    }
+
+    /// One line for reports: the preset (or "custom"), then `name=value`
+    /// of every field whose effect is on, as a scene or a flag spells it.
     pub fn describe(&self) -> String {
+        let factor = self.k_tol_factor();
         format!(
-            "{} (b_tilde={}, dt_tilde={}, dphi={:e}, K_tol={:e}, V_tol={:e}, max_relax_steps={:e}{})",
+            "{} ({}{})",
             self.preset_name().unwrap_or("custom"),
-            self.b_tilde,
-            self.dt_tilde,
-            self.dphi,
-            self.k_tol,
-            self.v_tol,
-            self.max_relax_steps as f64,
-            [
-                (self.escape > 0.0).then(|| format!(", escape={:e}", self.escape)),
-                (self.confirm_k_tol > 0.0)
-                    .then(|| format!(", confirm_K_tol={:e}", self.confirm_k_tol)),
-                (self.saddle_retries > 0)
-                    .then(|| format!(", saddle_retries={}", self.saddle_retries)),
-                self.damping_scaled_k_tol.then(|| {
-                    format!(", damping-scaled K_tol (x{:.3e} here)", self.k_tol_factor())
-                }),
-                self.saddle_descent.then(|| ", saddle descent".to_string()),
-                self.fire_resolution
-                    .then(|| ", resolution by FIRE".to_string()),
-            ]
-            .into_iter()
-            .flatten()
-            .collect::<String>()
+            self.describe_fields().join(", "),
+            if factor != 1.0 {
+                format!("; k_tol and confirm_k_tol x{factor:.3e} at this damping")
+            } else {
+                String::new()
+            }
         )
     }
 }
@@ -524,7 +544,7 @@ mod tests {
 
     #[test]
     fn default_is_the_reference_protocol() {
-        let p = Protocol::default();
+        let p = Protocol::reference();
         assert_eq!(p.b_tilde, 1.0);
         assert_eq!(p.dt_tilde, 0.05);
         assert_eq!(p.dphi, 1e-4);
@@ -537,7 +557,7 @@ mod tests {
     #[test]
     fn the_damping_scaled_k_tol_changes_nothing_between_0_1_and_1() {
         let quick = Preset::Quick.protocol();
-        assert!(quick.damping_scaled_k_tol && !Protocol::default().damping_scaled_k_tol);
+        assert!(quick.damping_scaled_k_tol && !Protocol::reference().damping_scaled_k_tol);
         for b_tilde in [0.1, 0.3, 1.0] {
             let p = Protocol { b_tilde, ..quick };
             assert_eq!((p.relax_k_tol(), p.relax_confirm_k_tol()), (1e-20, 1e-25));
@@ -561,7 +581,7 @@ mod tests {
         );
         let reference = Protocol {
             b_tilde: 10.0,
-            ..Protocol::default()
+            ..Protocol::reference()
         };
         assert_eq!(reference.relax_k_tol(), 1e-25);
     }
@@ -570,12 +590,12 @@ mod tests {
     fn bad_values_are_named() {
         let p = Protocol {
             b_tilde: f64::NAN,
-            ..Protocol::default()
+            ..Protocol::reference()
         };
         assert!(p.validate().unwrap_err().to_string().contains("b_tilde"));
         let p = Protocol {
             dt_tilde: 2.0,
-            ..Protocol::default()
+            ..Protocol::reference()
         };
         assert!(p.validate().unwrap_err().to_string().contains("stability"));
     }
