@@ -509,7 +509,8 @@ impl ProtocolFile {
         };
         let mut protocol = preset.protocol();
         for (key, value) in &self.fields {
-            let at = |message: String| src.error(&value.span(), &format!("protocol.{key}"), message);
+            let at =
+                |message: String| src.error(&value.span(), &format!("protocol.{key}"), message);
             let field = FIELDS.iter().find(|f| f.name == key).ok_or_else(|| {
                 at(format!(
                     "unknown protocol field: expected preset or one of {}",
@@ -558,9 +559,10 @@ impl ProtocolFile {
             {
                 message.push_str(&format!(", which preset {} leaves off", named.get_ref()));
             }
-            let given = self.fields.iter().find(|(name, _)| {
-                message.contains(&format!("field {name} "))
-            });
+            let given = self
+                .fields
+                .iter()
+                .find(|(name, _)| message.contains(&format!("field {name} ")));
             match given {
                 Some((name, value)) => {
                     src.error(&value.span(), &format!("protocol.{name}"), message)

@@ -37,7 +37,9 @@ fn probe_protocol() -> Protocol {
     for field in FIELDS {
         edit.set(field.name, probe(field)).unwrap();
     }
-    let p = edit.apply(Protocol::reference()).expect("the probes are valid together");
+    let p = edit
+        .apply(Protocol::reference())
+        .expect("the probes are valid together");
     for field in FIELDS {
         // A switch has two values: its probe differs from the preset the
         // probes are applied to (the reference); every other probe differs
@@ -61,7 +63,14 @@ fn every_field_survives_a_cli_flag_override() {
     let expected = probe_protocol();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_basins"));
     cmd.args(["census", "--n", "2", "--sizes", "bi", "--samples", "1"])
-        .args(["--backend", "cpu", "--threads", "1", "--preset", "reference"])
+        .args([
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+            "--preset",
+            "reference",
+        ])
         .arg("--json")
         .arg(&json);
     for field in FIELDS {
@@ -147,7 +156,10 @@ fn every_field_survives_a_scene_file() {
     let e = Scene::parse(&bad, Path::new("bad.toml"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("protocol.settle") && e.contains("true or false"), "{e}");
+    assert!(
+        e.contains("protocol.settle") && e.contains("true or false"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -99,7 +99,9 @@ impl Effect {
                 "a floppy state at rest displaced along its soft modes, then compressed again"
             }
             Effect::Retry => "the compression restarted from a state that left the window",
-            Effect::Fire => "a relaxation of the resolution still running after 1e5 steps, finished by FIRE",
+            Effect::Fire => {
+                "a relaxation of the resolution still running after 1e5 steps, finished by FIRE"
+            }
         }
     }
 
@@ -330,7 +332,13 @@ mod tests {
         assert_eq!(lines.len(), Effect::TALLIED.len());
         let mut sum = a;
         sum += b;
-        assert_eq!(sum.descent, Tally { runs: 3, md_steps: 400 });
+        assert_eq!(
+            sum.descent,
+            Tally {
+                runs: 3,
+                md_steps: 400
+            }
+        );
         assert_eq!(sum.md_steps(), 1000);
     }
 }

@@ -630,8 +630,7 @@ impl Resolution {
             if state.status != Status::Jammed || !in_window(&state) {
                 break;
             }
-            let seed = self.seed
-                ^ (self.attempt * SETTLE_STEPS + step).wrapping_mul(0x85eb_ca6b);
+            let seed = self.seed ^ (self.attempt * SETTLE_STEPS + step).wrapping_mul(0x85eb_ca6b);
             // The check: `descend` runs only on a saddle.
             let descended = descend(system, protocol, options, &state.positions, phi, seed);
             if descended.effects.descent.runs > 0 {

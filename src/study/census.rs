@@ -19,8 +19,8 @@ use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{CREEPING, Catalogue, Outcome, analyze, force_imbalance};
-use crate::model::finder::Status;
 use crate::model::effects::EffectLine;
+use crate::model::finder::Status;
 use crate::model::{Precision, Protocol, RunResult, Sizes, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::study::determinacy::{self, Nudging, Share};
@@ -933,7 +933,10 @@ impl std::fmt::Display for CensusReport {
             )?;
         }
         if self.effects.iter().any(|l| l.runs > 0) {
-            writeln!(f, "effects (each runs only on the states that call for it):")?;
+            writeln!(
+                f,
+                "effects (each runs only on the states that call for it):"
+            )?;
             for line in &self.effects {
                 writeln!(f, "  {}", line.describe())?;
             }

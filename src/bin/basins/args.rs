@@ -80,7 +80,10 @@ impl clap::Args for ProtocolArgs {
                 // all of them; the help shows the two a newcomer needs.
                 .value_parser(|name: &str| {
                     Preset::from_name(name).ok_or_else(|| {
-                        format!("unknown preset '{name}': expected one of {}", Preset::names())
+                        format!(
+                            "unknown preset '{name}': expected one of {}",
+                            Preset::names()
+                        )
                     })
                 })
                 .help("Named protocol: standard (the default) or reference")

@@ -508,7 +508,8 @@ mod tests {
                 (field.get)(&p).same_as(match field.kind() {
                     Kind::Real => Value::Real(1e-7 * (k + 1) as f64),
                     Kind::Count => Value::Count(k as u64 + 1),
-                    Kind::Switch => Value::Switch(!matches!(field.reference(), Value::Switch(true))),
+                    Kind::Switch =>
+                        Value::Switch(!matches!(field.reference(), Value::Switch(true))),
                 }),
                 "{} was overwritten by a later field",
                 field.name
@@ -522,7 +523,11 @@ mod tests {
             for p in [Protocol::reference(), Protocol::standard()] {
                 let v = (field.get)(&p);
                 let text = v.to_string();
-                assert!(field.parse(&text).unwrap().same_as(v), "{}: {text}", field.name);
+                assert!(
+                    field.parse(&text).unwrap().same_as(v),
+                    "{}: {text}",
+                    field.name
+                );
             }
         }
         let max = field("max_relax_steps").unwrap();

@@ -297,8 +297,7 @@ impl Preset {
 
     /// Where the whole list lives, for help lines that show only
     /// [`Preset::PRIMARY`].
-    pub const MORE: &'static str =
-        "more presets (descent-fire, descent, quick, escape, fast, survey, preview): docs/model.md, \"Presets\"";
+    pub const MORE: &'static str = "more presets (descent-fire, descent, quick, escape, fast, survey, preview): docs/model.md, \"Presets\"";
 }
 
 impl crate::Choice for Preset {
