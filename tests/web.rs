@@ -397,7 +397,8 @@ fn fig2_text() -> String {
 fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
     let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let text = fig2_text();
-    assert!(text.contains("preset = \"fast\"") && text.contains("width = 32"));
+    // The shipped scene runs the default protocol, as the page does.
+    assert!(!text.contains("preset =") && text.contains("width = 32"));
     let browser = browser_map_is_native(&text, "fig2");
     // basins.png() (the page's download): byte for byte the PNG `basins map`
     // writes for this map, its title naming the page's engine as the CSV's
@@ -523,7 +524,6 @@ fn a_malformed_link_is_refused_with_the_parsers_message_and_the_default_scene() 
 fn the_webgpu_map_differs_from_native_f64_on_no_pixel_determined_in_both() {
     let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let text = fig2_text()
-        .replace("preset = \"fast\"", "preset = \"quick\"")
         .replace("width = 32", "width = 12")
         .replace("height = 32", "height = 12\nnudges = 4");
     assert!(text.contains("nudges = 4") && text.contains("width = 12"));

@@ -143,22 +143,18 @@ impl Tally {
     }
 }
 
-/// What every tallied effect did on one trajectory. Zero tallies are not
-/// written, so a run that needed none (every `reference` run) records `{}`.
+/// What every tallied effect did on one trajectory. Every tally is written,
+/// zero or not: the web page's workers exchange results as postcard, which
+/// is not self-describing, so a skipped field would shift every byte after
+/// it. Records written before the tallies existed read as all zero.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Effects {
-    #[serde(skip_serializing_if = "Tally::is_zero")]
     pub matrix_check: Tally,
-    #[serde(skip_serializing_if = "Tally::is_zero")]
     pub descent: Tally,
-    #[serde(skip_serializing_if = "Tally::is_zero")]
     pub confirmation: Tally,
-    #[serde(skip_serializing_if = "Tally::is_zero")]
     pub soft_modes: Tally,
-    #[serde(skip_serializing_if = "Tally::is_zero")]
     pub retry: Tally,
-    #[serde(skip_serializing_if = "Tally::is_zero")]
     pub fire: Tally,
 }
 

@@ -82,9 +82,9 @@ pub struct RunResult {
     pub v_per_n: f64,
     pub compression_steps: u64,
     pub md_steps: u64,
-    /// What the protocol's effects did on the way ([`Effects`]); empty for
-    /// a run that needed none.
-    #[serde(default, skip_serializing_if = "Effects::is_empty")]
+    /// What the protocol's effects did on the way ([`Effects`]); all zero
+    /// for a run that needed none. Always written (postcard, see `Effects`).
+    #[serde(default)]
     pub effects: Effects,
 }
 
