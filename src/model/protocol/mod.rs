@@ -541,8 +541,11 @@ impl Protocol {
 mod tests {
     use super::*;
 
+    /// The contract: docs/model.md's reference protocol, every field, with
+    /// every effect off; it is what `--preset reference` gives, and never
+    /// what a user who names no preset gets.
     #[test]
-    fn default_is_the_reference_protocol() {
+    fn the_reference_is_model_mds_protocol_and_not_the_default() {
         let p = Protocol::reference();
         assert_eq!(p.b_tilde, 1.0);
         assert_eq!(p.dt_tilde, 0.05);
@@ -550,7 +553,12 @@ mod tests {
         assert_eq!(p.k_tol, 1e-25);
         assert_eq!(p.v_tol, 1e-16);
         assert_eq!(p.max_relax_steps, 1_000_000_000);
+        assert_eq!((p.escape, p.confirm_k_tol, p.saddle_retries), (0.0, 0.0, 0));
+        assert!(!(p.damping_scaled_k_tol || p.saddle_descent || p.fire_resolution || p.settle));
         assert_eq!(p.preset_name(), Some("reference"));
+        assert_eq!(Preset::Reference.protocol(), p);
+        assert_ne!(Protocol::standard(), p);
+        assert_eq!(Protocol::standard().preset_name(), Some("standard"));
     }
 
     #[test]
