@@ -22,30 +22,32 @@ pub use fields::{FIELD_COUNT, FIELDS, Field, Kind, Range, Value};
 #[serde(deny_unknown_fields)]
 pub struct Protocol {
     /// Dimensionless damping `b_tilde = b sigma_s` (`m = eps = 1`).
-    /// Default `1`. The paper spans 0.01 (underdamped, inertial) to 10 (close to
+    /// `1` in both `reference` and `standard`. The paper spans 0.01 (underdamped, inertial) to 10 (close to
     /// steepest descent); basins change shape with it.
     pub b_tilde: f64,
     /// Time step in units of the small diameter, `dt = dt_tilde sigma_s`.
-    /// Default `0.05`. A contact's period is about `2 pi sigma_s`, so 0.05 resolves
+    /// Reference `0.05` (`standard` 0.2). A contact's period is about `2 pi sigma_s`, so 0.05 resolves
     /// it with ~125 steps; values above [`DT_TILDE_MAX`] are refused as unstable.
     pub dt_tilde: f64,
-    /// First compression step `dphi_0` in packing fraction. Default `1e-4`.
+    /// First compression step `dphi_0` in packing fraction. Reference `1e-4`
+    /// (`standard` 1e-3).
     /// Halved at every reversal of the bisection.
     pub dphi: f64,
     /// A relaxation ends when the kinetic energy per disk `K/N` falls below this
-    /// (energy units `eps`). Default `1e-25`. Looser values stop on saddles.
+    /// (energy units `eps`). Reference `1e-25` (`standard` 1e-20, with the
+    /// dynamical-matrix check behind it). Looser values alone stop on saddles.
     pub k_tol: f64,
     /// Jamming window: the finder stops when `V_tol <= V/N <= 2 V_tol`.
-    /// Default `1e-16`, i.e. overlaps of order `1e-8` of a diameter.
+    /// `1e-16` in both, i.e. overlaps of order `1e-8` of a diameter.
     pub v_tol: f64,
     /// A relaxation that has not met `k_tol` after this many MD steps fails
-    /// (`relax-failed`). Default `10^9`: saddles along walls need ~10^8.
+    /// (`relax-failed`). `10^9` in both: saddles along walls need ~10^8.
     pub max_relax_steps: u64,
     /// Saddle escape: at the start of every relaxation that has contacts, each
     /// coordinate moves by `escape * sigma_s * u`, `u` in `[-1, 1)` from a hash
     /// of the trajectory's initial position, the compression step and the
     /// coordinate (deterministic per trajectory, the same on CPU and GPU).
-    /// Default `0` (off: the reference protocol). A seed of `1e-9` gives the
+    /// `0` (off) in `reference` and `standard`. A seed of `1e-9` gives the
     /// buckling mode of a wall saddle an amplitude that loose `K_tol` values
     /// cannot wait for; see `docs/accuracy.md` for what it buys.
     #[serde(default)]
@@ -54,7 +56,7 @@ pub struct Protocol {
     /// jammed, relax it once more, from rest at the same `phi`, until
     /// `K/N < confirm_k_tol`; only a state still in the jamming window is
     /// jammed, otherwise the compression restarts from it with `dphi_0`.
-    /// Default `0` (off: the reference protocol). A loose `K_tol` ends
+    /// Reference `0` (off; `standard` 1e-25). A loose `K_tol` ends
     /// relaxations while a disk still creeps (residual forces of order
     /// `b sqrt(2 N K_tol)`); the confirmation catches those states at the cost
     /// of one tight relaxation per trajectory. See `docs/accuracy.md`.
@@ -64,8 +66,8 @@ pub struct Protocol {
     /// mechanically stable and has an unstable mode (a straight column that
     /// must buckle) is displaced along that mode by `1e-6 sigma_s` and
     /// compressed again, up to this many times ([`super::saddle`]; CPU, f64,
-    /// a post-pass of both engines). Default `0` (off: the reference
-    /// protocol, which stops on such saddles like every `K_tol` does).
+    /// a post-pass of both engines). Reference `0` (off: it stops on such
+    /// saddles like every `K_tol` does; `standard` 8).
     #[serde(default)]
     pub saddle_retries: u32,
     /// Damping-scaled stopping rule: relaxations end at `K_tol` times
@@ -79,8 +81,8 @@ pub struct Protocol {
     /// 1, 0% at 0.1), 31% and 29% at 0.03 and 0.01 (one packing, the one
     /// with two rattlers, lost entirely); scaled, 2.0%, 1.3%, 0% and 0%.
     /// Holding the residual force (`b_tilde^-2`) was not enough (12%, 14%).
-    /// Default `false` (the reference); on in `escape` and `quick`, whose
-    /// measurements between 0.1 and 1 it leaves as they were.
+    /// Off in the reference, on in `standard` (and every preset from
+    /// `escape` on); between 0.1 and 1 it changes nothing.
     #[serde(default)]
     pub damping_scaled_k_tol: bool,
     /// Saddle descent ([`super::saddle`], `descent` preset): a jammed state
@@ -93,8 +95,8 @@ pub struct Protocol {
     /// they run against the force, until it leaves the window; the
     /// compression then restarts from it with `dphi_0`. A state without an
     /// unstable mode gets the jam confirmation (`confirm_k_tol`, at the
-    /// protocol's damping) there. Up to `saddle_retries` rounds. Default
-    /// `false` (the reference, and every preset but `descent`).
+    /// protocol's damping) there. Up to `saddle_retries` rounds. Off in
+    /// the reference, on in `standard`.
     #[serde(default)]
     pub saddle_descent: bool,
     /// A relaxation of the saddle resolution (a descent, its jam
@@ -104,9 +106,9 @@ pub struct Protocol {
     /// same residual force: the `K/N` a damped relaxation would creep at,
     /// `sum F^2 / (2 b^2 N) < K_tol`. The first run, which decides the
     /// basin, is unchanged, and so is every relaxation that ends sooner.
-    /// Needs [`Protocol::saddle_descent`]. Default `false` (every preset but
-    /// `descent-fire`): at N = 100 one damped relaxation down a flat valley
-    /// took 3.5e8 MD steps of a start (docs/accuracy.md).
+    /// Needs [`Protocol::saddle_descent`]. Off in the reference, on in
+    /// `standard` and `descent-fire`: at N = 100 one damped relaxation down
+    /// a flat valley took 3.5e8 MD steps of a start (docs/accuracy.md).
     #[serde(default)]
     pub fire_resolution: bool,
     /// Settle every jammed state of the saddle descent's resolution before
@@ -116,7 +118,8 @@ pub struct Protocol {
     /// above [`super::classify::CREEPING`] of the mean pair force), and a state at
     /// rest that is neither MS nor a saddle (a zero mode, an empty
     /// backbone: a floppy network) is displaced along its soft modes and
-    /// relaxed again. Needs [`Protocol::saddle_descent`].
+    /// relaxed again. Needs [`Protocol::saddle_descent`]. Off in the
+    /// reference, on in `standard` only.
     #[serde(default)]
     pub settle: bool,
 }
