@@ -58,4 +58,5 @@ def test_the_descent_fire_preset_is_descent_with_fire_and_pickles():
     assert not descent.fire_resolution
     assert basins.Protocol("descent", fire_resolution=True) == fire
     assert pickle.loads(pickle.dumps(fire)) == fire
-    assert "resolution by FIRE" in fire.describe()
+    assert "fire_resolution=true" in fire.describe()
+    assert "fire_resolution" not in descent.describe()
