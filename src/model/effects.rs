@@ -295,19 +295,38 @@ impl EffectLine {
 mod tests {
     use super::*;
 
+    /// Every tally is written, zero or not, and reads back; a record from
+    /// before the tallies (`{}`) reads as none; a stray key is refused.
     #[test]
-    fn zero_tallies_are_not_written_and_read_back() {
+    fn every_tally_is_written_and_read_back() {
         let mut e = Effects::default();
-        assert_eq!(serde_json::to_string(&e).unwrap(), "{}");
         e.count(Effect::Descent, 2, 1000);
         e.count(Effect::MatrixCheck, 3, 0);
         let text = serde_json::to_string(&e).unwrap();
-        assert_eq!(
-            text,
-            r#"{"matrix_check":{"runs":3,"md_steps":0},"descent":{"runs":2,"md_steps":1000}}"#
-        );
+        for effect in Effect::TALLIED {
+            let key = format!("\"{}\"", effect.name().replace('-', "_"));
+            assert!(text.contains(&key), "{key} missing from {text}");
+        }
         assert_eq!(serde_json::from_str::<Effects>(&text).unwrap(), e);
+        assert_eq!(
+            serde_json::from_str::<Effects>("{}").unwrap(),
+            Effects::default()
+        );
         assert!(serde_json::from_str::<Effects>(r#"{"nonsense":{}}"#).is_err());
+    }
+
+    /// The page's workers send results as postcard, which has no field
+    /// names: a field skipped when zero once shifted every byte after it
+    /// ("a Web Worker's answer does not decode"). Mixed zero and non-zero
+    /// tallies must survive it.
+    #[test]
+    fn tallies_survive_a_format_without_field_names() {
+        let mut e = Effects::default();
+        e.count(Effect::Retry, 1, 600);
+        e.count(Effect::Fire, 4, 70);
+        let bytes = postcard::to_allocvec(&(e, 7u32, Effects::default(), 9u64)).unwrap();
+        let back: (Effects, u32, Effects, u64) = postcard::from_bytes(&bytes).unwrap();
+        assert_eq!(back, (e, 7, Effects::default(), 9));
     }
 
     #[test]
