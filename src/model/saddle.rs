@@ -177,6 +177,20 @@ pub struct Relaxed {
     pub effects: Effects,
 }
 
+impl Relaxed {
+    /// The state after this relaxation: its positions and volume, its MD
+    /// steps and effects added, and `relax-failed` if it hit its cap.
+    fn absorb_into(self, state: &mut RunResult) {
+        state.positions = self.positions;
+        state.v_per_n = self.v_per_n;
+        state.md_steps += self.md_steps;
+        state.effects += self.effects;
+        if self.capped {
+            state.status = Status::RelaxFailed;
+        }
+    }
+}
+
 /// How a relaxation at fixed `phi` runs.
 #[derive(Clone, Copy, Debug)]
 pub struct RelaxAt {
@@ -614,15 +628,6 @@ impl Resolution {
         let phi = result.phi;
         let b = protocol.b_tilde / system.scale_for_phi(phi);
         let mut state = result;
-        let absorb = |state: &mut RunResult, relaxed: Relaxed| {
-            state.positions = relaxed.positions;
-            state.v_per_n = relaxed.v_per_n;
-            state.md_steps += relaxed.md_steps;
-            state.effects += relaxed.effects;
-            if relaxed.capped {
-                state.status = Status::RelaxFailed;
-            }
-        };
         let in_window =
             |state: &RunResult| (protocol.v_tol..=2.0 * protocol.v_tol).contains(&state.v_per_n);
         let mut kicked = false;
@@ -634,7 +639,7 @@ impl Resolution {
             // The check: `descend` runs only on a saddle.
             let descended = descend(system, protocol, options, &state.positions, phi, seed);
             if descended.effects.descent.runs > 0 {
-                absorb(&mut state, descended);
+                descended.absorb_into(&mut state);
                 continue;
             }
             state.effects += descended.effects;
@@ -659,7 +664,7 @@ impl Resolution {
                     },
                 );
                 let steps = confirmed.md_steps;
-                absorb(&mut state, confirmed);
+                confirmed.absorb_into(&mut state);
                 state.effects.count(Effect::Confirmation, 1, steps);
                 continue;
             }
@@ -714,17 +719,8 @@ impl Resolution {
         let phi = result.phi;
         let seed = self.seed ^ self.attempt.wrapping_mul(0x85eb_ca6b);
         let mut state = result;
-        let absorb = |state: &mut RunResult, relaxed: Relaxed| {
-            state.positions = relaxed.positions;
-            state.v_per_n = relaxed.v_per_n;
-            state.md_steps += relaxed.md_steps;
-            state.effects += relaxed.effects;
-            if relaxed.capped {
-                state.status = Status::RelaxFailed;
-            }
-        };
         let descended = descend(system, protocol, options, &state.positions, phi, seed);
-        absorb(&mut state, descended);
+        descended.absorb_into(&mut state);
         let threshold = descent_threshold(state.v_per_n);
         if state.status == Status::Jammed
             && state.v_per_n >= protocol.v_tol
@@ -751,7 +747,7 @@ impl Resolution {
                 },
             );
             let steps = confirmed.md_steps;
-            absorb(&mut state, confirmed);
+            confirmed.absorb_into(&mut state);
             state.effects.count(Effect::Confirmation, 1, steps);
         }
         if state.status != Status::Jammed || state.v_per_n >= protocol.v_tol {
