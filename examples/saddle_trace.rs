@@ -12,10 +12,12 @@
 //! `SADDLE_TRACE_CHUNK=STEPS` the state every STEPS MD steps of a round.
 
 use basins::Choice;
+use basins::model::FinderOptions;
 use basins::model::classify::{analyze, force_imbalance};
 use basins::model::contact::Contact;
-use basins::model::finder::{Finder, FinderOptions};
-use basins::model::saddle::{Next, Resolution, all_disk_spectrum, unstable_modes};
+use basins::model::descent::{all_disk_spectrum, unstable_modes};
+use basins::model::finder::Finder;
+use basins::model::saddle::{Next, Resolution};
 use basins::model::sampling::random_start;
 use basins::model::{Preset, RunResult, Sizes, System};
 

@@ -117,7 +117,14 @@ def main():
     p.add_argument("--dist", default=os.path.join(ROOT, "web/dist"))
     p.add_argument("--basins", default=os.path.join(ROOT, "target/release/basins"))
     p.add_argument("--patience", type=float, default=1200, help="seconds to wait for the page")
+    p.add_argument("--chromium-arg", action="append", default=[],
+                   help="one more Chromium argument (repeatable), e.g. --js-flags=--no-liftoff")
+    p.add_argument("--first-visit", action="store_true",
+                   help="the default page as a new visitor opens it (no address parameters, "
+                        "WebGPU on) against `basins map` with no scene, every core")
     a = p.parse_args()
+    if a.first_visit:
+        return first_visit(a)
 
     work = tempfile.mkdtemp(prefix="basins-web-bench-")
     text = scene_text(a.size, a.preset)
@@ -140,23 +147,7 @@ def main():
     try:
         url = (f"http://127.0.0.1:{port}/?workers={a.workers}&backend={a.backend}"
                f"#scene={urllib.parse.quote(text, safe='')}")
-        t0 = time.time()
-        browser.open(url)
-        first = None
-        while True:
-            state = browser.eval("return window.basins ? window.basins.state() : null;")
-            now = time.time() - t0
-            if state:
-                if state.get("error"):
-                    sys.exit(f"the page failed: {state['error']}")
-                if first is None and state.get("computed", 0) > 0:
-                    first = now
-                if state.get("finished"):
-                    break
-            if now > a.patience:
-                sys.exit(f"the page did not finish within {a.patience} s: {state}")
-            time.sleep(0.1)
-        finished = now
+        first, finished, state = poll_until_finished(browser, url, a.patience)
         page_csv = browser.eval("return window.basins.csv();")
         lanes = browser.eval("return window.basins.lanes ? window.basins.lanes() : null;")
         backend = state.get("backend")
@@ -173,6 +164,123 @@ def main():
           f"({finished / native_s:.2f}x native)")
     print("CSV: " + ("equal to native but for # backend" if same else "DIFFERS from native"))
     return 0 if same or a.backend != "cpu" else 1
+
+
+def poll_until_finished(browser, url, patience):
+    """Open `url`; seconds to the first computed pixel, to the finished map, and the last state."""
+    t0 = time.time()
+    browser.open(url)
+    first = None
+    while True:
+        state = browser.eval("return window.basins ? window.basins.state() : null;")
+        now = time.time() - t0
+        if state:
+            if state.get("error"):
+                sys.exit(f"the page failed: {state['error']}")
+            if first is None and state.get("computed", 0) > 0:
+                first = now
+            if state.get("finished"):
+                return first, now, state
+        if now > patience:
+            sys.exit(f"the page did not finish within {patience} s: {state}")
+        time.sleep(0.1)
+
+
+def transfer_bytes(dist):
+    """What a first visit downloads, raw and under gzip -9 (a compressing server)."""
+    import gzip
+    raw = packed = 0
+    for folder, _, files in os.walk(dist):
+        for name in files:
+            with open(os.path.join(folder, name), "rb") as f:
+                data = f.read()
+            raw += len(data)
+            packed += len(gzip.compress(data, 9))
+    return raw, packed
+
+
+def chromium_cpu():
+    """CPU seconds so far of each kind of Chromium process (renderer: the
+    page and its workers; gpu-process: drawing, SwiftShader; browser: the rest)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                args = f.read().split(b"\0")
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if not args or b"chrom" not in args[0]:
+            continue
+        kind = next((a.split(b"=", 1)[1].decode() for a in args if a.startswith(b"--type=")),
+                    "browser")
+        kind = {"renderer": "renderer (page, workers)", "gpu-process": "gpu-process (drawing)"}.get(
+            kind, kind)
+        out[kind] = out.get(kind, 0.0) + (int(fields[11]) + int(fields[12])) / tick
+    return out
+
+
+def workers_summary(spans, end_ms):
+    """Each worker's busy time, jobs and first job, from `basins.workerSpans()`."""
+    lines = []
+    for w in sorted({s[0] for s in spans}):
+        mine = [s for s in spans if s[0] == w and s[4] == s[4]]
+        busy = sum(s[4] - s[3] for s in mine)
+        first = min((s[3] for s in mine), default=float("nan"))
+        longest = max((s[4] - s[3] for s in mine), default=0)
+        lines.append(f"worker {w}: {len(mine)} jobs, busy {busy / 1e3:.2f} s of "
+                     f"{(end_ms - first) / 1e3:.2f} s from its first job at {first / 1e3:.2f} s, "
+                     f"longest {longest / 1e3:.2f} s")
+    return "\n".join(lines)
+
+
+def first_visit(a):
+    """The default page, no parameters, against `basins map` of the same default scene."""
+    work = tempfile.mkdtemp(prefix="basins-web-first-")
+    native_csv = os.path.join(work, "native.csv")
+    t = time.time()
+    subprocess.run([a.basins, "map", "--refine", "boundary", "--backend", "cpu",
+                    "--data", native_csv, "-o", os.path.join(work, "native.png")],
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    native_s = time.time() - t
+    port = serve(a.dist)
+    browser = WebDriver(["--headless=new", "--no-sandbox", "--window-size=1280,820",
+                         "--disable-dev-shm-usage", "--enable-unsafe-webgpu"] + a.chromium_arg)
+    try:
+        before = chromium_cpu()
+        first, finished, state = poll_until_finished(browser, f"http://127.0.0.1:{port}/",
+                                                     a.patience)
+        after = chromium_cpu()
+        page_csv = browser.eval("return window.basins.csv();")
+        cores = browser.eval("return navigator.hardwareConcurrency;")
+        timeline = browser.eval("return window.basins.timeline();")
+        spans = browser.eval("return window.basins.workerSpans();")
+    finally:
+        browser.close()
+    with open(native_csv) as f:
+        same = without_backend(f.read()) == without_backend(page_csv)
+    with open(os.path.join(work, "page.csv"), "w") as f:
+        f.write(page_csv)
+    raw, packed = transfer_bytes(a.dist)
+    print(f"first visit of the default page ({work}), {cores} logical cores")
+    print(f"native basins map (the default scene, --refine boundary --backend cpu): {native_s:.1f} s")
+    print(f"page ({state.get('backend')}): first pixel {first:.1f} s, finished {finished:.1f} s")
+    print(f"status: {state.get('status')}")
+    print("start-up: " + ", ".join(f"{what} {ms / 1e3:.2f} s" for what, ms in timeline))
+    print(f"page thread: {state.get('frames')} frames, {state.get('uiMs', 0) / 1e3:.2f} s building them")
+    print(workers_summary(spans, finished * 1e3))
+    print("CPU while the page ran: " + ", ".join(
+        f"{kind} {after[kind] - before.get(kind, 0.0):.2f} s" for kind in sorted(after)))
+    with open(os.path.join(work, "spans.json"), "w") as f:
+        json.dump(spans, f)
+    print(f"ratio: {finished / native_s:.2f}x native")
+    print(f"transfer: {raw} bytes, {packed} bytes under gzip -9")
+    print("CSV: " + ("equal to native but for # backend" if same else "DIFFERS from native"))
+    return 0 if same else 1
 
 
 if __name__ == "__main__":

@@ -13,6 +13,12 @@
 //!   the same small batch and takes the faster, saying which and both rates;
 //! - whenever `auto` does not take the GPU f64 engine it says why in
 //!   [`Selected::note`].
+//!
+//! The rule itself is [`route`], a pure function of the backend, the
+//! precision and what is known of the adapter, so that a front end with
+//! engines of its own (the browser page, whose WebGPU and Web Workers are
+//! not `Engine`s here) follows it too, with the same
+//! [`calibration_batch`] and [`Rates`].
 
 use std::sync::Arc;
 
@@ -21,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use crate::engine::Engine;
 use crate::engine::cpu::{CpuEngine, CpuLanes};
 use crate::error::BasinsError;
-use crate::gpu::{GpuContext, GpuEngine, GpuOptions, KernelLayout};
+use crate::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout};
 use crate::model::Precision;
 use crate::paint::{CpuPainter, PixelPainter};
 
@@ -95,15 +101,110 @@ impl Selected {
     }
 }
 
+/// What a chooser knows of the adapter it could compute on: the native
+/// adapter wgpu picks, or a browser's WebGPU adapter (which has no f64).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AdapterFacts {
+    /// Name, backend and device type, for notes.
+    pub describe: String,
+    /// A software rasteriser (lavapipe, SwiftShader): the CPU engine on the
+    /// same cores is faster.
+    pub software: bool,
+    /// Whether the f64 kernels can run.
+    pub f64: bool,
+}
+
+impl AdapterFacts {
+    pub fn of(ctx: &GpuContext) -> AdapterFacts {
+        AdapterFacts {
+            describe: ctx.describe(),
+            software: ctx.is_cpu(),
+            f64: ctx.has_f64(),
+        }
+    }
+}
+
+/// Where a backend and precision send the work: [`route`]'s answer.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Route {
+    /// The CPU engine (f64); the note says why when `auto` chose it.
+    Cpu { note: Option<String> },
+    /// The GPU engine at `precision`.
+    Gpu {
+        precision: Precision,
+        note: Option<String>,
+    },
+    /// A hardware adapter without f64: time its f32 engine (with the f64
+    /// finish) against the CPU engine on [`calibration_batch`] and take
+    /// the faster ([`Rates::route`]).
+    Measure { adapter: String },
+}
+
+/// The one rule (see the module doc) for every front end: the CLI, the
+/// explorer and the browser page. `adapter` is asked only when the rule
+/// needs it (so `cpu` never opens a GPU device); its error says why there
+/// is none.
+pub fn route(
+    backend: BackendChoice,
+    precision: Precision,
+    adapter: impl FnOnce() -> Result<AdapterFacts, String>,
+) -> Result<Route, BasinsError> {
+    let f64_refused = |facts: &AdapterFacts| {
+        BasinsError::Gpu(format!(
+            "f64 precision requested but adapter {} lacks SHADER_F64; use precision f32 (the f32 kernel with the f64 finish)",
+            facts.describe
+        ))
+    };
+    match backend {
+        BackendChoice::Cpu if precision == Precision::F32 => Err(BasinsError::invalid(
+            "the CPU engine runs in f64 only: use the GPU backend for f32",
+        )),
+        BackendChoice::Cpu => Ok(Route::Cpu { note: None }),
+        BackendChoice::Gpu => {
+            let facts = adapter().map_err(BasinsError::Gpu)?;
+            if precision == Precision::F64 && !facts.f64 {
+                return Err(f64_refused(&facts));
+            }
+            Ok(Route::Gpu {
+                precision,
+                note: None,
+            })
+        }
+        BackendChoice::Auto if precision == Precision::F32 => {
+            adapter().map_err(|e| {
+                BasinsError::Gpu(format!(
+                    "f32 runs on the GPU engine only, and it cannot run: {e}"
+                ))
+            })?;
+            Ok(Route::Gpu {
+                precision,
+                note: None,
+            })
+        }
+        BackendChoice::Auto => Ok(match adapter() {
+            Err(e) => Route::Cpu {
+                note: Some(format!("backend auto: {e}; using the CPU engine")),
+            },
+            Ok(facts) if facts.software => Route::Cpu {
+                note: Some(format!(
+                    "backend auto: the only adapter is a software one ({}); using the CPU engine, which is faster here (backend gpu forces it)",
+                    facts.describe
+                )),
+            },
+            Ok(facts) if facts.f64 => Route::Gpu {
+                precision,
+                note: None,
+            },
+            Ok(facts) => Route::Measure {
+                adapter: facts.describe,
+            },
+        }),
+    }
+}
+
 /// Pick the engine for `request` (see the module doc for the rule).
 pub fn select(request: &EngineRequest) -> Result<Selected, BasinsError> {
-    let precision = request.precision;
     let cpu = |note: Option<String>| -> Result<Selected, BasinsError> {
-        if precision == Precision::F32 {
-            return Err(BasinsError::invalid(
-                "the CPU engine runs in f64 only: use the GPU backend for f32",
-            ));
-        }
         Ok(Selected {
             engine: Box::new(CpuEngine {
                 lanes: request.lanes.resolve()?,
@@ -113,79 +214,60 @@ pub fn select(request: &EngineRequest) -> Result<Selected, BasinsError> {
             gpu: None,
         })
     };
-    let gpu = || -> Result<(GpuEngine, Arc<GpuContext>), BasinsError> {
-        let options = GpuOptions {
-            precision,
-            layout: request.layout,
-            ..Default::default()
+    let mut opened: Option<Arc<GpuContext>> = None;
+    let route = route(request.backend, request.precision, || {
+        let ctx = match &request.device {
+            Some(ctx) => Arc::clone(ctx),
+            None => Arc::new(GpuContext::new(DeviceRequest::default()).map_err(|e| e.to_string())?),
         };
-        let engine = match &request.device {
-            Some(ctx) => GpuEngine::with_context(Arc::clone(ctx), options)?,
-            None => GpuEngine::new(options)?,
-        };
-        let context = engine.context().clone();
-        Ok((engine, context))
+        let facts = AdapterFacts::of(&ctx);
+        opened = Some(ctx);
+        Ok(facts)
+    })?;
+    let gpu_at = |precision: Precision, context: &Arc<GpuContext>| {
+        GpuEngine::with_context(
+            Arc::clone(context),
+            GpuOptions {
+                precision,
+                layout: request.layout,
+                ..Default::default()
+            },
+        )
     };
-    let take = |(engine, context): (GpuEngine, Arc<GpuContext>), note| Selected {
-        engine: Box::new(engine),
-        note,
-        gpu: Some(context),
-    };
-    match request.backend {
-        BackendChoice::Cpu => cpu(None),
-        BackendChoice::Gpu => Ok(take(gpu()?, None)),
-        BackendChoice::Auto if precision == Precision::F32 => Ok(take(
-            gpu().map_err(|e| {
-                BasinsError::Gpu(format!(
-                    "f32 runs on the GPU engine only, and it cannot run: {e}"
-                ))
-            })?,
-            None,
-        )),
-        BackendChoice::Auto => match gpu() {
-            Ok((_, ctx)) if ctx.is_cpu() => cpu(Some(format!(
-                "backend auto: the only adapter is a software one ({}); using the CPU engine, which is faster here (--backend gpu forces it)",
-                ctx.describe()
-            ))),
-            Ok(chosen) => Ok(take(chosen, None)),
-            Err(e) => {
-                // An adapter without f64 may still run f32 faster than the
-                // CPU runs f64: measure, never assume.
-                let options = GpuOptions {
-                    precision: Precision::F32,
-                    layout: request.layout,
-                    ..Default::default()
-                };
-                let Ok(f32_engine) = gpu_engine(request.device.as_ref(), options) else {
-                    return cpu(Some(format!("backend auto: {e}; using the CPU engine")));
-                };
-                let context = f32_engine.context().clone();
-                let cpu_selected = cpu(None)?;
-                let race = calibrate(f32_engine, cpu_selected.engine)?;
-                let adapter = context.describe();
-                let rates = format!(
-                    "GPU f32 + f64 finish {:.1} traj/s, CPU engine {:.1} traj/s on {} N = {} quick starts",
-                    race.gpu_per_s, race.cpu_per_s, CALIBRATION_STARTS, CALIBRATION_N
-                );
-                if race.gpu_per_s > race.cpu_per_s {
-                    Ok(Selected {
-                        engine: race.gpu,
-                        note: Some(format!(
-                            "backend auto: {adapter} has no SHADER_F64; using its f32 engine with the f64 finish, faster here ({rates}; --backend cpu forces the CPU)"
-                        )),
-                        gpu: Some(context),
-                    })
-                } else {
-                    Ok(Selected {
-                        engine: race.cpu,
-                        note: Some(format!(
-                            "backend auto: {adapter} has no SHADER_F64 and its f32 engine is slower than the CPU engine here ({rates}); using the CPU engine (--backend gpu --precision f32 forces the GPU)"
-                        )),
-                        gpu: None,
-                    })
-                }
+    let context = || opened.clone().expect("the route opened an adapter");
+    match route {
+        Route::Cpu { note } => cpu(note),
+        Route::Gpu { precision, note } => {
+            let context = context();
+            Ok(Selected {
+                engine: Box::new(gpu_at(precision, &context)?),
+                note,
+                gpu: Some(context),
+            })
+        }
+        Route::Measure { adapter } => {
+            let context = context();
+            let f32_engine = match gpu_at(Precision::F32, &context) {
+                Ok(engine) => engine,
+                Err(e) => return cpu(Some(format!("backend auto: {e}; using the CPU engine"))),
+            };
+            let cpu_selected = cpu(None)?;
+            let rates = calibrate(&f32_engine, cpu_selected.engine.as_ref())?;
+            match rates.route(&adapter) {
+                Route::Gpu { note, .. } => Ok(Selected {
+                    engine: Box::new(f32_engine),
+                    note,
+                    gpu: Some(context),
+                }),
+                measured => Ok(Selected {
+                    note: match measured {
+                        Route::Cpu { note } => note,
+                        _ => None,
+                    },
+                    ..cpu_selected
+                }),
             }
-        },
+        }
     }
 }
 
@@ -194,25 +276,78 @@ pub const CALIBRATION_STARTS: usize = 64;
 /// Disks of the calibration's starts.
 pub const CALIBRATION_N: usize = 3;
 
-/// Both engines after a calibration, with their rates.
-struct Race {
-    gpu: Box<dyn Engine + Send>,
-    cpu: Box<dyn Engine + Send>,
-    gpu_per_s: f64,
-    cpu_per_s: f64,
+/// The calibration's batch: [`CALIBRATION_STARTS`] uniform random starts
+/// of N = [`CALIBRATION_N`] mono disks under `quick` (a fraction of a
+/// second on a CPU core), the same for every front end.
+pub struct CalibrationBatch {
+    pub system: crate::model::System,
+    pub protocol: crate::model::Protocol,
+    /// `2N` coordinates per start, flattened.
+    pub initial: Vec<f64>,
 }
 
-/// Time both engines on the same [`CALIBRATION_STARTS`] uniform random
-/// starts of N = [`CALIBRATION_N`] mono disks under `quick` (a fraction of
-/// a second on a CPU core): whole trajectories, the GPU's kernel build and
-/// f64 finish included, since a real run pays them too.
-fn calibrate(gpu: GpuEngine, cpu: Box<dyn Engine + Send>) -> Result<Race, BasinsError> {
-    use crate::engine::{Batch, Control};
+pub fn calibration_batch() -> CalibrationBatch {
     use crate::model::{Preset, Sizes, System};
-    let system = System::new(CALIBRATION_N, Sizes::Mono)?;
-    let protocol = Preset::Quick.protocol();
-    let initial =
-        crate::model::sampling::random_starts(CALIBRATION_N, 1, 0..CALIBRATION_STARTS as u64);
+    CalibrationBatch {
+        system: System::new(CALIBRATION_N, Sizes::Mono).expect("N = 3 mono is a valid system"),
+        protocol: Preset::Quick.protocol(),
+        initial: crate::model::sampling::random_starts(
+            CALIBRATION_N,
+            1,
+            0..CALIBRATION_STARTS as u64,
+        ),
+    }
+}
+
+/// Both engines' rates on the [`calibration_batch`], whole trajectories:
+/// the GPU's kernel build and f64 finish included, since a real run pays
+/// them too.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rates {
+    pub gpu_per_s: f64,
+    pub cpu_per_s: f64,
+}
+
+impl Rates {
+    pub fn gpu_wins(&self) -> bool {
+        self.gpu_per_s > self.cpu_per_s
+    }
+
+    pub fn describe(&self) -> String {
+        format!(
+            "GPU f32 + f64 finish {:.1} traj/s, CPU engine {:.1} traj/s on {} N = {} quick starts",
+            self.gpu_per_s, self.cpu_per_s, CALIBRATION_STARTS, CALIBRATION_N
+        )
+    }
+
+    /// The engine the measurement chooses on `adapter`, and the note that says why.
+    pub fn route(&self, adapter: &str) -> Route {
+        let rates = self.describe();
+        if self.gpu_wins() {
+            Route::Gpu {
+                precision: Precision::F32,
+                note: Some(format!(
+                    "backend auto: {adapter} has no SHADER_F64; using its f32 engine with the f64 finish, faster here ({rates}; backend cpu forces the CPU)"
+                )),
+            }
+        } else {
+            Route::Cpu {
+                note: Some(format!(
+                    "backend auto: {adapter} has no SHADER_F64 and its f32 engine is slower than the CPU engine here ({rates}); using the CPU engine (backend gpu, precision f32 forces the GPU)"
+                )),
+            }
+        }
+    }
+}
+
+/// Time both engines on the [`calibration_batch`].
+pub fn calibrate(gpu: &GpuEngine, cpu: &dyn Engine) -> Result<Rates, BasinsError> {
+    use crate::engine::{Batch, Control};
+    let CalibrationBatch {
+        system,
+        protocol,
+        initial,
+    } = calibration_batch();
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let control = Control {
         progress: &|_| {},
@@ -228,13 +363,9 @@ fn calibrate(gpu: GpuEngine, cpu: Box<dyn Engine + Send>) -> Result<Race, Basins
         engine.run(&batch, &control)?;
         Ok(CALIBRATION_STARTS as f64 / t.elapsed().as_secs_f64().max(1e-9))
     };
-    let gpu_per_s = rate(&gpu)?;
-    let cpu_per_s = rate(cpu.as_ref())?;
-    Ok(Race {
-        gpu: Box::new(gpu),
-        cpu,
-        gpu_per_s,
-        cpu_per_s,
+    Ok(Rates {
+        gpu_per_s: rate(gpu)?,
+        cpu_per_s: rate(cpu)?,
     })
 }
 
@@ -264,5 +395,98 @@ pub fn cpu_engine_with(options: crate::model::FinderOptions, threads: Option<usi
         options,
         threads,
         ..Default::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn adapter(software: bool, f64: bool) -> impl FnOnce() -> Result<AdapterFacts, String> {
+        move || {
+            Ok(AdapterFacts {
+                describe: "test adapter".into(),
+                software,
+                f64,
+            })
+        }
+    }
+
+    fn never() -> Result<AdapterFacts, String> {
+        panic!("the CPU backend must not open an adapter")
+    }
+
+    #[test]
+    fn the_rule_for_every_backend_precision_and_adapter() {
+        use BackendChoice::*;
+        use Precision::*;
+        let is_cpu = |r: &Result<Route, BasinsError>| matches!(r, Ok(Route::Cpu { .. }));
+        let is_gpu = |r: &Result<Route, BasinsError>, p: Precision| matches!(r, Ok(Route::Gpu { precision, .. }) if *precision == p);
+        assert_eq!(route(Cpu, F64, never).unwrap(), Route::Cpu { note: None });
+        assert!(
+            route(Cpu, F32, never)
+                .unwrap_err()
+                .to_string()
+                .contains("f64 only")
+        );
+        // `gpu` is literal, and refuses f64 where the adapter has none.
+        assert!(is_gpu(&route(Gpu, F64, adapter(true, true)), F64));
+        assert!(is_gpu(&route(Gpu, F32, adapter(true, false)), F32));
+        let e = route(Gpu, F64, adapter(false, false)).unwrap_err();
+        assert!(e.to_string().contains("SHADER_F64"), "{e}");
+        assert!(route(Gpu, F64, || Err("no adapter".into())).is_err());
+        // `auto`: f32 means the GPU, even a software one.
+        assert!(is_gpu(&route(Auto, F32, adapter(true, false)), F32));
+        assert!(route(Auto, F32, || Err("no adapter".into())).is_err());
+        // f64: a hardware adapter with f64 computes; a software one never
+        // does, with or without f64 (lavapipe, SwiftShader); a hardware one
+        // without f64 is measured; no adapter is the CPU, saying why.
+        assert!(is_gpu(&route(Auto, F64, adapter(false, true)), F64));
+        for f64 in [true, false] {
+            let r = route(Auto, F64, adapter(true, f64));
+            assert!(is_cpu(&r), "{r:?}");
+            let Ok(Route::Cpu { note: Some(note) }) = r else {
+                unreachable!()
+            };
+            assert!(note.contains("software"), "{note}");
+        }
+        assert_eq!(
+            route(Auto, F64, adapter(false, false)).unwrap(),
+            Route::Measure {
+                adapter: "test adapter".into()
+            }
+        );
+        let r = route(Auto, F64, || Err("no adapter here".into())).unwrap();
+        assert!(matches!(&r, Route::Cpu { note: Some(n) } if n.contains("no adapter here")));
+    }
+
+    #[test]
+    fn a_measurement_takes_the_faster_engine() {
+        let gpu = Rates {
+            gpu_per_s: 20.0,
+            cpu_per_s: 10.0,
+        };
+        assert!(matches!(
+            gpu.route("a"),
+            Route::Gpu {
+                precision: Precision::F32,
+                note: Some(_)
+            }
+        ));
+        let cpu = Rates {
+            gpu_per_s: 10.0,
+            cpu_per_s: 10.0,
+        };
+        assert!(
+            matches!(cpu.route("a"), Route::Cpu { note: Some(n) } if n.contains("10.0 traj/s"))
+        );
+    }
+
+    #[test]
+    fn the_calibration_batch_is_what_its_constants_say() {
+        let batch = calibration_batch();
+        assert_eq!(batch.system.n(), CALIBRATION_N);
+        assert_eq!(batch.initial.len(), CALIBRATION_STARTS * 2 * CALIBRATION_N);
+        assert!(batch.initial.iter().all(|x| (0.0..1.0).contains(x)));
     }
 }

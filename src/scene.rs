@@ -870,7 +870,65 @@ pub fn shipped_scenes_dir() -> PathBuf {
 /// every command run without one.
 pub const PAPER_SCENE_TOML: &str = include_str!("../assets/scenes/fig2-b1.toml");
 
+/// A lesson: a shipped scene, and optionally a damping to pin it against
+/// (the finished map recomputed at `compare_b_tilde`, the changed pixels
+/// outlined). The web page lists these as links; `basins map` runs the
+/// same file.
+#[derive(Clone, Copy, Debug)]
+pub struct Lesson {
+    pub title: &'static str,
+    /// The scene's file under `assets/`: a shipped scene (`scenes/`) or a
+    /// scene made for teaching (`lessons/`, which the shipped-scene tests
+    /// leave out: the weak-damping one is chaotic on purpose).
+    pub file: &'static str,
+    pub scene_toml: &'static str,
+    pub compare_b_tilde: Option<f64>,
+}
+
+impl Lesson {
+    pub fn scene(&self) -> Scene {
+        Scene::parse(self.scene_toml, &Path::new("assets").join(self.file))
+            .expect("a shipped lesson parses (tested)")
+    }
+}
+
+/// The lessons, in the order a class meets them.
+pub const LESSONS: &[Lesson] = &[
+    Lesson {
+        title: "Fig. 2 at b̃ = 1",
+        file: "scenes/fig2-b1.toml",
+        scene_toml: PAPER_SCENE_TOML,
+        compare_b_tilde: None,
+    },
+    Lesson {
+        title: "the same slice at b̃ = 0.01, hatched where round-off decides",
+        file: "lessons/fig2-b0.01-nudged.toml",
+        scene_toml: include_str!("../assets/lessons/fig2-b0.01-nudged.toml"),
+        compare_b_tilde: None,
+    },
+    Lesson {
+        title: "b̃ = 1 pinned against 0.1: protocol dependence outlined",
+        file: "scenes/fig2-b1.toml",
+        scene_toml: PAPER_SCENE_TOML,
+        compare_b_tilde: Some(0.1),
+    },
+];
+
 impl Scene {
+    /// One line for logs and reprs: `TITLE | N = 3 mono | free disk 0 | 32x32 | PROTOCOL`.
+    pub fn summary(&self) -> String {
+        format!(
+            "{} | N = {} {} | free disk {} | {}x{} | {}",
+            self.title,
+            self.system.n(),
+            self.system.sizes(),
+            self.slice.free,
+            self.slice.width,
+            self.slice.height,
+            self.protocol.describe()
+        )
+    }
+
     /// The paper's Fig. 2(a) slice ([`PAPER_SCENE_TOML`]).
     pub fn paper() -> Scene {
         Scene::parse(PAPER_SCENE_TOML, Path::new("assets/scenes/fig2-b1.toml"))
@@ -889,6 +947,30 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_lesson_is_its_shipped_file() {
+        for lesson in LESSONS {
+            let on_disk = std::fs::read_to_string(
+                Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("assets")
+                    .join(lesson.file),
+            )
+            .unwrap();
+            assert_eq!(on_disk, lesson.scene_toml, "{}", lesson.file);
+            let scene = lesson.scene();
+            assert_eq!(
+                scene.protocol.preset_name(),
+                Some("standard"),
+                "{}",
+                lesson.file
+            );
+        }
+        assert_eq!(
+            LESSONS[0].scene_toml, PAPER_SCENE_TOML,
+            "the first lesson is the default scene"
+        );
+    }
 
     #[test]
     fn pixel_geometry_is_row_zero_at_top() {

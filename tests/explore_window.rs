@@ -7,9 +7,7 @@
 //! `BASINS_REQUIRE_GPU=1` (CI), where it fails.
 #![cfg(feature = "explorer")]
 
-use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
 
 use basins::paint;
 
@@ -38,29 +36,38 @@ impl Drop for Xvfb {
 }
 
 fn start_xvfb() -> Result<Xvfb, String> {
-    // A display number nobody holds (its lock file is absent).
-    let number = (90..200)
-        .find(|n| !PathBuf::from(format!("/tmp/.X{n}-lock")).exists())
-        .ok_or("no free X display number in 90..200")?;
-    let display = format!(":{number}");
-    let child = Command::new("Xvfb")
-        .args([&display, "-screen", "0", "1280x900x24", "-nolisten", "tcp"])
-        .stdout(Stdio::null())
+    // `-displayfd 1`: Xvfb picks a free display and writes its number on
+    // stdout once it accepts connections, so the read below waits on that
+    // event itself (EOF: it exited).
+    let mut child = Command::new("Xvfb")
+        .args([
+            "-displayfd",
+            "1",
+            "-screen",
+            "0",
+            "1280x900x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .map_err(|e| format!("cannot start Xvfb ({e}); install it: apt-get install xvfb"))?;
-    let mut server = Xvfb { child, display };
-    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while !socket.exists() {
-        if let Ok(Some(status)) = server.child.try_wait() {
-            return Err(format!("Xvfb exited at once: {status}"));
-        }
-        if Instant::now() > deadline {
-            return Err("Xvfb did not open its socket within 30 s".into());
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let stdout = child.stdout.take().expect("piped");
+    let mut server = Xvfb {
+        child,
+        display: String::new(),
+    };
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut std::io::BufReader::new(stdout), &mut line)
+        .map_err(|e| format!("reading Xvfb's display number: {e}"))?;
+    let number: u32 = line
+        .trim()
+        .parse()
+        .map_err(|_| match server.child.try_wait() {
+            Ok(Some(status)) => format!("Xvfb exited at once: {status}"),
+            _ => format!("Xvfb wrote no display number: {line:?}"),
+        })?;
     server.display = format!(":{number}");
     Ok(server)
 }

@@ -179,7 +179,7 @@ fn wide_layout_runs_the_escape_options_like_the_cpu() {
 #[test]
 fn wide_neighbour_list_is_bitwise_its_pair_loop_at_n32() {
     use basins::gpu::shader::WIDE_LIST_MIN_N;
-    use basins::model::finder::FinderOptions;
+    use basins::model::FinderOptions;
     let Some(ctx) = context() else { return };
     let n = WIDE_LIST_MIN_N;
     let system = System::new(n, Sizes::Bi).unwrap();

@@ -478,8 +478,9 @@ fn strong_damping_needs_the_damping_scaled_k_tol() {
 /// (`finish_on_cpu`).
 #[test]
 fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
-    use basins::model::finder::FinderOptions;
-    use basins::model::saddle::{descend, resolve, unstable_modes};
+    use basins::model::FinderOptions;
+    use basins::model::descent::{descend, unstable_modes};
+    use basins::model::saddle::resolve;
     #[derive(serde::Deserialize)]
     struct Stored {
         phi: f64,
@@ -585,8 +586,8 @@ fn force_chain_saddle_at_n100_is_descended_to_an_ms_packing() {
 /// 1e7 MD steps of resolution (measured: 1.53e6 and 1.2e5).
 #[test]
 fn fire_crosses_the_flat_valleys_of_n10() {
+    use basins::model::FinderOptions;
     use basins::model::classify::{CREEPING, force_imbalance};
-    use basins::model::finder::FinderOptions;
     let system = System::new(10, Sizes::Bi).unwrap();
     let descent = Preset::Descent.protocol();
     let fire = Preset::DescentFire.protocol();
@@ -646,7 +647,7 @@ fn a_creeping_n8_state_is_told_apart_and_descent_resolves_it() {
     let trajectory = |preset: Preset| {
         let protocol = preset.protocol();
         let first = basins::model::find_packing(&system, &protocol, &start);
-        let options = basins::model::finder::FinderOptions::default();
+        let options = basins::model::FinderOptions::default();
         basins::model::saddle::resolve(&system, &protocol, options, &start, first)
     };
     let quick = trajectory(Preset::Quick);
@@ -660,7 +661,7 @@ fn a_creeping_n8_state_is_told_apart_and_descent_resolves_it() {
         "{imbalance:e} on disk {disk}"
     );
     // Positive definite all the same: no mode to resolve along.
-    let spectrum = basins::model::saddle::all_disk_spectrum(&system, &quick.positions, quick.phi);
+    let spectrum = basins::model::descent::all_disk_spectrum(&system, &quick.positions, quick.phi);
     assert!(
         spectrum[0] > 1e-6,
         "lowest {:e} of the largest",

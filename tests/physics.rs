@@ -2,9 +2,10 @@
 //! finite differences of the energy, the exact no-contact shortcut, and the
 //! symmetries of the box.
 
+use basins::model::FinderOptions;
 use basins::model::classify::{Catalogue, Outcome, analyze, diameters};
 use basins::model::contact::{NeighbourList, energy, forces, forces_listed, forces_n, hessian};
-use basins::model::finder::{Finder, FinderOptions};
+use basins::model::finder::Finder;
 use basins::model::sampling::random_start;
 use basins::model::symmetry::Symmetry;
 use basins::model::{Preset, Protocol, Sizes, Status, System, find_packing};

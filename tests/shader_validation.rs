@@ -7,8 +7,8 @@ use basins::gpu::layout;
 use basins::gpu::shader::{
     BUFFERS_WGSL, FINDER_WGSL, FINDER_WIDE_WGSL, FORCES_WGSL, FinderSpec, STATE_WGSL, paint_source,
 };
+use basins::model::FinderOptions;
 use basins::model::Precision;
-use basins::model::finder::FinderOptions;
 use basins::model::{Preset, Protocol, Sizes, System};
 
 fn validate(name: &str, source: &str) -> Result<(), String> {

@@ -393,6 +393,13 @@ fn fig2_text() -> String {
     .unwrap()
 }
 
+/// The Fig. 2 scene at `side x side` pixels.
+fn fig2_at(side: u32) -> String {
+    fig2_text()
+        .replace("width = 32", &format!("width = {side}"))
+        .replace("height = 32", &format!("height = {side}"))
+}
+
 #[test]
 fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
     let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
@@ -424,7 +431,9 @@ fn the_browser_fig2_map_at_32_is_bitwise_basins_maps_and_shows_on_screen() {
     }
     // The page shows a map: many pixels of the central panel in colours of
     // the microstate palette, not a blank canvas.
-    std::thread::sleep(Duration::from_secs(2));
+    // Once a frame has drawn the finished map (the page's own `drawn`),
+    // not after a guessed wait.
+    browser.wait_for(MAP_PATIENCE, |s| s["drawn"].as_u64().unwrap_or(0) >= 1);
     let shot = browser.screenshot();
     let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/web-fig2.png");
     shot.save(&out).unwrap();
@@ -585,23 +594,42 @@ fn the_webgpu_map_differs_from_native_f64_on_no_pixel_determined_in_both() {
     );
 }
 
-/// `auto` as native `auto` on an adapter without f64: both engines are
-/// timed on the same starts, and the faster computes the map; the status
-/// says both rates, and the choice follows them.
+/// `auto` on SwiftShader, a software adapter: the library's rule sends it
+/// straight to the Web Workers, measuring nothing, and says why.
 #[test]
-fn auto_times_webgpu_against_the_workers_and_takes_the_faster() {
+fn auto_on_a_software_adapter_goes_straight_to_the_workers() {
     let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
-    let text = fig2_text()
-        .replace("width = 32", "width = 8")
-        .replace("height = 32", "height = 8");
+    let text = fig2_at(8);
     let port = serve(dist());
     let browser = Browser::start_with(&["--enable-unsafe-webgpu"]);
     browser.open(&link(port, &text));
+    let state = browser.wait_for(MAP_PATIENCE, |s| s["finished"] == true);
+    let status = state["status"].as_str().unwrap_or_default();
+    assert!(status.contains("software"), "{state}");
+    assert!(!status.contains("traj/s"), "nothing is measured: {state}");
+    let backend = state["backend"].as_str().unwrap();
+    assert!(backend.starts_with("cpu (f64"), "{state}");
+}
+
+/// `auto` as on a hardware adapter without f64 (`?measure=1` makes
+/// SwiftShader stand in for one): both engines are timed on the library's
+/// calibration batch, the faster computes the map; the status says both
+/// rates, and the choice follows them.
+#[test]
+fn auto_times_webgpu_against_the_workers_and_takes_the_faster() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = fig2_at(8);
+    let port = serve(dist());
+    let browser = Browser::start_with(&["--enable-unsafe-webgpu"]);
+    browser.open(&format!(
+        "http://127.0.0.1:{port}/?measure=1#scene={}",
+        encode(&text)
+    ));
     let state = browser.wait_for(MAP_PATIENCE, |s| {
         s["status"].as_str().is_some_and(|t| t.contains("traj/s"))
     });
     let status = state["status"].as_str().unwrap();
-    // "... WebGPU f32 + f64 finish G traj/s, CPU engine in the workers C traj/s ..."
+    // "... GPU f32 + f64 finish G traj/s, CPU engine C traj/s on ..."
     let rate_before = |marker: &str| -> f64 {
         let head = &status[..status.find(marker).expect(marker)];
         head.rsplit(' ').next().unwrap().parse().unwrap()
@@ -628,11 +656,69 @@ fn the_browsers_cpu_lanes_are_wasm_simd_and_bitwise_the_scalar_operations() {
     // Every lane operation against the scalar one on NaN, infinities, signed
     // zeros and subnormals, in the browser (cargo test runs it natively).
     let lanes = browser.eval("return window.basins.lanes();");
-    assert_eq!(lanes["kind"], "simd128 2 x f64x2", "{lanes}");
+    assert_eq!(lanes["kind"], "simd128 f64x2", "{lanes}");
     assert!(lanes["error"].is_null(), "{lanes}");
     let state = browser.eval("return window.basins.state();");
     assert!(
         state["backend"].as_str().unwrap().contains("simd128"),
         "{state}"
     );
+}
+
+/// The page opens the default scene (`basins map`'s, `assets/scenes/fig2-b1.toml`)
+/// and lists the library's lessons, each the shipped scene file it names.
+#[test]
+fn the_page_opens_the_default_scene_and_the_librarys_lessons() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let port = serve(dist());
+    let browser = Browser::start();
+    browser.open(&format!("http://127.0.0.1:{port}/?backend=cpu"));
+    browser.wait_for(MAP_PATIENCE, |s| s.get("backend").is_some());
+    let opened = browser.eval("return window.basins.sceneToml();");
+    let opened = Scene::parse(opened.as_str().unwrap(), Path::new("page")).unwrap();
+    assert_eq!(opened, Scene::paper(), "the page opens the default scene");
+    let links = browser.eval(
+        "return [...document.querySelectorAll('#basins-lessons a')].map(a => { \
+           const body = a.getAttribute('href').slice(1); const out = {}; \
+           for (const part of body.split('&')) { const [k, v] = part.split('='); \
+             out[k] = decodeURIComponent(v); } \
+           return out; });",
+    );
+    let links = links.as_array().unwrap();
+    assert_eq!(links.len(), basins::scene::LESSONS.len(), "{links:?}");
+    for (link, lesson) in links.iter().zip(basins::scene::LESSONS) {
+        let scene = Scene::parse(link["scene"].as_str().unwrap(), Path::new("link")).unwrap();
+        assert_eq!(scene, lesson.scene(), "{}", lesson.file);
+        let compare = link.get("compare").and_then(Value::as_str);
+        assert_eq!(
+            compare.map(|b| b.parse::<f64>().unwrap()),
+            lesson.compare_b_tilde,
+            "{}",
+            lesson.file
+        );
+    }
+}
+
+/// A pixel's replay is a task of the Web Workers, not of the page's thread:
+/// it arrives with its frames, and the workers' log shows the task.
+#[test]
+fn a_replay_runs_in_a_web_worker() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = fig2_at(6);
+    let port = serve(dist());
+    let browser = Browser::start();
+    browser.open(&link_on(port, "cpu", &text));
+    browser.wait_for(MAP_PATIENCE, |s| s["finished"] == true);
+    browser.eval("window.basins.replay(2, 3); return null;");
+    let state = browser.wait_for(MAP_PATIENCE, |s| s["replayFrames"].as_u64().is_some());
+    assert!(state["replayFrames"].as_u64().unwrap() > 2, "{state}");
+    let spans = browser.eval("return window.basins.workerSpans();");
+    let tasks: Vec<&Value> = spans
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s[1] == "task")
+        .collect();
+    assert_eq!(tasks.len(), 1, "one task in the workers: {spans}");
+    assert!(tasks[0][4].as_f64().is_some(), "the task answered: {spans}");
 }

@@ -33,6 +33,9 @@ from . import _basins
 from ._basins import GpuError, Protocol, Scene
 
 __all__ = [
+    "DEFAULTS",
+    "MAP_COLUMNS",
+    "MAP_COLUMN_TABLE",
     "BasinMap",
     "CensusReport",
     "GammaFit",
@@ -62,6 +65,21 @@ Progress = Union[None, bool, Callable[[int, int], Any]]
 
 PRESETS: Tuple[str, ...] = tuple(_basins._choices("preset"))
 BACKENDS: Tuple[str, ...] = tuple(_basins._choices("backend"))
+
+#: Every keyword default of the public functions, by function, as the
+#: library defines it (never restated here); ``None`` where the library
+#: computes it from other arguments (``uncertainty``'s ``eps``).
+DEFAULTS: Dict[str, Dict[str, Any]] = _basins._defaults()
+_D = DEFAULTS
+
+#: The columns of the CSV ``basins map --data`` writes, in order, from the
+#: library's table: each is an array of the same name on a :class:`BasinMap`
+#: (``fx{i}``, ``fy{i}`` follow them in the CSV: ``final_positions``).
+#: ``MAP_COLUMN_TABLE`` has each column's type, unit, scope and meaning.
+MAP_COLUMN_TABLE: Tuple[Dict[str, str], ...] = tuple(_basins._map_columns())
+MAP_COLUMNS: Tuple[str, ...] = tuple(c["name"] for c in MAP_COLUMN_TABLE)
+# What a map holds besides the CSV's columns.
+_MAP_EXTRAS = ("filled", "finished", "final_positions", "starts")
 
 
 class _TextBar:
@@ -122,32 +140,41 @@ def _path(p: Optional[PathLike]) -> Optional[str]:
 class BasinMap:
     """A microstate basin map: every pixel of a scene's slice, run and classified.
 
-    Every array has shape ``(height, width)``, row 0 at the top (the top of
-    the box, as in the figure), and holds what the CSV of ``basins map
-    --data`` holds for that pixel: integers are -1 and reals NaN where the
-    CSV's field is empty.
+    Every column of the CSV of ``basins map --data`` (:data:`MAP_COLUMNS`,
+    the library's one table) is an array of the same name and shape
+    ``(height, width)``, row 0 at the top (the top of the box, as in the
+    figure), holding what the CSV holds for that pixel: integers are -1,
+    reals NaN and flags False where the CSV's field is empty.
 
     Attributes:
         scene: the :class:`Scene` that was run.
+        col, row: the pixel's place (int64); x0, y0: the free disk's start (float64).
         microstate, packing, polarization, permutation: catalogue numbers (int64).
         status: the finder's end state by name (``"jammed"``, ``"relax-failed"``,
             ..., ``"not-run"``).
         phi_j, v_per_n: packing fraction and energy per disk at the end (float64).
-        md_steps, compression_steps: cost of each run (int64).
+        md_steps, comp_steps: cost of each run (int64; ``compression_steps``
+            is another name of ``comp_steps``).
         n_rattlers: rattlers of the final packing (int64).
         determined: whether all nudged copies reached one final configuration
-            (bool; False also where that is unknown: a pixel filled by boundary
-            refinement or not run; ``None`` for a map made without nudges).
+            (bool; False also where that is unknown: a map made without nudges,
+            a pixel filled by boundary refinement or not run, where
+            ``outcomes`` is -1).
         outcomes: distinct final configurations among the nudged copies
-            (int64, -1 where unknown; ``None`` without nudges).
+            (int64, -1 where unknown).
         computed: the pixel was run (bool); with ``refine="boundary"`` the
             others were filled from their tile's border.
+        filled: filled from its tile's border (bool).
         finished: the pixel has a result (False only after an interrupt).
-        final_positions: shape ``(height, width, N, 2)``.
+        final_positions: shape ``(height, width, N, 2)``: the CSV's ``fx{i}``, ``fy{i}``.
         starts: the free disk's start, shape ``(height, width, 2)``.
         engine, precision, elapsed_s: what ran, in which precision, how long.
     """
 
+    col: np.ndarray
+    row: np.ndarray
+    x0: np.ndarray
+    y0: np.ndarray
     microstate: np.ndarray
     packing: np.ndarray
     polarization: np.ndarray
@@ -156,10 +183,10 @@ class BasinMap:
     phi_j: np.ndarray
     v_per_n: np.ndarray
     md_steps: np.ndarray
-    compression_steps: np.ndarray
+    comp_steps: np.ndarray
     n_rattlers: np.ndarray
-    determined: Optional[np.ndarray]
-    outcomes: Optional[np.ndarray]
+    determined: np.ndarray
+    outcomes: np.ndarray
     computed: np.ndarray
     filled: np.ndarray
     finished: np.ndarray
@@ -176,11 +203,8 @@ class BasinMap:
         scene = raw.scene
         shape = (scene.height, scene.width)
         arrays["status"] = np.array(arrays["status"], dtype=str).reshape(shape)
-        arrays.setdefault("determined", None)
-        arrays.setdefault("outcomes", None)
         for name, value in arrays.items():
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
+            value.setflags(write=False)
             setattr(self, name, value)
         self.scene: Scene = scene
         self.engine: str = raw.engine
@@ -191,14 +215,16 @@ class BasinMap:
     def shape(self) -> Tuple[int, int]:
         return (self.scene.height, self.scene.width)
 
+    @property
+    def compression_steps(self) -> np.ndarray:
+        """The CSV's ``comp_steps`` (its name before the arrays took the CSV's)."""
+        return self.comp_steps
+
     def arrays(self) -> Dict[str, np.ndarray]:
-        """Every array by name, for ``numpy.savez(path, **m.arrays())``."""
-        names = [
-            "microstate", "packing", "polarization", "permutation", "status", "phi_j",
-            "v_per_n", "md_steps", "compression_steps", "n_rattlers", "determined",
-            "outcomes", "computed", "filled", "finished", "final_positions", "starts",
-        ]
-        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
+        """Every array by name, for ``numpy.savez(path, **m.arrays())``: the
+        CSV's columns (:data:`MAP_COLUMNS`), then ``filled``, ``finished``,
+        ``final_positions`` and ``starts``."""
+        return {n: getattr(self, n) for n in MAP_COLUMNS + _MAP_EXTRAS}
 
     def summary(self) -> Dict[str, Any]:
         """The counts ``basins map`` prints (pixels, MS, microstates, packings, ...)."""
@@ -220,7 +246,7 @@ class BasinMap:
         """Write exactly what ``basins map -o PATH`` writes (scale: PNG pixels per map pixel)."""
         self._raw.write_png(os.fspath(path), scale)
 
-    def measures(self, box_side: int = 5) -> "Measures":
+    def measures(self, box_side: int = _D["measures"]["box_side"]) -> "Measures":
         """Boundary fraction and basin entropies (:func:`measures`)."""
         return measures(self, box_side)
 
@@ -244,14 +270,14 @@ def map(
     scene: Optional[Scene] = None,
     *,
     nudges: Optional[int] = None,
-    refine: str = "full",
-    backend: str = "auto",
-    precision: str = "f64",
+    refine: str = _D["map"]["refine"],
+    backend: str = _D["map"]["backend"],
+    precision: str = _D["map"]["precision"],
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = _D["map"]["cpu_lanes"],
     catalogue: Optional[PathLike] = None,
     records: Optional[PathLike] = None,
-    batch: int = 256,
+    batch: int = _D["map"]["batch"],
     progress: Progress = None,
 ) -> BasinMap:
     """Compute a microstate basin map, as ``basins map`` does.
@@ -323,7 +349,7 @@ class Measures:
         return self.s_bb > float(np.log(2.0))
 
 
-def measures(m: BasinMap, box_side: int = 5) -> Measures:
+def measures(m: BasinMap, box_side: int = _D["measures"]["box_side"]) -> Measures:
     """Boundary fraction, ``S_b`` and ``S_bb`` of a map, as ``basins map`` prints them."""
     if not isinstance(m, BasinMap):
         raise TypeError("measures() takes a basins.BasinMap")
@@ -353,21 +379,24 @@ class UncertaintyReport:
 def uncertainty(
     scene: Scene,
     *,
-    eps: Optional[Sequence[float]] = None,
-    directions: int = 4,
-    box_side: int = 5,
-    backend: str = "auto",
-    precision: str = "f64",
+    eps: Optional[Sequence[float]] = _D["uncertainty"]["eps"],
+    directions: int = _D["uncertainty"]["directions"],
+    box_side: int = _D["uncertainty"]["box_side"],
+    backend: str = _D["uncertainty"]["backend"],
+    precision: str = _D["uncertainty"]["precision"],
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = _D["uncertainty"]["cpu_lanes"],
     progress: Progress = None,
 ) -> UncertaintyReport:
     """The uncertainty exponent of a slice, as ``basins measure`` computes it:
     the map, then ``directions`` nudges of the free disk at every size in
-    ``eps`` (default: 1e-15 ... 1e-3 below half a pixel, and a pixel)."""
+    ``eps`` (default: the library's for the scene's pixel, 1e-15 ... 1e-3
+    below half a pixel, and a pixel)."""
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a basins.Scene, got {type(scene).__name__}")
-    n_eps = len(eps) if eps is not None else 6
+    # eps=None goes to the library, which picks the sizes; their number
+    # here only sizes the progress bar.
+    n_eps = len(eps) if eps is not None else len(_basins._default_eps(scene))
     total = scene.width * scene.height * ((scene.nudges + 1) + n_eps * directions)
     text = _run(
         progress,
@@ -665,19 +694,19 @@ def census(
     sizes: str,
     samples: int,
     *,
-    seed: int = 1,
+    seed: int = _D["census"]["seed"],
     protocol: Optional[Protocol] = None,
     preset: Optional[str] = None,
     nudges: int = 0,
     records: Optional[PathLike] = None,
-    batch: int = 256,
+    batch: int = _D["census"]["batch"],
     catalogue: Optional[PathLike] = None,
-    bins: int = 40,
-    exclude_rattlers: bool = False,
-    backend: str = "auto",
-    precision: str = "f64",
+    bins: int = _D["census"]["bins"],
+    exclude_rattlers: bool = _D["census"]["exclude_rattlers"],
+    backend: str = _D["census"]["backend"],
+    precision: str = _D["census"]["precision"],
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = _D["census"]["cpu_lanes"],
     progress: Progress = None,
     **fields: Any,
 ) -> CensusReport:
@@ -688,7 +717,7 @@ def census(
         n, sizes: the system (``"mono"`` or ``"bi"``).
         samples: starts; every one has its own random stream, so the first
             K of a census are the census of K.
-        seed: the streams' seed (the CLI's default, 1).
+        seed: the streams' seed (default: the library's, as the CLI's).
         protocol: a :class:`Protocol` (default: ``standard``, the default
             protocol); ``preset`` and any protocol field of
             ``Protocol.fields()`` (``b_tilde=0.1``, ...) apply on top of it.
@@ -734,18 +763,20 @@ def census(
 
 @dataclass(frozen=True)
 class Runs:
-    """The packing finder's results on M starts: ``final_positions`` (M, N, 2),
-    ``phi_j``, ``v_per_n``, ``md_steps``, ``compression_steps`` and
-    ``status`` (M,); with ``classify=True`` also catalogue numbers
-    (``microstate``, ``packing``, ``polarization``, ``permutation``, -1
-    where not MS), ``n_rattlers``, ``unstable`` and the ``catalogue``."""
+    """The packing finder's results on M starts, named as the map CSV's
+    columns (:data:`MAP_COLUMN_TABLE`, scope ``run``): ``status``,
+    ``phi_j``, ``v_per_n``, ``comp_steps`` (also ``compression_steps``),
+    ``md_steps`` (M,), and ``final_positions`` (M, N, 2); with
+    ``classify=True`` also the classification columns (scope ``class``:
+    ``packing``, ``polarization``, ``permutation``, ``microstate``, -1
+    where not MS, and ``n_rattlers``), ``unstable`` and the ``catalogue``."""
 
     final_positions: np.ndarray
+    status: np.ndarray
     phi_j: np.ndarray
     v_per_n: np.ndarray
+    comp_steps: np.ndarray
     md_steps: np.ndarray
-    compression_steps: np.ndarray
-    status: np.ndarray
     engine: str
     microstate: Optional[np.ndarray] = None
     packing: Optional[np.ndarray] = None
@@ -759,6 +790,11 @@ class Runs:
     def jammed(self) -> np.ndarray:
         return self.status == "jammed"
 
+    @property
+    def compression_steps(self) -> np.ndarray:
+        """The CSV's ``comp_steps``, by its longer name."""
+        return self.comp_steps
+
 
 def run(
     starts: Any,
@@ -766,10 +802,10 @@ def run(
     *,
     sizes: str = "mono",
     classify: bool = False,
-    backend: str = "auto",
-    precision: str = "f64",
+    backend: str = _D["run"]["backend"],
+    precision: str = _D["run"]["precision"],
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = _D["run"]["cpu_lanes"],
     progress: Progress = None,
 ) -> Runs:
     """Run the packing finder from arbitrary starts.

@@ -1,4 +1,6 @@
-"""Type stubs of the native module `basins._basins` (python/src/lib.rs).
+"""Type stubs of the native module `basins._basins` (python/src/*.rs).
+
+Defaults written `...` are the library's (`_defaults()` has their values).
 
 `Scene`, `Protocol` and `GpuError` are public as `basins.Scene`,
 `basins.Protocol` and `basins.GpuError`; the rest is used by
@@ -198,7 +200,7 @@ class Map:
     def summary_json(self) -> str: ...
     def catalogue_json(self) -> str: ...
     def save_catalogue(self, path: str) -> None: ...
-    def measures_json(self, box_side: int = 5) -> str: ...
+    def measures_json(self, box_side: int = ...) -> str: ...
 
 class Census:
     def json(self) -> str: ...
@@ -216,14 +218,14 @@ def map(
     scene: Scene,
     *,
     nudges: Optional[int] = None,
-    refine: str = "full",
-    backend: str = "auto",
-    precision: str = "f64",
+    refine: str = ...,
+    backend: str = ...,
+    precision: str = ...,
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = ...,
     catalogue: Optional[str] = None,
     records: Optional[str] = None,
-    batch: int = 256,
+    batch: int = ...,
     progress: _Tick = None,
 ) -> Map: ...
 def census(
@@ -231,19 +233,19 @@ def census(
     sizes: str,
     samples: int,
     *,
-    seed: int = 1,
+    seed: int = ...,
     protocol: Optional[Protocol] = None,
     preset: Optional[str] = None,
     nudges: int = 0,
     records: Optional[str] = None,
-    batch: int = 256,
+    batch: int = ...,
     catalogue: Optional[str] = None,
-    bins: int = 40,
-    exclude_rattlers: bool = False,
-    backend: str = "auto",
-    precision: str = "f64",
+    bins: int = ...,
+    exclude_rattlers: bool = ...,
+    backend: str = ...,
+    precision: str = ...,
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = ...,
     progress: _Tick = None,
     # <protocol-keywords> generated from the protocol's table: BASINS_BLESS=1 cargo test --test fields
     b_tilde: Optional[float] = None,
@@ -266,12 +268,12 @@ def uncertainty(
     scene: Scene,
     *,
     eps: Optional[List[float]] = None,
-    directions: int = 4,
-    box_side: int = 5,
-    backend: str = "auto",
-    precision: str = "f64",
+    directions: int = ...,
+    box_side: int = ...,
+    backend: str = ...,
+    precision: str = ...,
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = ...,
     progress: _Tick = None,
 ) -> str: ...
 def run(
@@ -280,13 +282,17 @@ def run(
     protocol: Protocol,
     *,
     classify: bool = False,
-    backend: str = "auto",
-    precision: str = "f64",
+    backend: str = ...,
+    precision: str = ...,
     threads: Optional[int] = None,
-    cpu_lanes: str = "auto",
+    cpu_lanes: str = ...,
     progress: _Tick = None,
 ) -> Dict[str, Any]: ...
 def _map_from_state(state: bytes) -> Map: ...
 def _census_from_state(state: bytes) -> Census: ...
 def _choices(kind: str) -> List[str]: ...
 def _protocol_fields() -> List[Dict[str, Any]]: ...
+def _map_columns() -> List[Dict[str, str]]: ...
+def _final_positions() -> Tuple[str, str, str]: ...
+def _defaults() -> Dict[str, Dict[str, Any]]: ...
+def _default_eps(scene: Scene) -> List[float]: ...

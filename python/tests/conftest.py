@@ -47,50 +47,41 @@ def repo():
 
 def read_map_csv(text: str):
     """The CSV of `basins map --data` as numpy arrays of shape (height, width),
-    with the Python package's conventions (-1 and NaN for empty fields)."""
+    one per column by its header name, with the Python package's conventions
+    (-1, NaN and False for empty fields, by each column's type in the
+    library's table), and `final_positions` from the `fx{i}`, `fy{i}`
+    columns. Also returns the header."""
+    import basins
+
+    kinds = {c["name"]: c["kind"] for c in basins.MAP_COLUMN_TABLE}
     lines = [line for line in text.splitlines() if not line.startswith("#")]
+    header = lines[0].split(",")
     rows = list(csv.DictReader(io.StringIO("\n".join(lines))))
     height = max(int(r["row"]) for r in rows) + 1
     width = max(int(r["col"]) for r in rows) + 1
-    n = sum(1 for k in rows[0] if k.startswith("fx"))
+    n = sum(1 for k in header if k.startswith("fx"))
 
     def col(name, kind):
         out = []
         for r in rows:
             v = r[name]
-            if kind is float:
+            if kind.startswith("real"):
                 out.append(float(v) if v != "" else np.nan)
-            elif kind is int:
+            elif kind == "integer":
                 out.append(int(v) if v != "" else -1)
+            elif kind == "0/1":
+                assert v in ("", "0", "1"), (name, v)
+                out.append(v == "1")
             else:
                 out.append(v)
         return np.array(out).reshape(height, width)
 
-    arrays = {
-        "status": col("status", str),
-        "phi_j": col("phi_j", float),
-        "v_per_n": col("v_per_n", float),
-        "compression_steps": col("comp_steps", int),
-        "md_steps": col("md_steps", int),
-        "packing": col("packing", int),
-        "polarization": col("polarization", int),
-        "permutation": col("permutation", int),
-        "microstate": col("microstate", int),
-        "n_rattlers": col("n_rattlers", int),
-        "computed": col("computed", int).astype(bool),
-    }
-    if rows[0]["determined"] != "":
-        # Unknown (a filled or unfinished pixel) is not determined.
-        arrays["determined"] = col("determined", int) == 1
-        arrays["outcomes"] = col("outcomes", int)
-    starts = np.stack([col("x0", float), col("y0", float)], axis=-1)
-    positions = np.stack(
-        [np.stack([col(f"fx{i}", float), col(f"fy{i}", float)], axis=-1) for i in range(n)],
+    arrays = {name: col(name, kinds[name]) for name in header if name in kinds}
+    arrays["final_positions"] = np.stack(
+        [np.stack([col(f"fx{i}", "real"), col(f"fy{i}", "real")], axis=-1) for i in range(n)],
         axis=-2,
     )
-    arrays["starts"] = starts
-    arrays["final_positions"] = positions
-    return arrays
+    return arrays, header
 
 
 def assert_bitwise(a: np.ndarray, b: np.ndarray, name: str):

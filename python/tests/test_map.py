@@ -15,11 +15,10 @@ def compare_with_cli(cli, tmp_path, scene_args, scene, **map_kwargs):
     csv_path, png_path = tmp_path / "cli.csv", tmp_path / "cli.png"
     cli("map", *scene_args, "--backend", "cpu", "--data", csv_path, "-o", png_path)
     m = basins.map(scene, backend="cpu", **map_kwargs)
-    expected = read_map_csv(csv_path.read_text())
+    expected, _ = read_map_csv(csv_path.read_text())
     for name, want in expected.items():
-        got = getattr(m, name)
-        assert got is not None, f"{name} is missing"
-        assert_bitwise(np.asarray(got), want, name)
+        assert_bitwise(np.asarray(getattr(m, name)), want, name)
+    assert_bitwise(m.starts, np.stack([expected["x0"], expected["y0"]], axis=-1), "starts")
     # The whole CSV, provenance lines included (the same engine on the same cores).
     assert m.csv() == csv_path.read_text()
     m.to_csv(tmp_path / "py.csv")
@@ -36,7 +35,9 @@ def test_fig2_at_16x16_is_basins_maps_output(cli, tmp_path):
     )
     assert m.microstate.shape == (16, 16)
     assert m.final_positions.shape == (16, 16, 3, 2)
-    assert m.determined is None and m.outcomes is None
+    # Without nudges determinacy is unknown everywhere: the CSV's fields are
+    # empty, the arrays say "not determined" and -1.
+    assert not m.determined.any() and (m.outcomes == -1).all()
     # The Fig. 2 slice at b_tilde = 1: one packing, several microstates, all MS.
     s = m.summary()
     assert s["packings"] == 1 and s["microstates"] >= 6 and s["unstable"] == 0
@@ -57,7 +58,9 @@ def test_an_n4_scene_with_nudges_and_boundary_refinement_is_basins_maps_output(
         scene,
         refine="boundary",
     )
-    assert m.determined is not None and m.determined.dtype == bool
+    assert m.determined.dtype == bool and m.determined.any()
+    # Known exactly where a pixel was run with its nudges.
+    assert ((m.outcomes >= 1) == m.computed).all()
     assert m.final_positions.shape == (10, 10, 4, 2)
     # Boundary refinement fills some pixels and runs the rest.
     assert m.computed.any() and (m.computed | m.filled).all()

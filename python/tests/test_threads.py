@@ -12,8 +12,8 @@ import pytest
 import basins
 
 # Several seconds on 2 cores under the default protocol (40 x 40 took 9.5 s
-# under `fast`, which costs 4x more a pixel): long enough to be interrupted
-# at 1 s and to watch.
+# under `fast`, which costs 4x more a pixel): the interrupt comes after the
+# first progress report, long before the end.
 SLOW = dict(width=80, height=80)
 
 
@@ -27,37 +27,50 @@ def ctrl_c_raises():
     signal.signal(signal.SIGINT, before)
 
 
-def interrupt_in(seconds: float):
-    """SIGINT to this process after `seconds`, as Ctrl-C would; returns when it was sent."""
+def interrupt_after_progress(runs: int = 1):
+    """A progress callback, and a thread that sends SIGINT to this process
+    (as Ctrl-C would) once the callback has seen `runs` trajectories finish:
+    the interrupt lands while the engine runs, whatever the machine's speed
+    (a fixed delay could fire before the first run, or after the last).
+    Returns the callback, the thread and when the signal was sent."""
+    reported = threading.Event()
     sent = {}
 
-    def fire():
-        sent["at"] = time.monotonic()
-        os.kill(os.getpid(), signal.SIGINT)
+    def progress(done, total):
+        if done >= runs:
+            reported.set()
 
-    timer = threading.Timer(seconds, fire)
-    timer.start()
-    return timer, sent
+    def fire():
+        # Bounded so that a run that never reports fails the test, not hangs it.
+        if reported.wait(timeout=120):
+            sent["at"] = time.monotonic()
+            os.kill(os.getpid(), signal.SIGINT)
+
+    thread = threading.Thread(target=fire, daemon=True)
+    thread.start()
+    return progress, thread, sent
 
 
 def test_ctrl_c_raises_keyboard_interrupt_within_a_second():
-    timer, sent = interrupt_in(1.0)
-    started = time.monotonic()
+    progress, thread, sent = interrupt_after_progress()
     with pytest.raises(KeyboardInterrupt):
-        basins.map(basins.Scene(**SLOW), backend="cpu")  # the default protocol
+        basins.map(basins.Scene(**SLOW), backend="cpu", progress=progress)  # the default protocol
     raised = time.monotonic()
-    timer.join()
-    assert raised - started < 10, "the map finished before the interrupt"
+    thread.join()
+    assert "at" in sent, "the map raised before any progress"
     assert raised - sent["at"] < 1.5, f"KeyboardInterrupt came {raised - sent['at']:.2f} s after SIGINT"
 
 
 def test_an_interrupted_census_keeps_its_records_and_resumes(cli, tmp_path):
     records = tmp_path / "census.jsonl"
     args = dict(seed=2, preset="fast", batch=8, backend="cpu", records=records)
-    timer, sent = interrupt_in(1.5)
+    # Two batches' runs reported: the first batch is on file when the
+    # second finishes, and most of the 240 samples are still to run.
+    progress, thread, sent = interrupt_after_progress(runs=16)
     with pytest.raises(KeyboardInterrupt):
-        basins.census(3, "mono", 240, **args)
-    timer.join()
+        basins.census(3, "mono", 240, progress=progress, **args)
+    thread.join()
+    assert "at" in sent
     kept = records.read_text().splitlines()
     # A header and at least one finished batch, not all of them.
     assert 1 + 8 <= len(kept) < 1 + 240, len(kept)

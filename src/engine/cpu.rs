@@ -10,8 +10,9 @@ use rayon::prelude::*;
 
 use super::lanes::LaneKind;
 use super::{Batch, Control, Engine, simd};
+use crate::model::FinderOptions;
 use crate::model::RunResult;
-use crate::model::finder::{Finder, FinderOptions};
+use crate::model::finder::Finder;
 
 /// How the CPU engine runs the trajectories of one core.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,7 +81,7 @@ impl crate::Choice for CpuLanes {
             CpuLanes::Avx => "4 trajectories per core in AVX f64x4 lanes (x86-64 with AVX)",
             CpuLanes::Sse2 => "2 trajectories per core in SSE2 f64x2 lanes (any x86-64)",
             CpuLanes::Simd128 => {
-                "4 trajectories per core in two wasm f64x2 (a browser; wasm32 with simd128)"
+                "2 trajectories per core in wasm f64x2 lanes (a browser; wasm32 with simd128)"
             }
             CpuLanes::Portable => "4 trajectories per core in plain arrays (any CPU)",
         }

@@ -8,8 +8,8 @@
 //! that and detects AVX at run time; `wide` picks its width at compile time
 //! (no AVX on a default x86-64 build), and `pulp`'s wider API buys nothing
 //! here. Without AVX the engine takes SSE2 (baseline on x86-64); in a
-//! browser (wasm32 built with `simd128`, as `scripts/web.sh` builds it) two
-//! f64x2 per vector; elsewhere (NEON on aarch64, ...) a plain array type
+//! browser (wasm32 built with `simd128`, as `scripts/web.sh` builds it) one
+//! f64x2, as SSE2; elsewhere (NEON on aarch64, ...) a plain array type
 //! that the compiler vectorises. wasm's f64x2 operations are IEEE-754 lane by
 //! lane and it has no fused multiply-add outside `relaxed-simd` (not enabled),
 //! so the browser's lanes are bitwise the native ones too.
@@ -361,116 +361,102 @@ mod wasm {
 
     use super::F64s;
 
-    /// Four lanes as two wasm `f64x2`: two independent chains of operations
-    /// per step, which a browser's JIT schedules on two SSE/NEON registers
-    /// (one `f64x2` alone leaves them waiting on each other's latency).
+    /// Two lanes in one wasm `f64x2`, as native SSE2. Two `f64x2` a lane
+    /// set (four trajectories) were tried first: the N = 3 state alone is
+    /// then 36 vectors against x86-64's 16 registers, and the browser's JIT
+    /// spilled it, running the default map at native scalar speed
+    /// (docs/web.md).
     #[derive(Clone, Copy, Debug)]
-    pub struct Simd128([v128; 2]);
+    pub struct Simd128(v128);
 
-    #[inline(always)]
-    fn each(a: [v128; 2], op: impl Fn(v128) -> v128) -> [v128; 2] {
-        [op(a[0]), op(a[1])]
-    }
-
-    #[inline(always)]
-    fn each2(a: [v128; 2], b: [v128; 2], op: impl Fn(v128, v128) -> v128) -> [v128; 2] {
-        [op(a[0], b[0]), op(a[1], b[1])]
-    }
-
-    // Closures around the intrinsics: `#[target_feature]` functions are not
-    // `Fn`. The intrinsics are safe to call: the whole module is compiled with
+    // The intrinsics are safe to call: the whole module is compiled with
     // `simd128` (the `cfg` above), so no caller lacks the feature.
     impl F64s for Simd128 {
-        const WIDTH: usize = 4;
+        const WIDTH: usize = 2;
         const NAME: &'static str = "simd128";
-        type Mask = [v128; 2];
+        type Mask = v128;
 
         #[inline(always)]
         fn splat(x: f64) -> Self {
-            Simd128([f64x2_splat(x); 2])
+            Simd128(f64x2_splat(x))
         }
         #[inline(always)]
         fn lane(self, l: usize) -> f64 {
-            let v = self.0[l / 2];
-            if l % 2 == 0 {
-                f64x2_extract_lane::<0>(v)
+            if l == 0 {
+                f64x2_extract_lane::<0>(self.0)
             } else {
-                f64x2_extract_lane::<1>(v)
+                f64x2_extract_lane::<1>(self.0)
             }
         }
         #[inline(always)]
         fn set_lane(&mut self, l: usize, x: f64) {
-            let v = &mut self.0[l / 2];
-            *v = if l % 2 == 0 {
-                f64x2_replace_lane::<0>(*v, x)
+            self.0 = if l == 0 {
+                f64x2_replace_lane::<0>(self.0, x)
             } else {
-                f64x2_replace_lane::<1>(*v, x)
+                f64x2_replace_lane::<1>(self.0, x)
             };
         }
         #[inline(always)]
         fn add(self, o: Self) -> Self {
-            Simd128(each2(self.0, o.0, |p, q| f64x2_add(p, q)))
+            Simd128(f64x2_add(self.0, o.0))
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
-            Simd128(each2(self.0, o.0, |p, q| f64x2_sub(p, q)))
+            Simd128(f64x2_sub(self.0, o.0))
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
-            Simd128(each2(self.0, o.0, |p, q| f64x2_mul(p, q)))
+            Simd128(f64x2_mul(self.0, o.0))
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
-            Simd128(each2(self.0, o.0, |p, q| f64x2_div(p, q)))
+            Simd128(f64x2_div(self.0, o.0))
         }
         #[inline(always)]
         fn sqrt(self) -> Self {
-            Simd128(each(self.0, |p| f64x2_sqrt(p)))
+            Simd128(f64x2_sqrt(self.0))
         }
         #[inline(always)]
-        fn not_ge(self, o: Self) -> [v128; 2] {
+        fn not_ge(self, o: Self) -> v128 {
             // `ge` is ordered (false on NaN), so its complement is true there.
-            each(each2(self.0, o.0, |p, q| f64x2_ge(p, q)), |p| v128_not(p))
+            v128_not(f64x2_ge(self.0, o.0))
         }
         #[inline(always)]
-        fn not_le(self, o: Self) -> [v128; 2] {
-            each(each2(self.0, o.0, |p, q| f64x2_le(p, q)), |p| v128_not(p))
+        fn not_le(self, o: Self) -> v128 {
+            v128_not(f64x2_le(self.0, o.0))
         }
         #[inline(always)]
-        fn lt(self, o: Self) -> [v128; 2] {
-            each2(self.0, o.0, |p, q| f64x2_lt(p, q))
+        fn lt(self, o: Self) -> v128 {
+            f64x2_lt(self.0, o.0)
         }
         #[inline(always)]
-        fn gt(self, o: Self) -> [v128; 2] {
-            each2(self.0, o.0, |p, q| f64x2_gt(p, q))
+        fn gt(self, o: Self) -> v128 {
+            f64x2_gt(self.0, o.0)
         }
         #[inline(always)]
-        fn and(a: [v128; 2], b: [v128; 2]) -> [v128; 2] {
-            each2(a, b, |p, q| v128_and(p, q))
+        fn and(a: v128, b: v128) -> v128 {
+            v128_and(a, b)
         }
         #[inline(always)]
-        fn or(a: [v128; 2], b: [v128; 2]) -> [v128; 2] {
-            each2(a, b, |p, q| v128_or(p, q))
+        fn or(a: v128, b: v128) -> v128 {
+            v128_or(a, b)
         }
         #[inline(always)]
-        fn select(mask: [v128; 2], a: Self, b: Self) -> Self {
-            Simd128([
-                v128_bitselect(a.0[0], b.0[0], mask[0]),
-                v128_bitselect(a.0[1], b.0[1], mask[1]),
-            ])
+        fn select(mask: v128, a: Self, b: Self) -> Self {
+            Simd128(v128_bitselect(a.0, b.0, mask))
         }
         #[inline(always)]
-        fn keep(mask: [v128; 2], a: Self) -> Self {
+        fn keep(mask: v128, a: Self) -> Self {
             // A compare's mask is all ones or all zeros per lane.
-            Simd128(each2(mask, a.0, |p, q| v128_and(p, q)))
+            Simd128(v128_and(mask, a.0))
         }
         #[inline(always)]
-        fn keep_not(mask: [v128; 2], a: Self) -> Self {
-            Simd128(each2(a.0, mask, |p, q| v128_andnot(p, q)))
+        fn keep_not(mask: v128, a: Self) -> Self {
+            Simd128(v128_andnot(a.0, mask))
         }
         #[inline(always)]
-        fn bits(mask: [v128; 2]) -> u32 {
-            u32::from(i64x2_bitmask(mask[0])) | u32::from(i64x2_bitmask(mask[1])) << 2
+        fn bits(mask: v128) -> u32 {
+            u32::from(i64x2_bitmask(mask))
         }
     }
 }
@@ -482,7 +468,7 @@ pub enum LaneKind {
     Avx,
     /// Two lanes of SSE2 (every x86-64).
     Sse2,
-    /// Four lanes as two wasm `f64x2` (wasm32 built with `simd128`).
+    /// Two lanes in one wasm `f64x2` (wasm32 built with `simd128`).
     Simd128,
     /// Four lanes as a plain array (any target).
     Portable,
@@ -543,15 +529,15 @@ impl LaneKind {
         match self {
             LaneKind::Avx => "avx f64x4",
             LaneKind::Sse2 => "sse2 f64x2",
-            LaneKind::Simd128 => "simd128 2 x f64x2",
+            LaneKind::Simd128 => "simd128 f64x2",
             LaneKind::Portable => "portable f64x4",
         }
     }
 
     pub fn width(self) -> usize {
         match self {
-            LaneKind::Avx | LaneKind::Simd128 | LaneKind::Portable => 4,
-            LaneKind::Sse2 => 2,
+            LaneKind::Avx | LaneKind::Portable => 4,
+            LaneKind::Sse2 | LaneKind::Simd128 => 2,
         }
     }
 }

@@ -26,7 +26,8 @@ use super::lanes::{F64s, LaneKind, Portable};
 use super::{Batch, Control};
 use crate::model::RunResult;
 use crate::model::contact::{COINCIDENT, NEIGHBOUR_LIST_MIN_N};
-use crate::model::finder::{Finder, FinderOptions, RelaxConstants};
+use crate::model::finder::Finder;
+use crate::model::relax::{FinderOptions, RelaxConstants};
 use crate::model::saddle::{Next, Resolution};
 
 /// Largest N the lanes run (the `dispatch!` list below names each N).
@@ -441,7 +442,13 @@ impl<V: F64s, const N: usize> Lanes<V, N> {
     /// MD steps of every lane together until a lane's relaxation ends or
     /// `max_steps` are done: the steps run, the lanes that ended, and the
     /// `K/N` of the last step.
-    #[inline(always)]
+    ///
+    /// Inlined natively, where the AVX worker's `target_feature` must reach
+    /// it; a function of its own in a browser, whose JIT moves a function
+    /// to optimised code only between calls: inlined, a chunk's whole run
+    /// stayed in the baseline compiler's code.
+    #[cfg_attr(not(target_arch = "wasm32"), inline(always))]
+    #[cfg_attr(target_arch = "wasm32", inline(never))]
     fn relax(&mut self, max_steps: u64) -> (u64, u32, V) {
         let (hdt, dt, b, inv) = (self.hdt, self.dt, self.b, self.inv);
         let half = V::splat(0.5);

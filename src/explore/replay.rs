@@ -6,15 +6,17 @@
 //! cutting the run into pieces changes nothing: the replayed run ends exactly
 //! where the map's run ended (a test checks it). No hook inside the finder.
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::model::finder::{Finder, FinderOptions};
+use serde::{Deserialize, Serialize};
+
+use crate::model::FinderOptions;
+use crate::model::finder::Finder;
 use crate::model::saddle::{Next, Resolution};
 use crate::model::{Protocol, RunResult, Status, System};
 
 /// One snapshot of a replayed trajectory.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     pub md_steps: u64,
     pub phi: f64,
@@ -22,7 +24,7 @@ pub struct Snapshot {
 }
 
 /// A recorded trajectory.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Replay {
     pub system: System,
     pub frames: Vec<Snapshot>,
@@ -100,49 +102,6 @@ pub fn record(
         frames: out,
         result,
     })
-}
-
-/// A replay computed on a thread of its own; poll [`ReplayJob::take`].
-pub struct ReplayJob {
-    pub pixel: (u32, u32),
-    cancel: Arc<AtomicBool>,
-    rx: std::sync::mpsc::Receiver<Option<Replay>>,
-}
-
-impl ReplayJob {
-    pub fn spawn(
-        pixel: (u32, u32),
-        system: System,
-        protocol: Protocol,
-        initial: Vec<f64>,
-        frames: usize,
-        wake: Arc<dyn Fn() + Send + Sync>,
-    ) -> ReplayJob {
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (tx, rx) = std::sync::mpsc::channel();
-        let flag = Arc::clone(&cancel);
-        super::background::spawn("basins-replay", move || {
-            let replay = record(&system, &protocol, &initial, frames, &flag);
-            let _ = tx.send(replay);
-            wake();
-        });
-        ReplayJob { pixel, cancel, rx }
-    }
-
-    /// The replay once it is ready (`Some(None)`: it was cancelled).
-    pub fn take(&self) -> Option<Option<Replay>> {
-        self.rx.try_recv().ok()
-    }
-
-    pub fn wait(&self) -> Option<Replay> {
-        self.rx.recv().ok().flatten()
-    }
-}
-
-impl Drop for ReplayJob {
-    fn drop(&mut self) {
-        self.cancel.store(true, Ordering::Relaxed);
-    }
 }
 
 #[cfg(test)]

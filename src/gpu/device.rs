@@ -69,7 +69,13 @@ fn gpu_err(msg: impl Into<String>) -> BasinsError {
 
 /// Adapter name, backend and device type, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, Cpu)`.
 pub fn describe_adapter(info: &wgpu::AdapterInfo) -> String {
-    format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type)
+    // A browser may keep the name to itself.
+    let name = if info.name.is_empty() {
+        "an unnamed adapter"
+    } else {
+        &info.name
+    };
+    format!("{name} ({:?}, {:?})", info.backend, info.device_type)
 }
 
 fn type_rank(t: wgpu::DeviceType) -> u32 {
@@ -218,7 +224,13 @@ impl GpuContext {
     /// A software rasteriser (lavapipe, llvmpipe, WARP): slow, and lavapipe
     /// caps every invocation at 65,535 loop iterations.
     pub fn is_cpu(&self) -> bool {
+        // A browser reports only whether its adapter is a fallback one, and
+        // not every browser marks SwiftShader so: the name says it too.
+        let name = self.info.name.to_lowercase();
         self.info.device_type == wgpu::DeviceType::Cpu
+            || ["swiftshader", "llvmpipe", "lavapipe", "basic render driver"]
+                .iter()
+                .any(|soft| name.contains(soft))
     }
 
     /// The first error wgpu raised since the last check, as `BasinsError::Gpu`.

@@ -10,8 +10,8 @@ use super::finder::{
 use super::shader::{FinderSpec, KernelLayout, wide_workgroup};
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
+use crate::model::FinderOptions;
 use crate::model::RunResult;
-use crate::model::finder::FinderOptions;
 use crate::model::precision::{F32Protocol, Precision};
 
 /// Options of the GPU engine. `GpuOptions::default()` is f64 with automatic sizing.

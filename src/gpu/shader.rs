@@ -9,8 +9,9 @@
 //! kernel's `real` (exact for f64, rounded to nearest for f32).
 
 use super::layout::EMPTY;
+use crate::model::FinderOptions;
 use crate::model::contact::COINCIDENT;
-use crate::model::finder::{FinderOptions, MAX_CONFIRM_RESTARTS};
+use crate::model::finder::MAX_CONFIRM_RESTARTS;
 use crate::model::precision::{F32Protocol, KernelProtocol, Precision};
 use crate::model::{Protocol, Status, System};
 

@@ -8,7 +8,7 @@ use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::contact::{self, Contact};
-use super::finder::{RunResult, Status};
+use super::outcome::{RunResult, Status};
 use super::symmetry::Symmetry;
 use super::system::{Sizes, System};
 use crate::error::BasinsError;

@@ -7,121 +7,15 @@
 //! must stop after a bounded amount of work per dispatch. The CPU engine
 //! simply advances without bound.
 
-use serde::{Deserialize, Serialize};
-
 use super::contact::{self, Wall};
+use super::descent;
 use super::effects::{Effect, Effects};
-use super::fire::{self, FIRE_AFTER_STEPS, Fire};
+use super::fire::{FIRE_AFTER_STEPS, Fire};
+use super::outcome::{RunResult, Status};
 use super::protocol::{DPHI_MIN, PHI_MAX, Protocol};
+use super::relax::{self, FinderOptions, Forces, RelaxConstants, Relaxing, Stopping};
+use super::seeds::{escape_seed, escape_unit, hash32};
 use super::system::System;
-
-/// How a run ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Status {
-    /// Still compressing (only seen in unfinished GPU slots).
-    Running,
-    /// `V_tol <= V/N <= 2 V_tol` after a relaxation.
-    Jammed,
-    /// A relaxation did not meet `K_tol` within `max_relax_steps`.
-    RelaxFailed,
-    /// `dphi` fell below `1e-15` before the jamming window was hit.
-    BisectionStalled,
-    /// `phi` went past 0.95.
-    Overflow,
-    /// A position, velocity or energy stopped being a finite number.
-    NonFinite,
-}
-
-impl Status {
-    pub const ALL: [Status; 6] = [
-        Status::Running,
-        Status::Jammed,
-        Status::RelaxFailed,
-        Status::BisectionStalled,
-        Status::Overflow,
-        Status::NonFinite,
-    ];
-    pub fn name(self) -> &'static str {
-        match self {
-            Status::Running => "running",
-            Status::Jammed => "jammed",
-            Status::RelaxFailed => "relax-failed",
-            Status::BisectionStalled => "bisection-stalled",
-            Status::Overflow => "overflow",
-            Status::NonFinite => "non-finite",
-        }
-    }
-    /// Stable numeric code, shared with the GPU kernels.
-    pub fn code(self) -> u32 {
-        Status::ALL.iter().position(|&s| s == self).unwrap() as u32
-    }
-    pub fn from_code(code: u32) -> Option<Status> {
-        Status::ALL.get(code as usize).copied()
-    }
-    pub fn from_name(name: &str) -> Option<Status> {
-        Status::ALL.into_iter().find(|s| s.name() == name)
-    }
-}
-
-impl std::fmt::Display for Status {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// The record of one finished run (docs/model.md, "The packing finder").
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunResult {
-    pub status: Status,
-    /// Final positions `(x_0, y_0, x_1, y_1, ...)`.
-    pub positions: Vec<f64>,
-    /// Packing fraction at the end (`phi_J` when jammed).
-    pub phi: f64,
-    /// `V/N` after the last relaxation.
-    pub v_per_n: f64,
-    pub compression_steps: u64,
-    pub md_steps: u64,
-    /// What the protocol's effects did on the way ([`Effects`]); all zero
-    /// for a run that needed none. Always written (postcard, see `Effects`).
-    #[serde(default)]
-    pub effects: Effects,
-}
-
-/// Options that change how the finder works but never what it computes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FinderOptions {
-    /// Skip the contact-free start of the schedule without evaluating forces
-    /// (the exact shortcut of docs/model.md). Bitwise the same result either way.
-    pub no_contact_shortcut: bool,
-    /// From [`contact::NEIGHBOUR_LIST_MIN_N`] disks on, evaluate forces through
-    /// an exact Verlet list. Bitwise the same result either way.
-    pub neighbour_list: bool,
-}
-
-impl Default for FinderOptions {
-    fn default() -> Self {
-        FinderOptions {
-            no_contact_shortcut: true,
-            neighbour_list: true,
-        }
-    }
-}
-
-/// Per-relaxation constants of the velocity-Verlet step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct RelaxConstants {
-    /// Half the time step.
-    pub hdt: f64,
-    pub dt: f64,
-    /// Damping coefficient.
-    pub b: f64,
-    /// `1 / (1 + b dt / 2)`, the implicit damping's factor.
-    pub inv: f64,
-    /// The kinetic-energy tolerance of this relaxation (`K_tol` or the
-    /// confirmation's).
-    pub k_tol: f64,
-}
 
 /// A relaxation under way, lent to a caller that runs its MD steps: after
 /// them it reports with [`Finder::relaxed`].
@@ -164,8 +58,8 @@ pub struct Finder {
     md_steps: u64,
     v_per_n: f64,
     status: Status,
-    /// Present when the options and N call for one.
-    neighbours: Option<contact::NeighbourList>,
+    /// Forces, through a neighbour list when the options and N call for one.
+    forces: Forces,
     /// Hash of the initial position: the saddle-escape kicks' stream.
     seed: u32,
     /// Descend saddles after every relaxation with contacts (the resumed
@@ -190,34 +84,6 @@ pub struct Finder {
 /// (N = 4 at `b_tilde = 0.1`, docs/accuracy.md). Past the bound the loose
 /// rule decides, as without confirmation.
 pub const MAX_CONFIRM_RESTARTS: u32 = 8;
-
-/// Chris Wellons' `lowbias32` integer hash; `shaders/shared/common.wgsl` has the
-/// same function (u32 arithmetic wraps in both).
-pub fn hash32(mut x: u32) -> u32 {
-    x ^= x >> 16;
-    x = x.wrapping_mul(0x7feb_352d);
-    x ^= x >> 15;
-    x = x.wrapping_mul(0x846c_a68b);
-    x ^= x >> 16;
-    x
-}
-
-/// The kicks' seed of a trajectory: a hash of its initial coordinates, each
-/// clamped to the box and read as a 31-bit fixed-point number, so that it
-/// never depends on the batch, shard or backend a start runs in.
-pub fn escape_seed(initial: &[f64]) -> u32 {
-    initial.iter().fold(0x9e37_79b9, |h, &x| {
-        let q = (x.clamp(0.0, 1.0) * 2_147_483_648.0) as u32;
-        hash32(h ^ q)
-    })
-}
-
-/// The kick direction `u` in `[-1, 1)` of coordinate `k` at compression step
-/// `step` (its low 32 bits); exact in f64, so the GPU's value is the same.
-pub fn escape_unit(seed: u32, step: u32, k: u32, n2: u32) -> f64 {
-    let h = hash32(hash32(step.wrapping_mul(n2).wrapping_add(k)) ^ seed);
-    f64::from(h) * (2.0 / 4_294_967_296.0) - 1.0
-}
 
 impl Finder {
     /// A run from `initial` (length `2N`, inside the box) at `phi = 0`.
@@ -259,8 +125,7 @@ impl Finder {
             md_steps: 0,
             v_per_n: 0.0,
             status: Status::Running,
-            neighbours: (options.neighbour_list && n >= contact::NEIGHBOUR_LIST_MIN_N)
-                .then(contact::NeighbourList::default),
+            forces: Forces::new(n, options),
             seed: escape_seed(initial),
             descending: None,
             strict_k_tol: None,
@@ -290,7 +155,7 @@ impl Finder {
 
     /// This run with a saddle check after every relaxation that has
     /// contacts: a state with an unstable mode is relaxed down it at fixed
-    /// `phi` ([`super::saddle::descend`]) before the bisection reads its
+    /// `phi` ([`descent::descend`]) before the bisection reads its
     /// `V/N`. The bisection then brackets the packing fraction where the
     /// patiently relaxed state, not a saddle the damped relaxation cannot
     /// leave, enters the window: from above, decompression straightens
@@ -314,7 +179,7 @@ impl Finder {
     /// This run with every relaxation that is still running after
     /// [`FIRE_AFTER_STEPS`] damped steps handed to FIRE ([`super::fire`]),
     /// which stops where the damped one would, at the `K/N` of creep at the
-    /// forces left ([`fire::creep_k_per_n`]): for the resumed runs of
+    /// forces left ([`super::fire::creep_k_per_n`]): for the resumed runs of
     /// [`Protocol::fire_resolution`]. CPU only, and run on the scalar path
     /// (the SIMD lanes take only the relaxations of plain runs).
     pub fn by_fire(mut self) -> Self {
@@ -462,7 +327,7 @@ impl Finder {
         self.compression_steps += 1;
         self.set_scale();
         let n = self.n();
-        let touching = compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
+        let touching = self.forces.compute(n, &self.x, &self.sigma, &mut self.f);
         if !touching {
             // Nothing moves: a one-step relaxation with K = 0 and V = 0, exact.
             self.md_steps += 1;
@@ -471,7 +336,7 @@ impl Finder {
         }
         if self.protocol.escape > 0.0 {
             self.kick();
-            compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
+            self.forces.compute(n, &self.x, &self.sigma, &mut self.f);
         }
         self.start_relaxation();
     }
@@ -503,103 +368,48 @@ impl Finder {
     }
 
     fn relax_constants(&self) -> RelaxConstants {
-        let hdt = 0.5 * self.dt;
-        RelaxConstants {
-            hdt,
-            dt: self.dt,
-            b: self.b,
-            inv: 1.0 / (1.0 + self.b * hdt),
-            k_tol: match (self.confirming, self.strict_k_tol) {
-                (true, _) => self.protocol.relax_confirm_k_tol(),
-                (false, Some(k_tol)) => k_tol,
-                (false, None) => self.protocol.relax_k_tol(),
-            },
-        }
+        let k_tol = match (self.confirming, self.strict_k_tol) {
+            (true, _) => self.protocol.relax_confirm_k_tol(),
+            (false, Some(k_tol)) => k_tol,
+            (false, None) => self.protocol.relax_k_tol(),
+        };
+        RelaxConstants::new(self.dt, self.b, k_tol)
     }
 
-    /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`.
+    /// Velocity-Verlet steps with implicit damping until `K/N < K_tol`
+    /// ([`relax::relax`]); under [`Finder::by_fire`], FIRE steps from the
+    /// damped steps' velocities once [`FIRE_AFTER_STEPS`] have run, until
+    /// the creep `K/N` at the forces left is below `K_tol`.
     fn relax(&mut self, budget: u64) {
+        let handed_over = self.relax_steps >= FIRE_AFTER_STEPS;
         let budget = match self.fire {
-            Some(_) if self.relax_steps >= FIRE_AFTER_STEPS => return self.relax_by_fire(budget),
             // Damped up to the hand-over (then `advance` calls again).
-            Some(_) => budget.min(FIRE_AFTER_STEPS - self.relax_steps),
-            None => budget,
+            Some(_) if !handed_over => budget.min(FIRE_AFTER_STEPS - self.relax_steps),
+            _ => budget,
         };
         let n = self.n();
-        let RelaxConstants {
-            hdt,
-            dt,
-            b,
-            inv,
-            k_tol,
-        } = self.relax_constants();
-        let max = self.protocol.max_relax_steps;
-        let sigma = &self.sigma[..n];
-        let (x, v, f) = (
-            &mut self.x[..2 * n],
-            &mut self.v[..2 * n],
-            &mut self.f[..2 * n],
+        let constants = self.relax_constants();
+        let stop = Stopping::finder(
+            self.protocol.max_relax_steps,
+            self.fire.is_some().then_some(FIRE_AFTER_STEPS),
         );
-        let mut steps = 0;
-        let mut k_per_n = f64::INFINITY;
-        while steps < budget {
-            for k in 0..2 * n {
-                let vh = v[k] + hdt * (f[k] - b * v[k]);
-                v[k] = vh;
-                x[k] += dt * vh;
-            }
-            compute_forces(n, x, sigma, f, &mut self.neighbours);
-            let mut sum_v2 = 0.0;
-            for k in 0..2 * n {
-                let vk = (v[k] + hdt * f[k]) * inv;
-                v[k] = vk;
-                sum_v2 += vk * vk;
-            }
-            steps += 1;
-            k_per_n = 0.5 * sum_v2 / n as f64;
-            // NaN ends the loop too: it is reported as non-finite below.
-            if k_per_n.is_nan() || k_per_n < k_tol || self.relax_steps + steps >= max {
-                break;
-            }
-        }
-        self.relaxed(steps, k_per_n);
-    }
-
-    /// FIRE steps, from the damped steps' velocities, until the creep `K/N`
-    /// at the forces left is below `K_tol`.
-    fn relax_by_fire(&mut self, budget: u64) {
-        if !std::mem::replace(&mut self.fire_counted, true) {
-            self.effects.count(Effect::Fire, 1, 0);
-        }
-        let n = self.n();
-        let RelaxConstants { b, k_tol, .. } = self.relax_constants();
-        let max = self.protocol.max_relax_steps;
-        let Finder {
-            sigma,
-            x,
-            v,
-            f,
-            neighbours,
-            fire,
-            relax_steps,
-            ..
-        } = self;
-        let fire = fire.as_mut().expect("a FIRE relaxation");
-        let sigma = &sigma[..n];
-        let mut steps = 0;
-        let mut k_per_n = f64::INFINITY;
-        while steps < budget {
-            let sum_f2 = fire.step(x, v, f, |x, f| {
-                compute_forces(n, x, sigma, f, neighbours);
-            });
-            steps += 1;
-            k_per_n = fire::creep_k_per_n(sum_f2, b, n);
-            if k_per_n.is_nan() || k_per_n < k_tol || *relax_steps + steps >= max {
-                break;
-            }
-        }
-        self.effects.count(Effect::Fire, 0, steps);
-        self.relaxed(steps, k_per_n);
+        let ran = relax::relax(
+            Relaxing {
+                sigma: &self.sigma[..n],
+                x: &mut self.x[..2 * n],
+                v: &mut self.v[..2 * n],
+                f: &mut self.f[..2 * n],
+                forces: &mut self.forces,
+                fire: self.fire.as_mut(),
+                fire_counted: &mut self.fire_counted,
+                done: self.relax_steps,
+            },
+            constants,
+            stop,
+            budget,
+            &mut self.effects,
+        );
+        self.relaxed(ran.steps, ran.k_per_n);
     }
 
     /// Count `steps` MD steps run by a caller in the relaxation under way,
@@ -643,7 +453,7 @@ impl Finder {
     /// unstable modes ([`Finder::descending`]); the new `V/N`.
     fn descend_saddle(&mut self, system: &System, v_per_n: f64) -> f64 {
         let seed = hash32(self.seed ^ self.compression_steps as u32);
-        let descended = super::saddle::descend(
+        let descended = descent::descend(
             system,
             &self.protocol,
             self.options,
@@ -658,7 +468,7 @@ impl Finder {
         self.md_steps += descended.md_steps;
         self.x = descended.positions;
         let n = self.n();
-        compute_forces(n, &self.x, &self.sigma, &mut self.f, &mut self.neighbours);
+        self.forces.compute(n, &self.x, &self.sigma, &mut self.f);
         descended.v_per_n
     }
 
@@ -729,21 +539,6 @@ impl Finder {
             md_steps: self.md_steps,
             effects: self.effects,
         }
-    }
-}
-
-/// Forces through the neighbour list when there is one (bitwise the same).
-#[inline(always)]
-fn compute_forces(
-    n: usize,
-    x: &[f64],
-    sigma: &[f64],
-    f: &mut [f64],
-    neighbours: &mut Option<contact::NeighbourList>,
-) -> bool {
-    match neighbours {
-        Some(list) => contact::forces_listed(n, x, sigma, f, list),
-        None => contact::forces_n(n, x, sigma, f),
     }
 }
 

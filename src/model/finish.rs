@@ -15,7 +15,10 @@
 //! overshoot, and bisects onto docs/model.md's window in f64. Saddles are
 //! then resolved as for any f64 run ([`super::saddle`]), by the caller.
 
-use super::finder::{Finder, FinderOptions, RunResult, Status, escape_seed};
+use super::finder::Finder;
+use super::outcome::{RunResult, Status};
+use super::relax::FinderOptions;
+use super::seeds::escape_seed;
 use super::{Protocol, System};
 
 /// First compression step of the finish: a few times f32's error in

@@ -167,6 +167,21 @@ mod tests {
         assert!((p.kernel.k_tol - 1e-14).abs() < 1e-27);
     }
 
+    /// The GPU kernels read the damping-scaled tolerances (here, so that the
+    /// protocol's own tests need nothing above it).
+    #[test]
+    fn kernels_read_the_damping_scaled_k_tol() {
+        let p = Protocol {
+            b_tilde: 10.0,
+            ..crate::model::Preset::Quick.protocol()
+        };
+        let kernel = KernelProtocol::f64(&p);
+        assert_eq!(
+            (kernel.k_tol, kernel.confirm_k_tol),
+            (p.relax_k_tol(), p.relax_confirm_k_tol())
+        );
+    }
+
     #[test]
     fn loose_protocols_pass_through() {
         let loose = Protocol {

@@ -386,20 +386,7 @@ fn compare(
         .filter(|(c, _)| c.status != Status::Jammed)
         .map(|(c, &k)| (k, c.status))
         .collect();
-    // A start that ends where the reference does is in the reference's
-    // packing (f32 spectra differ from f64 ones by ~1e-6, above the
-    // catalogue's tolerance, so its own classification could split it).
-    let relabelled: Vec<Final> = reference
-        .iter()
-        .zip(cand)
-        .map(|(r, c)| {
-            let mut c = c.clone();
-            if same_final(r, &c, tol) {
-                c.packing = r.packing;
-            }
-            c
-        })
-        .collect();
+    let relabelled = relabelled_as_reference(reference, cand, tol);
     let cand_refs: Vec<&Final> = relabelled.iter().collect();
     let pr = p_n(reference, catalogue_packings);
     let pc = p_n(&cand_refs, catalogue_packings);
@@ -409,33 +396,12 @@ fn compare(
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     let packings = pc.iter().filter(|&&p| p > 0.0).count();
-    let counts = |finals: &[&Final]| {
-        let mut counts = vec![0usize; catalogue_packings];
-        for p in finals.iter().filter_map(|f| f.packing) {
-            counts[p] += 1;
-        }
-        counts
-    };
-    let (cr, cc) = (counts(reference), counts(&cand_refs));
-    let (ms_r, ms_c) = (cr.iter().sum::<usize>(), cc.iter().sum::<usize>());
-    let outside_ref_interval = (0..catalogue_packings)
-        .filter(|&k| {
-            let [lo, hi] = crate::study::analysis::wilson_interval(cr[k], ms_r.max(1));
-            let here = cc[k] as f64 / ms_c.max(1) as f64;
-            (cr[k] > 0 || cc[k] > 0) && !(lo..=hi).contains(&here)
-        })
-        .collect();
-    let where_ref_ms = reference.iter().filter(|r| r.end.ms.is_some()).count();
-    let differ_where_ref_ms = differing
-        .iter()
-        .filter(|&&k| {
-            index
-                .iter()
-                .position(|&i| i == k)
-                .is_some_and(|at| reference[at].end.ms.is_some())
-        })
-        .count() as f64
-        / where_ref_ms.max(1) as f64;
+    let (cr, cc) = (
+        counts_by_packing(reference, catalogue_packings),
+        counts_by_packing(&cand_refs, catalogue_packings),
+    );
+    let outside_ref_interval = outside_the_reference_interval(&cr, &cc);
+    let differ_where_ref_ms = differ_where_the_reference_is_ms(&differing, index, reference);
     let p = &setting.protocol;
     Row {
         name: setting.name.clone(),
@@ -480,6 +446,63 @@ fn compare(
         differing,
         not_jammed,
     }
+}
+
+/// A start that ends where the reference does is in the reference's
+/// packing (f32 spectra differ from f64 ones by ~1e-6, above the
+/// catalogue's tolerance, so its own classification could split it).
+fn relabelled_as_reference(reference: &[&Final], cand: &[Final], tol: f64) -> Vec<Final> {
+    reference
+        .iter()
+        .zip(cand)
+        .map(|(r, c)| {
+            let mut c = c.clone();
+            if same_final(r, &c, tol) {
+                c.packing = r.packing;
+            }
+            c
+        })
+        .collect()
+}
+
+/// How many of `finals` end in each catalogued packing.
+fn counts_by_packing(finals: &[&Final], catalogue_packings: usize) -> Vec<usize> {
+    let mut counts = vec![0usize; catalogue_packings];
+    for p in finals.iter().filter_map(|f| f.packing) {
+        counts[p] += 1;
+    }
+    counts
+}
+
+/// Packings whose share here is outside the reference's 95% interval.
+fn outside_the_reference_interval(cr: &[usize], cc: &[usize]) -> Vec<usize> {
+    let (ms_r, ms_c) = (cr.iter().sum::<usize>(), cc.iter().sum::<usize>());
+    (0..cr.len())
+        .filter(|&k| {
+            let [lo, hi] = crate::study::analysis::wilson_interval(cr[k], ms_r.max(1));
+            let here = cc[k] as f64 / ms_c.max(1) as f64;
+            (cr[k] > 0 || cc[k] > 0) && !(lo..=hi).contains(&here)
+        })
+        .collect()
+}
+
+/// The share of differing starts among those whose reference is MS.
+fn differ_where_the_reference_is_ms(
+    differing: &[usize],
+    index: &[usize],
+    reference: &[&Final],
+) -> f64 {
+    let where_ref_ms = reference.iter().filter(|r| r.end.ms.is_some()).count();
+    differing
+        .iter()
+        .filter(|&&k| {
+            index
+                .iter()
+                .position(|&i| i == k)
+                .is_some_and(|at| reference[at].end.ms.is_some())
+        })
+        .count() as f64
+        / where_ref_ms.max(1) as f64
 }
 
 /// Where the starts of an accuracy table come from.
@@ -595,8 +618,7 @@ pub struct AccuracyJob<'a> {
 /// Run the reference, the halving check and the grid; build the table.
 pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     let system = job.system;
-    let w = 2 * system.n();
-    let count = job.initial.len() / w;
+    let count = job.initial.len() / (2 * system.n());
     let quiet = |_: usize| {};
     let selected = crate::backend::select(&EngineRequest {
         backend: job.backend,
@@ -608,22 +630,7 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
     }
     let engine = selected.engine;
     let mut notes = vec![];
-    let needs_f32 = job.grid.iter().any(|s| s.precision == Precision::F32);
-    let f32_engine: Option<Box<dyn Engine + Send>> = if needs_f32 {
-        match crate::backend::select(&EngineRequest {
-            backend: BackendChoice::Gpu,
-            precision: Precision::F32,
-            ..Default::default()
-        }) {
-            Ok(s) => Some(s.engine),
-            Err(e) => {
-                notes.push(format!("f32 settings skipped: {e}"));
-                None
-            }
-        }
-    } else {
-        None
-    };
+    let f32_engine = f32_engine_for(job, &mut notes);
 
     let mut catalogue = Catalogue::new(system);
     let (ref_runs, ref_wall) =
@@ -636,97 +643,14 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
         "reference: {count} starts in {ref_wall:.1} s on {}",
         engine.describe()
     ));
-    for (k, f) in ref_finals.iter().enumerate() {
-        if f.status != Status::Jammed {
-            // A reference that does not jam cannot judge that start: say so.
-            (job.log)(&format!(
-                "reference: start {k} ended {} at phi {} after {:.3e} MD steps",
-                f.status.name(),
-                f.phi,
-                f.md_steps as f64
-            ));
-        }
-    }
-    // The reference's floor: starts whose nudged copies end elsewhere.
-    let determined: Option<Vec<bool>> = if job.nudges > 0 {
-        let eps = nudge::floor_eps(Precision::F64);
-        // Apart from the reference's own runs, so its wall time stays its own.
-        let nudged = nudge::copies(job.initial, w, job.nudges, eps, NudgeScope::All);
-        let (runs, wall) = run_timed(engine.as_ref(), system, &job.reference, &nudged, &quiet)?;
-        let flags: Vec<bool> = ref_runs
-            .iter()
-            .zip(runs.chunks(job.nudges))
-            .map(|(own, n)| determinacy::of_runs(system, own, n, Precision::F64).determined())
-            .collect();
-        (job.log)(&format!(
-            "reference nudged {} times per start in {wall:.1} s: {} undetermined",
-            job.nudges,
-            Share::of(flags.iter().filter(|d| !**d).count(), count)
-        ));
-        Some(flags)
-    } else {
-        None
-    };
+    log_unjammed_references(job, &ref_finals);
+    let determined = reference_determined(job, engine.as_ref(), &ref_runs)?;
     let all_refs: Vec<&Final> = ref_finals.iter().collect();
     let reference_setting = Setting::new("reference", Precision::F64, job.reference);
 
     let mut rows = vec![];
-    let mut halving = None;
-    if job.halving_stride > 0 {
-        let picks: Vec<usize> = (0..count).step_by(job.halving_stride).collect();
-        let initial: Vec<f64> = picks
-            .iter()
-            .flat_map(|&k| job.initial[k * w..(k + 1) * w].iter().copied())
-            .collect();
-        let half = Protocol {
-            dt_tilde: job.reference.dt_tilde / 2.0,
-            dphi: job.reference.dphi / 2.0,
-            ..job.reference
-        };
-        let (runs, wall) = run_timed(engine.as_ref(), system, &half, &initial, &quiet)?;
-        let finals: Vec<Final> = runs
-            .iter()
-            .map(|r| reduce(system, &mut catalogue, r))
-            .collect();
-        let sub_refs: Vec<&Final> = picks.iter().map(|&k| &ref_finals[k]).collect();
-        // The subsample's share of the reference time, for a fair ratio.
-        let sub_ref_wall = ref_wall * picks.len() as f64 / count as f64;
-        let mut row = compare(
-            &Setting::new("reference, dt and dphi halved", Precision::F64, half),
-            &picks,
-            &sub_refs,
-            &finals,
-            catalogue.packings.len(),
-            sub_ref_wall,
-            wall,
-        );
-        row.p_n_err = f64::NAN; // a subsample's P_n says little
-        (job.log)(&format!(
-            "halving check: {} of {} starts differ, max |dphi_J| {:e}",
-            (row.differ * row.starts as f64).round(),
-            row.starts,
-            row.phi_j_err_max
-        ));
-        halving = Some(row);
-    }
-
-    let mut cand_finals: Vec<(Setting, Vec<Final>, f64)> = vec![];
-    for setting in &job.grid {
-        let eng: &dyn Engine = match setting.precision {
-            Precision::F64 => engine.as_ref(),
-            Precision::F32 => match &f32_engine {
-                Some(e) => e.as_ref(),
-                None => continue,
-            },
-        };
-        let (runs, wall) = run_timed(eng, system, &setting.protocol, job.initial, &quiet)?;
-        let finals: Vec<Final> = runs
-            .iter()
-            .map(|r| reduce(system, &mut catalogue, r))
-            .collect();
-        (job.log)(&format!("{}: {wall:.1} s", setting.name));
-        cand_finals.push((setting.clone(), finals, wall));
-    }
+    let mut halving = halving_check(job, engine.as_ref(), &mut catalogue, &ref_finals, ref_wall)?;
+    let cand_finals = run_grid(job, engine.as_ref(), f32_engine.as_deref(), &mut catalogue)?;
     // P_n over the final catalogue, so that every row counts the same packings.
     let packings = catalogue.packings.len();
     let all: Vec<usize> = (0..count).collect();
@@ -752,22 +676,7 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
         .as_ref()
         .map(|d| Share::of(d.iter().filter(|x| !**x).count(), count));
     if let Some(d) = &determined {
-        let beyond = |row: &mut Row, starts: &[usize]| {
-            let judged = starts.iter().filter(|&&k| d[k]).count();
-            let differ = row.differing.iter().filter(|&&k| d[k]).count();
-            row.differ_determined = if judged == 0 {
-                f64::NAN
-            } else {
-                differ as f64 / judged as f64
-            };
-        };
-        for row in &mut rows {
-            beyond(row, &all);
-        }
-        if let Some(h) = halving.as_mut() {
-            let picks: Vec<usize> = (0..count).step_by(job.halving_stride).collect();
-            beyond(h, &picks);
-        }
+        differ_beyond_the_floor(job, d, &mut rows, halving.as_mut());
     }
     let mut reference = reference;
     reference.differ_determined = if floor.is_some() { 0.0 } else { f64::NAN };
@@ -785,6 +694,174 @@ pub fn run(job: &AccuracyJob) -> Result<AccuracyReport, BasinsError> {
         rows,
         notes,
     })
+}
+
+/// The f32 engine (the GPU) when the grid has f32 settings; without one
+/// they are skipped, with a note.
+fn f32_engine_for(job: &AccuracyJob, notes: &mut Vec<String>) -> Option<Box<dyn Engine + Send>> {
+    if !job.grid.iter().any(|s| s.precision == Precision::F32) {
+        return None;
+    }
+    match crate::backend::select(&EngineRequest {
+        backend: BackendChoice::Gpu,
+        precision: Precision::F32,
+        ..Default::default()
+    }) {
+        Ok(s) => Some(s.engine),
+        Err(e) => {
+            notes.push(format!("f32 settings skipped: {e}"));
+            None
+        }
+    }
+}
+
+/// A reference that does not jam cannot judge that start: say so.
+fn log_unjammed_references(job: &AccuracyJob, ref_finals: &[Final]) {
+    for (k, f) in ref_finals.iter().enumerate() {
+        if f.status != Status::Jammed {
+            (job.log)(&format!(
+                "reference: start {k} ended {} at phi {} after {:.3e} MD steps",
+                f.status.name(),
+                f.phi,
+                f.md_steps as f64
+            ));
+        }
+    }
+}
+
+/// The reference's floor: per start, whether its nudged copies end where
+/// it does (`None` without nudges).
+fn reference_determined(
+    job: &AccuracyJob,
+    engine: &dyn Engine,
+    ref_runs: &[RunResult],
+) -> Result<Option<Vec<bool>>, BasinsError> {
+    if job.nudges == 0 {
+        return Ok(None);
+    }
+    let system = job.system;
+    let w = 2 * system.n();
+    let count = job.initial.len() / w;
+    let quiet = |_: usize| {};
+    let eps = nudge::floor_eps(Precision::F64);
+    // Apart from the reference's own runs, so its wall time stays its own.
+    let nudged = nudge::copies(job.initial, w, job.nudges, eps, NudgeScope::All);
+    let (runs, wall) = run_timed(engine, system, &job.reference, &nudged, &quiet)?;
+    let flags: Vec<bool> = ref_runs
+        .iter()
+        .zip(runs.chunks(job.nudges))
+        .map(|(own, n)| determinacy::of_runs(system, own, n, Precision::F64).determined())
+        .collect();
+    (job.log)(&format!(
+        "reference nudged {} times per start in {wall:.1} s: {} undetermined",
+        job.nudges,
+        Share::of(flags.iter().filter(|d| !**d).count(), count)
+    ));
+    Ok(Some(flags))
+}
+
+/// The halving check (`halving_stride > 0`): every stride-th start under
+/// the reference with `dt` and `dphi` halved, compared with the reference.
+fn halving_check(
+    job: &AccuracyJob,
+    engine: &dyn Engine,
+    catalogue: &mut Catalogue,
+    ref_finals: &[Final],
+    ref_wall: f64,
+) -> Result<Option<Row>, BasinsError> {
+    if job.halving_stride == 0 {
+        return Ok(None);
+    }
+    let system = job.system;
+    let w = 2 * system.n();
+    let count = job.initial.len() / w;
+    let quiet = |_: usize| {};
+    let picks: Vec<usize> = (0..count).step_by(job.halving_stride).collect();
+    let initial: Vec<f64> = picks
+        .iter()
+        .flat_map(|&k| job.initial[k * w..(k + 1) * w].iter().copied())
+        .collect();
+    let half = Protocol {
+        dt_tilde: job.reference.dt_tilde / 2.0,
+        dphi: job.reference.dphi / 2.0,
+        ..job.reference
+    };
+    let (runs, wall) = run_timed(engine, system, &half, &initial, &quiet)?;
+    let finals: Vec<Final> = runs.iter().map(|r| reduce(system, catalogue, r)).collect();
+    let sub_refs: Vec<&Final> = picks.iter().map(|&k| &ref_finals[k]).collect();
+    // The subsample's share of the reference time, for a fair ratio.
+    let sub_ref_wall = ref_wall * picks.len() as f64 / count as f64;
+    let mut row = compare(
+        &Setting::new("reference, dt and dphi halved", Precision::F64, half),
+        &picks,
+        &sub_refs,
+        &finals,
+        catalogue.packings.len(),
+        sub_ref_wall,
+        wall,
+    );
+    row.p_n_err = f64::NAN; // a subsample's P_n says little
+    (job.log)(&format!(
+        "halving check: {} of {} starts differ, max |dphi_J| {:e}",
+        (row.differ * row.starts as f64).round(),
+        row.starts,
+        row.phi_j_err_max
+    ));
+    Ok(Some(row))
+}
+
+/// Every setting of the grid run on every start (f32 ones only with an f32
+/// engine): its end states and wall time.
+fn run_grid(
+    job: &AccuracyJob,
+    engine: &dyn Engine,
+    f32_engine: Option<&(dyn Engine + Send)>,
+    catalogue: &mut Catalogue,
+) -> Result<Vec<(Setting, Vec<Final>, f64)>, BasinsError> {
+    let system = job.system;
+    let quiet = |_: usize| {};
+    let mut cand_finals: Vec<(Setting, Vec<Final>, f64)> = vec![];
+    for setting in &job.grid {
+        let eng: &dyn Engine = match setting.precision {
+            Precision::F64 => engine,
+            Precision::F32 => match f32_engine {
+                Some(e) => e,
+                None => continue,
+            },
+        };
+        let (runs, wall) = run_timed(eng, system, &setting.protocol, job.initial, &quiet)?;
+        let finals: Vec<Final> = runs.iter().map(|r| reduce(system, catalogue, r)).collect();
+        (job.log)(&format!("{}: {wall:.1} s", setting.name));
+        cand_finals.push((setting.clone(), finals, wall));
+    }
+    Ok(cand_finals)
+}
+
+/// Each row's share of differing starts among the determined ones.
+fn differ_beyond_the_floor(
+    job: &AccuracyJob,
+    determined: &[bool],
+    rows: &mut [Row],
+    halving: Option<&mut Row>,
+) {
+    let count = determined.len();
+    let beyond = |row: &mut Row, starts: &[usize]| {
+        let judged = starts.iter().filter(|&&k| determined[k]).count();
+        let differ = row.differing.iter().filter(|&&k| determined[k]).count();
+        row.differ_determined = if judged == 0 {
+            f64::NAN
+        } else {
+            differ as f64 / judged as f64
+        };
+    };
+    let all: Vec<usize> = (0..count).collect();
+    for row in rows {
+        beyond(row, &all);
+    }
+    if let Some(h) = halving {
+        let picks: Vec<usize> = (0..count).step_by(job.halving_stride).collect();
+        beyond(h, &picks);
+    }
 }
 
 impl AccuracyReport {

@@ -18,9 +18,9 @@ use crate::engine::lanes::LaneKind;
 use crate::engine::{Batch, Control, Engine};
 use crate::error::BasinsError;
 use crate::gpu::shader::wide_lists;
-use crate::gpu::{DeviceRequest, GpuContext, GpuOptions, KernelLayout};
+use crate::gpu::{DeviceRequest, GpuContext, GpuEngine, GpuOptions, KernelLayout};
+use crate::model::FinderOptions;
 use crate::model::contact::NEIGHBOUR_LIST_MIN_N;
-use crate::model::finder::FinderOptions;
 use crate::model::{F32Protocol, Precision, Protocol, RunResult, Status, System};
 use crate::scene::Scene;
 
@@ -272,7 +272,6 @@ pub fn bench(
             initial.len()
         )));
     }
-    let total = initial.len() / w;
     let cancel = AtomicBool::new(false);
     let control = Control {
         progress: &|_| {},
@@ -290,6 +289,34 @@ pub fn bench(
         notes: Vec::new(),
     };
 
+    let cpu_runs = bench_cpu(system, protocol, initial, options, &control, &mut report)?;
+    if !options.precisions.is_empty() {
+        bench_gpu(
+            system,
+            protocol,
+            initial,
+            options,
+            &control,
+            &cpu_runs,
+            &mut report,
+        );
+    }
+    Ok(report)
+}
+
+/// The scalar CPU engine, its pair loop where it lists neighbours, and the
+/// SIMD lanes asked for, on the first `cpu_trajectories` starts: their
+/// timings in `report`; the scalar runs, for the agreement columns.
+fn bench_cpu(
+    system: &System,
+    protocol: &Protocol,
+    initial: &[f64],
+    options: &BenchOptions,
+    control: &Control<'_>,
+    report: &mut GpuBench,
+) -> Result<Vec<Option<RunResult>>, BasinsError> {
+    let w = 2 * system.n();
+    let total = initial.len() / w;
     let cpu_count = options.cpu_trajectories.unwrap_or(total).min(total);
     let cores = options
         .cpu_threads
@@ -305,7 +332,7 @@ pub fn bench(
         let listed = system.n() >= NEIGHBOUR_LIST_MIN_N;
         let timed = |engine: &CpuEngine| -> Result<_, BasinsError> {
             let start = Instant::now();
-            let runs = engine.run(&batch, &control)?;
+            let runs = engine.run(&batch, control)?;
             let mut describe = engine.describe();
             if listed && engine.lanes == Lanes::Scalar {
                 describe += match engine.options.neighbour_list {
@@ -354,15 +381,26 @@ pub fn bench(
             t.ratios_against(&scalar);
         }
     }
-    if options.precisions.is_empty() {
-        return Ok(report);
-    }
+    Ok(cpu_runs)
+}
 
+/// Every GPU precision and layout asked for (and the workgroup layout's
+/// pair loop beside its neighbour list), timed into `report`; a GPU or
+/// setting that cannot run leaves a note.
+fn bench_gpu(
+    system: &System,
+    protocol: &Protocol,
+    initial: &[f64],
+    options: &BenchOptions,
+    control: &Control<'_>,
+    cpu_runs: &[Option<RunResult>],
+    report: &mut GpuBench,
+) {
     let ctx = match GpuContext::new(DeviceRequest { require_f64: false }) {
         Ok(ctx) => Arc::new(ctx),
         Err(e) => {
             report.notes.push(e.to_string());
-            return Ok(report);
+            return;
         }
     };
     report.adapter = Some(ctx.describe());
@@ -391,7 +429,7 @@ pub fn bench(
             .map_err(|e| format!("{what}: {e}"))?;
         let start = Instant::now();
         let runs = engine
-            .try_run(&batch, &control)
+            .try_run(&batch, control)
             .map_err(|e| format!("{what}: {e}"))?;
         Ok::<_, String>((engine.describe(), runs, start.elapsed().as_secs_f64()))
     };
@@ -442,11 +480,10 @@ pub fn bench(
                 Precision::F64 => 1e-9,
                 Precision::F32 => F32Protocol::POSITION_TOL,
             };
-            t.agree_with_cpu = Some(agreement(&cpu_runs, &runs[..cpu_runs.len()], tol));
+            t.agree_with_cpu = Some(agreement(cpu_runs, &runs[..cpu_runs.len()], tol));
         }
         report.gpu.push(t);
     }
-    Ok(report)
 }
 
 /// One row of [`ablation`]: what was switched off, and its timing.
@@ -492,19 +529,7 @@ pub fn ablation(
     };
     let mut rows: Vec<AblationRow> = vec![];
     let mut notes = vec![];
-    let push = |variant: &str, t: EngineTiming, rows: &mut Vec<AblationRow>| {
-        let mut t = t;
-        if let Some(first) = rows.first() {
-            let base = &first.timing.throughput;
-            t.vs_cpu_trajectories =
-                Some(t.throughput.trajectories_per_s / base.trajectories_per_s.max(1e-300));
-            t.vs_cpu_md_steps = Some(t.throughput.md_steps_per_s / base.md_steps_per_s.max(1e-300));
-        }
-        rows.push(AblationRow {
-            variant: variant.into(),
-            timing: t,
-        });
-    };
+    let push = push_ablation_row;
     for (variant, shortcut) in [("cpu", true), ("cpu, no shortcut", false)] {
         let engine = cpu_engine_with(
             crate::model::FinderOptions {
@@ -528,7 +553,6 @@ pub fn ablation(
             return Ok(Ablation::new(protocol, rows, notes));
         }
     };
-    let total = initial.len() / w;
     for (variant, shortcut, queue, specialised) in [
         ("gpu f64", true, true, true),
         ("gpu f64, no shortcut", false, true, true),
@@ -549,16 +573,7 @@ pub fn ablation(
         let runs = if queue {
             engine.try_run(&batch, &control)?
         } else {
-            let mut all = Vec::with_capacity(total);
-            for chunk in initial.chunks(slots * w) {
-                let b = Batch {
-                    system,
-                    protocol,
-                    initial: chunk,
-                };
-                all.extend(engine.try_run(&b, &control)?);
-            }
-            all
+            run_without_queue(&engine, &batch, slots, &control)?
         };
         push(
             variant,
@@ -567,6 +582,42 @@ pub fn ablation(
         );
     }
     Ok(Ablation::new(protocol, rows, notes))
+}
+
+/// A row of the ablation, with its throughput against the first row's.
+fn push_ablation_row(variant: &str, t: EngineTiming, rows: &mut Vec<AblationRow>) {
+    let mut t = t;
+    if let Some(first) = rows.first() {
+        let base = &first.timing.throughput;
+        t.vs_cpu_trajectories =
+            Some(t.throughput.trajectories_per_s / base.trajectories_per_s.max(1e-300));
+        t.vs_cpu_md_steps = Some(t.throughput.md_steps_per_s / base.md_steps_per_s.max(1e-300));
+    }
+    rows.push(AblationRow {
+        variant: variant.into(),
+        timing: t,
+    });
+}
+
+/// The batch run as one dispatch per `slots` starts: the GPU engine
+/// without its work queue.
+fn run_without_queue(
+    engine: &GpuEngine,
+    batch: &Batch,
+    slots: usize,
+    control: &Control<'_>,
+) -> Result<Vec<Option<RunResult>>, BasinsError> {
+    let w = 2 * batch.system.n();
+    let mut all = Vec::with_capacity(batch.initial.len() / w);
+    for chunk in batch.initial.chunks(slots * w) {
+        let b = Batch {
+            system: batch.system,
+            protocol: batch.protocol,
+            initial: chunk,
+        };
+        all.extend(engine.try_run(&b, control)?);
+    }
+    Ok(all)
 }
 
 impl std::fmt::Display for GpuBench {

@@ -20,8 +20,7 @@ use crate::error::BasinsError;
 use crate::model::classify::classify_runs;
 use crate::model::classify::{CREEPING, Catalogue, Outcome, analyze, force_imbalance};
 use crate::model::effects::EffectLine;
-use crate::model::finder::Status;
-use crate::model::{Precision, Protocol, RunResult, Sizes, System};
+use crate::model::{Precision, Protocol, RunResult, Sizes, Status, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::study::determinacy::{self, Nudging, Share};
 
@@ -353,6 +352,10 @@ pub struct SpectrumSeparation {
 }
 
 /// Closest packing pairs a report lists.
+/// The seed of a census's per-sample streams when none is given
+/// (`basins census --seed`, Python's `census`).
+pub const DEFAULT_SEED: u64 = 1;
+
 pub const SPECTRUM_PAIRS_LISTED: usize = 5;
 
 /// At most this many unstable states are described in a report.
@@ -577,34 +580,7 @@ pub fn report_at(
 ) -> Result<CensusReport, BasinsError> {
     spec.validate()?;
     let system = spec.system()?;
-    if catalogue.n != spec.n || catalogue.sizes != spec.sizes {
-        return Err(BasinsError::invalid(format!(
-            "the catalogue is for N = {} {}, the census for N = {} {}",
-            catalogue.n, catalogue.sizes, spec.n, spec.sizes
-        )));
-    }
-    // Records made in memory are held to what `read_records` checks on file:
-    // classification indexes positions by label.
-    let layout = RecordsHeader {
-        format: RECORDS_FORMAT.into(),
-        spec: *spec,
-        shard: Shard::WHOLE,
-    };
-    if let Some((r, e)) = records
-        .iter()
-        .find_map(|r| r.check(&layout).err().map(|e| (r, e)))
-    {
-        return Err(BasinsError::invalid(format!("sample {}: {e}", r.index)));
-    }
-    if records.len() as u64 != spec.samples
-        || records.iter().enumerate().any(|(k, r)| r.index != k as u64)
-    {
-        return Err(BasinsError::invalid(format!(
-            "the records hold {} of the census's {} samples; run the missing ones first",
-            records.len(),
-            spec.samples
-        )));
-    }
+    check_complete(spec, records, catalogue)?;
     let runs: Vec<Option<RunResult>> = records.iter().map(|r| Some(r.run())).collect();
     let outcomes: Vec<Outcome> = classify_runs(catalogue, &runs)
         .into_iter()
@@ -620,111 +596,16 @@ pub fn report_at(
                     .determined()
         })
         .collect();
-    let mut per_packing: BTreeMap<usize, Tally> = BTreeMap::new();
-    let mut microstates = BTreeSet::new();
-    let mut unstable = 0;
-    let mut unstable_states = Vec::new();
-    let mut failed_by_status = BTreeMap::new();
-    let (mut md, mut comp) = (0f64, 0f64);
-    let mut creeping = [0, 0];
-    for ((record, outcome), &undetermined) in records.iter().zip(&outcomes).zip(&undetermined) {
-        md += record.md_steps as f64;
-        comp += record.compression_steps as f64;
-        if record.status == Status::Jammed
-            && force_imbalance(&system, &record.positions, record.phi)
-                .is_some_and(|(f, _)| f > CREEPING)
-        {
-            creeping[0] += 1;
-            creeping[1] += usize::from(matches!(outcome, Outcome::Stable { .. }));
-        }
-        match *outcome {
-            Outcome::Stable { microstate, id } => {
-                let start = random_start(spec.n, spec.seed, record.index);
-                let rattler = if options.exclude_rattlers {
-                    analyze(&system, &record.positions, record.phi).rattler
-                } else {
-                    vec![false; spec.n]
-                };
-                let l = analysis::distance(&start, &record.positions, &rattler);
-                let e = per_packing.entry(microstate.packing).or_default();
-                e.count += 1;
-                e.undetermined += undetermined as usize;
-                e.polarizations.insert(microstate.polarization);
-                e.microstates.insert(id);
-                e.distances.push(l);
-                microstates.insert(id);
-            }
-            Outcome::Unstable => {
-                unstable += 1;
-                if unstable_states.len() < UNSTABLE_LISTED {
-                    let a = analyze(&system, &record.positions, record.phi);
-                    unstable_states.push(UnstableState {
-                        index: record.index,
-                        phi: record.phi,
-                        contacts: a.contacts.len(),
-                        backbone: a.backbone.len(),
-                        rattlers: a.n_rattlers(),
-                        lowest_mode: match (a.spectrum.first(), a.spectrum.last()) {
-                            (Some(lo), Some(hi)) if *hi > 0.0 => Some(lo / hi),
-                            _ => None,
-                        },
-                        force_imbalance: force_imbalance(&system, &record.positions, record.phi)
-                            .map(|(f, _)| f),
-                    });
-                }
-            }
-            Outcome::NotJammed => {
-                *failed_by_status
-                    .entry(record.status.name().to_string())
-                    .or_insert(0) += 1;
-            }
-        }
-    }
+    let tallies = Tallies::of(spec, &system, records, &outcomes, &undetermined, options);
     let perms = system.label_permutations();
-    let mut distinct_packings: Vec<PackingCount> = per_packing
-        .into_iter()
-        .map(
-            |(
-                id,
-                Tally {
-                    count,
-                    polarizations: pols,
-                    microstates: micro,
-                    distances,
-                    undetermined: undetermined_here,
-                },
-            )| {
-                let p = &catalogue.packings[id];
-                let pol_total = catalogue.symmetric_polarizations(id);
-                PackingCount {
-                    id,
-                    count,
-                    fraction: count as f64 / samples as f64,
-                    fraction_ci: wilson_interval(count, samples),
-                    phi_j: p.phi_j,
-                    rattlers: p.n_rattlers,
-                    polarizations: pols.len(),
-                    polarizations_total: pol_total,
-                    microstates_seen: micro.len(),
-                    profile: Profile::method2(
-                        &distances,
-                        samples,
-                        spec.n,
-                        2 * (spec.n
-                            - if options.exclude_rattlers {
-                                p.n_rattlers
-                            } else {
-                                0
-                            }),
-                        pol_total as f64 * perms,
-                        options,
-                    ),
-                    undetermined: nudged.then_some(undetermined_here),
-                }
-            },
-        )
-        .collect();
-    distinct_packings.sort_by(|a, b| b.count.cmp(&a.count).then(a.id.cmp(&b.id)));
+    let distinct_packings = packing_counts(
+        tallies.per_packing,
+        catalogue,
+        spec,
+        samples,
+        perms,
+        options,
+    );
     let microstates_by_formula = distinct_packings
         .iter()
         .map(|p| p.polarizations_total as f64 * perms)
@@ -747,22 +628,22 @@ pub fn report_at(
         precision: String::new(),
         expected_error: String::new(),
         distinct_packings,
-        microstates_seen: microstates.len(),
+        microstates_seen: tallies.microstates.len(),
         microstates_by_formula,
-        unstable,
-        failed: failed_by_status.values().sum(),
-        failed_by_status,
+        unstable: tallies.unstable,
+        failed: tallies.failed_by_status.values().sum(),
+        failed_by_status: tallies.failed_by_status,
         average_profile,
         distance_without_rattlers: options.exclude_rattlers,
-        mean_md_steps: md / samples as f64,
-        mean_compression_steps: comp / samples as f64,
+        mean_md_steps: tallies.md_steps / samples as f64,
+        mean_compression_steps: tallies.compression_steps / samples as f64,
         elapsed_s: 0.0,
         nudges: spec.nudges,
         undetermined: nudged
             .then(|| Share::of(undetermined.iter().filter(|u| **u).count(), samples)),
         richness,
-        unstable_states,
-        creeping,
+        unstable_states: tallies.unstable_states,
+        creeping: tallies.creeping,
         spectra: Some(SpectrumSeparation {
             tolerance: catalogue.spectrum_tol,
             largest_spread: catalogue.largest_spectrum_spread(),
@@ -770,6 +651,175 @@ pub fn report_at(
         }),
         effects: EffectLine::report(records.iter().map(|r| (&r.effects, r.md_steps))),
     })
+}
+
+/// The records are every sample of `spec` once, each as `read_records`
+/// checks it on file (classification indexes positions by label), and the
+/// catalogue is of the census's system.
+fn check_complete(
+    spec: &CensusSpec,
+    records: &[SampleRecord],
+    catalogue: &Catalogue,
+) -> Result<(), BasinsError> {
+    if catalogue.n != spec.n || catalogue.sizes != spec.sizes {
+        return Err(BasinsError::invalid(format!(
+            "the catalogue is for N = {} {}, the census for N = {} {}",
+            catalogue.n, catalogue.sizes, spec.n, spec.sizes
+        )));
+    }
+    let layout = RecordsHeader {
+        format: RECORDS_FORMAT.into(),
+        spec: *spec,
+        shard: Shard::WHOLE,
+    };
+    if let Some((r, e)) = records
+        .iter()
+        .find_map(|r| r.check(&layout).err().map(|e| (r, e)))
+    {
+        return Err(BasinsError::invalid(format!("sample {}: {e}", r.index)));
+    }
+    if records.len() as u64 != spec.samples
+        || records.iter().enumerate().any(|(k, r)| r.index != k as u64)
+    {
+        return Err(BasinsError::invalid(format!(
+            "the records hold {} of the census's {} samples; run the missing ones first",
+            records.len(),
+            spec.samples
+        )));
+    }
+    Ok(())
+}
+
+/// What one pass over the classified records counts.
+#[derive(Default)]
+struct Tallies {
+    per_packing: BTreeMap<usize, Tally>,
+    microstates: BTreeSet<usize>,
+    unstable: usize,
+    unstable_states: Vec<UnstableState>,
+    failed_by_status: BTreeMap<String, usize>,
+    /// Sums over the records, in record order.
+    md_steps: f64,
+    compression_steps: f64,
+    /// Jammed states still creeping, and of those the ones classified stable.
+    creeping: [usize; 2],
+}
+
+impl Tallies {
+    fn of(
+        spec: &CensusSpec,
+        system: &System,
+        records: &[SampleRecord],
+        outcomes: &[Outcome],
+        undetermined: &[bool],
+        options: &ProfileOptions,
+    ) -> Self {
+        let mut t = Tallies::default();
+        for ((record, outcome), &undetermined) in records.iter().zip(outcomes).zip(undetermined) {
+            t.md_steps += record.md_steps as f64;
+            t.compression_steps += record.compression_steps as f64;
+            if record.status == Status::Jammed
+                && force_imbalance(system, &record.positions, record.phi)
+                    .is_some_and(|(f, _)| f > CREEPING)
+            {
+                t.creeping[0] += 1;
+                t.creeping[1] += usize::from(matches!(outcome, Outcome::Stable { .. }));
+            }
+            match *outcome {
+                Outcome::Stable { microstate, id } => {
+                    let start = random_start(spec.n, spec.seed, record.index);
+                    let rattler = if options.exclude_rattlers {
+                        analyze(system, &record.positions, record.phi).rattler
+                    } else {
+                        vec![false; spec.n]
+                    };
+                    let l = analysis::distance(&start, &record.positions, &rattler);
+                    let e = t.per_packing.entry(microstate.packing).or_default();
+                    e.count += 1;
+                    e.undetermined += undetermined as usize;
+                    e.polarizations.insert(microstate.polarization);
+                    e.microstates.insert(id);
+                    e.distances.push(l);
+                    t.microstates.insert(id);
+                }
+                Outcome::Unstable => {
+                    t.unstable += 1;
+                    if t.unstable_states.len() < UNSTABLE_LISTED {
+                        t.unstable_states.push(unstable_state(system, record));
+                    }
+                }
+                Outcome::NotJammed => {
+                    *t.failed_by_status
+                        .entry(record.status.name().to_string())
+                        .or_insert(0) += 1;
+                }
+            }
+        }
+        t
+    }
+}
+
+/// An unstable end state, described for the report.
+fn unstable_state(system: &System, record: &SampleRecord) -> UnstableState {
+    let a = analyze(system, &record.positions, record.phi);
+    UnstableState {
+        index: record.index,
+        phi: record.phi,
+        contacts: a.contacts.len(),
+        backbone: a.backbone.len(),
+        rattlers: a.n_rattlers(),
+        lowest_mode: match (a.spectrum.first(), a.spectrum.last()) {
+            (Some(lo), Some(hi)) if *hi > 0.0 => Some(lo / hi),
+            _ => None,
+        },
+        force_imbalance: force_imbalance(system, &record.positions, record.phi).map(|(f, _)| f),
+    }
+}
+
+/// One row per packing reached, most reached first.
+fn packing_counts(
+    per_packing: BTreeMap<usize, Tally>,
+    catalogue: &Catalogue,
+    spec: &CensusSpec,
+    samples: usize,
+    perms: f64,
+    options: &ProfileOptions,
+) -> Vec<PackingCount> {
+    let nudged = spec.nudges > 0;
+    let mut counts: Vec<PackingCount> = per_packing
+        .into_iter()
+        .map(|(id, tally)| {
+            let p = &catalogue.packings[id];
+            let pol_total = catalogue.symmetric_polarizations(id);
+            let rattlers_left_out = if options.exclude_rattlers {
+                p.n_rattlers
+            } else {
+                0
+            };
+            PackingCount {
+                id,
+                count: tally.count,
+                fraction: tally.count as f64 / samples as f64,
+                fraction_ci: wilson_interval(tally.count, samples),
+                phi_j: p.phi_j,
+                rattlers: p.n_rattlers,
+                polarizations: tally.polarizations.len(),
+                polarizations_total: pol_total,
+                microstates_seen: tally.microstates.len(),
+                profile: Profile::method2(
+                    &tally.distances,
+                    samples,
+                    spec.n,
+                    2 * (spec.n - rattlers_left_out),
+                    pol_total as f64 * perms,
+                    options,
+                ),
+                undetermined: nudged.then_some(tally.undetermined),
+            }
+        })
+        .collect();
+    counts.sort_by(|a, b| b.count.cmp(&a.count).then(a.id.cmp(&b.id)));
+    counts
 }
 
 impl CensusReport {
@@ -794,8 +844,9 @@ fn count_text(count: f64) -> String {
     }
 }
 
-impl std::fmt::Display for CensusReport {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl CensusReport {
+    /// The census, its protocol and engine, and what it found in sum.
+    fn write_header(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
             "census: N = {} {}, {} samples, seed {}",
@@ -844,6 +895,11 @@ impl std::fmt::Display for CensusReport {
                 }
             )?;
         }
+        Ok(())
+    }
+
+    /// One row per packing found.
+    fn write_packings(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
             "  id    count   P_n      95% CI              phi_J       rattlers  polarizations  microstates  <l>     k       theta"
@@ -874,6 +930,11 @@ impl std::fmt::Display for CensusReport {
                 p.microstates_seen,
             )?;
         }
+        Ok(())
+    }
+
+    /// Saddles and creeping end states.
+    fn write_unstable(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
             "unstable (saddle) states: {} ({:.1}%)",
@@ -902,6 +963,11 @@ impl std::fmt::Display for CensusReport {
                 self.creeping[0], self.creeping[1]
             )?;
         }
+        Ok(())
+    }
+
+    /// Starts whose packing a nudge changes, if nudged.
+    fn write_undetermined(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if let Some(u) = self.undetermined {
             writeln!(f, "undetermined starts ({} nudges each): {u}", self.nudges)?;
             let resting: Vec<String> = self
@@ -920,6 +986,11 @@ impl std::fmt::Display for CensusReport {
                 )?;
             }
         }
+        Ok(())
+    }
+
+    /// Failures, the average profile, effects and cost.
+    fn write_totals(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "failed runs: {}", self.failed)?;
         for (status, k) in &self.failed_by_status {
             write!(f, "  {status}: {k}")?;
@@ -946,5 +1017,15 @@ impl std::fmt::Display for CensusReport {
             "mean MD steps per trajectory: {:.3e}, mean compression steps: {:.0}, {:.1} s",
             self.mean_md_steps, self.mean_compression_steps, self.elapsed_s
         )
+    }
+}
+
+impl std::fmt::Display for CensusReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.write_header(f)?;
+        self.write_packings(f)?;
+        self.write_unstable(f)?;
+        self.write_undetermined(f)?;
+        self.write_totals(f)
     }
 }

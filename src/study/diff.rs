@@ -114,46 +114,9 @@ impl DiffSide {
     /// and `# precision:` lines included).
     pub fn read_csv(path: &Path) -> Result<DiffSide, BasinsError> {
         let text = std::fs::read_to_string(path).map_err(|e| BasinsError::io(path, e))?;
-        let bad = |line: usize, msg: String| BasinsError::Scene {
-            path: path.to_path_buf(),
-            message: format!("line {line}: {msg}"),
-        };
-        let (mut system, mut precision) = (None, Precision::F64);
+        let bad = |line: usize, msg: String| csv_error(path, line, msg);
         let mut lines = text.lines().enumerate().map(|(k, l)| (k + 1, l));
-        let mut header = None;
-        for (k, line) in lines.by_ref() {
-            if let Some(comment) = line.strip_prefix("# ") {
-                if let Some(s) = comment.strip_prefix("system: N = ") {
-                    let (n, sizes) = s
-                        .split_once(' ')
-                        .ok_or_else(|| bad(k, format!("cannot read the system '{s}'")))?;
-                    let n: usize = n
-                        .parse()
-                        .map_err(|_| bad(k, format!("cannot read N from '{n}'")))?;
-                    let sizes: Sizes = sizes.parse().map_err(|e| bad(k, format!("{e}")))?;
-                    system = Some(System::new(n, sizes).map_err(|e| bad(k, e.to_string()))?);
-                } else if let Some(p) = comment.strip_prefix("precision: ") {
-                    precision = match p.trim() {
-                        "f32" => Precision::F32,
-                        _ => Precision::F64,
-                    };
-                }
-                continue;
-            }
-            header = Some((k, line));
-            break;
-        }
-        let Some((header_line, header)) = header else {
-            return Err(bad(1, "no CSV header: not a map CSV".into()));
-        };
-        let system = system.ok_or_else(|| {
-            bad(
-                1,
-                "no '# system: N = ...' line: write the map with `basins map --data` \
-                 (maps written before determinacy lack it)"
-                    .into(),
-            )
-        })?;
+        let (system, precision, (header_line, header)) = read_preamble(path, &mut lines)?;
         let columns: Vec<&str> = header.split(',').collect();
         let col = |name: &str| {
             columns.iter().position(|c| *c == name).ok_or_else(|| {
@@ -208,16 +171,7 @@ impl DiffSide {
                         .map(|i| num(c_pos + i, "position"))
                         .collect::<Result<Vec<f64>, _>>()?;
                     let phi = num(c_phi, "phi_j")?;
-                    if status == Status::Jammed
-                        && (!(phi > 0.0 && phi < 1.0)
-                            || positions.iter().any(|x| !(0.0..=1.0).contains(x)))
-                    {
-                        return Err(bad(
-                            k,
-                            "a jammed state outside the box or at phi outside (0, 1)".into(),
-                        ));
-                    }
-                    Some(EndState::of_parts(&system, status, &positions, phi))
+                    Some(end_state_of(path, k, &system, status, &positions, phi)?)
                 }
             };
             let determined = match f[c_det] {
@@ -228,23 +182,7 @@ impl DiffSide {
             };
             rows.push(((r, c), start, DiffPixel { end, determined }));
         }
-        if rows.len() != (width * height) as usize {
-            return Err(bad(
-                header_line,
-                format!(
-                    "{} pixels for a {width} x {height} grid: a map CSV has every pixel once",
-                    rows.len()
-                ),
-            ));
-        }
-        rows.sort_by_key(|r| r.0);
-        if rows
-            .iter()
-            .enumerate()
-            .any(|(k, r)| r.0 != (k as u32 / width, k as u32 % width))
-        {
-            return Err(bad(header_line, "a pixel appears twice".into()));
-        }
+        every_pixel_once(&mut rows, width, height).map_err(|e| bad(header_line, e))?;
         Ok(DiffSide {
             name: path.display().to_string(),
             width,
@@ -255,6 +193,109 @@ impl DiffSide {
             system,
         })
     }
+}
+
+/// The comment lines before a map CSV's header (its system and
+/// precision) and the header line with its number.
+fn read_preamble<'t>(
+    path: &Path,
+    lines: &mut impl Iterator<Item = (usize, &'t str)>,
+) -> Result<(System, Precision, (usize, &'t str)), BasinsError> {
+    let bad = |line: usize, msg: String| csv_error(path, line, msg);
+    let (mut system, mut precision) = (None, Precision::F64);
+    let mut header = None;
+    for (k, line) in lines.by_ref() {
+        if let Some(comment) = line.strip_prefix("# ") {
+            if let Some(s) = comment.strip_prefix("system: N = ") {
+                system = Some(system_of_comment(path, k, s)?);
+            } else if let Some(p) = comment.strip_prefix("precision: ") {
+                precision = match p.trim() {
+                    "f32" => Precision::F32,
+                    _ => Precision::F64,
+                };
+            }
+            continue;
+        }
+        header = Some((k, line));
+        break;
+    }
+    let Some(header) = header else {
+        return Err(bad(1, "no CSV header: not a map CSV".into()));
+    };
+    let system = system.ok_or_else(|| {
+        bad(
+            1,
+            "no '# system: N = ...' line: write the map with `basins map --data` \
+             (maps written before determinacy lack it)"
+                .into(),
+        )
+    })?;
+    Ok((system, precision, header))
+}
+
+/// An error at `line` of the map CSV at `path`.
+fn csv_error(path: &Path, line: usize, msg: String) -> BasinsError {
+    BasinsError::Scene {
+        path: path.to_path_buf(),
+        message: format!("line {line}: {msg}"),
+    }
+}
+
+/// The system of a `# system: N = <n> <sizes>` line (`s` after `N = `).
+fn system_of_comment(path: &Path, k: usize, s: &str) -> Result<System, BasinsError> {
+    let bad = |msg: String| csv_error(path, k, msg);
+    let (n, sizes) = s
+        .split_once(' ')
+        .ok_or_else(|| bad(format!("cannot read the system '{s}'")))?;
+    let n: usize = n
+        .parse()
+        .map_err(|_| bad(format!("cannot read N from '{n}'")))?;
+    let sizes: Sizes = sizes.parse().map_err(|e| bad(format!("{e}")))?;
+    System::new(n, sizes).map_err(|e| bad(e.to_string()))
+}
+
+/// A pixel's end state; a jammed one must lie in the box at `phi` in (0, 1).
+fn end_state_of(
+    path: &Path,
+    k: usize,
+    system: &System,
+    status: Status,
+    positions: &[f64],
+    phi: f64,
+) -> Result<EndState, BasinsError> {
+    if status == Status::Jammed
+        && (!(phi > 0.0 && phi < 1.0) || positions.iter().any(|x| !(0.0..=1.0).contains(x)))
+    {
+        return Err(csv_error(
+            path,
+            k,
+            "a jammed state outside the box or at phi outside (0, 1)".into(),
+        ));
+    }
+    Ok(EndState::of_parts(system, status, positions, phi))
+}
+
+/// The rows sorted by pixel, each of the `width x height` grid once.
+fn every_pixel_once<T>(
+    rows: &mut [((u32, u32), T, DiffPixel)],
+    width: u32,
+    height: u32,
+) -> Result<(), String> {
+    if rows.len() != (width * height) as usize {
+        return Err(format!(
+            "{} pixels for a {width} x {height} grid: a map CSV has every pixel once",
+            rows.len()
+        ));
+    }
+    rows.sort_by_key(|r| r.0);
+    if rows
+        .iter()
+        .enumerate()
+        .any(|(k, r)| r.0 != (k as u32 / width, k as u32 % width))
+    {
+        return Err("a pixel appears twice".into());
+    }
+    Ok(())
 }
 
 /// Compare two maps of the same slice (same grid, same starts, same system).

@@ -13,30 +13,12 @@ use crate::model::nudge::{Determinacy, EndState, same_position_tol};
 use serde::{Deserialize, Serialize};
 
 use super::determinacy::{Nudging, Share};
-use super::records::{self, SampleRecord};
+use super::records::{self, RecordsWriter, SampleRecord};
 use super::refine::{Refine, TileRefiner, first_tile};
 use crate::model::{Precision, Protocol, RunResult, Sizes};
 use crate::scene::{Scene, Slice};
 
-/// One pixel of a map.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PixelRecord {
-    pub col: u32,
-    pub row: u32,
-    /// Start of the free disk.
-    pub start: [f64; 2],
-    /// `None` if the run was interrupted before this pixel finished.
-    pub run: Option<RunResult>,
-    pub outcome: Outcome,
-    /// Rattlers of the final state (jammed runs only).
-    pub n_rattlers: Option<usize>,
-    /// Whether the pixel's nudged runs agree (`None`: run without nudges,
-    /// or not finished).
-    pub determinacy: Option<Determinacy>,
-    /// Not run: filled from a computed pixel of the same tile border
-    /// (`--refine boundary`); `run` is that pixel's.
-    pub filled: bool,
-}
+pub use super::pixel::PixelRecord;
 
 /// A computed basin map with the catalogue its numbers refer to.
 #[derive(Clone, Debug)]
@@ -105,7 +87,8 @@ pub struct MapRun<'a> {
     pub refine: Refine,
 }
 
-/// Pixels per batch of a map with records: a kill loses at most this many.
+/// Starts per batch of a map (or census) with records: a kill loses at most
+/// this many.
 pub const DEFAULT_RECORDS_BATCH: usize = 256;
 
 const MAP_RECORDS_FORMAT: &str = "basins-map-records/1";
@@ -184,51 +167,106 @@ pub fn compute_map_resumable(
     }
     let started = Instant::now();
     let pixels = scene.slice.pixels();
-    let nudges = scene.slice.nudges as usize;
-    let mut runs: Vec<Option<RunResult>> = vec![None; pixels];
-    let mut nudged: Vec<Vec<RunResult>> = vec![Vec::new(); pixels];
-    let mut writer = None;
-    if let Some(path) = run.records {
-        let (w, existing) = records::open(
-            path,
-            &MapRecordsHeader::of(scene),
-            "map records",
-            "map (system, protocol or slice)",
-        )?;
-        for r in &existing {
-            match runs.get_mut(r.index as usize) {
-                Some(slot) => {
-                    *slot = Some(r.run());
-                    nudged[r.index as usize] = r.nudged_runs();
-                }
-                None => {
-                    return Err(BasinsError::invalid(format!(
-                        "{}: pixel {} is outside the {pixels}-pixel map",
-                        path.display(),
-                        r.index
-                    )));
-                }
+    let mut done = MapPixels {
+        runs: vec![None; pixels],
+        nudged: vec![Vec::new(); pixels],
+    };
+    let writer = match run.records {
+        Some(path) => Some(resume_records(scene, run, path, &mut done)?),
+        None => None,
+    };
+    let mut runner = PixelRunner {
+        scene,
+        engine,
+        control,
+        nudging: Nudging::floor(scene.slice.nudges as usize, engine.precision()),
+        batch_size: match (&writer, run.batch) {
+            (None, _) => None,
+            (Some(_), 0) => Some(DEFAULT_RECORDS_BATCH),
+            (Some(_), b) => Some(b),
+        },
+        writer,
+    };
+    let filled = match run.refine {
+        Refine::Full => {
+            let todo: Vec<usize> = (0..pixels).filter(|&k| done.runs[k].is_none()).collect();
+            runner.run(&todo, &mut done)?;
+            vec![None; pixels]
+        }
+        Refine::Boundary => refine_boundary(&mut runner, &mut done)?,
+    };
+    let mut map = BasinMap::from_runs(
+        scene,
+        engine.describe(),
+        &done.runs,
+        &done.nudged,
+        catalogue,
+        started.elapsed(),
+        engine.precision(),
+    );
+    map.fill(&filled);
+    Ok(map)
+}
+
+/// The pixels' runs so far, and their nudged copies.
+struct MapPixels {
+    runs: Vec<Option<RunResult>>,
+    nudged: Vec<Vec<RunResult>>,
+}
+
+/// The records file at `path` opened (or begun), its pixels taken as done.
+fn resume_records(
+    scene: &Scene,
+    run: &MapRun,
+    path: &Path,
+    done: &mut MapPixels,
+) -> Result<RecordsWriter, BasinsError> {
+    let pixels = done.runs.len();
+    let (w, existing) = records::open(
+        path,
+        &MapRecordsHeader::of(scene),
+        "map records",
+        "map (system, protocol or slice)",
+    )?;
+    for r in &existing {
+        match done.runs.get_mut(r.index as usize) {
+            Some(slot) => {
+                *slot = Some(r.run());
+                done.nudged[r.index as usize] = r.nudged_runs();
+            }
+            None => {
+                return Err(BasinsError::invalid(format!(
+                    "{}: pixel {} is outside the {pixels}-pixel map",
+                    path.display(),
+                    r.index
+                )));
             }
         }
-        if let Some(told) = run.resumed {
-            told(existing.len());
-        }
-        writer = Some(w);
     }
-    let nudging = Nudging::floor(nudges, engine.precision());
-    let w = scene.slice.width;
-    // Run `todo` in batches, appending each to the records.
-    let mut run_pixels = |todo: &[usize],
-                          runs: &mut Vec<Option<RunResult>>,
-                          nudged: &mut Vec<Vec<RunResult>>|
-     -> Result<(), BasinsError> {
-        let batch_size = match (&writer, run.batch) {
-            (None, _) => todo.len().max(1),
-            (Some(_), 0) => DEFAULT_RECORDS_BATCH,
-            (Some(_), b) => b,
-        };
+    if let Some(told) = run.resumed {
+        told(existing.len());
+    }
+    Ok(w)
+}
+
+/// Runs pixels in batches, appending each batch to the records if any.
+struct PixelRunner<'a> {
+    scene: &'a Scene,
+    engine: &'a dyn Engine,
+    control: &'a Control<'a>,
+    nudging: Nudging,
+    /// Pixels per batch (`None`: all of a call's in one).
+    batch_size: Option<usize>,
+    writer: Option<RecordsWriter>,
+}
+
+impl PixelRunner<'_> {
+    fn run(&mut self, todo: &[usize], done: &mut MapPixels) -> Result<(), BasinsError> {
+        let scene = self.scene;
+        let w = scene.slice.width;
+        let batch_size = self.batch_size.unwrap_or(todo.len().max(1));
         for chunk in todo.chunks(batch_size) {
-            if control.cancelled() {
+            if self.control.cancelled() {
                 break;
             }
             let starts: Vec<f64> = chunk
@@ -240,9 +278,15 @@ pub fn compute_map_resumable(
                         .initial_condition(scene.slice.pixel_start(col, row))
                 })
                 .collect();
-            let finished = nudging.run(&scene.system, &scene.protocol, &starts, engine, control)?;
-            if let Some(wr) = writer.as_mut() {
-                let done: Vec<SampleRecord> = chunk
+            let finished = self.nudging.run(
+                &scene.system,
+                &scene.protocol,
+                &starts,
+                self.engine,
+                self.control,
+            )?;
+            if let Some(wr) = self.writer.as_mut() {
+                let records: Vec<SampleRecord> = chunk
                     .iter()
                     .zip(&finished)
                     .filter_map(|(&k, r)| {
@@ -250,61 +294,50 @@ pub fn compute_map_resumable(
                             .map(|(own, n)| SampleRecord::with_nudged(k as u64, own, n))
                     })
                     .collect();
-                wr.append(&done)?;
+                wr.append(&records)?;
             }
             for (&k, r) in chunk.iter().zip(finished) {
                 if let Some((own, n)) = r {
-                    runs[k] = Some(own);
-                    nudged[k] = n;
+                    done.runs[k] = Some(own);
+                    done.nudged[k] = n;
                 }
             }
         }
         Ok(())
-    };
-    let mut filled = vec![None; pixels];
-    match run.refine {
-        Refine::Full => {
-            let todo: Vec<usize> = (0..pixels).filter(|&k| runs[k].is_none()).collect();
-            run_pixels(&todo, &mut runs, &mut nudged)?;
-        }
-        Refine::Boundary => {
-            let mut tiles =
-                TileRefiner::new(w, scene.slice.height, first_tile(w, scene.slice.height));
-            let mut ends: Vec<Option<EndState>> = vec![None; pixels];
-            let tol = same_position_tol(engine.precision());
-            while !tiles.is_done() && !control.cancelled() {
-                let wanted = tiles.wanted();
-                let todo: Vec<usize> = wanted
-                    .iter()
-                    .copied()
-                    .filter(|&k| runs[k].is_none())
-                    .collect();
-                run_pixels(&todo, &mut runs, &mut nudged)?;
-                for &k in &wanted {
-                    if let Some(r) = &runs[k] {
-                        tiles.computed(k);
-                        ends[k].get_or_insert_with(|| EndState::of(&scene.system, r));
-                    }
-                }
-                tiles.settle(|a, b| match (&ends[a], &ends[b]) {
-                    (Some(x), Some(y)) => x.same_as(y, tol),
-                    _ => false,
-                });
-            }
-            filled = tiles.filled();
-        }
     }
-    let mut map = BasinMap::from_runs(
-        scene,
-        engine.describe(),
-        &runs,
-        &nudged,
-        catalogue,
-        started.elapsed(),
-        engine.precision(),
-    );
-    map.fill(&filled);
-    Ok(map)
+}
+
+/// Boundary refinement: tiles whose corners end alike are filled, the
+/// rest split and run, until no tile is left; the fill of every pixel.
+fn refine_boundary(
+    runner: &mut PixelRunner<'_>,
+    done: &mut MapPixels,
+) -> Result<Vec<Option<usize>>, BasinsError> {
+    let scene = runner.scene;
+    let (w, h) = (scene.slice.width, scene.slice.height);
+    let mut tiles = TileRefiner::new(w, h, first_tile(w, h));
+    let mut ends: Vec<Option<EndState>> = vec![None; done.runs.len()];
+    let tol = same_position_tol(runner.engine.precision());
+    while !tiles.is_done() && !runner.control.cancelled() {
+        let wanted = tiles.wanted();
+        let todo: Vec<usize> = wanted
+            .iter()
+            .copied()
+            .filter(|&k| done.runs[k].is_none())
+            .collect();
+        runner.run(&todo, done)?;
+        for &k in &wanted {
+            if let Some(r) = &done.runs[k] {
+                tiles.computed(k);
+                ends[k].get_or_insert_with(|| EndState::of(&scene.system, r));
+            }
+        }
+        tiles.settle(|a, b| match (&ends[a], &ends[b]) {
+            (Some(x), Some(y)) => x.same_as(y, tol),
+            _ => false,
+        });
+    }
+    Ok(tiles.filled())
 }
 
 impl BasinMap {
@@ -508,43 +541,18 @@ impl BasinMap {
             .and_then(|()| self.write_csv_to(out))
     }
 
+    /// The rows of [`super::columns::MAP_COLUMNS`], then every label's final
+    /// position.
     pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {
         let n = self.scene.system.n();
-        write!(
-            out,
-            "col,row,x0,y0,status,phi_j,v_per_n,comp_steps,md_steps,packing,polarization,permutation,microstate,n_rattlers,determined,outcomes,computed"
-        )?;
-        for i in 0..n {
-            write!(out, ",fx{i},fy{i}")?;
-        }
-        writeln!(out)?;
+        writeln!(out, "{}", super::columns::csv_header(n))?;
         for p in &self.pixels {
-            write!(out, "{},{},{:?},{:?}", p.col, p.row, p.start[0], p.start[1])?;
-            match &p.run {
-                None => write!(out, ",not-run,,,,")?,
-                Some(r) => write!(
-                    out,
-                    ",{},{:?},{:e},{},{}",
-                    r.status, r.phi, r.v_per_n, r.compression_steps, r.md_steps
-                )?,
+            for (k, column) in super::columns::MAP_COLUMNS.iter().enumerate() {
+                if k > 0 {
+                    out.write_all(b",")?;
+                }
+                column.write(out, (column.value)(p))?;
             }
-            match p.outcome.microstate() {
-                Some((m, id)) => write!(
-                    out,
-                    ",{},{},{},{}",
-                    m.packing, m.polarization, m.permutation, id
-                )?,
-                None => write!(out, ",-1,-1,-1,-1")?,
-            }
-            match p.n_rattlers {
-                Some(k) => write!(out, ",{k}")?,
-                None => write!(out, ",")?,
-            }
-            match p.determinacy {
-                Some(d) => write!(out, ",{},{}", d.determined() as u8, d.outcomes)?,
-                None => write!(out, ",,")?,
-            }
-            write!(out, ",{}", (p.run.is_some() && !p.filled) as u8)?;
             match &p.run {
                 Some(r) => {
                     for c in &r.positions {

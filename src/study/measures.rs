@@ -29,6 +29,10 @@ use crate::scene::Scene;
 /// Daza et al.'s box side, in pixels.
 pub const DEFAULT_BOX: u32 = 5;
 
+/// Nudges of the free disk per start and perturbation size in the
+/// uncertainty study (`basins measure --directions`).
+pub const DEFAULT_DIRECTIONS: usize = 4;
+
 /// The entropies of a map.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BasinEntropy {

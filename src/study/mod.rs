@@ -1,7 +1,8 @@
 //! Studies: each runs batches on a [`crate::engine::Engine`] and returns data
 //! (tables, reports, records). None draws or prints.
 //!
-//! - [`map`]: microstate basin maps (Fig. 2), CSV.
+//! - [`map`]: microstate basin maps (Fig. 2), CSV; [`columns`]: the CSV's
+//!   columns, one table for the writer, Python and the docs.
 //! - [`census`]: random starts, resumable records, Table I reports, sweeps.
 //! - [`analysis`]: basin profiles (Methods 1 and 2), Gamma fits, volumes.
 //! - [`accuracy`]: every protocol knob against the reference; [`budget`]:
@@ -19,11 +20,13 @@ pub mod analysis;
 pub mod bench;
 pub mod budget;
 pub mod census;
+pub mod columns;
 pub mod determinacy;
 pub mod diff;
 pub mod map;
 pub mod measures;
 pub mod neighbours;
+pub mod pixel;
 pub mod rattlers;
 pub mod records;
 pub mod refine;

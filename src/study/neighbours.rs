@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::BasinsError;
 use crate::engine::{Batch, Control, Engine};
 use crate::model::Protocol;
-use crate::model::classify::{Catalogue, Outcome, classify_runs};
+use crate::model::classify::{Catalogue, Microstate, Outcome, classify_runs};
 use crate::study::analysis::{method1_target, shell_starts};
 
 /// How the search samples around each packing.
@@ -191,23 +191,14 @@ fn search_round(
         let mut offset = 0;
         for (&k, shell) in active.iter().zip(&shells) {
             let count = shell.len() / (2 * system.n());
-            let mut returned = 0;
-            let mut crossed = false;
-            for (outcome, _) in &outcomes[offset..offset + count] {
-                match outcome {
-                    Outcome::Stable { microstate, .. } => {
-                        if *microstate == targets[k].1 {
-                            returned += 1;
-                        }
-                        crossed |= microstate.packing != frontier[k];
-                        if !climbs[k].reached.contains(&microstate.packing) {
-                            climbs[k].reached.push(microstate.packing);
-                        }
-                    }
-                    Outcome::Unstable => unstable += 1,
-                    Outcome::NotJammed => failed += 1,
-                }
-            }
+            let shell_outcomes = &outcomes[offset..offset + count];
+            let (returned, crossed) = tally_shell(
+                shell_outcomes,
+                &targets[k].1,
+                &mut climbs[k],
+                &mut unstable,
+                &mut failed,
+            );
             offset += count;
             climbs[k].shells += 1;
             // Method 1's core: points outside the box count as not returning.
@@ -231,6 +222,36 @@ fn search_round(
         new_packings: (before..catalogue.packings.len()).collect(),
         packings: catalogue.packings.len(),
     })
+}
+
+/// One climb's shell of outcomes: how many returned to its microstate
+/// `target` and whether any crossed to another packing. The packings
+/// reached are noted in `climb`; unstable and failed runs are counted.
+fn tally_shell(
+    outcomes: &[(Outcome, Option<usize>)],
+    target: &Microstate,
+    climb: &mut Climb,
+    unstable: &mut usize,
+    failed: &mut usize,
+) -> (usize, bool) {
+    let mut returned = 0;
+    let mut crossed = false;
+    for (outcome, _) in outcomes {
+        match outcome {
+            Outcome::Stable { microstate, .. } => {
+                if microstate == target {
+                    returned += 1;
+                }
+                crossed |= microstate.packing != climb.packing;
+                if !climb.reached.contains(&microstate.packing) {
+                    climb.reached.push(microstate.packing);
+                }
+            }
+            Outcome::Unstable => *unstable += 1,
+            Outcome::NotJammed => *failed += 1,
+        }
+    }
+    (returned, crossed)
 }
 
 /// Search from `seeds` (catalogue numbers; all packings when empty), round

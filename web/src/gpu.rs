@@ -1,8 +1,8 @@
 //! The session's GPU executor in a browser: the library's GPU engine (the
 //! f32 kernel, WebGPU having no f64) with every readback awaited, its end
 //! states finished in f64 by the Web Workers (`finish_on_cpu`, what the
-//! native engine runs on its CPU cores), and `auto`'s race between it and
-//! the CPU engine.
+//! native engine runs on its CPU cores), and `auto`'s measurement of it
+//! against the CPU engine on a hardware adapter.
 
 use std::cell::RefCell;
 use std::collections::VecDeque;
@@ -10,32 +10,22 @@ use std::rc::Rc;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use basins::backend::Rates;
 use basins::engine::{Batch, Control};
 use basins::error::BasinsError;
 use basins::explore::session::{Chunk, ChunkDone, Executor};
 use basins::gpu::{GpuContext, GpuEngine, GpuOptions};
 use basins::model::{Precision, RunResult};
-use basins::study::determinacy::Nudging;
 use web_time::Instant;
 
 use crate::pool::{Answer, FinishJob, Inbox, Job, WorkerPool};
 
-/// Pixels per GPU chunk: one engine batch, enough trajectories in flight to
-/// fill a GPU and few enough that an edit's wait stays short.
-pub const GPU_CHUNK: usize = 1024;
-
-/// The same on a software adapter (SwiftShader), where 1,024 pixels made
-/// the first pixel of the 64 x 64 Fig. 2 map wait 160 s: the native
-/// explorer's 256 for lavapipe.
-pub const GPU_CHUNK_SOFTWARE: usize = 256;
-
-/// Pixels per chunk for `engine`'s adapter.
+/// Pixels per chunk for `engine`'s adapter: the library's table.
 pub fn gpu_chunk(engine: &GpuEngine) -> usize {
-    if engine.context().is_cpu() {
-        GPU_CHUNK_SOFTWARE
-    } else {
-        GPU_CHUNK
-    }
+    basins::explore::chunk_pixels(basins::explore::ChunkPlace::Gpu {
+        software: engine.context().is_cpu(),
+        awaited: true,
+    })
 }
 
 /// A WebGPU device, or why there is none.
@@ -122,16 +112,18 @@ async fn finish_on_workers(
 }
 
 /// One chunk on the GPU, finished on the workers: [`Chunk::run`]'s steps
-/// (nudged copies, one batch, runs grouped per pixel) with the engine's two
-/// halves apart.
+/// (the cancel check, the chunk's starts, the runs grouped per pixel) with
+/// the engine's two halves apart.
 async fn run_chunk(
     engine: &GpuEngine,
     pool: &WorkerPool,
     chunk: Chunk,
     cancel: &AtomicBool,
 ) -> ChunkDone {
-    let nudging = Nudging::floor(chunk.nudges, chunk.precision);
-    let initial = nudging.expand(&chunk.system, &chunk.initial);
+    if cancel.load(Ordering::Relaxed) {
+        return chunk.cancelled();
+    }
+    let starts = chunk.starts();
     let progress = |_: usize| {};
     let control = Control {
         progress: &progress,
@@ -140,19 +132,13 @@ async fn run_chunk(
     let batch = Batch {
         system: &chunk.system,
         protocol: &chunk.protocol,
-        initial: &initial,
+        initial: &starts,
     };
-    let results = match engine.run_on_device(&batch, &control).await {
-        Ok(raw) => finish_on_workers(pool, &chunk, &initial, raw)
-            .await
-            .map(|runs| nudging.group(runs)),
+    let runs = match engine.run_on_device(&batch, &control).await {
+        Ok(raw) => finish_on_workers(pool, &chunk, &starts, raw).await,
         Err(e) => Err(e.to_string()),
     };
-    ChunkDone {
-        generation: chunk.generation,
-        pixels: chunk.pixels,
-        results,
-    }
+    chunk.complete(runs)
 }
 
 struct State {
@@ -247,53 +233,25 @@ impl Executor for GpuExecutor {
     }
 }
 
-/// `auto`'s measurement, as native `auto` makes it on an adapter without
-/// f64: trajectories per second of both engines on the same
-/// [`basins::backend::CALIBRATION_STARTS`] starts (N =
-/// [`basins::backend::CALIBRATION_N`] mono, `quick`), kernel build and f64
-/// finish included.
-#[derive(Clone, Copy, Debug)]
-pub struct Race {
-    pub gpu_per_s: f64,
-    pub cpu_per_s: f64,
-}
-
-impl Race {
-    pub fn gpu_wins(&self) -> bool {
-        self.gpu_per_s > self.cpu_per_s
-    }
-
-    pub fn describe(&self) -> String {
-        format!(
-            "WebGPU f32 + f64 finish {:.1} traj/s, CPU engine in the workers {:.1} traj/s on {} N = {} quick starts",
-            self.gpu_per_s,
-            self.cpu_per_s,
-            basins::backend::CALIBRATION_STARTS,
-            basins::backend::CALIBRATION_N
-        )
-    }
-}
-
-fn calibration_chunk(precision: Precision) -> Result<Chunk, BasinsError> {
-    use basins::backend::{CALIBRATION_N, CALIBRATION_STARTS};
-    use basins::model::{Preset, Sizes, System};
-    Ok(Chunk {
+/// The library's calibration batch as a chunk, at `precision`.
+fn calibration_chunk(precision: Precision) -> Chunk {
+    let batch = basins::backend::calibration_batch();
+    Chunk {
         generation: 0,
-        system: System::new(CALIBRATION_N, Sizes::Mono)?,
-        protocol: Preset::Quick.protocol(),
-        pixels: (0..CALIBRATION_STARTS as u32).collect(),
-        initial: basins::model::sampling::random_starts(
-            CALIBRATION_N,
-            1,
-            0..CALIBRATION_STARTS as u64,
-        ),
+        pixels: (0..basins::backend::CALIBRATION_STARTS as u32).collect(),
+        system: batch.system,
+        protocol: batch.protocol,
+        initial: batch.initial,
         nudges: 0,
         precision,
-    })
+    }
 }
 
-/// Time both engines (CPU: the starts shared out over the workers).
-pub async fn race(engine: &GpuEngine, pool: &WorkerPool) -> Result<Race, BasinsError> {
+/// `auto`'s measurement on a hardware adapter without f64 (WebGPU has
+/// none), as native `auto` makes it ([`basins::backend::calibrate`]): both
+/// engines on the library's calibration batch, the GPU's kernel build and
+/// f64 finish included; the CPU's starts shared out over the workers.
+pub async fn race(engine: &GpuEngine, pool: &WorkerPool) -> Result<Rates, BasinsError> {
     let per_s = |t: Instant| {
         basins::backend::CALIBRATION_STARTS as f64 / t.elapsed().as_secs_f64().max(1e-9)
     };
@@ -301,13 +259,13 @@ pub async fn race(engine: &GpuEngine, pool: &WorkerPool) -> Result<Race, BasinsE
     let done = run_chunk(
         engine,
         pool,
-        calibration_chunk(Precision::F32)?,
+        calibration_chunk(Precision::F32),
         &AtomicBool::new(false),
     )
     .await;
     done.results.map_err(BasinsError::Gpu)?;
     let gpu_per_s = per_s(t);
-    let chunk = calibration_chunk(Precision::F64)?;
+    let chunk = calibration_chunk(Precision::F64);
     let per = chunk.pixels.len().div_ceil(pool.workers());
     let w = 2 * chunk.system.n();
     let t = Instant::now();
@@ -335,7 +293,7 @@ pub async fn race(engine: &GpuEngine, pool: &WorkerPool) -> Result<Race, BasinsE
             _ => return Err(BasinsError::invalid("a calibration chunk was lost")),
         }
     }
-    Ok(Race {
+    Ok(Rates {
         gpu_per_s,
         cpu_per_s: per_s(t),
     })

@@ -51,3 +51,12 @@ pub fn fragment_of(scene: &Scene) -> String {
     let text: String = js_sys::encode_uri_component(&scene.to_toml()).into();
     format!("#scene={text}")
 }
+
+/// The fragment of a lesson (the library's [`basins::scene::LESSONS`]).
+pub fn lesson_fragment(lesson: &basins::scene::Lesson) -> String {
+    let compare = lesson
+        .compare_b_tilde
+        .map(|b| format!("&compare={b}"))
+        .unwrap_or_default();
+    format!("{}{compare}", fragment_of(&lesson.scene()))
+}

@@ -4,19 +4,23 @@
 //!   status}`: `finished` true once every pixel is known; `computed` pixels
 //!   run, `filled` pixels filled by boundary refinement, `total` pixels;
 //!   `backend` the engine's description; `error` the session's error or
-//!   `null`; `status` the status bar's last message (`auto`'s choice) or `null`;
+//!   `null`; `status` the status bar's last message (`auto`'s choice) or
+//!   `null`; `drawn` frames drawn since the map finished (0 while it refines);
 //! - `basins.csv()`: the CSV `basins map --data` writes for the map shown
 //!   (pixels not yet run as `not-run`, as after Ctrl-C);
 //! - `basins.link()`: a link (the page's address with `#scene=`) that
 //!   restores the current scene exactly; `basins.sceneToml()` its text;
 //! - `basins.message()`: why the page's link was refused (the scene parser's
 //!   own message), or `null`;
+//! - `basins.replay(col, row)`: replay a pixel (a task of the workers);
+//!   `state().replayFrames` its frames once recorded (else `null`);
 //! - `basins.png()`: the map figure as PNG bytes (a `Uint8Array`; what
 //!   *download PNG* saves), or an exception naming what failed.
 
 use std::cell::RefCell;
 
-use basins::backend::BackendChoice;
+use basins::Choice;
+use basins::backend::{AdapterFacts, BackendChoice, Rates, Route, route};
 use basins::error::BasinsError;
 use basins::explore::ExploreOptions;
 use basins::explore::app::{ChosenExecutor, ExplorerApp, FrontEnd};
@@ -31,9 +35,9 @@ use std::rc::Rc;
 use basins::gpu::GpuEngine;
 
 use crate::files::BrowserFiles;
-use crate::gpu::{GpuExecutor, Race, f32_engine, gpu_chunk, open_webgpu, race};
-use crate::link::{fragment_of, parse_fragment, scene_of};
-use crate::pool::{CpuExecutor, Inbox, WEB_CHUNK, WorkerPool};
+use crate::gpu::{GpuExecutor, f32_engine, gpu_chunk, open_webgpu, race};
+use crate::link::{fragment_of, lesson_fragment, parse_fragment, scene_of};
+use crate::pool::{CpuExecutor, Inbox, WorkerPool, WorkerTasks};
 
 /// The worker script, beside the page (`scripts/web.sh build` puts it there).
 const WORKER_SCRIPT: &str = "./worker.js";
@@ -49,24 +53,39 @@ const REPAINT_EVERY: std::time::Duration = std::time::Duration::from_millis(1000
 const MAX_WORKERS: usize = 16;
 
 thread_local! {
+    /// The page's start-up, for `basins.timeline()`: what happened when,
+    /// in ms since the navigation began.
+    static TIMELINE: RefCell<Vec<(&'static str, f64)>> = const { RefCell::new(Vec::new()) };
     static RUNNER: RefCell<Option<eframe::WebRunner>> = const { RefCell::new(None) };
     static LINK_MESSAGE: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// Note in the timeline that `what` just happened.
+fn mark(what: &'static str) {
+    let now = web_sys::window()
+        .and_then(|w| w.performance())
+        .map_or(f64::NAN, |p| p.now());
+    TIMELINE.with(|t| t.borrow_mut().push((what, now)));
 }
 
 fn window() -> Result<web_sys::Window, JsValue> {
     web_sys::window().ok_or_else(|| JsValue::from_str("no window"))
 }
 
-/// Workers for the map: `?workers=K` in the address, else one per logical
-/// core the browser reports.
-fn worker_count(window: &web_sys::Window) -> usize {
-    let asked = window
+/// The address's `?key=value`, if any.
+fn address_param(window: &web_sys::Window, key: &str) -> Option<String> {
+    window
         .location()
         .search()
         .ok()
         .and_then(|s| web_sys::UrlSearchParams::new_with_str(&s).ok())
-        .and_then(|p| p.get("workers"))
-        .and_then(|w| w.parse::<usize>().ok());
+        .and_then(|p| p.get(key))
+}
+
+/// Workers for the map: `?workers=K` in the address, else one per logical
+/// core the browser reports.
+fn worker_count(window: &web_sys::Window) -> usize {
+    let asked = address_param(window, "workers").and_then(|w| w.parse::<usize>().ok());
     let cores = window.navigator().hardware_concurrency() as usize;
     asked.unwrap_or(cores).clamp(1, MAX_WORKERS)
 }
@@ -79,8 +98,10 @@ struct Engines {
     gpu: Result<Rc<GpuEngine>, String>,
     /// `auto`'s measurement, started in the background the first time
     /// `auto` is asked for.
-    race: Rc<RefCell<Option<Result<Race, String>>>>,
+    race: Rc<RefCell<Option<Result<Rates, String>>>>,
     race_started: Rc<std::cell::Cell<bool>>,
+    /// `?measure=1` in the address: `auto` measures even a software adapter.
+    force_measure: bool,
     inbox_ctx: egui::Context,
 }
 
@@ -92,7 +113,7 @@ impl Engines {
     fn cpu(&self, note: Option<String>) -> ChosenExecutor {
         ChosenExecutor {
             executor: Box::new(CpuExecutor::new(self.pool.clone(), self.inbox())),
-            chunk: WEB_CHUNK,
+            chunk: basins::explore::chunk_pixels(basins::explore::ChunkPlace::WebWorker),
             note,
         }
     }
@@ -109,56 +130,55 @@ impl Engines {
         }
     }
 
-    /// The executor for a backend and precision: native `select`'s rules
-    /// with WebGPU as the adapter (which has no f64): `cpu` is f64 only,
-    /// `gpu` f32 only (with the f64 finish), `auto` the faster of the two by
-    /// measurement.
+    /// The executor for a backend and precision: the library's one rule
+    /// ([`route`]) with WebGPU as the adapter (which has no f64), so a
+    /// software adapter (SwiftShader) sends `auto` straight to the workers
+    /// and only a hardware adapter is measured.
     fn executor_for(
         &self,
         backend: BackendChoice,
         precision: Precision,
     ) -> Result<ChosenExecutor, BasinsError> {
-        match backend {
-            BackendChoice::Cpu if precision == Precision::F32 => Err(BasinsError::invalid(
-                "f32 runs on the GPU engine only: choose backend gpu, or precision f64",
-            )),
-            BackendChoice::Cpu => Ok(self.cpu(None)),
-            BackendChoice::Gpu => match &self.gpu {
-                Err(e) => Err(BasinsError::Gpu(format!("backend gpu: {e}"))),
-                Ok(_) if precision == Precision::F64 => Err(BasinsError::Gpu(
-                    "WebGPU has no f64: choose precision f32 (the f32 kernel with the f64 finish)"
-                        .into(),
-                )),
-                Ok(engine) => Ok(self.gpu(engine, None)),
-            },
-            BackendChoice::Auto => {
-                let engine = match &self.gpu {
-                    Err(e) => {
-                        return Ok(
-                            self.cpu(Some(format!("backend auto: {e}; using the CPU engine")))
-                        );
-                    }
-                    Ok(engine) => engine,
-                };
+        let adapter = || match &self.gpu {
+            Ok(engine) => Ok(AdapterFacts {
+                // `?measure=1`: treat it as the hardware adapter without
+                // f64 that it stands in for (tests on SwiftShader).
+                software: engine.context().is_cpu() && !self.force_measure,
+                ..AdapterFacts::of(engine.context())
+            }),
+            Err(e) => Err(e.clone()),
+        };
+        let engine = || {
+            self.gpu
+                .as_ref()
+                .map_err(|e| BasinsError::Gpu(e.clone()))
+                .map(Rc::clone)
+        };
+        match route(backend, precision, adapter)? {
+            Route::Cpu { note } => Ok(self.cpu(note)),
+            Route::Gpu { note, .. } => Ok(self.gpu(&engine()?, note)),
+            Route::Measure { adapter } => {
+                let engine = engine()?;
                 if !self.race_started.replace(true) {
-                    start_race(Rc::clone(engine), self.pool.clone(), Rc::clone(&self.race));
+                    start_race(
+                        Rc::clone(&engine),
+                        adapter.clone(),
+                        self.pool.clone(),
+                        Rc::clone(&self.race),
+                    );
                 }
                 Ok(match &*self.race.borrow() {
-                    None => self.cpu(Some(
-                        "backend auto: the CPU engine while WebGPU is measured against it".into(),
-                    )),
-                    Some(Err(e)) => self.cpu(Some(format!("backend auto: {e}; using the CPU engine"))),
-                    Some(Ok(race)) if race.gpu_wins() => self.gpu(
-                        engine,
-                        Some(format!(
-                            "backend auto: WebGPU has no f64; its f32 engine with the f64 finish is faster here ({})",
-                            race.describe()
-                        )),
-                    ),
-                    Some(Ok(race)) => self.cpu(Some(format!(
-                        "backend auto: the CPU engine, faster here than WebGPU's f32 engine ({})",
-                        race.describe()
+                    None => self.cpu(Some(format!(
+                        "backend auto: the CPU engine while {adapter} is measured against it"
                     ))),
+                    Some(Err(e)) => {
+                        self.cpu(Some(format!("backend auto: {e}; using the CPU engine")))
+                    }
+                    Some(Ok(rates)) => match rates.route(&adapter) {
+                        Route::Gpu { note, .. } => self.gpu(&engine, note),
+                        Route::Cpu { note } => self.cpu(note),
+                        Route::Measure { .. } => self.cpu(None),
+                    },
                 })
             }
         }
@@ -175,24 +195,27 @@ async fn open_gpu() -> Result<Rc<GpuEngine>, String> {
 /// faster (the map starts over on it).
 fn start_race(
     engine: Rc<GpuEngine>,
+    adapter: String,
     pool: WorkerPool,
-    slot: Rc<RefCell<Option<Result<Race, String>>>>,
+    slot: Rc<RefCell<Option<Result<Rates, String>>>>,
 ) {
     wasm_bindgen_futures::spawn_local(async move {
         let result = race(&engine, &pool)
             .await
             .map_err(|e| format!("WebGPU failed its calibration run: {e}"));
-        if let Err(e) = &result {
-            web_sys::console::log_1(&format!("basins: {e}").into());
-        }
-        let gpu_wins = matches!(&result, Ok(race) if race.gpu_wins());
-        let said = match &result {
-            Ok(race) if !race.gpu_wins() => Some(format!(
-                "backend auto: the CPU engine stays, faster here than WebGPU's f32 engine ({})",
-                race.describe()
-            )),
-            Ok(_) => None,
-            Err(e) => Some(format!("backend auto: {e}; the CPU engine stays")),
+        let (gpu_wins, said) = match &result {
+            Ok(rates) => match rates.route(&adapter) {
+                Route::Gpu { .. } => (true, None),
+                Route::Cpu { note } => (false, note),
+                Route::Measure { .. } => (false, None),
+            },
+            Err(e) => {
+                web_sys::console::log_1(&format!("basins: {e}").into());
+                (
+                    false,
+                    Some(format!("backend auto: {e}; the CPU engine stays")),
+                )
+            }
         };
         *slot.borrow_mut() = Some(result);
         with_app(|app| {
@@ -211,19 +234,14 @@ fn start_race(
 
 /// `?backend=cpu|gpu|auto` in the address (default auto).
 fn backend_asked(window: &web_sys::Window) -> Result<BackendChoice, String> {
-    let asked = window
-        .location()
-        .search()
-        .ok()
-        .and_then(|s| web_sys::UrlSearchParams::new_with_str(&s).ok())
-        .and_then(|p| p.get("backend"));
-    match asked.as_deref() {
-        None | Some("auto") => Ok(BackendChoice::Auto),
-        Some("cpu") => Ok(BackendChoice::Cpu),
-        Some("gpu") => Ok(BackendChoice::Gpu),
-        Some(other) => Err(format!(
-            "the address asks for backend {other:?}: expected cpu, gpu or auto"
-        )),
+    match address_param(window, "backend").as_deref() {
+        None => Ok(BackendChoice::Auto),
+        Some(name) => BackendChoice::from_name(name).ok_or_else(|| {
+            format!(
+                "the address asks for backend {name:?}: expected one of {}",
+                BackendChoice::names()
+            )
+        }),
     }
 }
 
@@ -251,6 +269,24 @@ fn show_link_message(message: Option<&str>) {
     {
         el.set_text_content(message);
     }
+}
+
+/// The library's lessons as links in the page's `#basins-lessons`.
+fn show_lessons(document: &web_sys::Document) -> Result<(), JsValue> {
+    let Some(list) = document.get_element_by_id("basins-lessons") else {
+        return Ok(());
+    };
+    for (k, lesson) in basins::scene::LESSONS.iter().enumerate() {
+        if k > 0 {
+            list.append_with_str_1(" · ")?;
+        }
+        let a = document.create_element("a")?;
+        a.set_attribute("href", &lesson_fragment(lesson))?;
+        a.set_attribute("title", &format!("assets/{}", lesson.file))?;
+        a.set_text_content(Some(lesson.title));
+        list.append_with_node_1(&a)?;
+    }
+    Ok(())
 }
 
 /// Run `f` on the app, if it is running.
@@ -282,6 +318,7 @@ fn web_options() -> eframe::WebOptions {
 #[wasm_bindgen]
 pub async fn start(canvas_id: String) -> Result<(), JsValue> {
     console_error_panic_hook::set_once();
+    mark("module compiled and instantiated");
     let window = window()?;
     let document = window
         .document()
@@ -290,15 +327,19 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .get_element_by_id(&canvas_id)
         .ok_or_else(|| JsValue::from_str(&format!("no element #{canvas_id}")))?
         .dyn_into()?;
+    show_lessons(&document)?;
     let (scene, compare, mut message) = scene_from_fragment(&window.location().hash()?);
     let backend = backend_asked(&window).unwrap_or_else(|e| {
         message.get_or_insert(e);
         BackendChoice::Auto
     });
     show_link_message(message.as_deref());
+    let force_measure = address_param(&window, "measure").as_deref() == Some("1");
     let pool = WorkerPool::new(worker_count(&window), WORKER_SCRIPT)
         .map_err(|e| JsValue::from_str(&e.to_string()))?;
+    mark("workers started");
     let gpu = open_gpu().await;
+    mark("WebGPU asked for");
     if let Err(e) = &gpu {
         web_sys::console::log_1(&format!("basins: {e}").into());
     }
@@ -318,11 +359,13 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
             canvas,
             web_options(),
             Box::new(move |cc| {
+                let task_pool = pool.clone();
                 let engines = Engines {
                     pool,
                     gpu,
                     race: Rc::default(),
                     race_started: Rc::default(),
+                    force_measure,
                     inbox_ctx: cc.egui_ctx.clone(),
                 };
                 let front = FrontEnd {
@@ -330,6 +373,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                         engines.executor_for(backend, precision)
                     }),
                     files: Box::new(BrowserFiles::new(&cc.egui_ctx)),
+                    tasks: Box::new(WorkerTasks { pool: task_pool }),
                     repaint_every: REPAINT_EVERY,
                 };
                 let mut app = ExplorerApp::with_front_end(&cc.egui_ctx, scene, options, front)
@@ -345,6 +389,7 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         )
         .await?;
     RUNNER.with(|r| *r.borrow_mut() = Some(runner));
+    mark("explorer running");
     install_api(&window)?;
     // A lesson link clicked on the page changes only the fragment.
     let on_hash = Closure::<dyn FnMut()>::new(|| {
@@ -390,6 +435,16 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
                 .status_message()
                 .map_or(JsValue::NULL, |(text, _)| JsValue::from_str(text));
             let _ = set(&out, "status", &said);
+            let _ = set(&out, "drawn", &app.frames_since_done().into());
+            let frames = app
+                .replay()
+                .map_or(JsValue::NULL, |r| (r.frames.len() as f64).into());
+            let _ = set(&out, "replayFrames", &frames);
+            // The page thread's own work: frames built and the ms they took
+            // (egui's layout and the session; drawing comes after).
+            let _ = set(&out, "frames", &(app.stats.ui_ms.len() as f64).into());
+            let ui_ms: f32 = app.stats.ui_ms.iter().sum();
+            let _ = set(&out, "uiMs", &f64::from(ui_ms).into());
         });
         if filled_in.is_none() {
             let _ = set(&out, "finished", &false.into());
@@ -435,6 +490,43 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
         let _ = set(&out, "error", &verdict);
         out.into()
     });
+    let timeline = Closure::<dyn Fn() -> JsValue>::new(|| {
+        let out = js_sys::Array::new();
+        TIMELINE.with(|t| {
+            for (what, ms) in t.borrow().iter() {
+                out.push(&js_sys::Array::of2(
+                    &JsValue::from_str(what),
+                    &JsValue::from(*ms),
+                ));
+            }
+        });
+        out.into()
+    });
+    set(&api, "timeline", timeline.as_ref())?;
+    timeline.forget();
+    // Every job the workers ran: [worker, kind, pixels, sent ms, answered ms].
+    let spans = Closure::<dyn Fn() -> JsValue>::new(|| {
+        let out = js_sys::Array::new();
+        for span in crate::pool::spans() {
+            let row = js_sys::Array::new();
+            row.push(&JsValue::from(span.worker as f64));
+            row.push(&JsValue::from_str(span.kind));
+            row.push(&JsValue::from(span.pixels as f64));
+            row.push(&JsValue::from(span.sent_ms));
+            row.push(&JsValue::from(span.answered_ms));
+            out.push(&row);
+        }
+        out.into()
+    });
+    set(&api, "workerSpans", spans.as_ref())?;
+    spans.forget();
+    // Replay pixel (col, row), as a click on the map does: a task of the
+    // workers; `state().replayFrames` once it is recorded.
+    let replay = Closure::<dyn Fn(u32, u32)>::new(|col, row| {
+        with_app(|app| app.start_replay(col, row));
+    });
+    set(&api, "replay", replay.as_ref())?;
+    replay.forget();
     set(&api, "state", state.as_ref())?;
     set(&api, "lanes", lanes.as_ref())?;
     set(&api, "csv", csv.as_ref())?;

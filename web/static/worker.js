@@ -18,7 +18,8 @@ self.onmessage = async (event) => {
   }
   try {
     await ready;
-    const result = worker_run_job(new Uint8Array(event.data));
+    // A task's progress goes back as a number, its answer as bytes.
+    const result = worker_run_job(new Uint8Array(event.data), (done) => self.postMessage(done));
     self.postMessage(result, [result.buffer]);
   } catch (e) {
     self.postMessage(String(e && e.stack ? e.stack : e));

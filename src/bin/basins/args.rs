@@ -201,7 +201,7 @@ pub struct ProfileFlags {
     #[arg(long)]
     pub exclude_rattlers: bool,
     /// Logarithmic bins of l for S_n(l) and f_n(l).
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = basins::study::analysis::ProfileOptions::default().bins)]
     pub bins: usize,
 }
 

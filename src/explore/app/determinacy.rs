@@ -6,73 +6,23 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::mpsc::Receiver;
 
 use eframe::egui::{self, Color32, Rect, Stroke, pos2, vec2};
 
 use super::ExplorerApp;
-use crate::engine::Control;
+use super::panel_state::MeasureJob;
+use crate::explore::background::{Task, TaskAnswer};
 use crate::explore::view::BoxToScreen;
 use crate::scene::Scene;
 use crate::study::determinacy::Share;
 use crate::study::diff::{DiffClass, DiffSide, MapDiff, diff_unchecked};
 use crate::study::map::PixelRecord;
-use crate::study::measures::{
-    BasinEntropy, DEFAULT_BOX, UncertaintyReport, basin_entropy, default_eps, uncertainty,
-};
+use crate::study::measures::{DEFAULT_BOX, basin_entropy, default_eps};
 
 /// Most nudges the side panel offers.
 const NUDGES_MAX: u32 = 8;
 /// Directions per perturbation size of the explorer's alpha study.
 const ALPHA_DIRECTIONS: usize = 4;
-
-/// The uncertainty study of the current scene, on a thread of its own.
-struct MeasureJob {
-    cancel: Arc<AtomicBool>,
-    done: Arc<AtomicUsize>,
-    total: usize,
-    rx: Receiver<Result<UncertaintyReport, String>>,
-}
-
-impl Drop for MeasureJob {
-    fn drop(&mut self) {
-        self.cancel.store(true, Ordering::Relaxed);
-    }
-}
-
-/// What the determinacy view holds between frames.
-pub(super) struct DeterminacyView {
-    /// Hatch undetermined pixels on the map.
-    pub hatch: bool,
-    /// The pinned map and the scene it was made with.
-    pinned: Option<(DiffSide, String)>,
-    diff: Option<MapDiff>,
-    entropy: Option<BasinEntropy>,
-    undetermined: Option<Share>,
-    job: Option<MeasureJob>,
-    measured: Option<Result<UncertaintyReport, String>>,
-}
-
-impl DeterminacyView {
-    /// An alpha study is running (the UI keeps repainting for its progress).
-    pub fn busy(&self) -> bool {
-        self.job.is_some()
-    }
-}
-
-impl Default for DeterminacyView {
-    fn default() -> Self {
-        DeterminacyView {
-            hatch: true,
-            pinned: None,
-            diff: None,
-            entropy: None,
-            undetermined: None,
-            job: None,
-            measured: None,
-        }
-    }
-}
 
 /// What a pinned map is called in the panel: its damping and preset.
 fn scene_label(scene: &Scene) -> String {
@@ -227,30 +177,30 @@ impl ExplorerApp {
             Arc::clone(&done),
             Arc::clone(&self.wake.now),
         );
-        let threads = self.options.threads;
-        crate::explore::background::spawn("basins-determinacy", move || {
-            // A CPU engine of its own: the map's worker keeps its engine.
-            let engine = crate::backend::cpu_engine(threads);
-            let progress = |k: usize| {
+        let task = Task::Uncertainty {
+            scene_toml: scene.to_toml(),
+            eps,
+            directions: ALPHA_DIRECTIONS,
+            box_side: DEFAULT_BOX,
+            threads: self.options.threads,
+        };
+        self.tasks().start(
+            task,
+            flag,
+            Arc::new(move |k: usize| {
                 counter.fetch_add(k, Ordering::Relaxed);
-            };
-            let control = Control {
-                progress: &progress,
-                cancel: &flag,
-            };
-            let result = uncertainty(
-                &scene,
-                &engine,
-                &eps,
-                ALPHA_DIRECTIONS,
-                DEFAULT_BOX,
-                &control,
-                &|_| {},
-            )
-            .map_err(|e| e.to_string());
-            let _ = tx.send(result);
-            wake();
-        });
+            }),
+            Box::new(move |answer| {
+                let result = match answer {
+                    TaskAnswer::Uncertainty(result) => result,
+                    TaskAnswer::Replay(_) => {
+                        Err("the uncertainty study got a replay's answer".into())
+                    }
+                };
+                let _ = tx.send(result);
+                wake();
+            }),
+        );
         self.determinacy.job = Some(MeasureJob {
             cancel,
             done,

@@ -4,16 +4,9 @@
 use eframe::egui::{self, Sense, vec2};
 
 use super::ExplorerApp;
+use super::panel_state::Inspected;
 use crate::explore::view;
-use crate::model::classify::{Analysis, Outcome, analyze};
-use crate::study::map::PixelRecord;
-
-/// What the inspector shows of one pixel.
-pub(super) struct Inspected {
-    pixel: (u32, u32),
-    record: PixelRecord,
-    analysis: Option<Analysis>,
-}
+use crate::model::classify::{Outcome, analyze};
 
 impl ExplorerApp {
     /// Point the inspector at pixel `(col, row)` (shown or predicted).

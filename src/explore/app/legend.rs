@@ -4,21 +4,12 @@
 use eframe::egui::{self, Color32, Sense, Stroke, vec2};
 
 use super::ExplorerApp;
+use super::panel_state::LegendRow;
 use crate::explore::view;
-use crate::model::classify::{Analysis, analyze};
+use crate::model::classify::analyze;
 use crate::render::{self, LegendKind};
 use crate::scene::Scene;
 use crate::study::map::PixelRecord;
-
-/// A legend line, rebuilt when the pixels change.
-pub(super) struct LegendRow {
-    color: [u8; 4],
-    text: String,
-    /// A finished pixel's final state to draw as a thumbnail.
-    thumb: Option<(Vec<f64>, f64, Analysis)>,
-    /// The packing this row is (microstate and packing modes).
-    packing: Option<usize>,
-}
 
 impl ExplorerApp {
     /// Legend rows: the map's own legend over the finished pixels, with a

@@ -18,9 +18,12 @@
 mod controls;
 mod determinacy;
 mod export;
+mod files;
 mod inspector;
 mod legend;
 mod map_view;
+mod panel_state;
+mod protocol_fields;
 mod replay_window;
 
 use std::path::{Path, PathBuf};
@@ -32,11 +35,13 @@ use web_time::Instant;
 use eframe::egui;
 use eframe::egui_wgpu::RenderState;
 
-use super::replay::{Replay, ReplayJob};
+use super::background::ReplayJob;
+use super::background::{TaskRunner, Threads};
+use super::replay::Replay;
 use super::session::{Executor, Session, Wake, Worker};
 
+use super::options::{ExploreOptions, choose_engine};
 use super::view::BoxToScreen;
-use super::{ExploreOptions, choose_engine};
 use crate::backend::BackendChoice;
 use crate::engine::Engine;
 use crate::error::BasinsError;
@@ -49,10 +54,10 @@ use crate::scene::Scene;
 pub use controls::{N_MAX_EXPLORE, RESOLUTION};
 pub use map_view::{pan_window_by_pixels, zoom_window, zoom_window_by_three};
 
-pub use export::Files;
-use export::save_color_image;
-use inspector::Inspected;
-use legend::LegendRow;
+pub use files::Files;
+use files::save_color_image;
+use panel_state::{DeterminacyView, Inspected, LegendRow};
+use protocol_fields::ProtocolText;
 
 /// Time between two repaints while refining, where the window is drawn by
 /// a GPU: ten frames a second show the map growing.
@@ -154,6 +159,9 @@ pub struct ChosenExecutor {
 pub struct FrontEnd {
     pub executors: Box<dyn Fn(BackendChoice, Precision) -> Result<ChosenExecutor, BasinsError>>,
     pub files: Box<dyn Files>,
+    /// Where one-off jobs (replay, the uncertainty study) run: never on
+    /// the page's own thread.
+    pub tasks: Box<dyn TaskRunner>,
     /// Time between repaints while refining: a page cannot tell whether a
     /// GPU or a software rasteriser draws it, and the frames share the
     /// cores with the workers.
@@ -197,15 +205,16 @@ pub struct ExplorerApp {
     pub csv_path: String,
     message: Option<(String, bool)>,
     pub stats: FrameStats,
+    frames_since_done: u32,
     started: Instant,
     shot: Shot,
     /// Partners of labels beyond the current N, kept for when N grows back.
     spare_partners: Vec<[f64; 2]>,
-    determinacy: determinacy::DeterminacyView,
+    determinacy: DeterminacyView,
     /// The browser's executors and files; `None` in a native window.
     front: Option<FrontEnd>,
     /// The protocol fields' text boxes while edited, and the last refusal.
-    protocol_text: controls::ProtocolText,
+    protocol_text: ProtocolText,
 }
 
 impl ExplorerApp {
@@ -369,6 +378,7 @@ impl ExplorerApp {
             csv_path: "explore.csv".into(),
             message: None,
             stats: FrameStats::default(),
+            frames_since_done: 0,
             started: Instant::now(),
             shot,
             spare_partners: Vec::new(),
@@ -440,6 +450,14 @@ impl ExplorerApp {
     /// an error.
     pub fn status_message(&self) -> Option<(&str, bool)> {
         self.message.as_ref().map(|(t, e)| (t.as_str(), *e))
+    }
+
+    /// Where one-off jobs run: the front end's runner, else threads.
+    pub(super) fn tasks(&self) -> &dyn TaskRunner {
+        match &self.front {
+            Some(front) => front.tasks.as_ref(),
+            None => &Threads,
+        }
     }
 
     /// The backend asked for (`auto` included).
@@ -637,8 +655,19 @@ impl ExplorerApp {
         {
             ui.ctx().request_repaint_after(self.repaint_every);
         }
+        self.frames_since_done = if self.session.progress().done && !self.dirty {
+            self.frames_since_done.saturating_add(1)
+        } else {
+            0
+        };
         self.stats.ui_ms.push(t0.elapsed().as_secs_f32() * 1e3);
         self.exit_logic(ui.ctx());
+    }
+
+    /// Frames drawn since the map was last finished and shown whole (0
+    /// while it refines): what a screenshot waits for.
+    pub fn frames_since_done(&self) -> u32 {
+        self.frames_since_done
     }
 
     fn exit_logic(&mut self, ctx: &egui::Context) {

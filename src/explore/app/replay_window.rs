@@ -6,7 +6,9 @@ use std::sync::Arc;
 use eframe::egui::{self, Color32, Sense, Stroke, pos2, vec2};
 
 use super::ExplorerApp;
-use crate::explore::replay::{Replay, ReplayJob};
+use crate::explore::background::ReplayJob;
+use crate::explore::background::Task;
+use crate::explore::replay::Replay;
 use crate::explore::view::{self, BoxToScreen};
 use crate::model::classify::analyze;
 
@@ -26,12 +28,16 @@ impl ExplorerApp {
             .slice
             .initial_condition(scene.slice.pixel_start(col, row));
         self.replay = None;
+        let task = Task::Replay {
+            system: scene.system.clone(),
+            protocol: scene.protocol,
+            initial,
+            frames: REPLAY_FRAMES,
+        };
         self.replay_job = Some(ReplayJob::spawn(
             (col, row),
-            scene.system.clone(),
-            scene.protocol,
-            initial,
-            REPLAY_FRAMES,
+            task,
+            self.tasks(),
             Arc::clone(&self.wake.now),
         ));
     }

@@ -9,6 +9,7 @@
 use std::fmt;
 
 use super::{DT_TILDE_MAX, ESCAPE_MAX, Protocol, SADDLE_RETRIES};
+use crate::error::BasinsError;
 use crate::model::effects::Effect;
 
 /// What a field holds.
@@ -481,6 +482,49 @@ impl Protocol {
 
     /// The `name=value` of every field whose effect is on (see
     /// [`Protocol::describe`]).
+    /// Refuse values the finder cannot run with, naming the field.
+    pub fn validate(&self) -> Result<(), BasinsError> {
+        for field in FIELDS {
+            let value = (field.get)(self);
+            field.check(value).map_err(|why| {
+                BasinsError::invalid(format!("protocol field {} = {value} {}", field.name, why.0))
+            })?;
+        }
+        // The rules between fields: each effect that builds on another.
+        if self.saddle_descent && self.saddle_retries == 0 {
+            return Err(BasinsError::invalid(
+                "protocol field saddle_descent needs saddle_retries >= 1 (the descent rounds it may take; it replaces the finder's jam confirmation)",
+            ));
+        }
+        if self.fire_resolution && !self.saddle_descent {
+            return Err(BasinsError::invalid(
+                "protocol field fire_resolution needs saddle_descent (FIRE finishes the long relaxations of the saddle descent's resolution)",
+            ));
+        }
+        if self.settle && !self.saddle_descent {
+            return Err(BasinsError::invalid(
+                "protocol field settle needs saddle_descent (it settles the states of the saddle descent's resolution)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// One line for reports: the preset (or "custom"), then `name=value`
+    /// of every field whose effect is on, as a scene or a flag spells it.
+    pub fn describe(&self) -> String {
+        let factor = self.k_tol_factor();
+        format!(
+            "{} ({}{})",
+            self.preset_name().unwrap_or("custom"),
+            self.describe_fields().join(", "),
+            if factor != 1.0 {
+                format!("; k_tol and confirm_k_tol x{factor:.3e} at this damping")
+            } else {
+                String::new()
+            }
+        )
+    }
+
     pub(super) fn describe_fields(&self) -> Vec<String> {
         FIELDS.iter().filter_map(|f| f.describe(self)).collect()
     }

@@ -4,10 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::BasinsError;
-
+pub mod edit;
 pub mod fields;
 
+pub use edit::ProtocolEdit;
 pub use fields::{FIELD_COUNT, FIELDS, Field, Kind, Range, Value};
 
 /// Parameters of the packing finder (docs/model.md, "Dynamics" and "The packing finder").
@@ -340,96 +340,6 @@ impl crate::Choice for Preset {
     }
 }
 
-/// A preset and the fields that override it: what the CLI's protocol flags,
-/// the Python keywords and a scene's `[protocol]` table each say, one
-/// optional value per row of [`FIELDS`].
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ProtocolEdit {
-    /// Replaces every accuracy knob; `b_tilde` stays the protocol's own
-    /// (the damping is the physics under study, not an accuracy knob).
-    pub preset: Option<Preset>,
-    values: [Option<Value>; FIELD_COUNT],
-}
-
-impl ProtocolEdit {
-    /// An edit that names `preset` and changes nothing else.
-    pub fn preset(preset: Preset) -> Self {
-        ProtocolEdit {
-            preset: Some(preset),
-            ..Default::default()
-        }
-    }
-
-    /// Set the field `name` (a flag's spelling too) to `value`, checked
-    /// against its row; an unknown name lists the fields.
-    pub fn set(&mut self, name: &str, value: Value) -> Result<(), BasinsError> {
-        let k = FIELDS
-            .iter()
-            .position(|f| Some(f) == fields::field(name))
-            .ok_or_else(|| {
-                BasinsError::invalid(format!(
-                    "no protocol field named '{name}' (the fields: {})",
-                    fields::names()
-                ))
-            })?;
-        FIELDS[k].check(value).map_err(|why| {
-            BasinsError::invalid(format!(
-                "protocol field {} = {value} {}",
-                FIELDS[k].name, why.0
-            ))
-        })?;
-        self.values[k] = Some(value);
-        Ok(())
-    }
-
-    /// This edit with `name` set to `value` ([`ProtocolEdit::set`]).
-    pub fn with(mut self, name: &str, value: Value) -> Result<Self, BasinsError> {
-        self.set(name, value)?;
-        Ok(self)
-    }
-
-    /// The value given for `name`, if any.
-    pub fn get(&self, name: &str) -> Option<Value> {
-        let field = fields::field(name)?;
-        FIELDS
-            .iter()
-            .position(|f| f == field)
-            .and_then(|k| self.values[k])
-    }
-
-    /// The fields given, with their values, in [`FIELDS`]' order.
-    pub fn given(&self) -> impl Iterator<Item = (&'static Field, Value)> + '_ {
-        FIELDS
-            .iter()
-            .zip(&self.values)
-            .filter_map(|(f, v)| v.map(|v| (f, v)))
-    }
-
-    /// Whether it names no preset and sets no field.
-    pub fn is_empty(&self) -> bool {
-        self.preset.is_none() && self.values.iter().all(Option::is_none)
-    }
-
-    /// `protocol` with the preset, then every given field, applied; refused
-    /// (naming the field) when the result cannot run.
-    pub fn apply(&self, protocol: Protocol) -> Result<Protocol, BasinsError> {
-        let mut protocol = match self.preset {
-            // It used to reset b_tilde to 1, so `fig2-b0.1.toml --preset
-            // reference` ran at b_tilde = 1.
-            Some(p) => Protocol {
-                b_tilde: protocol.b_tilde,
-                ..p.protocol()
-            },
-            None => protocol,
-        };
-        for (field, value) in self.given() {
-            (field.set)(&mut protocol, value);
-        }
-        protocol.validate()?;
-        Ok(protocol)
-    }
-}
-
 /// [`Protocol::damping_scaled_k_tol`] above `b_tilde = 1`: `K_tol b_tilde^-4`.
 pub const K_TOL_STRONG_POWER: i32 = 4;
 /// [`Protocol::damping_scaled_k_tol`] below this damping: `K_tol (b_tilde /
@@ -480,33 +390,6 @@ impl Protocol {
         self.confirm_k_tol * self.k_tol_factor()
     }
 
-    /// Refuse values the finder cannot run with, naming the field.
-    pub fn validate(&self) -> Result<(), BasinsError> {
-        for field in FIELDS {
-            let value = (field.get)(self);
-            field.check(value).map_err(|why| {
-                BasinsError::invalid(format!("protocol field {} = {value} {}", field.name, why.0))
-            })?;
-        }
-        // The rules between fields: each effect that builds on another.
-        if self.saddle_descent && self.saddle_retries == 0 {
-            return Err(BasinsError::invalid(
-                "protocol field saddle_descent needs saddle_retries >= 1 (the descent rounds it may take; it replaces the finder's jam confirmation)",
-            ));
-        }
-        if self.fire_resolution && !self.saddle_descent {
-            return Err(BasinsError::invalid(
-                "protocol field fire_resolution needs saddle_descent (FIRE finishes the long relaxations of the saddle descent's resolution)",
-            ));
-        }
-        if self.settle && !self.saddle_descent {
-            return Err(BasinsError::invalid(
-                "protocol field settle needs saddle_descent (it settles the states of the saddle descent's resolution)",
-            ));
-        }
-        Ok(())
-    }
-
     /// The preset whose accuracy knobs these are, if any. `b_tilde` is the
     /// physics being studied, not an accuracy knob, so it may differ.
     pub fn preset_name(&self) -> Option<&'static str> {
@@ -521,22 +404,6 @@ impl Protocol {
                 ..p.protocol()
             } == *self
         })
-    }
-
-    /// One line for reports: the preset (or "custom"), then `name=value`
-    /// of every field whose effect is on, as a scene or a flag spells it.
-    pub fn describe(&self) -> String {
-        let factor = self.k_tol_factor();
-        format!(
-            "{} ({}{})",
-            self.preset_name().unwrap_or("custom"),
-            self.describe_fields().join(", "),
-            if factor != 1.0 {
-                format!("; k_tol and confirm_k_tol x{factor:.3e} at this damping")
-            } else {
-                String::new()
-            }
-        )
     }
 }
 
@@ -583,12 +450,7 @@ mod tests {
             ..quick
         };
         assert!((weak.relax_k_tol() / 1e-22 - 1.0).abs() < 1e-12);
-        // The GPU kernels read the scaled values; the reference is unscaled.
-        let kernel = crate::model::precision::KernelProtocol::f64(&p);
-        assert_eq!(
-            (kernel.k_tol, kernel.confirm_k_tol),
-            (p.relax_k_tol(), p.relax_confirm_k_tol())
-        );
+        // (The kernels' scaled values: precision.rs's tests.)
         let reference = Protocol {
             b_tilde: 10.0,
             ..Protocol::reference()

@@ -24,7 +24,7 @@ pub struct CensusArgs {
     #[arg(long, default_value_t = 1000)]
     pub samples: u64,
     /// Seed of the per-sample random streams.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = basins::study::census::DEFAULT_SEED)]
     pub seed: u64,
     /// Run K nudged copies of every start (every coordinate moved by 1e-15,
     /// 1e-6 in f32; docs/determinacy.md) and report the undetermined share.
@@ -43,7 +43,7 @@ pub struct CensusArgs {
     #[arg(long)]
     pub records: Option<PathBuf>,
     /// Samples per engine batch (and per checkpoint write).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = basins::study::map::DEFAULT_RECORDS_BATCH)]
     pub batch: usize,
     #[command(flatten)]
     pub profile: ProfileFlags,
@@ -129,7 +129,7 @@ pub struct SweepArgs {
     pub b_tilde: Vec<f64>,
     #[arg(long, default_value_t = 500)]
     pub samples: u64,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = basins::study::census::DEFAULT_SEED)]
     pub seed: u64,
     /// Run K nudged copies of every start (every coordinate moved by 1e-15,
     /// 1e-6 in f32; docs/determinacy.md) and report the undetermined share.

@@ -83,16 +83,7 @@ pub fn run_map(args: MapArgs) -> Result<()> {
     let selected = args.engine.select()?;
     let engine = selected.engine.as_ref();
     let catalogue = load_catalogue(args.catalogue.as_deref(), &scene.system)?;
-    eprintln!(
-        "map: {} | N = {} {} | free disk {} | {}x{} | {}",
-        scene.title,
-        scene.system.n(),
-        scene.system.sizes(),
-        scene.slice.free,
-        scene.slice.width,
-        scene.slice.height,
-        scene.protocol.describe()
-    );
+    eprintln!("map: {}", scene.summary());
     eprintln!("engine: {}", engine.describe());
     eprintln!("{plan}");
     let cancel = interrupt_flag();

@@ -28,7 +28,7 @@ pub struct MeasureArgs {
     pub eps: Vec<f64>,
     /// Nudges of the free disk per start and perturbation size (directions
     /// evenly spread on the circle).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = basins::study::measures::DEFAULT_DIRECTIONS)]
     pub directions: usize,
     /// Box side of the basin entropies, in pixels (Daza et al. use 5).
     #[arg(long = "box", default_value_t = DEFAULT_BOX)]

@@ -1,0 +1,79 @@
+//! The panels' own state that the app holds between frames: what the
+//! inspector shows, the legend's rows, the determinacy view. Apart from the
+//! panels (which draw it and extend the app), so that the app's struct
+//! needs nothing of theirs.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc::Receiver;
+
+use crate::model::classify::Analysis;
+use crate::study::determinacy::Share;
+use crate::study::diff::{DiffSide, MapDiff};
+use crate::study::map::PixelRecord;
+use crate::study::measures::{BasinEntropy, UncertaintyReport};
+
+/// What the inspector shows of one pixel.
+pub(super) struct Inspected {
+    pub(super) pixel: (u32, u32),
+    pub(super) record: PixelRecord,
+    pub(super) analysis: Option<Analysis>,
+}
+
+/// A legend line, rebuilt when the pixels change.
+pub(super) struct LegendRow {
+    pub(super) color: [u8; 4],
+    pub(super) text: String,
+    /// A finished pixel's final state to draw as a thumbnail.
+    pub(super) thumb: Option<(Vec<f64>, f64, Analysis)>,
+    /// The packing this row is (microstate and packing modes).
+    pub(super) packing: Option<usize>,
+}
+
+/// The uncertainty study of the current scene, on a thread of its own.
+pub(super) struct MeasureJob {
+    pub(super) cancel: Arc<AtomicBool>,
+    pub(super) done: Arc<AtomicUsize>,
+    pub(super) total: usize,
+    pub(super) rx: Receiver<Result<UncertaintyReport, String>>,
+}
+
+impl Drop for MeasureJob {
+    fn drop(&mut self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// What the determinacy view holds between frames.
+pub(super) struct DeterminacyView {
+    /// Hatch undetermined pixels on the map.
+    pub hatch: bool,
+    /// The pinned map and the scene it was made with.
+    pub(super) pinned: Option<(DiffSide, String)>,
+    pub(super) diff: Option<MapDiff>,
+    pub(super) entropy: Option<BasinEntropy>,
+    pub(super) undetermined: Option<Share>,
+    pub(super) job: Option<MeasureJob>,
+    pub(super) measured: Option<Result<UncertaintyReport, String>>,
+}
+
+impl DeterminacyView {
+    /// An alpha study is running (the UI keeps repainting for its progress).
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+}
+
+impl Default for DeterminacyView {
+    fn default() -> Self {
+        DeterminacyView {
+            hatch: true,
+            pinned: None,
+            diff: None,
+            entropy: None,
+            undetermined: None,
+            job: None,
+            measured: None,
+        }
+    }
+}
