@@ -220,3 +220,69 @@ fn spectrum_tolerance_sets_what_counts_as_one_packing() {
     let err = Catalogue::new(&system).with_spectrum_tol(2.0).unwrap_err();
     assert!(err.to_string().contains("--spectrum-tol"), "{err}");
 }
+
+/// The report's accumulation curve and estimators, and `basins richness`
+/// on it: a curve that ends at the count seen, estimators that agree with
+/// the count when every packing was seen often, a shape-matched synthetic
+/// population of the size seen, the PNG and the JSON.
+#[test]
+fn richness_reads_the_census_curve_and_checks_its_estimators() {
+    let (report, _) = census(4, Sizes::Bi, 400, 3);
+    let ms: usize = report.distinct_packings.iter().map(|p| p.count).sum();
+    let seen = report.distinct_packings.len();
+    let curve = &report.accumulation;
+    // Twenty points or more: one every `step` MS samples, and the last.
+    let step = basins::study::census::accumulation_step(ms);
+    assert!(step >= 1 && ms / step >= 20, "{step}");
+    assert_eq!(curve.len(), ms.div_ceil(step), "{curve:?}");
+    assert_eq!(*curve.last().unwrap(), (ms, seen));
+    assert!(
+        curve
+            .windows(2)
+            .all(|w| w[0].0 < w[1].0 && w[0].1 <= w[1].1)
+    );
+    let estimates = report.estimates.as_ref().expect("estimates");
+    assert_eq!((estimates.observed, estimates.samples), (seen, ms));
+
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("richness");
+    std::fs::create_dir_all(&dir).unwrap();
+    let census_path = dir.join("c4.json");
+    report.save_json(&census_path).unwrap();
+    let (png, json) = (dir.join("acc.png"), dir.join("r.json"));
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .arg("richness")
+        .arg("--census")
+        .arg(&census_path)
+        .args(["--replicates", "8", "--reference", "6", "--plot"])
+        .arg(&png)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(stdout.contains("jackknife 2"), "{stdout}");
+    let out: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let population = &out["populations"][0];
+    assert_eq!(population["shape_matched"], true);
+    // N = 4 has six packings, the rarest at P ~ 0.005: the matched
+    // population is about the size seen, and on it no estimator is far off
+    // while the observed count can only fall short.
+    let classes = population["classes"].as_u64().unwrap() as usize;
+    assert!((seen..=seen + 3).contains(&classes), "{population}");
+    for check in population["checks"].as_array().unwrap() {
+        let ratio = check["mean_over_truth"].as_f64().unwrap();
+        assert!((ratio - 1.0).abs() < 0.35, "{check}");
+        if check["estimator"] == "observed" {
+            assert!(ratio <= 1.0, "{check}");
+        }
+    }
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), basins::plots::ACCUMULATION_SIZE);
+    assert!(img.pixels().filter(|p| p.0 != [255, 255, 255]).count() > 5_000);
+}

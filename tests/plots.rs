@@ -241,10 +241,17 @@ fn fig4_recovers_a_known_exponent() {
     });
     runs.push(method1(42, 0.05, 4));
     let path = out("fig4.png");
-    let lambda = plots::fig4(&census, &runs, &path)
+    let fits = plots::fig4(&census, &runs, &path)
         .unwrap()
         .expect("six points give a fit");
-    assert!((lambda - 3.0).abs() < 1e-6, "lambda = {lambda}");
+    // Points on an exact power law: every method finds it, r = 1.
+    assert_eq!(fits.points, 6);
+    assert_eq!(fits.fits.len(), 4);
+    for fit in &fits.fits {
+        assert!((fit.slope - 3.0).abs() < 1e-6, "{fit:?}");
+        assert!((fit.intercept - 2.5e-4f64.ln()).abs() < 1e-6, "{fit:?}");
+    }
+    assert!((fits.r - 1.0).abs() < 1e-12);
     let (all, _) = inked(&path, plots::FIG4_SIZE, 0..0);
     assert!(all > 5_000, "{all} inked pixels");
 
@@ -258,6 +265,77 @@ fn fig4_recovers_a_known_exponent() {
         Err(BasinsError::Format(_))
     ));
     assert!(!path.exists());
+}
+
+/// `basins figure fig4 --json` prints every method's lambda on stdout (the
+/// table goes to stderr), here on a noisy power law whose methods disagree
+/// as theory says: RMA = OLS / |r|, inverse OLS = OLS / r^2.
+#[test]
+fn figure_fig4_json_reports_every_method() {
+    let probabilities: Vec<f64> = (0..12).map(|k| 0.3 * 0.7f64.powi(k)).collect();
+    let spec: Vec<(f64, f64, f64)> = probabilities.iter().map(|&p| (p, 9.0, 0.03)).collect();
+    let mut census = synthetic(4, 1.0, &spec, 20_000, 7);
+    let mut runs = Vec::new();
+    for (k, p) in census.distinct_packings.iter_mut().enumerate() {
+        p.fraction = probabilities[k];
+        let mut m = method1(p.id, 0.05, 4);
+        // A power law with a deterministic zigzag of two decades around it.
+        let zigzag = if k % 2 == 0 { 100.0 } else { 0.01 };
+        m.v_c = Some(1e-6 * p.fraction.powf(7.5) * zigzag);
+        runs.push(m);
+    }
+    let census_path = out("fig4-cli-census.json");
+    let method1_path = out("fig4-cli-method1.json");
+    std::fs::write(&census_path, serde_json::to_string(&census).unwrap()).unwrap();
+    std::fs::write(&method1_path, serde_json::to_string(&runs).unwrap()).unwrap();
+    let png = out("fig4-cli.png");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(["figure", "fig4", "--census"])
+        .arg(&census_path)
+        .arg("--method1")
+        .arg(&method1_path)
+        .arg("-o")
+        .arg(&png)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("reduced major axis"), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let fits = &report["fits"];
+    let r = fits["r"].as_f64().unwrap();
+    assert!(r > 0.0 && r < 0.99, "r = {r}");
+    let slope = |method: &str| {
+        let fit = fits["fits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["method"] == method)
+            .unwrap_or_else(|| panic!("no {method} in {fits}"));
+        let [lo, hi] = [0, 1].map(|k| fit["interval"][k].as_f64().unwrap());
+        let s = fit["slope"].as_f64().unwrap();
+        assert!(lo <= s && s <= hi, "{method}: {s} outside {lo}..{hi}");
+        s
+    };
+    let ols = slope("ols");
+    assert!((slope("reduced_major_axis") - ols / r).abs() < 1e-9 * ols / r);
+    assert!((slope("inverse_ols") - ols / (r * r)).abs() < 1e-9 * ols / (r * r));
+    slope("orthogonal");
+    assert_eq!(report["paper_slopes"][1].as_f64(), Some(7.5));
+    assert!(png.exists());
+
+    // --json belongs to fig4 alone.
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_basins"))
+        .args(["figure", "fig3", "--census"])
+        .arg(&census_path)
+        .arg("-o")
+        .arg(out("fig3-cli.png"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--json is for fig4"));
 }
 
 #[test]

@@ -101,6 +101,9 @@ pub(super) const BLUE: RGBColor = TABLEAU[0];
 pub(super) const RED: RGBColor = TABLEAU[1];
 /// Tableau green, for a third kind of series.
 pub(super) const GREEN: RGBColor = TABLEAU[2];
+/// Tableau orange and purple, for a fourth and fifth.
+pub(super) const ORANGE: RGBColor = TABLEAU[3];
+pub(super) const PURPLE: RGBColor = TABLEAU[4];
 /// Legend entries that stand for a kind of mark rather than one series.
 pub(super) const KEY_GREY: RGBColor = RGBColor(60, 60, 60);
 

@@ -8,10 +8,11 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::kit::{
-    BLUE, GREEN, KEY_GREY, Mark, Panel, RED, Series, Split, draw_panel, log_points,
+    BLUE, GREEN, KEY_GREY, Mark, ORANGE, PURPLE, Panel, RED, Series, Split, draw_panel, log_points,
     nonempty_census, probability, rank_color, render, render_pair, short, shows,
 };
 use crate::error::BasinsError;
+use crate::study::analysis::line_fits::{BOOTSTRAP_RESAMPLES, LineFits, fit_lines};
 use crate::study::analysis::{GammaFit, Method1, PowerLaw, Profile};
 use crate::study::census::{CensusReport, PackingCount};
 
@@ -219,38 +220,22 @@ pub fn figfands(
     )
 }
 
-/// Least-squares slope of `ln y` on `ln x`; `None` without two distinct `x`.
-fn log_slope(points: &[(f64, f64)]) -> Option<(f64, f64)> {
-    let pts: Vec<(f64, f64)> = log_points(points.iter().copied())
-        .into_iter()
-        .map(|(x, y)| (x.ln(), y.ln()))
-        .collect();
-    if pts.len() < 2 {
-        return None;
-    }
-    let n = pts.len() as f64;
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    // Relative test: all P_n equal (to rounding) leaves the slope undefined.
-    if sxx.is_nan() || sxx <= 1e-24 * (1.0 + mx * mx) * n {
-        return None;
-    }
-    let slope = sxy / sxx;
-    Some((slope, my - slope * mx))
-}
+/// The exponents the paper's fig4 draws for reference: `V_c ~ P_n` and its
+/// fitted `lambda ~ 7.5`.
+pub const FIG4_PAPER_SLOPES: [f64; 2] = [1.0, 7.5];
 
 /// Fig. 4: Method 1's core volume `V_c` of each packing against its census
-/// probability `P_n` on log-log axes, with the least-squares power law
-/// `V_c ~ P_n^lambda` fitted in log space. Returns `lambda`, or `None` with
-/// fewer than two distinct `P_n`. Points need a core (`v_c`) and a census
-/// entry; an error when no packing has both. [`FIG4_SIZE`] pixels.
+/// probability `P_n` on log-log axes, with `V_c ~ P_n^lambda` fitted on the
+/// log axes by every [`LineFitMethod`] (bootstrap intervals over packings,
+/// [`BOOTSTRAP_RESAMPLES`] from seed 1) and the paper's reference slopes
+/// [`FIG4_PAPER_SLOPES`] through the points' centroid. Returns the fits, or
+/// `None` with fewer than two distinct `P_n`. Points need a core (`v_c`) and
+/// a census entry; an error when no packing has both. [`FIG4_SIZE`] pixels.
 pub fn fig4(
     census: &CensusReport,
     method1: &[Method1],
     path: &Path,
-) -> Result<Option<f64>, BasinsError> {
+) -> Result<Option<LineFits>, BasinsError> {
     let mut points = Vec::new();
     let mut tags = Vec::new();
     for m in method1 {
@@ -272,7 +257,8 @@ pub fn fig4(
             census.distinct_packings.len()
         )));
     }
-    let fit = log_slope(&points);
+    let logs: Vec<(f64, f64)> = points.iter().map(|&(x, y)| (x.ln(), y.ln())).collect();
+    let fits = fit_lines(&logs, BOOTSTRAP_RESAMPLES, 1);
     let mut panel = Panel::new(
         &format!(
             "core volume against probability, N = {} {}",
@@ -283,20 +269,30 @@ pub fn fig4(
         true,
         true,
     );
-    if let Some((lambda, c)) = fit {
-        let (lo, hi) = points.iter().fold((f64::INFINITY, 0f64), |(lo, hi), p| {
-            (lo.min(p.0), hi.max(p.0))
-        });
-        let line = (0..=40)
-            .map(|k| lo * (hi / lo).powf(k as f64 / 40.0))
-            .map(|x| (x, (c + lambda * x.ln()).exp()))
-            .collect();
-        panel.series.push(Series::new(
-            Some(format!("fit V_c ~ P^λ, λ = {lambda:.3}")),
-            RED,
-            Mark::Line,
-            line,
-        ));
+    if let Some(fits) = &fits {
+        let (mx, my) = centroid(&logs);
+        let colours = [RED, GREEN, ORANGE, PURPLE];
+        for (fit, colour) in fits.fits.iter().zip(colours) {
+            let label = format!("{}: λ = {:.2}", fit.method.label(), fit.slope);
+            let line = clipped_line(&logs, |x| fit.at(x));
+            panel
+                .series
+                .push(Series::new(Some(label), colour, Mark::Line, line));
+        }
+        // Light grey for slope 1, dark for the paper's fit, so the legend
+        // tells the two dashed lines apart.
+        for (slope, grey) in FIG4_PAPER_SLOPES.into_iter().zip([170, 40]) {
+            let line = clipped_line(&logs, |x| my + slope * (x - mx));
+            let label = format!("paper's reference, slope {slope}");
+            let colour = RGBColor(grey, grey, grey);
+            panel
+                .series
+                .push(Series::new(Some(label), colour, Mark::Dashed, line));
+        }
+        panel.title = format!(
+            "{} (r = {:.2}, {} packings)",
+            panel.title, fits.r, fits.points
+        );
     } else {
         panel.note = Some("fewer than two distinct Pₙ: no power-law fit".into());
     }
@@ -309,9 +305,37 @@ pub fn fig4(
     if tags.len() <= 30 {
         panel.tags = tags;
     }
+    // A weak positive correlation leaves the upper left emptiest.
     panel.legend = Some(SeriesLabelPosition::UpperLeft);
     render(path, FIG4_SIZE, |root| draw_panel(root, &panel))?;
-    Ok(fit.map(|f| f.0))
+    Ok(fits)
+}
+
+fn centroid(logs: &[(f64, f64)]) -> (f64, f64) {
+    let n = logs.len() as f64;
+    let sum = logs.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1));
+    (sum.0 / n, sum.1 / n)
+}
+
+/// The line `ln y = line(ln x)` across the points' `ln x` range, as points
+/// back on the linear axes, kept inside their `ln y` range: a steep fit
+/// would otherwise stretch the axis over decades no packing reaches.
+fn clipped_line(logs: &[(f64, f64)], line: impl Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    let range = |f: fn(&(f64, f64)) -> f64| {
+        logs.iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (x_lo, x_hi) = range(|p| p.0);
+    let (y_lo, y_hi) = range(|p| p.1);
+    (0..=200)
+        .map(|k| x_lo + (x_hi - x_lo) * k as f64 / 200.0)
+        .map(|x| (x, line(x)))
+        .filter(|&(_, y)| (y_lo..=y_hi).contains(&y))
+        .map(|(x, y)| (x.exp(), y.exp()))
+        .collect()
 }
 
 /// The collapsed profile of one packing: `(l / theta, Sbar)` per bin with runs.
@@ -829,18 +853,5 @@ mod tests {
         for (lbar, sbar) in collapse(&profile, fraction, &g) {
             assert!((sbar / lbar - 1.0).abs() < 1e-9, "{lbar} {sbar}");
         }
-    }
-
-    #[test]
-    fn log_slope_needs_two_distinct_abscissae() {
-        assert_eq!(log_slope(&[(0.1, 1.0)]), None);
-        assert_eq!(log_slope(&[(0.1, 1.0), (0.1, 2.0)]), None);
-        let (s, c) = log_slope(&[
-            (0.1, 2.0 * 0.1f64.powf(1.5)),
-            (0.4, 2.0 * 0.4f64.powf(1.5)),
-            (0.0, 5.0),
-        ])
-        .unwrap();
-        assert!((s - 1.5).abs() < 1e-12 && (c - 2f64.ln()).abs() < 1e-12);
     }
 }

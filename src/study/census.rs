@@ -13,6 +13,7 @@ use web_time::Instant;
 
 use serde::{Deserialize, Serialize};
 
+use super::estimators::{self, Estimates, Estimator};
 use super::records;
 use super::richness::{Richness, richness};
 use crate::engine::{Control, Engine};
@@ -321,6 +322,15 @@ pub struct CensusReport {
     /// packings the sample predicts, seen or not.
     #[serde(default)]
     pub richness: Option<Richness>,
+    /// Every richness estimator on the packings' counts (iChao1, ACE,
+    /// jackknives), and the accumulation curve's Michaelis-Menten asymptote
+    /// (absent in reports written before they were computed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimates: Option<Estimates>,
+    /// Distinct packings against MS samples in sample order, every
+    /// [`accumulation_step`] samples and at the end.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub accumulation: Vec<(usize, usize)>,
     /// The first [`UNSTABLE_LISTED`] unstable states, described, so that a
     /// remaining unstable share says which states it is.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -558,6 +568,12 @@ struct Tally {
     undetermined: usize,
 }
 
+/// MS samples between points of a report's accumulation curve: twenty
+/// points or more, every 1,000 samples from 20,000.
+pub fn accumulation_step(samples: usize) -> usize {
+    (samples / 20).clamp(1, 1_000)
+}
+
 /// The report of a complete set of records (every sample of the spec once),
 /// computed in f64.
 pub fn report(
@@ -617,6 +633,17 @@ pub fn report_at(
     );
     let counts: Vec<usize> = distinct_packings.iter().map(|p| p.count).collect();
     let richness = richness(&counts);
+    // In sample order, so that the curve is the one the census traced.
+    let labels: Vec<usize> = outcomes
+        .iter()
+        .filter_map(|o| match o {
+            Outcome::Stable { microstate, .. } => Some(microstate.packing),
+            _ => None,
+        })
+        .collect();
+    let step = accumulation_step(labels.len());
+    let accumulation = estimators::accumulation(&labels, step);
+    let estimates = Estimates::of_labels(&labels, step);
     Ok(CensusReport {
         n: spec.n,
         sizes: spec.sizes.to_string(),
@@ -642,6 +669,8 @@ pub fn report_at(
         undetermined: nudged
             .then(|| Share::of(undetermined.iter().filter(|u| **u).count(), samples)),
         richness,
+        estimates,
+        accumulation,
         unstable_states: tallies.unstable_states,
         creeping: tallies.creeping,
         spectra: Some(SpectrumSeparation {
@@ -871,6 +900,19 @@ impl CensusReport {
         )?;
         if let Some(r) = &self.richness {
             writeln!(f, "{r}")?;
+        }
+        if let Some(e) = &self.estimates {
+            let values: Vec<String> = e
+                .values
+                .iter()
+                .filter(|(k, _)| !matches!(k, Estimator::Observed | Estimator::Chao1))
+                .map(|(k, v)| format!("{} {v:.1}", k.label()))
+                .collect();
+            let curve = e
+                .michaelis_menten
+                .map(|m| format!("; accumulation curve's asymptote {:.1}", m.s_max))
+                .unwrap_or_default();
+            writeln!(f, "other estimators: {}{curve}", values.join(", "))?;
         }
         if let Some(sep) = &self.spectra {
             let pairs: Vec<String> = sep

@@ -14,6 +14,7 @@
 //! - [`neighbours`]: the neighbour search, packing to packing across basin edges.
 //! - [`rattlers`]: the runs of one packing carried into its reference frame.
 //! - [`records`]: the JSON-lines files censuses and maps append to and resume from.
+//! - [`richness`], [`estimators`]: how many packings exist beyond those seen.
 
 pub mod accuracy;
 pub mod analysis;
@@ -23,6 +24,7 @@ pub mod census;
 pub mod columns;
 pub mod determinacy;
 pub mod diff;
+pub mod estimators;
 pub mod map;
 pub mod measures;
 pub mod neighbours;

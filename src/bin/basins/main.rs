@@ -46,6 +46,9 @@ enum Command {
     /// which land in the basins next to it, repeated from every new packing
     /// until a round finds none.
     Neighbours(commands::neighbours::NeighboursArgs),
+    /// How many packings exist: every richness estimator on a census, each checked on
+    /// synthetic populations shaped like measured censuses, and the accumulation curve.
+    Richness(commands::richness::RichnessArgs),
     /// Draw the paper's figures from census and Method 1 results (PNG).
     Figure(commands::figures::FigureArgs),
     /// Draw the distinct packings of a census, most probable first (PNG).
@@ -95,6 +98,7 @@ fn main() {
         Command::Merge(a) => census::run_merge(a),
         Command::Profile(a) => profile::run_profile(a),
         Command::Neighbours(a) => neighbours::run_neighbours(a),
+        Command::Richness(a) => richness::run_richness(a),
         Command::Figure(a) => figures::run_figure(a),
         Command::Gallery(a) => figures::run_gallery(a),
         Command::Sweep(a) => census::run_sweep(a),

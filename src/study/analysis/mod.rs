@@ -2,12 +2,13 @@
 //! one file per measure. [`profile`]: Method 2's weighted profile `S_n(l)`
 //! and the unweighted `f_n(l)` derived from it; [`method1`]: Method 1's
 //! shells around a packing, core sizes and volumes; [`gamma`]: Gamma fits;
-//! [`power_law`]: scaling fits; [`volumes`]: distances and volumes in
+//! [`power_law`]: scaling fits; [`line_fits`]: fig4's lines by four methods; [`volumes`]: distances and volumes in
 //! configuration space; [`statistics`]: binomial and Student intervals.
 
 use std::collections::BTreeSet;
 
 pub mod gamma;
+pub mod line_fits;
 pub mod method1;
 pub mod power_law;
 pub mod profile;

@@ -48,6 +48,10 @@ pub struct FigureArgs {
     pub packing: Option<usize>,
     #[arg(short, long)]
     pub output: PathBuf,
+    /// fig4 only: also write the fits (every method's lambda, bootstrap
+    /// intervals, r) as JSON to FILE, or to stdout without a FILE or with `-`.
+    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "-")]
+    pub json: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -64,6 +68,9 @@ pub struct GalleryArgs {
 
 pub fn run_figure(args: FigureArgs) -> Result<()> {
     basins::output::check_writable(&args.output, "-o")?;
+    if args.json.is_some() && args.kind != FigureKind::Fig4 {
+        bail!("--json is for fig4 (its fits); the other figures write only the PNG")
+    }
     let reports = args
         .census
         .iter()
@@ -86,11 +93,7 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
     let first = &reports[0];
     match args.kind {
         FigureKind::Figfands => basins::plots::figfands(first, &method1(true)?, &args.output)?,
-        FigureKind::Fig4 => {
-            if let Some(lambda) = basins::plots::fig4(first, &method1(true)?, &args.output)? {
-                println!("power-law fit V_c ~ P_n^lambda: lambda = {lambda:.3}");
-            }
-        }
+        FigureKind::Fig4 => fig4(&args, first, &method1(true)?)?,
         FigureKind::Fig3 => basins::plots::fig3(first, &args.output)?,
         FigureKind::Sn => {
             let laws = basins::plots::sn(&reports, &args.output)?;
@@ -137,7 +140,12 @@ pub fn run_figure(args: FigureArgs) -> Result<()> {
             basins::plots::methods_with_rattlers(&reports, chosen, &args.output)?;
         }
     }
-    println!("wrote {}", args.output.display());
+    // `--json` without a file keeps stdout for the JSON alone.
+    if args.json.as_deref() == Some(std::path::Path::new("-")) {
+        eprintln!("wrote {}", args.output.display());
+    } else {
+        println!("wrote {}", args.output.display());
+    }
     Ok(())
 }
 
@@ -195,5 +203,75 @@ pub fn run_gallery(args: GalleryArgs) -> Result<()> {
     let catalogue = Catalogue::load(&args.catalogue)?;
     basins::plots::gallery(&report, &catalogue, &args.output)?;
     println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+/// fig4, its fits printed one method a line, and `--json`.
+fn fig4(
+    args: &FigureArgs,
+    census: &basins::study::census::CensusReport,
+    method1: &[basins::study::analysis::Method1],
+) -> Result<()> {
+    let json_to_stdout = args.json.as_deref() == Some(std::path::Path::new("-"));
+    if let Some(path) = args.json.as_deref().filter(|_| !json_to_stdout) {
+        basins::output::check_writable(path, "--json")?;
+    }
+    let fits = basins::plots::fig4(census, method1, &args.output)?;
+    // With the JSON on stdout, the table goes to stderr so that stdout parses.
+    let say = |line: String| {
+        if json_to_stdout {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    };
+    let interval = |i: Option<[f64; 2]>| match i {
+        Some([lo, hi]) => format!("95% bootstrap {lo:.2} to {hi:.2}"),
+        None => "no interval".into(),
+    };
+    match &fits {
+        Some(f) => {
+            say(format!(
+                "V_c ~ P_n^lambda on log axes, {} packings with a core: r = {:.3} ({}), sd(ln P_n) = {:.3}, sd(ln V_c) = {:.3}",
+                f.points,
+                f.r,
+                interval(f.r_interval),
+                f.sd_x,
+                f.sd_y
+            ));
+            for fit in &f.fits {
+                say(format!(
+                    "  {:<20} lambda = {:>7.3}  ({})",
+                    fit.method.label(),
+                    fit.slope,
+                    interval(fit.interval)
+                ));
+            }
+            say(format!(
+                "  (the paper: lambda ~ {}; {} resamples over packings, seed {})",
+                basins::plots::FIG4_PAPER_SLOPES[1],
+                f.resamples,
+                f.seed
+            ));
+        }
+        None => say("fewer than two distinct P_n: no power-law fit".into()),
+    }
+    if let Some(path) = &args.json {
+        let report = serde_json::json!({
+            "n": census.n,
+            "sizes": census.sizes,
+            "census_samples": census.samples,
+            "protocol": census.protocol_description,
+            "paper_slopes": basins::plots::FIG4_PAPER_SLOPES,
+            "fits": fits,
+        });
+        let text = serde_json::to_string_pretty(&report)? + "\n";
+        if json_to_stdout {
+            print!("{text}");
+        } else {
+            basins::output::write_bytes_atomic(path, text.as_bytes())?;
+            say(format!("wrote {}", path.display()));
+        }
+    }
     Ok(())
 }

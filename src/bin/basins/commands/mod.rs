@@ -12,3 +12,4 @@ pub mod measure;
 pub mod neighbours;
 pub mod profile;
 pub mod protocol;
+pub mod richness;
