@@ -45,7 +45,7 @@ pub fn accumulation(
             .values
             .iter()
             .copied()
-            .filter(|(k, _)| *k != Estimator::Observed)
+            .filter(|(k, _)| !matches!(k, Estimator::Observed | Estimator::MichaelisMenten))
             .collect();
         for (k, (estimator, value)) in shown.iter().enumerate() {
             panel.series.push(Series::new(

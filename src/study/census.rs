@@ -905,7 +905,12 @@ impl CensusReport {
             let values: Vec<String> = e
                 .values
                 .iter()
-                .filter(|(k, _)| !matches!(k, Estimator::Observed | Estimator::Chao1))
+                .filter(|(k, _)| {
+                    !matches!(
+                        k,
+                        Estimator::Observed | Estimator::Chao1 | Estimator::MichaelisMenten
+                    )
+                })
                 .map(|(k, v)| format!("{} {v:.1}", k.label()))
                 .collect();
             let curve = e

@@ -31,16 +31,20 @@ pub enum Estimator {
     Ace,
     Jackknife1,
     Jackknife2,
+    /// The asymptote of the accumulation curve ([`MichaelisMenten`]): needs
+    /// the order of the samples, not only their counts.
+    MichaelisMenten,
 }
 
 impl Estimator {
-    pub const ALL: [Estimator; 6] = [
+    pub const ALL: [Estimator; 7] = [
         Estimator::Observed,
         Estimator::Chao1,
         Estimator::IChao1,
         Estimator::Ace,
         Estimator::Jackknife1,
         Estimator::Jackknife2,
+        Estimator::MichaelisMenten,
     ];
 
     pub fn label(self) -> &'static str {
@@ -51,6 +55,7 @@ impl Estimator {
             Estimator::Ace => "ACE",
             Estimator::Jackknife1 => "jackknife 1",
             Estimator::Jackknife2 => "jackknife 2",
+            Estimator::MichaelisMenten => "Michaelis-Menten",
         }
     }
 }
@@ -154,7 +159,8 @@ impl Frequencies {
         self.observed as f64 + f1 * (2.0 * n - 3.0) / n - f2 * (n - 2.0).powi(2) / (n * (n - 1.0))
     }
 
-    /// One estimator's value (`None` where it is undefined).
+    /// One estimator's value (`None` where it is undefined, and for
+    /// [`Estimator::MichaelisMenten`], which needs the samples' order).
     pub fn estimate(&self, estimator: Estimator) -> Option<f64> {
         match estimator {
             Estimator::Observed => Some(self.observed as f64),
@@ -163,6 +169,7 @@ impl Frequencies {
             Estimator::Ace => self.ace(),
             Estimator::Jackknife1 => Some(self.jackknife1()),
             Estimator::Jackknife2 => Some(self.jackknife2()),
+            Estimator::MichaelisMenten => None,
         }
     }
 }
@@ -272,6 +279,11 @@ impl Estimates {
         let counts: Vec<usize> = counts.into_values().collect();
         let mut estimates = Estimates::of_counts(&counts)?;
         estimates.michaelis_menten = MichaelisMenten::fit(&accumulation(labels, every));
+        if let Some(mm) = estimates.michaelis_menten {
+            estimates
+                .values
+                .push((Estimator::MichaelisMenten, mm.s_max));
+        }
         Some(estimates)
     }
 
@@ -365,20 +377,21 @@ pub fn check_estimators(
         cumulative.push(sum);
     }
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); Estimator::ALL.len()];
-    let mut counts = vec![0usize; population.len()];
+    let mut labels = Vec::with_capacity(samples);
     for _ in 0..replicates {
-        counts.iter_mut().for_each(|c| *c = 0);
-        for _ in 0..samples {
+        labels.clear();
+        labels.extend((0..samples).map(|_| {
             let u: f64 = rng.random::<f64>() * sum;
-            counts[cumulative
+            cumulative
                 .partition_point(|&c| c < u)
-                .min(population.len() - 1)] += 1;
-        }
-        let Some(f) = Frequencies::of(&counts) else {
+                .min(population.len() - 1)
+        }));
+        // The curve's step as a census report's: twenty points or more.
+        let Some(e) = Estimates::of_labels(&labels, (samples / 20).clamp(1, 1_000)) else {
             continue;
         };
-        for (k, e) in Estimator::ALL.into_iter().enumerate() {
-            if let Some(v) = f.estimate(e) {
+        for (k, estimator) in Estimator::ALL.into_iter().enumerate() {
+            if let Some(v) = e.get(estimator) {
                 values[k].push(v);
             }
         }
@@ -476,7 +489,9 @@ mod tests {
     fn a_sample_that_saw_everything_many_times_estimates_the_count() {
         let f = Frequencies::of(&[500, 400, 300, 200, 100, 50, 40, 30]).unwrap();
         for e in Estimator::ALL {
-            assert_eq!(f.estimate(e), Some(8.0), "{e:?}");
+            // The curve's asymptote needs the samples' order, not counts.
+            let expected = (e != Estimator::MichaelisMenten).then_some(8.0);
+            assert_eq!(f.estimate(e), expected, "{e:?}");
         }
     }
 

@@ -9,7 +9,8 @@ use clap::Args;
 use basins::output::check_all;
 use basins::study::census::CensusReport;
 use basins::study::estimators::{
-    Estimates, EstimatorCheck, check_estimators, shape_matched_size, stretched_population,
+    Estimates, Estimator, EstimatorCheck, check_estimators, shape_matched_size,
+    stretched_population,
 };
 
 #[derive(Args)]
@@ -26,6 +27,10 @@ pub struct RichnessArgs {
     /// the one whose expected count at the census's samples is the count seen).
     #[arg(long, value_delimiter = ',')]
     pub classes: Vec<usize>,
+    /// Check the estimators at these sample counts (default: the census's MS
+    /// samples), e.g. the coverage a planned census will reach.
+    #[arg(long, value_delimiter = ',')]
+    pub at_samples: Vec<usize>,
     /// Synthetic samples drawn per population.
     #[arg(long, default_value_t = 40)]
     pub replicates: usize,
@@ -48,6 +53,7 @@ struct Population {
     shape: String,
     classes: usize,
     shape_matched: bool,
+    samples: usize,
     checks: Vec<EstimatorCheck>,
 }
 
@@ -58,6 +64,9 @@ pub fn run_richness(args: RichnessArgs) -> Result<()> {
     ])?;
     if args.replicates == 0 {
         bail!("--replicates must be at least 1");
+    }
+    if args.at_samples.contains(&0) || args.classes.contains(&0) {
+        bail!("--at-samples and --classes take counts of at least 1");
     }
     let census = CensusReport::load(&args.census)?;
     let estimates = census
@@ -84,13 +93,14 @@ pub fn run_richness(args: RichnessArgs) -> Result<()> {
         estimates.doubletons
     );
     for (e, v) in &estimates.values {
-        println!("  {:<12} {v:>10.1}", e.label());
-    }
-    if let Some(mm) = estimates.michaelis_menten {
-        println!(
-            "  {:<12} {:>10.1}  (accumulation curve's asymptote; half at {:.0} samples)",
-            "Michaelis-Menten", mm.s_max, mm.half
-        );
+        let note = match (e, estimates.michaelis_menten) {
+            (Estimator::MichaelisMenten, Some(mm)) => format!(
+                "  (the accumulation curve's asymptote; half of it at {:.0} samples)",
+                mm.half
+            ),
+            _ => String::new(),
+        };
+        println!("  {:<16} {v:>10.1}{note}", e.label());
     }
     let shapes: Vec<(String, CensusReport)> = if args.like.is_empty() {
         vec![(args.census.display().to_string(), census.clone())]
@@ -120,18 +130,25 @@ pub fn run_richness(args: RichnessArgs) -> Result<()> {
                 println!("shape of {name}: no population of up to 1000x the count seen matches it")
             }
         }
-        for (classes, matched) in sizes {
+        let at_samples = if args.at_samples.is_empty() {
+            vec![estimates.samples]
+        } else {
+            args.at_samples.clone()
+        };
+        for ((classes, matched), samples) in sizes
+            .iter()
+            .flat_map(|&size| at_samples.iter().map(move |&m| (size, m)))
+        {
             let population = stretched_population(&fractions, classes)
                 .with_context(|| format!("{name}: fewer than two packings with a fraction"))?;
-            let checks =
-                check_estimators(&population, estimates.samples, args.replicates, args.seed);
+            let checks = check_estimators(&population, samples, args.replicates, args.seed);
             println!(
-                "  {classes} classes, {} samples, {} replicates: estimate / truth (sd)",
-                estimates.samples, args.replicates
+                "  {classes} classes, {samples} samples, {} replicates: estimate / truth (sd)",
+                args.replicates
             );
             for c in &checks {
                 println!(
-                    "    {:<12} {:.3} ({:.3}){}",
+                    "    {:<16} {:.3} ({:.3}){}",
                     c.estimator.label(),
                     c.mean_over_truth,
                     c.sd_over_truth,
@@ -146,6 +163,7 @@ pub fn run_richness(args: RichnessArgs) -> Result<()> {
                 shape: name.clone(),
                 classes,
                 shape_matched: matched,
+                samples,
                 checks,
             });
         }
