@@ -13,11 +13,12 @@ pub enum BasinsError {
     /// The GPU path cannot run (no adapter, a missing feature, a device error).
     #[error("GPU: {0}")]
     Gpu(String),
-    #[error("{path}: {source}")]
+    // The message holds the OS error; a `source` as well would make
+    // anyhow's `{:#}` print it twice.
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{0}")]
     Format(String),
@@ -33,7 +34,7 @@ impl BasinsError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         BasinsError::Io {
             path: path.into(),
-            source,
+            error: source,
         }
     }
 }

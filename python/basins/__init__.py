@@ -599,7 +599,9 @@ class CensusReport:
     ``distinct_packings`` (:class:`PackingCount`, most probable first),
     ``microstates_seen``, ``microstates_by_formula``, ``unstable``,
     ``failed``, ``failed_by_status``, ``average_profile`` (``S(l)``),
-    ``richness`` (Chao1), ``undetermined``, ``unstable_states``,
+    ``richness`` (Chao1), ``estimates`` (every richness estimator by
+    name), ``accumulation`` (rows of MS samples and packings seen),
+    ``undetermined``, ``unstable_states``,
     ``creeping`` (end states still creeping, and of them counted MS),
     ``spectra`` (the spectrum tolerance, the largest spread of one
     packing and the closest distinct pairs), ``average_profile.gamma``
@@ -658,6 +660,14 @@ class CensusReport:
         c = d.get("creeping", [0, 0])
         self.creeping: Tuple[int, int] = (c[0], c[1])
         self.spectra: Optional[Dict[str, Any]] = d.get("spectra")
+        # Every richness estimator (iChao1, ACE, jackknives, the curve's
+        # Michaelis-Menten asymptote) by name, and the accumulation curve
+        # as rows (MS samples, distinct packings seen).
+        e = d.get("estimates") or {}
+        self.estimates: Dict[str, float] = {k: v for k, v in e.get("values", [])}
+        self.accumulation: np.ndarray = np.array(
+            d.get("accumulation", []), dtype=np.int64
+        ).reshape(-1, 2)
 
     @property
     def probabilities(self) -> np.ndarray:

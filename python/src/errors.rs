@@ -27,7 +27,7 @@ pub(crate) fn to_py(e: BasinsError) -> PyErr {
             PyValueError::new_err(e.to_string())
         }
         BasinsError::Gpu(_) => GpuError::new_err(e.to_string()),
-        BasinsError::Io { ref source, .. } => match source.kind() {
+        BasinsError::Io { ref error, .. } => match error.kind() {
             std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(e.to_string()),
             std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(e.to_string()),
             _ => PyOSError::new_err(e.to_string()),

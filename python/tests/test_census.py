@@ -29,6 +29,15 @@ def test_a_census_is_basins_censuss_json(cli, tmp_path):
     assert (r.probabilities <= r.intervals[:, 1]).all()
     assert r.richness.observed == len(r.distinct_packings)
     assert r.richness.chao1 >= r.richness.observed
+    # The accumulation curve ends at the packings seen, and every estimator
+    # of the report is there by name; those that only add unseen packings
+    # are never below the count (the second jackknife and the curve's fitted
+    # asymptote can be).
+    ms = sum(p.count for p in r.distinct_packings)
+    assert tuple(r.accumulation[-1]) == (ms, len(r.distinct_packings))
+    assert {"observed", "chao1", "ichao1", "ace", "jackknife2"} <= set(r.estimates)
+    for name in ("chao1", "ichao1", "ace", "jackknife1"):
+        assert r.estimates[name] >= len(r.distinct_packings) - 1e-9, name
     assert r.microstates_by_formula == want["microstates_by_formula"]
     p = r.distinct_packings[0].profile
     assert len(p.edges) == len(p.s) + 1 and p.centres.shape == p.s.shape

@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 pub enum Estimator {
     Observed,
     Chao1,
+    #[serde(rename = "ichao1")]
     IChao1,
     Ace,
     Jackknife1,
