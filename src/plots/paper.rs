@@ -12,7 +12,7 @@ use super::kit::{
     nonempty_census, probability, rank_color, render, render_pair, short, shows,
 };
 use crate::error::BasinsError;
-use crate::study::analysis::line_fits::{BOOTSTRAP_RESAMPLES, LineFits, fit_lines};
+use crate::study::analysis::line_fits::{BOOTSTRAP_RESAMPLES, LineFits, Moments, fit_lines};
 use crate::study::analysis::{GammaFit, Method1, PowerLaw, Profile};
 use crate::study::census::{CensusReport, PackingCount};
 
@@ -270,7 +270,8 @@ pub fn fig4(
         true,
     );
     if let Some(fits) = &fits {
-        let (mx, my) = centroid(&logs);
+        // Every fit passes through the centroid; the reference lines too.
+        let (mx, my) = Moments::of(&logs).map_or((0.0, 0.0), |m| (m.mean_x, m.mean_y));
         let colours = [RED, GREEN, ORANGE, PURPLE];
         for (fit, colour) in fits.fits.iter().zip(colours) {
             let label = format!("{}: λ = {:.2}", fit.method.label(), fit.slope);
@@ -309,12 +310,6 @@ pub fn fig4(
     panel.legend = Some(SeriesLabelPosition::UpperLeft);
     render(path, FIG4_SIZE, |root| draw_panel(root, &panel))?;
     Ok(fits)
-}
-
-fn centroid(logs: &[(f64, f64)]) -> (f64, f64) {
-    let n = logs.len() as f64;
-    let sum = logs.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1));
-    (sum.0 / n, sum.1 / n)
 }
 
 /// The line `ln y = line(ln x)` across the points' `ln x` range, as points

@@ -25,6 +25,7 @@ use crate::model::{Precision, Protocol, RunResult, Sizes, Status, System};
 use crate::study::analysis::{self, Profile, ProfileOptions, wilson_interval};
 use crate::study::determinacy::{self, Nudging, Share};
 
+pub use super::estimators::accumulation_step;
 pub use crate::model::sampling::{random_start, random_starts};
 
 /// What a census samples: the system, the protocol, how many starts, the seed.
@@ -328,7 +329,7 @@ pub struct CensusReport {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimates: Option<Estimates>,
     /// Distinct packings against MS samples in sample order, every
-    /// [`accumulation_step`] samples and at the end.
+    /// [`estimators::accumulation_step`] samples and at the end.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub accumulation: Vec<(usize, usize)>,
     /// The first [`UNSTABLE_LISTED`] unstable states, described, so that a
@@ -568,12 +569,6 @@ struct Tally {
     undetermined: usize,
 }
 
-/// MS samples between points of a report's accumulation curve: twenty
-/// points or more, every 1,000 samples from 20,000.
-pub fn accumulation_step(samples: usize) -> usize {
-    (samples / 20).clamp(1, 1_000)
-}
-
 /// The report of a complete set of records (every sample of the spec once),
 /// computed in f64.
 pub fn report(
@@ -641,7 +636,7 @@ pub fn report_at(
             _ => None,
         })
         .collect();
-    let step = accumulation_step(labels.len());
+    let step = estimators::accumulation_step(labels.len());
     let accumulation = estimators::accumulation(&labels, step);
     let estimates = Estimates::of_labels(&labels, step);
     Ok(CensusReport {

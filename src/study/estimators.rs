@@ -96,8 +96,7 @@ impl Frequencies {
 
     /// The bias-corrected Chao1 (the form of [`super::richness`]).
     pub fn chao1(&self) -> f64 {
-        let (n, f1, f2) = (self.samples as f64, self.f(1) as f64, self.f(2) as f64);
-        self.observed as f64 + (n - 1.0) / n * f1 * (f1 - 1.0) / (2.0 * (f2 + 1.0))
+        self.observed as f64 + super::richness::chao1_unseen(self.samples, self.f(1), self.f(2))
     }
 
     /// iChao1: Chao1 plus `(n-3)/(4n) f3/f4 max(f1 - (n-3)/(n-1) f2 f3 / (2 f4), 0)`,
@@ -173,6 +172,12 @@ impl Frequencies {
             Estimator::MichaelisMenten => None,
         }
     }
+}
+
+/// MS samples between points of an accumulation curve: twenty points or
+/// more, every 1,000 samples from 20,000.
+pub fn accumulation_step(samples: usize) -> usize {
+    (samples / 20).clamp(1, 1_000)
 }
 
 /// Distinct packings against samples, as a census adds them: `(m, S(m))`
@@ -387,8 +392,7 @@ pub fn check_estimators(
                 .partition_point(|&c| c < u)
                 .min(population.len() - 1)
         }));
-        // The curve's step as a census report's: twenty points or more.
-        let Some(e) = Estimates::of_labels(&labels, (samples / 20).clamp(1, 1_000)) else {
+        let Some(e) = Estimates::of_labels(&labels, accumulation_step(samples)) else {
             continue;
         };
         for (k, estimator) in Estimator::ALL.into_iter().enumerate() {

@@ -33,6 +33,12 @@ pub struct Richness {
     pub unseen_mass: f64,
 }
 
+/// Chao1's unseen part, bias-corrected: `(n - 1)/n f1 (f1 - 1) / (2 (f2 + 1))`.
+pub(crate) fn chao1_unseen(samples: usize, f1: usize, f2: usize) -> f64 {
+    let (n, f1, f2) = (samples as f64, f1 as f64, f2 as f64);
+    (n - 1.0) / n * f1 * (f1 - 1.0) / (2.0 * (f2 + 1.0))
+}
+
 /// The richness estimates of `counts`, the samples of each packing seen
 /// (zeros ignored); `None` without samples.
 pub fn richness(counts: &[usize]) -> Option<Richness> {
@@ -46,7 +52,7 @@ pub fn richness(counts: &[usize]) -> Option<Richness> {
     let f2 = counts.iter().filter(|&&c| c == 2).count();
     let (n_f, f1_f, f2_f) = (n as f64, f1 as f64, f2 as f64);
     let factor = (n_f - 1.0) / n_f;
-    let extra = factor * f1_f * (f1_f - 1.0) / (2.0 * (f2_f + 1.0));
+    let extra = chao1_unseen(n, f1, f2);
     let chao1 = observed as f64 + extra;
     // Variance of the bias-corrected form (EstimateS), then the log-normal
     // interval of Chao (1987) around the unseen part `extra`.
