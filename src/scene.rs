@@ -883,6 +883,9 @@ pub struct Lesson {
     pub file: &'static str,
     pub scene_toml: &'static str,
     pub compare_b_tilde: Option<f64>,
+    /// A protocol series to compute and play (`FIELD=V1,V2,...`, as
+    /// `basins continue --vary`).
+    pub series: Option<&'static str>,
 }
 
 impl Lesson {
@@ -899,18 +902,28 @@ pub const LESSONS: &[Lesson] = &[
         file: "scenes/fig2-b1.toml",
         scene_toml: PAPER_SCENE_TOML,
         compare_b_tilde: None,
+        series: None,
     },
     Lesson {
         title: "the same slice at b̃ = 0.01, hatched where round-off decides",
         file: "lessons/fig2-b0.01-nudged.toml",
         scene_toml: include_str!("../assets/lessons/fig2-b0.01-nudged.toml"),
         compare_b_tilde: None,
+        series: None,
     },
     Lesson {
         title: "b̃ = 1 pinned against 0.1: protocol dependence outlined",
         file: "scenes/fig2-b1.toml",
         scene_toml: PAPER_SCENE_TOML,
         compare_b_tilde: Some(0.1),
+        series: None,
+    },
+    Lesson {
+        title: "Fig. 2 across four dampings: play the series",
+        file: "scenes/fig2-b1.toml",
+        scene_toml: PAPER_SCENE_TOML,
+        compare_b_tilde: None,
+        series: Some("b_tilde=0.01,0.1,1,10"),
     },
 ];
 

@@ -554,3 +554,49 @@ fn the_protocol_fields_are_controls_made_from_the_table() {
     harness.step();
     assert!(!harness.state().session.scene().protocol.settle);
 }
+
+/// The series panel: "compute series" runs the scene at every damping as one
+/// background task, and the play control shows exactly the movie's frames of
+/// `basins continue` (computed once; choosing a frame runs nothing).
+#[test]
+fn the_series_panel_plays_the_frames_of_basins_continue() {
+    use basins::render::series::movie_frames;
+    use basins::study::continuation::fractions::Fractions;
+    use basins::study::continuation::{SeriesRun, Vary, compute_map_series};
+    let scene = fig2(4);
+    let (mut harness, log) = harness(scene.clone());
+    wait_for(&mut harness, "the first map", |app| {
+        app.session.progress().done
+    });
+    let batches = log.lock().unwrap().len();
+    harness.get_by_label("compute series").click();
+    harness.step();
+    wait_for(&mut harness, "the series' four frames", |app| {
+        app.series_state().0 == 4
+    });
+    // Computed by the task's own engine, not the map's.
+    assert_eq!(log.lock().unwrap().len(), batches);
+    let vary = Vary::parse(basins::explore::app::DEFAULT_SERIES).unwrap();
+    let series = common::with_quiet_control(|control| {
+        compute_map_series(
+            &scene,
+            &vary,
+            &CpuEngine::default(),
+            Catalogue::new(&scene.system),
+            control,
+            &SeriesRun::default(),
+        )
+    })
+    .unwrap();
+    let fractions = Fractions::of(&series.series());
+    let frames = movie_frames(&series, &fractions, &basins::paint::CpuPainter, Some(80)).unwrap();
+    for (k, frame) in frames.iter().enumerate() {
+        harness.state_mut().series_show(k);
+        harness.step();
+        assert_eq!(harness.state().series_state().1, Some(k));
+        assert!(
+            harness.state().series_frame(k) == Some(frame.as_raw().as_slice()),
+            "frame {k} is not the movie's"
+        );
+    }
+}

@@ -696,7 +696,50 @@ fn the_page_opens_the_default_scene_and_the_librarys_lessons() {
             "{}",
             lesson.file
         );
+        assert_eq!(
+            link.get("series").and_then(Value::as_str),
+            lesson.series,
+            "{}",
+            lesson.file
+        );
     }
+    assert!(
+        basins::scene::LESSONS
+            .iter()
+            .any(|l| l.series.is_some_and(|s| s.starts_with("b_tilde="))),
+        "a lesson plays the Fig. 2 damping series"
+    );
+}
+
+/// A link's `series=` computes the protocol series in the Web Workers and
+/// plays it: every frame arrives, and the play control moves through them.
+#[test]
+fn a_series_link_computes_the_frames_in_workers_and_plays_them() {
+    let _one = BROWSER.lock().unwrap_or_else(|e| e.into_inner());
+    let text = fig2_at(6);
+    let port = serve(dist());
+    let browser = Browser::start();
+    browser.open(&format!(
+        "{}&series={}",
+        link_on(port, "cpu", &text),
+        encode("b_tilde=0.1,1,10")
+    ));
+    let state = browser.wait_for(MAP_PATIENCE, |s| s["seriesFrames"].as_u64() == Some(3));
+    assert!(state["error"].is_null(), "{state}");
+    let first = state["seriesShown"].as_u64().unwrap();
+    // Playing: another frame shows within a few frame times, no new task.
+    let moved = browser.wait_for(MAP_PATIENCE, |s| {
+        s["seriesShown"].as_u64().is_some_and(|k| k != first)
+    });
+    assert_eq!(moved["seriesFrames"].as_u64(), Some(3));
+    let spans = browser.eval("return window.basins.workerSpans();");
+    let tasks = spans
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s[1] == "task")
+        .count();
+    assert_eq!(tasks, 1, "the series is one worker task: {spans}");
 }
 
 /// A pixel's replay is a task of the Web Workers, not of the page's thread:

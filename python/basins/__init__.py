@@ -37,6 +37,7 @@ __all__ = [
     "MAP_COLUMNS",
     "MAP_COLUMN_TABLE",
     "BasinMap",
+    "Continuation",
     "CensusReport",
     "GammaFit",
     "GpuError",
@@ -51,6 +52,7 @@ __all__ = [
     "Share",
     "UncertaintyReport",
     "census",
+    "continuation",
     "diff",
     "map",
     "measures",
@@ -498,6 +500,108 @@ def diff(a: Union[BasinMap, PathLike], b: Union[BasinMap, PathLike]) -> MapDiff:
         raise TypeError("diff() takes two basins.BasinMap objects or CSV paths")
 
     return MapDiff(_basins.diff(side(a), side(b)))
+
+
+# ---------------------------------------------------------------- continuation
+
+
+class Continuation:
+    """A scene's map at every value of one protocol field, under one catalogue
+    (``basins continue``): a microstate keeps its number and colour across
+    the series.
+
+    Attributes:
+        field: the varied protocol field; values: its values (float64), in
+            the order given.
+        maps: one :class:`BasinMap` per value.
+        fractions: the rows of ``fractions.csv`` as arrays by column
+            (``index``, the field's name, ``band``, ``id``, ``count``,
+            ``fraction``, ``ci_lo``, ``ci_hi``), plus ``matrix`` (values x
+            bands) and ``bands`` (their names) for a stacked plot.
+        tipping: the matrices between neighbouring values, each a dict with
+            ``from``, ``to`` (value indices), ``classes`` (names), ``counts``
+            (int64), ``fraction`` (rows sum to 1; NaN rows for a state not
+            met at ``from``), ``counted``, ``undetermined``, ``not_run``.
+    """
+
+    def __init__(self, raw: "_basins.Continuation") -> None:
+        self._raw = raw
+        self.field: str = raw.field
+        self.values = np.asarray(raw.values, dtype=float)
+        self.maps: List[BasinMap] = [BasinMap(m) for m in raw.maps()]
+        self.fractions: Dict[str, Any] = dict(raw.fractions())
+        self.tipping: List[Dict[str, Any]] = list(raw.tipping())
+
+    def tipping_between(self, a: int, b: int) -> Dict[str, Any]:
+        """The tipping matrix from value index ``a`` to ``b``."""
+        return self._raw.tipping(a, b)[0]
+
+    def fractions_csv(self) -> str:
+        """The text of ``fractions.csv``."""
+        return self._raw.fractions_csv()
+
+    def catalogue(self) -> Dict[str, Any]:
+        """The series' one catalogue (as ``catalogue.json``)."""
+        return json.loads(self._raw.catalogue_json())
+
+    def write_movie(self, path: PathLike, frame_ms: int = 1200, scale: Optional[int] = None) -> None:
+        """Write the movie ``basins continue --movie`` writes (.apng or .gif)."""
+        self._raw.write_movie(os.fspath(path), frame_ms, scale)
+
+
+def continuation(
+    scene: Optional[Scene] = None,
+    field: str = "b_tilde",
+    values: Sequence[float] = (0.01, 0.1, 1.0, 10.0),
+    *,
+    nudges: Optional[int] = None,
+    refine: str = _D["map"]["refine"],
+    backend: str = _D["map"]["backend"],
+    precision: str = _D["map"]["precision"],
+    threads: Optional[int] = None,
+    cpu_lanes: str = _D["map"]["cpu_lanes"],
+    records: Optional[PathLike] = None,
+    batch: int = _D["map"]["batch"],
+    progress: Progress = None,
+) -> Continuation:
+    """Run the scene's slice at every value of one protocol field, as
+    ``basins continue`` does: one catalogue across the series, its basin
+    fractions and tipping matrices.
+
+    Args:
+        scene: the slice (default: the paper's Fig. 2 slice, ``Scene()``).
+        field: any field of ``Protocol.fields()``.
+        values: the field's values (the numbering does not depend on their order).
+        records: a folder of one records file per value; the same call after
+            an interrupt resumes from it.
+        The other arguments are :func:`map`'s.
+    """
+    scene = Scene() if scene is None else scene
+    if not isinstance(scene, Scene):
+        raise TypeError(f"scene must be a basins.Scene, got {type(scene).__name__}")
+    values = [float(v) for v in values]
+    k = scene.nudges if nudges is None else nudges
+    total = len(values) * scene.width * scene.height * (k + 1)
+    raw = _run(
+        progress,
+        total,
+        "continuation",
+        lambda tick: _basins.continuation(
+            scene,
+            field,
+            values,
+            nudges=nudges,
+            refine=refine,
+            backend=backend,
+            precision=precision,
+            threads=threads,
+            cpu_lanes=cpu_lanes,
+            records=_path(records),
+            batch=batch,
+            progress=tick,
+        ),
+    )
+    return Continuation(raw)
 
 
 # ---------------------------------------------------------------- censuses

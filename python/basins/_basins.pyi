@@ -264,6 +264,30 @@ def census(
     # </protocol-keywords>
 ) -> Census: ...
 def diff(a: Union[Map, str], b: Union[Map, str]) -> Diff: ...
+class Continuation:
+    field: str
+    values: List[float]
+    def maps(self) -> List[Map]: ...
+    def fractions(self) -> Dict[str, Any]: ...
+    def fractions_csv(self) -> str: ...
+    def tipping(self, a: Optional[int] = None, b: Optional[int] = None) -> List[Dict[str, Any]]: ...
+    def catalogue_json(self) -> str: ...
+    def write_movie(self, path: str, frame_ms: int = 1200, scale: Optional[int] = None) -> None: ...
+def continuation(
+    scene: Scene,
+    field: str,
+    values: List[float],
+    *,
+    nudges: Optional[int] = None,
+    refine: str = ...,
+    backend: str = ...,
+    precision: str = ...,
+    threads: Optional[int] = None,
+    cpu_lanes: str = ...,
+    records: Optional[str] = None,
+    batch: int = ...,
+    progress: _Tick = None,
+) -> Continuation: ...
 def uncertainty(
     scene: Scene,
     *,

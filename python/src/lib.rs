@@ -18,10 +18,13 @@
 //! - [`map`], [`columns`]: `basins.map`, its result and arrays.
 //! - [`census`], [`diff`], [`measures`], [`finder`]: `basins.census`,
 //!   `basins.diff`, `basins.uncertainty`, `basins.run`.
+//! - [`continuation`]: `basins.continuation`, a map series over one
+//!   protocol field with its fractions and tipping matrices.
 //! - [`pickle`]: results' pickled state.
 
 mod census;
 mod columns;
+mod continuation;
 mod defaults;
 mod diff;
 mod engine;
@@ -77,9 +80,11 @@ fn _basins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<map::Map>()?;
     m.add_class::<census::Census>()?;
     m.add_class::<diff::Diff>()?;
+    m.add_class::<continuation::Continuation>()?;
     m.add_function(wrap_pyfunction!(map::map, m)?)?;
     m.add_function(wrap_pyfunction!(census::census, m)?)?;
     m.add_function(wrap_pyfunction!(diff::diff, m)?)?;
+    m.add_function(wrap_pyfunction!(continuation::continuation, m)?)?;
     m.add_function(wrap_pyfunction!(measures::uncertainty, m)?)?;
     m.add_function(wrap_pyfunction!(finder::run, m)?)?;
     m.add_function(wrap_pyfunction!(map::_map_from_state, m)?)?;

@@ -14,6 +14,7 @@ use crate::scene::Scene;
 use crate::study::measures::{UncertaintyReport, uncertainty};
 
 use super::replay::{Replay, record};
+use crate::study::continuation::{SeriesRun, Vary, compute_map_series};
 
 /// A one-off job.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -37,6 +38,30 @@ pub enum Task {
         /// CPU engine threads (`None`: every core; one in a Web Worker).
         threads: Option<usize>,
     },
+    /// The scene's map at every value of one protocol field under one
+    /// catalogue ([`crate::study::continuation`]), drawn as the movie's
+    /// frames: computed once, replayed by the play control.
+    Series {
+        scene_toml: String,
+        /// `FIELD=V1,V2,...` ([`Vary::parse`]).
+        vary: String,
+        /// PNG pixels per map pixel of the frames.
+        scale: u32,
+        threads: Option<usize>,
+    },
+}
+
+/// The frames of a [`Task::Series`], in the series' order.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SeriesFrames {
+    /// `b_tilde = 0.1`, one per frame.
+    pub labels: Vec<String>,
+    pub width: u32,
+    pub height: u32,
+    /// RGBA, `width x height` each.
+    pub frames: Vec<Vec<u8>>,
+    /// One line per neighbouring pair: the tipping matrix's summary.
+    pub tipping: Vec<String>,
 }
 
 /// A [`Task`]'s answer.
@@ -45,6 +70,7 @@ pub enum TaskAnswer {
     /// `None`: cancelled.
     Replay(Option<Replay>),
     Uncertainty(Result<UncertaintyReport, String>),
+    Series(Result<SeriesFrames, String>),
 }
 
 impl Task {
@@ -83,8 +109,65 @@ impl Task {
                     .map_err(|e| e.to_string()),
                 )
             }
+            Task::Series {
+                scene_toml,
+                vary,
+                scale,
+                threads,
+            } => TaskAnswer::Series(
+                series_frames(
+                    &scene_toml,
+                    &vary,
+                    scale,
+                    threads,
+                    &Control { progress, cancel },
+                )
+                .map_err(|e| e.to_string()),
+            ),
         }
     }
+}
+
+/// Run a [`Task::Series`]: the map series, then its movie frames.
+fn series_frames(
+    scene_toml: &str,
+    vary: &str,
+    scale: u32,
+    threads: Option<usize>,
+    control: &Control,
+) -> Result<SeriesFrames, crate::error::BasinsError> {
+    use crate::study::continuation::fractions::Fractions;
+    use crate::study::continuation::tipping::Tipping;
+    let scene = Scene::parse(scene_toml, std::path::Path::new("explorer"))?;
+    let vary = Vary::parse(vary)?;
+    let engine = crate::backend::cpu_engine(threads);
+    let series = compute_map_series(
+        &scene,
+        &vary,
+        &engine,
+        crate::model::classify::Catalogue::new(&scene.system),
+        control,
+        &SeriesRun::default(),
+    )?;
+    let labelled = series.series();
+    let fractions = Fractions::of(&labelled);
+    let frames = crate::render::series::movie_frames(
+        &series,
+        &fractions,
+        &crate::paint::CpuPainter,
+        Some(scale.max(1)),
+    )?;
+    let (width, height) = frames.first().map_or((0, 0), |f| f.dimensions());
+    Ok(SeriesFrames {
+        labels: (0..vary.values.len()).map(|k| vary.label(k)).collect(),
+        width,
+        height,
+        frames: frames.into_iter().map(|f| f.into_raw()).collect(),
+        tipping: Tipping::neighbours(&labelled)
+            .iter()
+            .map(Tipping::describe)
+            .collect(),
+    })
 }
 
 /// Trajectories done, as a task reports them.
@@ -107,6 +190,7 @@ impl TaskRunner for Threads {
         let name = match &task {
             Task::Replay { .. } => "basins-replay",
             Task::Uncertainty { .. } => "basins-determinacy",
+            Task::Series { .. } => "basins-series",
         };
         std::thread::Builder::new()
             .name(name.into())
@@ -139,7 +223,7 @@ impl ReplayJob {
             Box::new(move |answer| {
                 let replay = match answer {
                     TaskAnswer::Replay(replay) => replay,
-                    TaskAnswer::Uncertainty(_) => None,
+                    TaskAnswer::Uncertainty(_) | TaskAnswer::Series(_) => None,
                 };
                 let _ = tx.send(replay);
                 wake();

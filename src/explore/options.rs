@@ -36,6 +36,9 @@ pub struct ExploreOptions {
     /// the changed pixels show over the new map (a scripted "pin, change
     /// the damping").
     pub compare_b_tilde: Option<f64>,
+    /// Compute this protocol series (`FIELD=V1,V2,...`, as `basins continue
+    /// --vary`) of the first scene and play it.
+    pub series: Option<String>,
     /// Full or boundary-only refinement (the explorer's default: boundary).
     pub refine: Refine,
 }
@@ -53,6 +56,7 @@ impl Default for ExploreOptions {
             rattler_view: false,
             replay: None,
             compare_b_tilde: None,
+            series: None,
             refine: Refine::Boundary,
         }
     }

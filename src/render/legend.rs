@@ -91,6 +91,16 @@ pub fn microstate_color(catalogue: &Catalogue, id: usize, darken_rattlers: bool)
     c
 }
 
+/// How legends name microstate `id`: `P0 pol 2 perm 4` (packing,
+/// polarization, permutation by number).
+pub fn microstate_name(catalogue: &Catalogue, id: usize) -> String {
+    let m = catalogue.microstates[id];
+    format!(
+        "P{} pol {} perm {}",
+        m.packing, m.polarization, m.permutation
+    )
+}
+
 /// Build the painter's input of any set of pixels (maps and the explorer share it).
 pub fn paint_input(
     scene: &Scene,
@@ -126,10 +136,8 @@ pub fn paint_input(
                     legend.push(LegendEntry {
                         color: *categories.last().unwrap(),
                         text: format!(
-                            "P{} pol {} perm {}{}  {}",
-                            m.packing,
-                            m.polarization,
-                            m.permutation,
+                            "{}{}  {}",
+                            microstate_name(catalogue, id),
                             if rattlers > 0 {
                                 format!(" ({rattlers}r)")
                             } else {

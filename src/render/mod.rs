@@ -4,5 +4,6 @@
 
 pub mod figure;
 pub mod legend;
+pub mod series;
 
 pub use legend::{LegendEntry, LegendKind, paint_input};

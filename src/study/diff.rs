@@ -11,9 +11,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::continuation::tipping::Tipping;
+use super::continuation::{Class, Level, StartLabel};
 use super::determinacy::Share;
 use super::map::{BasinMap, PixelRecord};
 use crate::error::BasinsError;
+use crate::model::classify::{Catalogue, Outcome, analyze};
 use crate::model::nudge::{self, EndState};
 use crate::model::{Precision, Sizes, Status, System};
 
@@ -38,6 +41,9 @@ pub struct DiffPixel {
     pub end: Option<EndState>,
     /// `None`: no nudges, so no word on determinacy.
     pub determined: Option<bool>,
+    /// The final packing fraction (0 when not computed): what classifying
+    /// the end state into a catalogue needs.
+    pub phi: f64,
 }
 
 /// A map reduced to what a diff compares.
@@ -103,6 +109,7 @@ impl DiffSide {
                 .map(|p| DiffPixel {
                     end: p.run.as_ref().map(|r| EndState::of(&scene.system, r)),
                     determined: p.determinacy.map(|d| d.determined()),
+                    phi: p.run.as_ref().map_or(0.0, |r| r.phi),
                 })
                 .collect(),
             precision,
@@ -162,6 +169,7 @@ impl DiffSide {
             width = width.max(c + 1);
             height = height.max(r + 1);
             let start = [num(c_x0, "x0")?, num(c_y0, "y0")?];
+            let mut phi = 0.0;
             let end = match f[c_status] {
                 "not-run" => None,
                 name => {
@@ -170,7 +178,7 @@ impl DiffSide {
                     let positions = (0..2 * n)
                         .map(|i| num(c_pos + i, "position"))
                         .collect::<Result<Vec<f64>, _>>()?;
-                    let phi = num(c_phi, "phi_j")?;
+                    phi = num(c_phi, "phi_j")?;
                     Some(end_state_of(path, k, &system, status, &positions, phi)?)
                 }
             };
@@ -180,7 +188,15 @@ impl DiffSide {
                 "0" => Some(false),
                 other => return Err(bad(k, format!("determined '{other}' is not 0 or 1"))),
             };
-            rows.push(((r, c), start, DiffPixel { end, determined }));
+            rows.push((
+                (r, c),
+                start,
+                DiffPixel {
+                    end,
+                    determined,
+                    phi,
+                },
+            ));
         }
         every_pixel_once(&mut rows, width, height).map_err(|e| bad(header_line, e))?;
         Ok(DiffSide {
@@ -299,6 +315,46 @@ fn every_pixel_once<T>(
 }
 
 /// Compare two maps of the same slice (same grid, same starts, same system).
+/// The tipping matrix of two maps of one slice: both maps' final states
+/// classified into one fresh catalogue (`a`'s pixels first, in pixel
+/// order), so that a microstate is the same row and column whichever map
+/// met it; pixels undetermined in either map are left out. Returns the
+/// catalogue too (the figure's thumbnails and colours).
+pub fn tipping(a: &DiffSide, b: &DiffSide) -> Result<(Tipping, Catalogue), BasinsError> {
+    diff(a, b)?;
+    let mut catalogue = Catalogue::new(&a.system);
+    let mut labels = |side: &DiffSide| -> Vec<StartLabel> {
+        side.pixels
+            .iter()
+            .map(|p| StartLabel {
+                class: p.end.as_ref().map(|e| match &e.ms {
+                    Some((_, positions)) => {
+                        let analysis = analyze(&side.system, positions, p.phi);
+                        match catalogue.classify(&side.system, positions, &analysis, p.phi) {
+                            Outcome::Stable { id, .. } => Class::State(id),
+                            Outcome::Unstable => Class::Unstable,
+                            Outcome::NotJammed => Class::Failed,
+                        }
+                    }
+                    None if e.status == Status::Jammed => Class::Unstable,
+                    None => Class::Failed,
+                }),
+                determined: p.determined,
+            })
+            .collect()
+    };
+    let (la, lb) = (labels(a), labels(b));
+    let t = Tipping::between(
+        "map",
+        (0, a.name.clone()),
+        (1, b.name.clone()),
+        &la,
+        &lb,
+        Level::Microstate,
+    )?;
+    Ok((t, catalogue))
+}
+
 pub fn diff(a: &DiffSide, b: &DiffSide) -> Result<MapDiff, BasinsError> {
     if (a.width, a.height) != (b.width, b.height) {
         return Err(BasinsError::invalid(format!(

@@ -15,6 +15,8 @@
 //! - [`rattlers`]: the runs of one packing carried into its reference frame.
 //! - [`records`]: the JSON-lines files censuses and maps append to and resume from.
 //! - [`richness`], [`estimators`]: how many packings exist beyond those seen.
+//! - [`continuation`]: a map or census run at every value of one protocol
+//!   field under one catalogue; basin fractions and tipping matrices.
 
 pub mod accuracy;
 pub mod analysis;
@@ -22,6 +24,7 @@ pub mod bench;
 pub mod budget;
 pub mod census;
 pub mod columns;
+pub mod continuation;
 pub mod determinacy;
 pub mod diff;
 pub mod estimators;

@@ -1,6 +1,7 @@
 //! Scenes by link: `#scene=` followed by the percent-encoded text of a
 //! scene file (what `basins` reads from a `.toml`), and optionally
-//! `&compare=B` (pin the finished map, then recompute at `b_tilde = B`).
+//! `&compare=B` (pin the finished map, then recompute at `b_tilde = B`) or
+//! `&series=FIELD=V1,V2,...` (compute the protocol series and play it).
 
 use std::path::Path;
 
@@ -13,6 +14,8 @@ pub struct Link {
     pub scene_text: Option<String>,
     /// Pin the first map and recompute at this damping.
     pub compare_b_tilde: Option<f64>,
+    /// Compute and play this protocol series (`FIELD=V1,V2,...`).
+    pub series: Option<String>,
 }
 
 /// Read a fragment (`location.hash`, with or without its `#`).
@@ -33,6 +36,11 @@ pub fn parse_fragment(hash: &str) -> Result<Link, String> {
                     .parse()
                     .map_err(|_| format!("the link's compare = {value:?} is not a number"))?;
                 link.compare_b_tilde = Some(b);
+            }
+            "series" => {
+                basins::study::continuation::Vary::parse(&value)
+                    .map_err(|e| format!("the link's series: {e}"))?;
+                link.series = Some(value);
             }
             other => return Err(format!("the link has an unknown part {other:?}")),
         }
@@ -58,5 +66,12 @@ pub fn lesson_fragment(lesson: &basins::scene::Lesson) -> String {
         .compare_b_tilde
         .map(|b| format!("&compare={b}"))
         .unwrap_or_default();
-    format!("{}{compare}", fragment_of(&lesson.scene()))
+    let series = lesson
+        .series
+        .map(|v| {
+            let text: String = js_sys::encode_uri_component(v).into();
+            format!("&series={text}")
+        })
+        .unwrap_or_default();
+    format!("{}{compare}{series}", fragment_of(&lesson.scene()))
 }

@@ -247,15 +247,54 @@ fn backend_asked(window: &web_sys::Window) -> Result<BackendChoice, String> {
 
 /// The scene and comparison a fragment asks for; a refused link gives the
 /// paper's scene and the reason.
-fn scene_from_fragment(hash: &str) -> (Scene, Option<f64>, Option<String>) {
+fn scene_from_fragment(hash: &str) -> Opened {
     let link = match parse_fragment(hash) {
         Ok(link) => link,
-        Err(e) => return (Scene::paper(), None, Some(e)),
+        Err(e) => return Opened::refused(e),
     };
     match link.scene_text.as_deref().map(scene_of) {
-        None => (Scene::paper(), link.compare_b_tilde, None),
-        Some(Ok(scene)) => (scene, link.compare_b_tilde, None),
-        Some(Err(e)) => (Scene::paper(), None, Some(format!("link refused: {e}"))),
+        None => Opened::of(Scene::paper(), link),
+        Some(Ok(scene)) => Opened::of(scene, link),
+        Some(Err(e)) => Opened::refused(format!("link refused: {e}")),
+    }
+}
+
+/// What a link opens: a scene, what to do with it once open, or why the
+/// link was refused (the paper's scene then).
+struct Opened {
+    scene: Scene,
+    compare: Option<f64>,
+    series: Option<String>,
+    message: Option<String>,
+}
+
+impl Opened {
+    fn of(scene: Scene, link: crate::link::Link) -> Opened {
+        Opened {
+            scene,
+            compare: link.compare_b_tilde,
+            series: link.series,
+            message: None,
+        }
+    }
+
+    fn refused(message: String) -> Opened {
+        Opened {
+            scene: Scene::paper(),
+            compare: None,
+            series: None,
+            message: Some(message),
+        }
+    }
+
+    /// The scripted steps of the link, once the app shows its scene.
+    fn script(&self, app: &mut ExplorerApp) {
+        if let Some(b) = self.compare {
+            app.compare_at(b);
+        }
+        if let Some(vary) = &self.series {
+            app.series_at(vary);
+        }
     }
 }
 
@@ -328,12 +367,12 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         .ok_or_else(|| JsValue::from_str(&format!("no element #{canvas_id}")))?
         .dyn_into()?;
     show_lessons(&document)?;
-    let (scene, compare, mut message) = scene_from_fragment(&window.location().hash()?);
+    let mut opened = scene_from_fragment(&window.location().hash()?);
     let backend = backend_asked(&window).unwrap_or_else(|e| {
-        message.get_or_insert(e);
+        opened.message.get_or_insert(e);
         BackendChoice::Auto
     });
-    show_link_message(message.as_deref());
+    show_link_message(opened.message.as_deref());
     let force_measure = address_param(&window, "measure").as_deref() == Some("1");
     let pool = WorkerPool::new(worker_count(&window), WORKER_SCRIPT)
         .map_err(|e| JsValue::from_str(&e.to_string()))?;
@@ -376,14 +415,13 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
                     tasks: Box::new(WorkerTasks { pool: task_pool }),
                     repaint_every: REPAINT_EVERY,
                 };
-                let mut app = ExplorerApp::with_front_end(&cc.egui_ctx, scene, options, front)
-                    .map_err(|e| e.to_string())?;
-                if let Some(m) = message {
-                    app.say(m, true);
+                let mut app =
+                    ExplorerApp::with_front_end(&cc.egui_ctx, opened.scene.clone(), options, front)
+                        .map_err(|e| e.to_string())?;
+                if let Some(m) = &opened.message {
+                    app.say(m.clone(), true);
                 }
-                if let Some(b) = compare {
-                    app.compare_at(b);
-                }
+                opened.script(&mut app);
                 Ok(Box::new(app))
             }),
         )
@@ -396,16 +434,14 @@ pub async fn start(canvas_id: String) -> Result<(), JsValue> {
         let Some(hash) = web_sys::window().and_then(|w| w.location().hash().ok()) else {
             return;
         };
-        let (scene, compare, message) = scene_from_fragment(&hash);
-        show_link_message(message.as_deref());
+        let opened = scene_from_fragment(&hash);
+        show_link_message(opened.message.as_deref());
         with_app(|app| {
-            match &message {
+            match &opened.message {
                 Some(m) => app.say(m.clone(), true),
-                None => app.apply_scene(scene),
+                None => app.apply_scene(opened.scene.clone()),
             }
-            if let Some(b) = compare {
-                app.compare_at(b);
-            }
+            opened.script(app);
         });
     });
     window.add_event_listener_with_callback("hashchange", on_hash.as_ref().unchecked_ref())?;
@@ -440,6 +476,10 @@ fn install_api(window: &web_sys::Window) -> Result<(), JsValue> {
                 .replay()
                 .map_or(JsValue::NULL, |r| (r.frames.len() as f64).into());
             let _ = set(&out, "replayFrames", &frames);
+            let (series_frames, series_shown) = app.series_state();
+            let _ = set(&out, "seriesFrames", &(series_frames as f64).into());
+            let shown = series_shown.map_or(JsValue::NULL, |k| (k as f64).into());
+            let _ = set(&out, "seriesShown", &shown);
             // The page thread's own work: frames built and the ms they took
             // (egui's layout and the session; drawing comes after).
             let _ = set(&out, "frames", &(app.stats.ui_ms.len() as f64).into());

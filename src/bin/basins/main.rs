@@ -55,6 +55,10 @@ enum Command {
     Gallery(commands::figures::GalleryArgs),
     /// Run one census per damping b_tilde (the paper's Fig. 5 series).
     Sweep(commands::census::SweepArgs),
+    /// Protocol dependence: a scene's map (or a census) at every value of one protocol
+    /// field under one catalogue, with basin fractions, tipping matrices and a movie.
+    #[command(name = "continue")]
+    Continue(commands::continuation::ContinueArgs),
     /// Open the interactive explorer: the basin slice refining live in a window
     /// (drag partners, change damping and protocol, inspect and replay pixels).
     Explore(commands::explore::ExploreArgs),
@@ -102,6 +106,7 @@ fn main() {
         Command::Figure(a) => figures::run_figure(a),
         Command::Gallery(a) => figures::run_gallery(a),
         Command::Sweep(a) => census::run_sweep(a),
+        Command::Continue(a) => continuation::run_continue(a),
         Command::Bench(a) => bench::run_bench(a),
         Command::Explore(a) => explore::run_explore(a),
         Command::Accuracy(a) => accuracy::run_accuracy(a),

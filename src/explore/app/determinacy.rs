@@ -193,8 +193,8 @@ impl ExplorerApp {
             Box::new(move |answer| {
                 let result = match answer {
                     TaskAnswer::Uncertainty(result) => result,
-                    TaskAnswer::Replay(_) => {
-                        Err("the uncertainty study got a replay's answer".into())
+                    TaskAnswer::Replay(_) | TaskAnswer::Series(_) => {
+                        Err("the uncertainty study got another task's answer".into())
                     }
                 };
                 let _ = tx.send(result);

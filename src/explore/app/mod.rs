@@ -13,7 +13,8 @@
 //! - `inspector`: the pixel inspector and the rattler view;
 //! - `replay_window`: the window that plays one pixel's trajectory
 //!   (recorded by [`super::replay`]);
-//! - `export`: PNG and CSV exports and the screenshot file.
+//! - `export`: PNG and CSV exports and the screenshot file;
+//! - `series`: the protocol series (`basins continue`) and its play control.
 
 mod controls;
 mod determinacy;
@@ -25,6 +26,7 @@ mod map_view;
 mod panel_state;
 mod protocol_fields;
 mod replay_window;
+mod series;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -53,6 +55,7 @@ use crate::scene::Scene;
 
 pub use controls::{N_MAX_EXPLORE, RESOLUTION};
 pub use map_view::{pan_window_by_pixels, zoom_window, zoom_window_by_three};
+pub use panel_state::DEFAULT_SERIES;
 
 pub use files::Files;
 use files::save_color_image;
@@ -215,6 +218,7 @@ pub struct ExplorerApp {
     front: Option<FrontEnd>,
     /// The protocol fields' text boxes while edited, and the last refusal.
     protocol_text: ProtocolText,
+    series: panel_state::SeriesView,
 }
 
 impl ExplorerApp {
@@ -385,6 +389,7 @@ impl ExplorerApp {
             determinacy: Default::default(),
             front: None,
             protocol_text: Default::default(),
+            series: Default::default(),
         };
         if let Some([c, r]) = replay {
             app.start_replay(c, r);
@@ -396,6 +401,18 @@ impl ExplorerApp {
     /// `--compare-b-tilde` and a link's `compare=` ask for).
     pub fn compare_at(&mut self, b_tilde: f64) {
         self.options.compare_b_tilde = Some(b_tilde);
+    }
+
+    /// Compute the series `vary` (`FIELD=V1,V2,...`) of the scene at the
+    /// first frame (what `--series` and a link's `series=` ask for).
+    pub fn series_at(&mut self, vary: &str) {
+        self.options.series = Some(vary.to_string());
+    }
+
+    /// Frames of the series computed so far (0 before one is done), and
+    /// the frame shown.
+    pub fn series_state(&self) -> (usize, Option<usize>) {
+        (self.series.frames(), self.series.current())
     }
 
     /// Show `text` in the status bar (an error in red); front ends say what
@@ -574,6 +591,7 @@ impl ExplorerApp {
         }
         self.determinacy_poll();
         self.compare_pending();
+        self.series_pending();
         if let Some(job) = &self.replay_job
             && let Some(result) = job.take()
         {
@@ -637,6 +655,8 @@ impl ExplorerApp {
                     ui.separator();
                     self.measures_ui(ui);
                     ui.separator();
+                    self.series_ui(ui);
+                    ui.separator();
                     self.inspector_ui(ui);
                     self.rattler_cloud_ui(ui);
                 });
@@ -644,6 +664,7 @@ impl ExplorerApp {
         egui::Panel::bottom("basins-status").show(ui, |ui| self.status_ui(ui));
         egui::CentralPanel::default().show(ui, |ui| self.map_ui(ui));
         self.replay_window(ui.ctx());
+        self.series_window(ui.ctx());
 
         if self.options.frame_stats {
             // Measuring: repaint continuously, so that the intervals are the
@@ -652,6 +673,7 @@ impl ExplorerApp {
         } else if !self.session.progress().done
             || self.replay_job.is_some()
             || self.determinacy.busy()
+            || self.series.busy()
         {
             ui.ctx().request_repaint_after(self.repaint_every);
         }
@@ -686,7 +708,13 @@ impl ExplorerApp {
                     self.replay_job.is_some() || self.replay.as_ref().is_some_and(|r| r.2);
                 // `--compare-b-tilde`: the shot is of the second map.
                 let comparing = self.options.compare_b_tilde.is_some();
-                let ready = self.session.progress().done && !self.dirty && !replaying && !comparing;
+                // `--series`: the shot shows the series' window with its first frame.
+                let series = self.options.series.is_some() || self.series.busy();
+                let ready = self.session.progress().done
+                    && !self.dirty
+                    && !replaying
+                    && !comparing
+                    && !series;
                 if (ready && self.stats.intervals_ms.len() > 5) || time_up {
                     let (tx, rx) = channel();
                     let ctx2 = ctx.clone();

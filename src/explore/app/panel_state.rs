@@ -1,5 +1,5 @@
 //! The panels' own state that the app holds between frames: what the
-//! inspector shows, the legend's rows, the determinacy view. Apart from the
+//! inspector shows, the legend's rows, the determinacy view, the protocol series. Apart from the
 //! panels (which draw it and extend the app), so that the app's struct
 //! needs nothing of theirs.
 
@@ -7,7 +7,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::Receiver;
 
+use eframe::egui;
+use web_time::Instant;
+
+use crate::explore::background::SeriesFrames;
 use crate::model::classify::Analysis;
+use crate::model::protocol::fields::FIELDS;
 use crate::study::determinacy::Share;
 use crate::study::diff::{DiffSide, MapDiff};
 use crate::study::map::PixelRecord;
@@ -76,4 +81,66 @@ impl Default for DeterminacyView {
             measured: None,
         }
     }
+}
+
+/// The values a new series starts with: Fig. 2's dampings.
+pub const DEFAULT_SERIES: &str = "b_tilde=0.01,0.1,1,10";
+
+/// The panel's state.
+pub struct SeriesView {
+    /// The field (index into [`FIELDS`]) and values being edited.
+    pub(super) field: usize,
+    pub(super) values: String,
+    pub(super) job: Option<SeriesJob>,
+    pub(super) player: Option<Player>,
+    pub(super) error: Option<String>,
+}
+
+impl Default for SeriesView {
+    fn default() -> Self {
+        let (field, values) = DEFAULT_SERIES.split_once('=').expect("FIELD=VALUES");
+        SeriesView {
+            field: FIELDS.iter().position(|f| f.name == field).unwrap_or(0),
+            values: values.into(),
+            job: None,
+            player: None,
+            error: None,
+        }
+    }
+}
+
+impl SeriesView {
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// Frames computed, if any (tests and the page's contract).
+    pub fn frames(&self) -> usize {
+        self.player.as_ref().map_or(0, |p| p.textures.len())
+    }
+
+    /// The frame shown.
+    pub fn current(&self) -> Option<usize> {
+        self.player.as_ref().map(|p| p.current)
+    }
+}
+
+pub(super) struct SeriesJob {
+    pub(super) cancel: Arc<AtomicBool>,
+    pub(super) done: Arc<AtomicUsize>,
+    pub(super) total: usize,
+    pub(super) rx: Receiver<Result<SeriesFrames, String>>,
+}
+
+pub(super) struct Player {
+    pub(super) labels: Vec<String>,
+    pub(super) tipping: Vec<String>,
+    pub(super) size: [usize; 2],
+    pub(super) textures: Vec<egui::TextureHandle>,
+    /// The RGBA of every frame, as computed (what a test compares).
+    pub(super) rgba: Vec<Vec<u8>>,
+    pub(super) current: usize,
+    pub(super) playing: bool,
+    pub(super) shown_at: Instant,
+    pub(super) open: bool,
 }

@@ -22,15 +22,25 @@ pub struct DiffArgs {
     /// The counts as JSON.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Also the tipping matrix, from the first map's microstates to the
+    /// second's (both classified into one catalogue; pixels undetermined in
+    /// either left out): PREFIX.png (heatmap), PREFIX.csv and PREFIX.json.
+    #[arg(long, value_name = "PREFIX")]
+    pub matrix: Option<PathBuf>,
     /// PNG pixels per map pixel (default: fills ~512 px).
     #[arg(long)]
     pub scale: Option<u32>,
 }
 
 pub fn run_diff(args: DiffArgs) -> Result<()> {
+    let matrix_png = args
+        .matrix
+        .as_ref()
+        .map(|p| PathBuf::from(format!("{}.png", p.display())));
     check_all([
         (Some(args.output.as_path()), "-o"),
         (args.json.as_deref(), "--json"),
+        (matrix_png.as_deref(), "--matrix"),
     ])?;
     let a = DiffSide::read_csv(&args.a)?;
     let b = DiffSide::read_csv(&args.b)?;
@@ -41,6 +51,18 @@ pub fn run_diff(args: DiffArgs) -> Result<()> {
     if let Some(path) = &args.json {
         d.save_json(path)?;
         println!("wrote {}", path.display());
+    }
+    if let Some(prefix) = &args.matrix {
+        let (t, catalogue) = basins::study::diff::tipping(&a, &b)?;
+        println!("tipping {}", t.describe());
+        let with = |ext: &str| PathBuf::from(format!("{}.{ext}", prefix.display()));
+        save_png_atomic(
+            &basins::render::series::tipping_figure(&t, &catalogue)?,
+            &with("png"),
+        )?;
+        t.write_csv(&with("csv"))?;
+        basins::study::continuation::tipping::save_json(std::slice::from_ref(&t), &with("json"))?;
+        println!("wrote {}.png, .csv, .json", prefix.display());
     }
     Ok(())
 }

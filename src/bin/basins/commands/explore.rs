@@ -51,6 +51,11 @@ pub struct ExploreArgs {
     /// the shot waits for the second map.
     #[arg(long, value_name = "B")]
     pub compare_b_tilde: Option<f64>,
+    /// Compute the map at every value of one protocol field (as `basins
+    /// continue --vary`, e.g. b_tilde=0.01,0.1,1,10) and play it in the
+    /// series window. With --screenshot, the shot waits for the series.
+    #[arg(long, value_name = "FIELD=VALUES")]
+    pub series: Option<String>,
     /// boundary (default): compute tile borders and fill tiles whose border
     /// agrees (the status bar says how many were filled); full: every pixel.
     #[arg(long, value_parser = choice::<Refine>(), default_value = "boundary")]
@@ -89,6 +94,12 @@ pub fn run_explore(args: ExploreArgs) -> Result<()> {
         .validate()
         .context("--compare-b-tilde")?;
     }
+    if let Some(vary) = &args.series {
+        let vary = basins::study::continuation::Vary::parse(vary).context("--series")?;
+        for k in 0..vary.values.len() {
+            vary.protocol_at(&scene.protocol, k).context("--series")?;
+        }
+    }
     if let Some(t) = args.exit_after
         && !(t.is_finite() && t > 0.0)
     {
@@ -112,6 +123,7 @@ fn launch(scene: Scene, args: ExploreArgs) -> Result<()> {
             rattler_view: args.rattler_view,
             replay: args.replay,
             compare_b_tilde: args.compare_b_tilde,
+            series: args.series,
             refine: args.refine,
         },
     )?;

@@ -4,6 +4,7 @@
 pub mod accuracy;
 pub mod bench;
 pub mod census;
+pub mod continuation;
 pub mod diff;
 pub mod explore;
 pub mod figures;
