@@ -339,6 +339,45 @@ fn continue_writes_fractions_matrices_and_a_movie_whose_frames_are_the_maps() {
 }
 
 #[test]
+fn continue_runs_a_census_series_with_intervals() {
+    let dir = tempdir("continue-census");
+    let out = dir.join("census");
+    let printed = basins(&[
+        "continue",
+        scene_path_static(),
+        "--samples",
+        "20",
+        "--seed",
+        "5",
+        "--preset",
+        "quick",
+        "--vary",
+        "b_tilde=0.1,10",
+        "--backend",
+        "cpu",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(printed.contains("starts keep their packing"), "{printed}");
+    for stem in ["00-b_tilde=0.1", "01-b_tilde=10"] {
+        let report =
+            basins::study::census::CensusReport::load(&out.join(format!("census-{stem}.json")))
+                .unwrap();
+        assert_eq!(report.samples, 20);
+    }
+    let csv = std::fs::read_to_string(out.join("fractions.csv")).unwrap();
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (p, lo, hi) = (
+            f[5].parse::<f64>().unwrap(),
+            f[6].parse::<f64>().unwrap(),
+            f[7].parse::<f64>().unwrap(),
+        );
+        assert!(lo <= p && p <= hi, "{line}");
+    }
+}
+
+#[test]
 fn continue_refuses_bad_series_before_any_run() {
     for (args, says) in [
         (
@@ -352,6 +391,17 @@ fn continue_refuses_bad_series_before_any_run() {
             "name it .apng",
         ),
         (vec!["--vary", "b_tilde=1,2", "--pair", "0:5"], "--pair 0:5"),
+        (
+            vec![
+                "--vary",
+                "b_tilde=1,2",
+                "--samples",
+                "4",
+                "--movie",
+                "m.gif",
+            ],
+            "a census series",
+        ),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_basins"))
             .arg("continue")
