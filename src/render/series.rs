@@ -27,14 +27,24 @@ const UNDETERMINED: [u8; 3] = [70, 70, 70];
 /// Most bands named in a legend; the rest are summed into one line.
 const LEGEND_ROWS: usize = 24;
 
+/// How a series' pictures colour its states: the series' catalogue, and
+/// whether the maps darken packings with rattlers (the scene's
+/// `mark_rattlers`), so that a band has its pixels' colour.
+#[derive(Clone, Copy)]
+pub struct Colors<'a> {
+    pub catalogue: &'a Catalogue,
+    pub darken_rattlers: bool,
+}
+
 /// The colour of a band: a state in its map colour (microstates) or its
 /// packing colour (packings), the special entries as the map paints them.
-pub fn band_color(band: Band, level: Level, catalogue: &Catalogue) -> [u8; 3] {
+pub fn band_color(band: Band, level: Level, colors: Colors<'_>) -> [u8; 3] {
+    let catalogue = colors.catalogue;
     let [not_run, failed, unstable] = special_colors();
     let rgba = match band {
         Band::Class(Class::State(id)) => match level {
             Level::Microstate if id < catalogue.microstates.len() => {
-                super::legend::microstate_color(catalogue, id, false)
+                super::legend::microstate_color(catalogue, id, colors.darken_rattlers)
             }
             _ => packing_color(id),
         },
@@ -173,9 +183,10 @@ fn legend_bands(f: &Fractions) -> (Vec<usize>, usize) {
 /// under every bar.
 pub fn fractions_figure(
     f: &Fractions,
-    catalogue: &Catalogue,
+    colors: Colors<'_>,
     subtitle: &str,
 ) -> Result<RgbaImage, BasinsError> {
+    let catalogue = colors.catalogue;
     let values = f.values.len().max(1) as i32;
     let slot = (560 / values).clamp(34, 90);
     let plot_w = slot * values;
@@ -230,7 +241,7 @@ pub fn fractions_figure(
                 continue;
             }
             let (y0, y1) = (y_of(below + share.fraction), y_of(below));
-            let color = band_color(share.band, f.level, catalogue);
+            let color = band_color(share.band, f.level, colors);
             r.rect(x, y0, bar_w, (y1 - y0).max(1), color);
             if share.band == Band::Undetermined {
                 r.hatch(x, y0, bar_w, y1 - y0);
@@ -294,7 +305,7 @@ pub fn fractions_figure(
     let mut ly = top;
     for &b in legend.iter().rev() {
         let band = f.bands[b];
-        r.rect(lx, ly + 2, 14, 14, band_color(band, f.level, catalogue));
+        r.rect(lx, ly + 2, 14, 14, band_color(band, f.level, colors));
         if band == Band::Undetermined {
             r.hatch(lx, ly + 2, 14, 14);
         }
@@ -358,7 +369,8 @@ fn state_thumbnail(class: Class, level: Level, catalogue: &Catalogue) -> Option<
 /// columns at the second, each cell shaded by the row's fraction (white 0,
 /// dark blue 1, grey rows for a state not met at the first value), a
 /// thumbnail and the map colour of every state on both axes.
-pub fn tipping_figure(t: &Tipping, catalogue: &Catalogue) -> Result<RgbaImage, BasinsError> {
+pub fn tipping_figure(t: &Tipping, colors: Colors<'_>) -> Result<RgbaImage, BasinsError> {
+    let catalogue = colors.catalogue;
     let n = t.classes.len() as i32;
     let cell = (640 / n.max(1)).clamp(10, 44);
     let thumb = cell.min(40);
@@ -396,7 +408,7 @@ pub fn tipping_figure(t: &Tipping, catalogue: &Catalogue) -> Result<RgbaImage, B
         (Across::Left, Down::Top),
     )?;
     let axis_state = |r: &mut Raster, class: Class, x: i32, y: i32| -> Result<(), BasinsError> {
-        let color = band_color(Band::Class(class), t.level, catalogue);
+        let color = band_color(Band::Class(class), t.level, colors);
         match state_thumbnail(class, t.level, catalogue) {
             Some(th) => th.draw(&mut r.canvas(), x as i64, y as i64, thumb as u32),
             None => {
@@ -418,7 +430,7 @@ pub fn tipping_figure(t: &Tipping, catalogue: &Catalogue) -> Result<RgbaImage, B
         // Row axis: thumbnail, swatch, name.
         let y = top + at + (cell - thumb) / 2;
         axis_state(&mut r, class, MARGIN, y)?;
-        let color = band_color(Band::Class(class), t.level, catalogue);
+        let color = band_color(Band::Class(class), t.level, colors);
         r.rect(MARGIN + thumb + 3, top + at + 1, 10, cell - 2, color);
         if cell >= 14 {
             r.text(
@@ -518,6 +530,13 @@ pub fn movie_frames(
         .iter()
         .map(|m| map_figure(m, painter, scale, m.precision))
         .collect::<Result<Vec<_>, _>>()?;
+    let colors = Colors {
+        catalogue: &series.catalogue,
+        darken_rattlers: series
+            .maps
+            .first()
+            .is_some_and(|m| m.scene.view.mark_rattlers),
+    };
     let width = figures
         .iter()
         .map(|f| f.width())
@@ -548,7 +567,7 @@ pub fn movie_frames(
             for share in &fractions.shares[k] {
                 let w = share.fraction * bw as f64;
                 let (x0, x1) = (bx + x.round() as i32, bx + (x + w).round() as i32);
-                let color = band_color(share.band, fractions.level, &series.catalogue);
+                let color = band_color(share.band, fractions.level, colors);
                 r.rect(x0, by, x1 - x0, 18, color);
                 if share.band == Band::Undetermined {
                     r.hatch(x0, by, x1 - x0, 18);

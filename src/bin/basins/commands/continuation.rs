@@ -12,7 +12,7 @@ use crate::progress::{interrupt_flag, progress_bar};
 use basins::engine::Control;
 use basins::output::{check_all, check_writable, save_png_atomic, write_bytes_atomic};
 use basins::render::series::{
-    MovieFormat, encode_movie, fractions_figure, movie_frames, tipping_figure,
+    Colors, MovieFormat, encode_movie, fractions_figure, movie_frames, tipping_figure,
 };
 use basins::scene::Scene;
 use basins::study::census::{CensusSpec, DEFAULT_SEED};
@@ -220,8 +220,12 @@ pub fn run_continue(args: ContinueArgs) -> Result<()> {
         },
         series.level.name()
     );
+    let colors = Colors {
+        catalogue: &series.catalogue,
+        darken_rattlers: scene.view.mark_rattlers,
+    };
     save_png_atomic(
-        &fractions_figure(&fractions, &series.catalogue, &subtitle)?,
+        &fractions_figure(&fractions, colors, &subtitle)?,
         &args.out.join("fractions.png"),
     )?;
     let mut matrices = Tipping::neighbours(&series);
@@ -231,10 +235,7 @@ pub fn run_continue(args: ContinueArgs) -> Result<()> {
     for t in &matrices {
         let stem = args.out.join(format!("tipping-{:02}-{:02}", t.from, t.to));
         t.write_csv(&stem.with_extension("csv"))?;
-        save_png_atomic(
-            &tipping_figure(t, &series.catalogue)?,
-            &stem.with_extension("png"),
-        )?;
+        save_png_atomic(&tipping_figure(t, colors)?, &stem.with_extension("png"))?;
     }
     tipping::save_json(&matrices, &args.out.join("tipping.json"))?;
     series.catalogue.save(&args.out.join("catalogue.json"))?;

@@ -57,7 +57,13 @@ pub fn run_diff(args: DiffArgs) -> Result<()> {
         println!("tipping {}", t.describe());
         let with = |ext: &str| PathBuf::from(format!("{}.{ext}", prefix.display()));
         save_png_atomic(
-            &basins::render::series::tipping_figure(&t, &catalogue)?,
+            &basins::render::series::tipping_figure(
+                &t,
+                basins::render::series::Colors {
+                    catalogue: &catalogue,
+                    darken_rattlers: false,
+                },
+            )?,
             &with("png"),
         )?;
         t.write_csv(&with("csv"))?;
