@@ -237,3 +237,61 @@ fn a_map_too_large_for_memory_is_refused_with_its_size() {
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("67108864 pixels need about"), "{stderr}");
 }
+
+/// `basins continue` killed inside its first value resumes from its records
+/// folder to the uninterrupted series: the same fractions, matrices and maps.
+#[test]
+fn a_continuation_killed_with_sigkill_resumes_to_the_uninterrupted_series() {
+    let dir = scratch("continue");
+    let args = |out: &str| -> Vec<String> {
+        [
+            "continue",
+            "--width",
+            "6",
+            "--height",
+            "6",
+            "--vary",
+            "b_tilde=0.3,3",
+            "--backend",
+            "cpu",
+            "--threads",
+            "1",
+            "--batch",
+            "2",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([dir.join(out).display().to_string()])
+        .collect()
+    };
+    let whole = run(&args("whole"));
+    assert!(
+        whole.status.success(),
+        "{}",
+        String::from_utf8_lossy(&whole.stderr)
+    );
+    let records = dir.join("resumed/records/records-00-b_tilde=0.3.jsonl");
+    let killed = interrupt_after(&args("resumed"), &records, 5, "-KILL");
+    assert!(!killed.status.success());
+    assert!(!dir.join("resumed/fractions.csv").exists());
+    let resumed = run(&args("resumed"));
+    let stderr = String::from_utf8_lossy(&resumed.stderr);
+    assert!(resumed.status.success(), "{stderr}");
+    assert!(stderr.contains("resuming after"), "{stderr}");
+    for file in [
+        "fractions.csv",
+        "tipping.json",
+        "catalogue.json",
+        "map-00-b_tilde=0.3.csv",
+        "map-01-b_tilde=3.csv",
+    ] {
+        let a = std::fs::read(dir.join("whole").join(file)).unwrap();
+        let b = std::fs::read(dir.join("resumed").join(file)).unwrap();
+        assert!(
+            a == b,
+            "the resumed {file} differs from the uninterrupted one"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
