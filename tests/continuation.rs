@@ -427,3 +427,40 @@ fn tempdir(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// A census at large N meets thousands of packings: the heatmap draws the
+/// states with most starts and stays a readable size; the matrix keeps all.
+#[test]
+fn a_tipping_heatmap_of_many_states_stays_bounded() {
+    use basins::study::continuation::{Class, Level, StartLabel};
+    let labels: Vec<StartLabel> = (0..3000)
+        .map(|k| StartLabel {
+            class: Some(Class::State(if k < 1000 { k % 7 } else { k })),
+            determined: None,
+        })
+        .collect();
+    let t = Tipping::between(
+        "b_tilde",
+        (0, "1".into()),
+        (1, "2".into()),
+        &labels,
+        &labels,
+        Level::Packing,
+    )
+    .unwrap();
+    assert_eq!(t.classes.len(), 7 + 2000);
+    let catalogue = Catalogue::new(&basins::model::System::new(6, Sizes::Bi).unwrap());
+    let img = basins::render::series::tipping_figure(
+        &t,
+        basins::render::series::Colors {
+            catalogue: &catalogue,
+            darken_rattlers: false,
+        },
+    )
+    .unwrap();
+    assert!(
+        img.width() < 1200 && img.height() < 1200,
+        "{:?}",
+        img.dimensions()
+    );
+}

@@ -24,6 +24,8 @@ const MARGIN: i32 = 14;
 const INK: [u8; 3] = [25, 25, 25];
 const GRID: [u8; 3] = [205, 205, 205];
 const UNDETERMINED: [u8; 3] = [70, 70, 70];
+/// Most states a tipping heatmap draws (the CSV and JSON keep all).
+const TIPPING_MAX_SHOWN: usize = 64;
 /// Most bands named in a legend; the rest are summed into one line.
 const LEGEND_ROWS: usize = 24;
 
@@ -178,8 +180,8 @@ fn legend_bands(f: &Fractions) -> (Vec<usize>, usize) {
 /// The stacked basin fractions: a bar per value (in the series' order), a
 /// band per state bottom to top in its map colour, then unstable, failed
 /// and the undetermined (hatched) on top; a census's 95% intervals as
-/// whiskers at each band's top; a state's first bar after it appears
-/// outlined, and the count of states appearing (+) and vanishing (-)
+/// whiskers at each band's top; a state's bar outlined where it
+/// (re)appears, and the count of states appearing (+) and vanishing (-)
 /// under every bar.
 pub fn fractions_figure(
     f: &Fractions,
@@ -333,7 +335,7 @@ pub fn fractions_figure(
         ly += line(SMALL);
     }
     r.text(
-        "outlined: first value a state is met",
+        "outlined: a state (re)appearing",
         (lx, ly + 10),
         SMALL,
         (Across::Left, Down::Top),
@@ -371,7 +373,19 @@ fn state_thumbnail(class: Class, level: Level, catalogue: &Catalogue) -> Option<
 /// thumbnail and the map colour of every state on both axes.
 pub fn tipping_figure(t: &Tipping, colors: Colors<'_>) -> Result<RgbaImage, BasinsError> {
     let catalogue = colors.catalogue;
-    let n = t.classes.len() as i32;
+    // A census at large N meets thousands of packings: the heatmap shows
+    // the states with the most starts at either value (the CSV and JSON
+    // keep every one), so that the picture stays readable and its size bounded.
+    let shown: Vec<usize> = {
+        let mut by_starts: Vec<usize> = (0..t.classes.len()).collect();
+        let starts =
+            |i: usize| t.row_total(i) + (0..t.classes.len()).map(|r| t.counts[r][i]).sum::<usize>();
+        by_starts.sort_by(|&a, &b| starts(b).cmp(&starts(a)).then(a.cmp(&b)));
+        by_starts.truncate(TIPPING_MAX_SHOWN);
+        by_starts.sort_unstable();
+        by_starts
+    };
+    let n = shown.len() as i32;
     let cell = (640 / n.max(1)).clamp(10, 44);
     let thumb = cell.min(40);
     let with_text = cell >= 30;
@@ -398,10 +412,19 @@ pub fn tipping_figure(t: &Tipping, colors: Colors<'_>) -> Result<RgbaImage, Basi
     )?;
     r.text(
         &format!(
-            "rows: {} at {}; columns: at {}; each row sums to 1",
+            "rows: {} at {}; columns: at {}; each row sums to 1{}",
             t.level.name(),
             t.from_value,
-            t.to_value
+            t.to_value,
+            if shown.len() < t.classes.len() {
+                format!(
+                    " (the {} states with most starts of {}; the CSV has all)",
+                    shown.len(),
+                    t.classes.len()
+                )
+            } else {
+                String::new()
+            }
         ),
         (MARGIN, MARGIN + line(TITLE) + line(SMALL)),
         SMALL,
@@ -425,7 +448,7 @@ pub fn tipping_figure(t: &Tipping, colors: Colors<'_>) -> Result<RgbaImage, Basi
         r.outline(x, y, thumb, thumb, 1, INK);
         Ok(())
     };
-    for (i, &class) in t.classes.iter().enumerate() {
+    for (i, class) in shown.iter().map(|&k| t.classes[k]).enumerate() {
         let at = i as i32 * cell;
         // Row axis: thumbnail, swatch, name.
         let y = top + at + (cell - thumb) / 2;
@@ -459,9 +482,9 @@ pub fn tipping_figure(t: &Tipping, colors: Colors<'_>) -> Result<RgbaImage, Basi
             )?;
         }
     }
-    for i in 0..t.classes.len() {
-        for j in 0..t.classes.len() {
-            let (x, y) = (left + j as i32 * cell, top + i as i32 * cell);
+    for (row, &i) in shown.iter().enumerate() {
+        for (column, &j) in shown.iter().enumerate() {
+            let (x, y) = (left + column as i32 * cell, top + row as i32 * cell);
             let color = match t.fraction(i, j) {
                 None => [225, 225, 225],
                 Some(v) => shade(v),

@@ -314,7 +314,6 @@ fn every_pixel_once<T>(
     Ok(())
 }
 
-/// Compare two maps of the same slice (same grid, same starts, same system).
 /// The tipping matrix of two maps of one slice: both maps' final states
 /// classified into one fresh catalogue (`a`'s pixels first, in pixel
 /// order), so that a microstate is the same row and column whichever map
@@ -355,6 +354,7 @@ pub fn tipping(a: &DiffSide, b: &DiffSide) -> Result<(Tipping, Catalogue), Basin
     Ok((t, catalogue))
 }
 
+/// Compare two maps of the same slice (same grid, same starts, same system).
 pub fn diff(a: &DiffSide, b: &DiffSide) -> Result<MapDiff, BasinsError> {
     if (a.width, a.height) != (b.width, b.height) {
         return Err(BasinsError::invalid(format!(

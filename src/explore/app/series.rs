@@ -18,6 +18,9 @@ use crate::study::continuation::Vary;
 
 /// How long a frame shows while playing (as `basins continue --movie`).
 pub const FRAME_TIME: Duration = Duration::from_millis(1200);
+/// Most values of a series the explorer computes and keeps as textures
+/// (every frame is held in memory; `basins continue` has no such limit).
+const MAX_EXPLORER_VALUES: usize = 32;
 /// Frame pixels per map pixel: the map ~320 px across, so that a frame
 /// fits beside the explorer's own map.
 const FRAME_MAP_PIXELS: u32 = 320;
@@ -27,6 +30,13 @@ impl ExplorerApp {
     /// current scene; an earlier one still running is cancelled.
     pub fn start_series(&mut self, vary: &str) {
         let parsed = match Vary::parse(vary) {
+            Ok(v) if v.values.len() > MAX_EXPLORER_VALUES => {
+                self.series.error = Some(format!(
+                    "{} values: the explorer plays at most {MAX_EXPLORER_VALUES} (basins continue runs more)",
+                    v.values.len()
+                ));
+                return;
+            }
             Ok(v) => v,
             Err(e) => {
                 self.series.error = Some(e.to_string());
@@ -205,6 +215,7 @@ impl ExplorerApp {
             && ui.button("show the series").clicked()
         {
             p.open = true;
+            p.shown_at = Instant::now();
         }
         if let Some(vary) = start {
             self.start_series(&vary);
@@ -251,6 +262,10 @@ impl ExplorerApp {
                 }
             });
         p.open = open;
+        if !open {
+            // Closed: nothing to play until it is shown again.
+            p.playing = false;
+        }
         if p.playing {
             ctx.request_repaint_after(FRAME_TIME.saturating_sub(p.shown_at.elapsed()));
         }

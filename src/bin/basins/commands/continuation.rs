@@ -136,7 +136,13 @@ pub fn run_continue(args: ContinueArgs) -> Result<()> {
     eprintln!("engine: {}", engine.describe());
     eprintln!("{}", describe_plan(vary, starts, runs_per_start));
     let cancel = interrupt_flag();
-    let bar = progress_bar(vary.values.len() * starts * runs_per_start, "runs");
+    let bar = progress_bar(
+        vary.values
+            .len()
+            .saturating_mul(starts)
+            .saturating_mul(runs_per_start),
+        "runs",
+    );
     let progress = |k: usize| bar.inc(k as u64);
     let control = Control {
         progress: &progress,
@@ -230,7 +236,9 @@ pub fn run_continue(args: ContinueArgs) -> Result<()> {
     )?;
     let mut matrices = Tipping::neighbours(&series);
     for &(a, b) in &args.pairs {
-        matrices.push(Tipping::of_series(&series, a, b)?);
+        if !matrices.iter().any(|t| (t.from, t.to) == (a, b)) {
+            matrices.push(Tipping::of_series(&series, a, b)?);
+        }
     }
     for t in &matrices {
         let stem = args.out.join(format!("tipping-{:02}-{:02}", t.from, t.to));

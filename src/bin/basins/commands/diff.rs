@@ -33,14 +33,18 @@ pub struct DiffArgs {
 }
 
 pub fn run_diff(args: DiffArgs) -> Result<()> {
-    let matrix_png = args
-        .matrix
-        .as_ref()
-        .map(|p| PathBuf::from(format!("{}.png", p.display())));
+    let matrix_file = |ext: &str| {
+        args.matrix
+            .as_ref()
+            .map(|p| PathBuf::from(format!("{}.{ext}", p.display())))
+    };
+    let (png, csv, json) = (matrix_file("png"), matrix_file("csv"), matrix_file("json"));
     check_all([
         (Some(args.output.as_path()), "-o"),
         (args.json.as_deref(), "--json"),
-        (matrix_png.as_deref(), "--matrix"),
+        (png.as_deref(), "--matrix"),
+        (csv.as_deref(), "--matrix"),
+        (json.as_deref(), "--matrix"),
     ])?;
     let a = DiffSide::read_csv(&args.a)?;
     let b = DiffSide::read_csv(&args.b)?;
