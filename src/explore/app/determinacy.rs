@@ -238,15 +238,12 @@ impl ExplorerApp {
         let mut cancel = false;
         match (&d.job, &d.measured) {
             (Some(job), _) => {
-                ui.horizontal(|ui| {
-                    let f = job.done.load(Ordering::Relaxed) as f32 / job.total.max(1) as f32;
-                    ui.add(
-                        egui::ProgressBar::new(f.min(1.0))
-                            .desired_width(180.0)
-                            .text("uncertainty exponent"),
-                    );
-                    cancel = ui.button("cancel").clicked();
-                });
+                cancel = super::panel_state::progress_with_cancel(
+                    ui,
+                    &job.done,
+                    job.total,
+                    "uncertainty exponent",
+                );
             }
             (None, measured) => {
                 if let Some(Ok(r)) = measured {

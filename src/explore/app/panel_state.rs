@@ -144,3 +144,23 @@ pub(super) struct Player {
     pub(super) shown_at: Instant,
     pub(super) open: bool,
 }
+
+/// A background job's progress bar with its cancel button; true when
+/// cancel was clicked (the determinacy and series panels share it).
+pub(super) fn progress_with_cancel(
+    ui: &mut egui::Ui,
+    done: &AtomicUsize,
+    total: usize,
+    text: &str,
+) -> bool {
+    ui.horizontal(|ui| {
+        let f = done.load(Ordering::Relaxed) as f32 / total.max(1) as f32;
+        ui.add(
+            egui::ProgressBar::new(f.min(1.0))
+                .desired_width(180.0)
+                .text(text),
+        );
+        ui.button("cancel").clicked()
+    })
+    .inner
+}

@@ -181,15 +181,8 @@ impl ExplorerApp {
         let mut cancel = false;
         match &self.series.job {
             Some(job) => {
-                ui.horizontal(|ui| {
-                    let f = job.done.load(Ordering::Relaxed) as f32 / job.total.max(1) as f32;
-                    ui.add(
-                        egui::ProgressBar::new(f.min(1.0))
-                            .desired_width(180.0)
-                            .text("series"),
-                    );
-                    cancel = ui.button("cancel").clicked();
-                });
+                cancel =
+                    super::panel_state::progress_with_cancel(ui, &job.done, job.total, "series");
             }
             None => {
                 if ui

@@ -25,7 +25,6 @@ use super::map::{BasinMap, MapRun, compute_map_resumable};
 use super::refine::Refine;
 use crate::engine::{Control, Engine};
 use crate::error::BasinsError;
-use crate::model::Precision;
 use crate::model::Protocol;
 use crate::model::classify::{Catalogue, Outcome, classify_runs};
 use crate::model::protocol::fields::{self, Field, Kind, Value};
@@ -519,15 +518,6 @@ pub fn describe_plan(vary: &Vary, starts: usize, runs_per_start: usize) -> Strin
             .join(", "),
         vary.values.len() * starts * runs_per_start
     )
-}
-
-/// The precision a series ran in (every map of it ran on one engine).
-pub fn precision_of(series: &MapSeries) -> Precision {
-    series
-        .maps
-        .first()
-        .map(|m| m.precision)
-        .unwrap_or(Precision::F64)
 }
 
 #[cfg(test)]
