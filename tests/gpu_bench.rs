@@ -95,9 +95,16 @@ fn scaling_table_has_every_engine_at_every_n() {
     for row in &table.rows {
         let cpu = row.bench.cpu.as_ref().expect("a scalar row");
         assert_eq!(cpu.throughput.trajectories, 2, "{text}");
-        assert_eq!(row.bench.simd.is_empty(), row.n > 15, "{text}");
+        // A trajectory per lane up to N = 15, one trajectory's listed pairs
+        // in the lanes from 16: bitwise the scalar engine either way.
+        assert!(!row.bench.simd.is_empty(), "{text}");
         for simd in &row.bench.simd {
             assert_eq!(simd.agree_with_cpu, Some((2, 2)), "{text}");
+            assert_eq!(
+                simd.throughput.engine.contains("listed pairs in lanes"),
+                row.n >= 16,
+                "{text}"
+            );
         }
         // From N = 16 the reference runs on its neighbour list; the pair
         // loop beside it must be bitwise the same.

@@ -8,16 +8,23 @@
 //! step cap, saddle retries, and batches that do not fill the last vector.
 //! Equality is of the whole `RunResult`: status, every position's bits,
 //! `phi`, `V/N` and both step counts.
+//!
+//! From N = 16 the lanes hold one trajectory's listed pairs instead
+//! (`forces_listed_lanes`): its forces against the scalar list's along
+//! random walks with growing diameters, and whole runs at N = 16 to 100.
 
 mod common;
 
 use basins::engine::cpu::{CpuEngine, Lanes};
 use basins::engine::lanes::LaneKind;
 use basins::engine::{Batch, Engine};
+use basins::model::classify::diameters;
+use basins::model::contact::{NeighbourList, forces_listed, forces_listed_in, forces_n};
 use basins::model::sampling::random_starts;
-use basins::model::{Preset, Protocol, RunResult, Sizes, Status, System};
+use basins::model::{FinderOptions, Preset, Protocol, RunResult, Sizes, Status, System};
 use common::run_quiet;
 use common::slice::{paper_slice, paper_start};
+use proptest::prelude::*;
 
 fn engine(lanes: Lanes, threads: usize) -> CpuEngine {
     CpuEngine {
@@ -204,8 +211,143 @@ fn damping_extremes_and_step_caps_are_bitwise_the_scalar_finder() {
 #[test]
 fn systems_the_lanes_do_not_run_take_the_scalar_path() {
     let lanes = CpuEngine::default();
-    assert_eq!(lanes.lanes_for(16), Lanes::Scalar);
-    assert_eq!(lanes.lanes_for(100), Lanes::Scalar);
-    assert!(matches!(lanes.lanes_for(3), Lanes::Simd(_)));
-    assert!(lanes.describe().contains(LaneKind::detect().name()));
+    let kind = LaneKind::detect();
+    assert_eq!(lanes.lanes_for(3), Lanes::Simd(kind));
+    assert!(lanes.describe().contains(kind.name()));
+    // From N = 16 the lanes take the listed pairs; without a list, the
+    // scalar pair loop.
+    assert_eq!(lanes.lanes_for(16), Lanes::Simd(kind));
+    assert_eq!(lanes.finder_options(100).pair_lanes, Some(kind));
+    assert_eq!(lanes.finder_options(15).pair_lanes, None);
+    let no_list = CpuEngine {
+        options: FinderOptions {
+            neighbour_list: false,
+            ..FinderOptions::default()
+        },
+        ..CpuEngine::default()
+    };
+    assert_eq!(no_list.lanes_for(100), Lanes::Scalar);
+    assert_eq!(no_list.finder_options(100).pair_lanes, None);
+    assert_eq!(CpuEngine::scalar(None).finder_options(100).pair_lanes, None);
+}
+
+/// Whole runs at N = 16 to 100 under every lane kind against the scalar
+/// finder with its list: compressions, relaxations, FIRE and the saddle
+/// descents all take the forces of the lanes. A bounded protocol (the
+/// benches' `--dphi 5e-2 --k-tol 1e-12 --v-tol 1e-8 --max-relax-steps
+/// 1500`) keeps N = 100 to a second.
+#[test]
+fn listed_pairs_in_lanes_are_bitwise_the_scalar_finder() {
+    let protocol = Protocol {
+        dphi: 5e-2,
+        k_tol: 1e-12,
+        v_tol: 1e-8,
+        max_relax_steps: 1500,
+        ..Protocol::standard()
+    };
+    for (n, sizes, starts) in [
+        (16, Sizes::Mono, 3),
+        (17, Sizes::Bi, 3),
+        (23, Sizes::Bi, 3),
+        (32, Sizes::Bi, 3),
+        (64, Sizes::Mono, 2),
+        (100, Sizes::Bi, 2),
+    ] {
+        let system = System::new(n, sizes).unwrap();
+        let initial = random_starts(n, 2000 + n as u64, 0..starts);
+        let runs =
+            assert_lanes_are_scalar(&format!("N = {n} {sizes}"), &system, &protocol, &initial);
+        assert!(
+            runs.iter().all(|r| r.md_steps > 1000),
+            "N = {n}: the runs did work: {runs:?}"
+        );
+    }
+}
+
+/// Disks drifting by up to `drift` a step while their diameters grow from
+/// `phi0`: the lanes' listed forces equal the scalar list's, bit for bit,
+/// at every step (rebuilds and new diameters included), and the pair
+/// loop's wherever no coordinate is NaN.
+fn assert_listed_lanes_equal_scalar(
+    n: usize,
+    x0: &[f64],
+    kicks: &[f64],
+    phi0: f64,
+    drift: f64,
+) -> Result<(), TestCaseError> {
+    let system = System::new(n, Sizes::Bi).unwrap();
+    for kind in LaneKind::available() {
+        let mut x = x0.to_vec();
+        let (mut scalar_list, mut lanes_list) =
+            (NeighbourList::default(), NeighbourList::default());
+        for step in 0..60 {
+            let sigma = diameters(&system, phi0 * (1.0 + 2e-3 * step as f64));
+            for (k, xk) in x.iter_mut().enumerate() {
+                *xk += drift * kicks[(k + step) % kicks.len()];
+            }
+            let (mut scalar, mut lanes) = (vec![0.0; 2 * n], vec![0.0; 2 * n]);
+            let touching = forces_listed(n, &x, &sigma, &mut scalar, &mut scalar_list);
+            let touching_lanes = forces_listed_in(kind, n, &x, &sigma, &mut lanes, &mut lanes_list);
+            prop_assert_eq!(touching, touching_lanes, "{} step {}", kind.name(), step);
+            for k in 0..2 * n {
+                prop_assert_eq!(
+                    scalar[k].to_bits(),
+                    lanes[k].to_bits(),
+                    "{} step {} coordinate {}: scalar {:e}, lanes {:e}",
+                    kind.name(),
+                    step,
+                    k,
+                    scalar[k],
+                    lanes[k]
+                );
+            }
+            if x.iter().all(|v| v.is_finite()) {
+                let mut full = vec![0.0; 2 * n];
+                forces_n(n, &x, &sigma, &mut full);
+                for k in 0..2 * n {
+                    prop_assert_eq!(full[k].to_bits(), lanes[k].to_bits());
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Random overlapping configurations (pairs and walls), N = 16 to 100
+    /// so that the last block of every lane width is part-filled.
+    #[test]
+    fn listed_forces_in_lanes_equal_the_scalar_list(
+        n in 16usize..=100,
+        seed in 0u64..1000,
+        kicks in prop::collection::vec(-1.0f64..1.0, 61),
+        phi0 in 0.3f64..1.1,
+    ) {
+        let x0 = random_starts(n, seed, 0..1);
+        assert_listed_lanes_equal_scalar(n, &x0, &kicks, phi0, 2e-3)?;
+    }
+}
+
+/// The hard cases of the pair normal and the walls: two coincident centres
+/// and two 1e-15 apart, disks on walls, in corners and outside the box, and
+/// a NaN coordinate (forces NaN where the scalar list's are, bit for bit).
+#[test]
+fn listed_forces_in_lanes_hard_cases() {
+    let n = 37;
+    let still = [0.0];
+    let mut x = random_starts(n, 7, 0..1);
+    (x[2], x[3]) = (x[0], x[1]);
+    (x[6], x[7]) = (x[4] + 1e-15, x[5]);
+    (x[8], x[9]) = (0.0, 0.5);
+    (x[10], x[11]) = (1.0, 1.0);
+    (x[12], x[13]) = (-0.01, 1.02);
+    assert_listed_lanes_equal_scalar(n, &x, &still, 0.8, 0.0).unwrap();
+    let kicks: Vec<f64> = (0..29)
+        .map(|k| ((k * 7919) % 13) as f64 / 6.0 - 1.0)
+        .collect();
+    assert_listed_lanes_equal_scalar(n, &x, &kicks, 0.8, 1e-3).unwrap();
+    x[20] = f64::NAN;
+    assert_listed_lanes_equal_scalar(n, &x, &still, 0.8, 0.0).unwrap();
 }

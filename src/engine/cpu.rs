@@ -1,6 +1,7 @@
 //! The CPU reference engine: one [`Finder`] per trajectory, rayon across
 //! them, and by default several trajectories per core in SIMD lanes
-//! ([`super::simd`]), bitwise the same results.
+//! ([`super::simd`]) or, from N = 16, one trajectory's listed pairs side by
+//! side in them ([`pairs_in_lanes`]), bitwise the same results.
 //!
 //! Deterministic: every trajectory is computed in a fixed order of
 //! operations, so the results are bit-identical whatever the thread count,
@@ -12,6 +13,7 @@ use super::lanes::LaneKind;
 use super::{Batch, Control, Engine, simd};
 use crate::model::FinderOptions;
 use crate::model::RunResult;
+use crate::model::contact::NEIGHBOUR_LIST_MIN_N;
 use crate::model::finder::Finder;
 
 /// How the CPU engine runs the trajectories of one core.
@@ -19,8 +21,9 @@ use crate::model::finder::Finder;
 pub enum Lanes {
     /// One trajectory at a time, the scalar finder.
     Scalar,
-    /// One trajectory per lane of these vectors (systems the lanes do not
-    /// run, [`simd::runs_n`], take the scalar path).
+    /// One trajectory per lane of these vectors up to N = 15
+    /// ([`simd::runs_n`]); from the neighbour list's N on, one trajectory
+    /// at a time with its listed pairs side by side in the lanes.
     Simd(LaneKind),
 }
 
@@ -78,12 +81,18 @@ impl crate::Choice for CpuLanes {
             CpuLanes::Scalar => {
                 "one trajectory per core (the reference the lanes equal bit for bit)"
             }
-            CpuLanes::Avx => "4 trajectories per core in AVX f64x4 lanes (x86-64 with AVX)",
-            CpuLanes::Sse2 => "2 trajectories per core in SSE2 f64x2 lanes (any x86-64)",
-            CpuLanes::Simd128 => {
-                "2 trajectories per core in wasm f64x2 lanes (a browser; wasm32 with simd128)"
+            CpuLanes::Avx => {
+                "4 trajectories per core in AVX f64x4 lanes, from N = 16 four listed pairs of one (x86-64 with AVX)"
             }
-            CpuLanes::Portable => "4 trajectories per core in plain arrays (any CPU)",
+            CpuLanes::Sse2 => {
+                "2 trajectories per core in SSE2 f64x2 lanes, from N = 16 two listed pairs of one (any x86-64)"
+            }
+            CpuLanes::Simd128 => {
+                "2 trajectories per core in wasm f64x2 lanes, from N = 16 two listed pairs of one (a browser; wasm32 with simd128)"
+            }
+            CpuLanes::Portable => {
+                "4 trajectories per core in plain arrays, from N = 16 four listed pairs of one (any CPU)"
+            }
         }
     }
 }
@@ -118,6 +127,13 @@ pub struct CpuEngine {
     pub lanes: Lanes,
 }
 
+/// Whether `n` disks run one trajectory at a time with the neighbour list's
+/// pairs side by side in SIMD lanes (where the lanes do not take a
+/// trajectory each): from [`NEIGHBOUR_LIST_MIN_N`], with the list on.
+pub fn pairs_in_lanes(n: usize, options: FinderOptions) -> bool {
+    options.neighbour_list && n >= NEIGHBOUR_LIST_MIN_N
+}
+
 /// MD steps between cancellation checks of one trajectory.
 const CANCEL_CHECK_STEPS: u64 = 1 << 22;
 
@@ -131,20 +147,41 @@ impl CpuEngine {
         }
     }
 
-    /// The lanes this engine runs `n` disks with.
+    /// The lanes this engine runs `n` disks with: a trajectory per lane up
+    /// to N = 15 ([`simd::runs_n`]), one trajectory's listed pairs side by
+    /// side from the neighbour list's N on ([`pairs_in_lanes`]).
     pub fn lanes_for(&self, n: usize) -> Lanes {
         match self.lanes {
-            Lanes::Simd(kind) if simd::runs_n(n, self.options) && kind.is_available() => {
+            Lanes::Simd(kind)
+                if kind.is_available()
+                    && (simd::runs_n(n, self.options) || pairs_in_lanes(n, self.options)) =>
+            {
                 Lanes::Simd(kind)
             }
             _ => Lanes::Scalar,
         }
     }
 
+    /// The finder options of `n` disks: the listed pairs in this engine's
+    /// lanes where [`pairs_in_lanes`] says so.
+    pub fn finder_options(&self, n: usize) -> FinderOptions {
+        match self.lanes_for(n) {
+            Lanes::Simd(kind) if pairs_in_lanes(n, self.options) => FinderOptions {
+                pair_lanes: Some(kind),
+                ..self.options
+            },
+            _ => self.options,
+        }
+    }
+
     fn run_all(&self, batch: &Batch, control: &Control) -> Vec<Option<RunResult>> {
-        if let Lanes::Simd(kind) = self.lanes_for(batch.system.n()) {
+        let n = batch.system.n();
+        if let Lanes::Simd(kind) = self.lanes_for(n)
+            && simd::runs_n(n, self.options)
+        {
             return simd::run_batch(kind, self.options, batch, control);
         }
+        let options = self.finder_options(n);
         (0..batch.len())
             .into_par_iter()
             .map(|k| {
@@ -152,7 +189,7 @@ impl CpuEngine {
                     batch.system,
                     batch.protocol,
                     batch.initial_of(k),
-                    self.options,
+                    options,
                 );
                 while finder.status() == crate::model::Status::Running {
                     if control.cancelled() {
@@ -163,7 +200,7 @@ impl CpuEngine {
                 let result = crate::model::saddle::resolve(
                     batch.system,
                     batch.protocol,
-                    self.options,
+                    options,
                     batch.initial_of(k),
                     finder.result(),
                 );

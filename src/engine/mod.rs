@@ -3,7 +3,7 @@
 //! engine. Choosing between engines is [`crate::backend`]'s job.
 
 pub mod cpu;
-pub mod lanes;
+pub use crate::model::lanes;
 pub mod simd;
 
 use std::sync::atomic::{AtomicBool, Ordering};

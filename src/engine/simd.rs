@@ -17,7 +17,8 @@
 //! where the scalar code adds it, so no `+0` ever stands in for a skipped
 //! addition. The kernels are specialised on `N` (const generics, `2..=15`);
 //! from [`NEIGHBOUR_LIST_MIN_N`] disks on the scalar finder's neighbour list
-//! is faster than any full loop, and those runs take the scalar path.
+//! is faster than any full loop, and those runs take the scalar finder with
+//! the list's pairs in lanes instead ([`crate::engine::cpu::pairs_in_lanes`]).
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};

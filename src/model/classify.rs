@@ -451,6 +451,61 @@ impl Catalogue {
         Outcome::Stable { microstate, id }
     }
 
+    /// Join `other` into this catalogue: every microstate of `other`, in its
+    /// order, is rebuilt as a state (its polarization's image, its disks on
+    /// the image's labels, each rattler in a rattler cage of its size) and
+    /// classified here by the same rule as a run's final state. Packings of
+    /// `other` that match one here (same backbone composition, spectra
+    /// within `spectrum_tol`) take its number; the rest are appended, so
+    /// this catalogue's numbers never change. Refused, before anything
+    /// changes, for another N, sizes or spectrum tolerance.
+    pub fn merge(&mut self, other: &Catalogue) -> Result<Vec<MergedPacking>, BasinsError> {
+        if (other.n, other.sizes) != (self.n, self.sizes) {
+            return Err(BasinsError::invalid(format!(
+                "cannot merge a catalogue of N = {} {} into one of N = {} {}",
+                other.n, other.sizes, self.n, self.sizes
+            )));
+        }
+        if other.spectrum_tol != self.spectrum_tol {
+            return Err(BasinsError::invalid(format!(
+                "cannot merge a catalogue classified at spectrum tolerance {:e} into one at {:e}: the same packing means another thing in each (classify both at one tolerance)",
+                other.spectrum_tol, self.spectrum_tol
+            )));
+        }
+        let system = self.system();
+        let before = self.packings.len();
+        let mut merged: Vec<Option<MergedPacking>> = vec![None; other.packings.len()];
+        for m in &other.microstates {
+            let packing = &other.packings[m.packing];
+            let state = microstate_state(&system, packing, m)
+                .map_err(|why| BasinsError::invalid(format!("packing {}: {why}", m.packing)))?;
+            let analysis = analyze(&system, &state, packing.phi_j);
+            let Outcome::Stable { microstate, .. } =
+                self.classify(&system, &state, &analysis, packing.phi_j)
+            else {
+                return Err(BasinsError::invalid(format!(
+                    "packing {} (polarization {}, permutation {}) is not stable when rebuilt: its catalogue does not hold a mechanically stable state",
+                    m.packing, m.polarization, m.permutation
+                )));
+            };
+            let entry = merged[m.packing].get_or_insert(MergedPacking {
+                from: m.packing,
+                into: microstate.packing,
+                new: microstate.packing >= before,
+            });
+            if entry.into != microstate.packing {
+                return Err(BasinsError::invalid(format!(
+                    "packing {}'s microstates fall into packings {} and {} here: the spectrum tolerance does not separate them",
+                    m.packing, entry.into, microstate.packing
+                )));
+            }
+            self.packings[microstate.packing].spectrum_spread = self.packings[microstate.packing]
+                .spectrum_spread
+                .max(packing.spectrum_spread);
+        }
+        Ok(merged.into_iter().flatten().collect())
+    }
+
     /// Number of polarizations of packing `p` explained by symmetries.
     pub fn symmetric_polarizations(&self, p: usize) -> usize {
         self.packings[p]
@@ -671,6 +726,54 @@ fn new_packing(system: &System, positions: &[f64], analysis: &Analysis, phi: f64
         permutations: Vec::new(),
         spectrum_spread: 0.0,
     }
+}
+
+/// Where one packing of a merged catalogue went ([`Catalogue::merge`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MergedPacking {
+    /// Its number in the catalogue merged in.
+    pub from: usize,
+    /// Its number in the joined catalogue.
+    pub into: usize,
+    /// Whether it was new there (appended) rather than matched.
+    pub new: bool,
+}
+
+/// The final state of microstate `m` of `packing`: disk `d` on the image's
+/// position of the reference label its permutation names, and each rattler
+/// on the image's position of a reference rattler of its size class.
+fn microstate_state(
+    system: &System,
+    packing: &Packing,
+    m: &Microstate,
+) -> Result<Vec<f64>, String> {
+    let image = &packing
+        .polarizations
+        .get(m.polarization)
+        .ok_or("its polarization does not exist")?
+        .image;
+    let permutation = packing
+        .permutations
+        .get(m.permutation)
+        .ok_or("its permutation does not exist")?;
+    let n = system.n();
+    let mut cages: Vec<usize> = (0..n).filter(|l| !packing.backbone.contains(l)).collect();
+    let mut state = vec![0.0; 2 * n];
+    for d in 0..n {
+        let label = match permutation[d] {
+            -1 => {
+                let at = cages
+                    .iter()
+                    .position(|&c| system.class_of(c) == system.class_of(d))
+                    .ok_or("a rattler has no cage of its size")?;
+                cages.remove(at)
+            }
+            l => l as usize,
+        };
+        state[2 * d] = image[2 * label];
+        state[2 * d + 1] = image[2 * label + 1];
+    }
+    Ok(state)
 }
 
 /// Classify finished runs in batch order, growing `catalogue`.

@@ -8,6 +8,7 @@ pub mod effects;
 pub mod finder;
 pub mod finish;
 pub mod fire;
+pub mod lanes;
 pub mod nudge;
 pub mod outcome;
 pub mod precision;

@@ -10,6 +10,7 @@
 use super::contact;
 use super::effects::{Effect, Effects};
 use super::fire::{self, Fire};
+use super::lanes::LaneKind;
 
 /// Options that change how the finder works but never what it computes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,6 +21,10 @@ pub struct FinderOptions {
     /// From [`contact::NEIGHBOUR_LIST_MIN_N`] disks on, evaluate forces through
     /// an exact Verlet list. Bitwise the same result either way.
     pub neighbour_list: bool,
+    /// Evaluate the neighbour list's pairs several at a time in these SIMD
+    /// lanes ([`contact::forces_listed_lanes`]; the CPU must have them).
+    /// Bitwise the same result either way.
+    pub pair_lanes: Option<LaneKind>,
 }
 
 impl Default for FinderOptions {
@@ -27,6 +32,7 @@ impl Default for FinderOptions {
         FinderOptions {
             no_contact_shortcut: true,
             neighbour_list: true,
+            pair_lanes: None,
         }
     }
 }
@@ -36,6 +42,7 @@ impl Default for FinderOptions {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Forces {
     list: Option<contact::NeighbourList>,
+    lanes: Option<LaneKind>,
 }
 
 impl Forces {
@@ -43,15 +50,17 @@ impl Forces {
         Forces {
             list: (options.neighbour_list && n >= contact::NEIGHBOUR_LIST_MIN_N)
                 .then(contact::NeighbourList::default),
+            lanes: options.pair_lanes,
         }
     }
 
     /// The forces of `n` disks at `x` into `f`; whether any disk touches.
     #[inline(always)]
     pub fn compute(&mut self, n: usize, x: &[f64], sigma: &[f64], f: &mut [f64]) -> bool {
-        match &mut self.list {
-            Some(list) => contact::forces_listed(n, x, sigma, f, list),
-            None => contact::forces_n(n, x, sigma, f),
+        match (&mut self.list, self.lanes) {
+            (Some(list), Some(kind)) => contact::forces_listed_in(kind, n, x, sigma, f, list),
+            (Some(list), None) => contact::forces_listed(n, x, sigma, f, list),
+            (None, _) => contact::forces_n(n, x, sigma, f),
         }
     }
 }

@@ -334,10 +334,11 @@ fn bench_cpu(
             let start = Instant::now();
             let runs = engine.run(&batch, control)?;
             let mut describe = engine.describe();
-            if listed && engine.lanes == Lanes::Scalar {
-                describe += match engine.options.neighbour_list {
-                    true => ", neighbour list",
-                    false => ", pair loop",
+            if listed {
+                describe += match (engine.lanes, engine.options.neighbour_list) {
+                    (_, false) => ", pair loop",
+                    (Lanes::Scalar, true) => ", neighbour list",
+                    (Lanes::Simd(_), true) => ", listed pairs in lanes",
                 };
             }
             let mut t = timing(describe, &runs, start.elapsed().as_secs_f64());

@@ -39,6 +39,9 @@ enum Command {
     Census(commands::census::CensusArgs),
     /// Merge the records files of census shards (or resumed parts) into one report.
     Merge(commands::census::MergeArgs),
+    /// Packing catalogues: `basins catalogue merge A.json B.json --out joined.json`
+    /// joins catalogues of one system, numbers kept.
+    Catalogue(commands::catalogue::CatalogueArgs),
     /// Method 1: f_n(l) on hyperspherical shells around a packing of a catalogue,
     /// its core size l_c and core volume V_c.
     Profile(commands::profile::ProfileArgs),
@@ -100,6 +103,7 @@ fn main() {
         Command::Diff(a) => diff::run_diff(a),
         Command::Census(a) => census::run_census(a),
         Command::Merge(a) => census::run_merge(a),
+        Command::Catalogue(a) => catalogue::run_catalogue(a),
         Command::Profile(a) => profile::run_profile(a),
         Command::Neighbours(a) => neighbours::run_neighbours(a),
         Command::Richness(a) => richness::run_richness(a),

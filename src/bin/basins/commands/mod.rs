@@ -3,6 +3,7 @@
 
 pub mod accuracy;
 pub mod bench;
+pub mod catalogue;
 pub mod census;
 pub mod continuation;
 pub mod diff;

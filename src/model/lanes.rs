@@ -29,6 +29,10 @@ pub trait F64s: Copy + std::fmt::Debug + Send {
     type Mask: Copy;
 
     fn splat(x: f64) -> Self;
+    /// Lane `l` is `f(l)`, called for `l` in order.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    /// The lanes, first [`Self::WIDTH`] of the array (the rest zero).
+    fn to_array(self) -> [f64; 4];
     fn lane(self, l: usize) -> f64;
     fn set_lane(&mut self, l: usize, x: f64);
     fn add(self, o: Self) -> Self;
@@ -80,6 +84,16 @@ impl<const W: usize> F64s for Portable<W> {
     #[inline(always)]
     fn splat(x: f64) -> Self {
         Portable([x; W])
+    }
+    #[inline(always)]
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Portable(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        out[..W].copy_from_slice(&self.0);
+        out
     }
     #[inline(always)]
     fn lane(self, l: usize) -> f64 {
@@ -180,6 +194,17 @@ mod x86 {
             Sse2(unsafe { _mm_set1_pd(x) })
         }
         #[inline(always)]
+        fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+            let (a, b) = (f(0), f(1));
+            Sse2(unsafe { _mm_set_pd(b, a) })
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            unsafe { _mm_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        #[inline(always)]
         fn lane(self, l: usize) -> f64 {
             let mut out = [0.0; 2];
             unsafe { _mm_storeu_pd(out.as_mut_ptr(), self.0) };
@@ -272,6 +297,17 @@ mod x86 {
         #[inline(always)]
         fn splat(x: f64) -> Self {
             Avx(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+            let (a, b, c, d) = (f(0), f(1), f(2), f(3));
+            Avx(unsafe { _mm256_set_pd(d, c, b, a) })
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
         }
         #[inline(always)]
         fn lane(self, l: usize) -> f64 {
@@ -379,6 +415,20 @@ mod wasm {
         #[inline(always)]
         fn splat(x: f64) -> Self {
             Simd128(f64x2_splat(x))
+        }
+        #[inline(always)]
+        fn from_fn(mut f: impl FnMut(usize) -> f64) -> Self {
+            let (a, b) = (f(0), f(1));
+            Simd128(f64x2(a, b))
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            [
+                f64x2_extract_lane::<0>(self.0),
+                f64x2_extract_lane::<1>(self.0),
+                0.0,
+                0.0,
+            ]
         }
         #[inline(always)]
         fn lane(self, l: usize) -> f64 {
@@ -581,6 +631,7 @@ pub fn verify<V: F64s>() -> Result<(), String> {
                 let pick = V::select(a.lt(b), a, b).lane(l);
                 let kept = V::keep(a.lt(b), a).lane(l);
                 let dropped = V::keep_not(a.lt(b), a).lane(l);
+                let built = V::from_fn(|k| values[(i + 5 * k) % values.len()]);
                 let checks = [
                     ("add", same(a.add(b).lane(l), x + y)),
                     ("sub", same(a.sub(b).lane(l), x - y)),
@@ -599,6 +650,8 @@ pub fn verify<V: F64s>() -> Result<(), String> {
                     ("select", same(pick, if x < y { x } else { y })),
                     ("keep", same(kept, if x < y { x } else { 0.0 })),
                     ("keep_not", same(dropped, if x < y { 0.0 } else { x })),
+                    ("from_fn", same(built.lane(l), x)),
+                    ("to_array", same(a.to_array()[l], x)),
                 ];
                 if let Some((op, _)) = checks.iter().find(|(_, ok)| !ok) {
                     return Err(format!(
