@@ -232,8 +232,9 @@ fn systems_the_lanes_do_not_run_take_the_scalar_path() {
 }
 
 /// Whole runs at N = 16 to 100 under every lane kind against the scalar
-/// finder with its list: compressions, relaxations, FIRE and the saddle
-/// descents all take the forces of the lanes. A bounded protocol (the
+/// finder with its list: every force the finder takes (compression steps,
+/// relaxations, and FIRE or a descent where `standard` calls for one) comes
+/// from the lanes. A bounded protocol (the
 /// benches' `--dphi 5e-2 --k-tol 1e-12 --v-tol 1e-8 --max-relax-steps
 /// 1500`) keeps N = 100 to a second.
 #[test]
